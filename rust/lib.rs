@@ -1,0 +1,12 @@
+//! dampedra core: reach-avoid games between players with damped double integrator
+//! dynamics. Pure Rust (no Python types); the binding lives in `python.rs` behind the
+//! `python` feature.
+
+pub mod error;
+pub mod kinematics;
+pub mod reach;
+pub mod roots;
+pub mod tangency;
+
+#[cfg(feature = "python")]
+mod python;

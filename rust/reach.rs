@@ -1,0 +1,229 @@
+//! One player's geometry: reaching times (paper Def. "Reaching Time"), barrier time
+//! (eq. ts), cusp time `t_u`, the MRR boundary (eq. boundary) and the reaching-time
+//! gradient (eq. dtdx).
+
+use rayon::prelude::*;
+
+use crate::kinematics::{grow, phi, Player, Vec2};
+use crate::roots::{Hint, Roots, Shape};
+
+/// Points per warm-started block. Blocks are fixed by index, never by thread, so every
+/// result is the same whatever the number of threads.
+pub const BLOCK: usize = 256;
+
+/// The reaching-time family of one player: `a = x0 - x`, `b = v0`, `k = u_max`.
+#[derive(Clone, Copy, Debug)]
+pub struct Reach {
+    pub player: Player,
+    pub mu: f64,
+    pub shape: Shape,
+}
+
+impl Reach {
+    pub fn new(player: Player, mu: f64) -> Reach {
+        Reach { player, mu, shape: Shape::new(player.velocity, player.max_accel, mu) }
+    }
+
+    /// The same player with thrust bound `accel`.
+    pub fn with_accel(&self, accel: f64) -> Reach {
+        let mut p = self.player;
+        p.max_accel = accel;
+        Reach::new(p, self.mu)
+    }
+
+    /// Reaching times of `x`: one root (j = 0) or three (j = 1, 2, 3).
+    #[inline]
+    pub fn times(&self, x: Vec2, hint: &mut Hint) -> Roots {
+        self.shape.roots(self.player.position - x, hint)
+    }
+
+    /// Whether `x` lies strictly outside this player's disk at time t (F > 0).
+    #[inline]
+    pub fn outside(&self, x: &Vec2, t: f64) -> bool {
+        self.shape.f(&(self.player.position - x), t) > 0.0
+    }
+
+    /// `F(t)` for the point x: `|x - c(t)|^2 - r(t)^2`.
+    #[inline]
+    pub fn f(&self, x: &Vec2, t: f64) -> f64 {
+        self.shape.f(&(self.player.position - x), t)
+    }
+
+    /// The cusp time `t_u` of the MRR boundary: the zero of `H_ss` of this family (DESIGN 4).
+    pub fn cusp_time(&self) -> f64 {
+        self.shape.t2
+    }
+
+    /// Barrier time `t_s = ln((mu |v0| + u) / u) / mu` (eq. ts), `|v0| / u` when mu = 0.
+    pub fn barrier_time(&self) -> f64 {
+        let v = self.player.velocity.norm();
+        let u = self.player.max_accel;
+        if self.mu == 0.0 {
+            v / u
+        } else {
+            (self.mu * v / u).ln_1p() / self.mu
+        }
+    }
+
+    /// Unit heading of the Normal strategy that reaches `x` at `t`, and the arrival velocity.
+    #[inline]
+    pub fn heading_to(&self, x: &Vec2, t: f64) -> (Vec2, Vec2) {
+        let p = phi(self.mu, t);
+        let c = self.player.position + self.player.velocity * p.phi1;
+        let d = x - c;
+        let n = d.norm();
+        let e = if n > 0.0 {
+            d / n
+        } else {
+            // x at the centre: only possible at t = 0 or for r = 0; any heading reaches it
+            let v = self.player.velocity;
+            if v.norm() > 0.0 { v / v.norm() } else { Vec2::new(1.0, 0.0) }
+        };
+        (e, self.player.velocity * p.decay + e * (self.player.max_accel * p.phi1))
+    }
+
+    /// Gradient of the reaching time t at x (eq. dtdx): `e / (v_f . e)`.
+    #[inline]
+    pub fn gradient(&self, x: &Vec2, t: f64) -> Vec2 {
+        let (e, v) = self.heading_to(x, t);
+        e / v.dot(&e)
+    }
+
+    /// Point of the MRR boundary formed at `t in [0, t_s]` on branch `sign = +-1`
+    /// (eq. boundary): heading with `v_f . e = 0`.
+    pub fn boundary_point(&self, t: f64, sign: f64) -> Vec2 {
+        let v0 = self.player.velocity;
+        let vv = v0.norm_squared();
+        let q = self.player.max_accel * grow(self.mu, t);
+        let m = (vv - q * q).max(0.0).sqrt();
+        let perp = Vec2::new(-v0.y, v0.x);
+        let e = (v0 * (-q) + perp * (sign * m)) / vv;
+        let p = phi(self.mu, t);
+        self.player.position + v0 * p.phi1 + e * (self.player.max_accel * p.phi2)
+    }
+
+    /// The MRR boundary sampled at `n` times per branch:
+    /// `(times_i, b_i[2][n], times_ii, b_ii[2][n], cusps[2], barrier point)`.
+    /// Empty when the player is at rest (no MRR).
+    pub fn mrr_boundary(&self, n: usize) -> MrrBoundary {
+        let ts = self.barrier_time();
+        let tu = self.cusp_time().min(ts);
+        let lin = |a: f64, b: f64| -> Vec<f64> {
+            if n == 1 {
+                vec![a]
+            } else {
+                (0..n).map(|i| a + (b - a) * i as f64 / (n - 1) as f64).collect()
+            }
+        };
+        let times_i = lin(0.0, tu);
+        let times_ii = lin(tu, ts);
+        let branch = |ts: &[f64], sign: f64| ts.iter().map(|&t| self.boundary_point(t, sign)).collect();
+        MrrBoundary {
+            b_i: [branch(&times_i, 1.0), branch(&times_i, -1.0)],
+            b_ii: [branch(&times_ii, 1.0), branch(&times_ii, -1.0)],
+            times_i,
+            times_ii,
+            cusps: [self.boundary_point(tu, 1.0), self.boundary_point(tu, -1.0)],
+            barrier: self.boundary_point(ts, 1.0),
+        }
+    }
+}
+
+pub struct MrrBoundary {
+    pub times_i: Vec<f64>,
+    pub times_ii: Vec<f64>,
+    pub b_i: [Vec<Vec2>; 2],
+    pub b_ii: [Vec<Vec2>; 2],
+    pub cusps: [Vec2; 2],
+    pub barrier: Vec2,
+}
+
+/// Reaching times of many points (`points` flat, x/y interleaved), in parallel over
+/// fixed blocks. Writes `times[3 n]` (NaN-padded) and `counts[n]`.
+pub fn reaching_times_many(reach: &Reach, points: &[f64], times: &mut [f64], counts: &mut [u8]) {
+    let n = counts.len();
+    debug_assert_eq!(points.len(), 2 * n);
+    debug_assert_eq!(times.len(), 3 * n);
+    times
+        .par_chunks_mut(3 * BLOCK)
+        .zip(counts.par_chunks_mut(BLOCK))
+        .zip(points.par_chunks(2 * BLOCK))
+        .for_each(|((tb, cb), pb)| {
+            let mut hint = Hint::default();
+            for (i, c) in cb.iter_mut().enumerate() {
+                let r = reach.times(Vec2::new(pb[2 * i], pb[2 * i + 1]), &mut hint);
+                tb[3 * i..3 * i + 3].copy_from_slice(&r.t);
+                *c = r.count;
+            }
+        });
+}
+
+/// One evaluation of F per point (the cost floor the benchmark compares against).
+pub fn f_many(reach: &Reach, points: &[f64], t: f64, out: &mut [f64]) {
+    out.par_chunks_mut(BLOCK).zip(points.par_chunks(2 * BLOCK)).for_each(|(ob, pb)| {
+        for (i, o) in ob.iter_mut().enumerate() {
+            // a different t per point keeps the exponential from being hoisted
+            let ti = t * (1.0 + 1e-3 * (i as f64));
+            *o = reach.f(&Vec2::new(pb[2 * i], pb[2 * i + 1]), ti);
+        }
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn player() -> Player {
+        Player::new([0.3, -0.2], [1.5, 0.4], 1.0)
+    }
+
+    #[test]
+    fn cusp_time_solves_paper_equation() {
+        // (u/mu)(t - phi1) e^{mu t} u / M = M e^{-mu t}, M^2 = |v0|^2 - q^2 (paper, t_u)
+        let r = Reach::new(player(), 1.0);
+        let t = r.cusp_time();
+        let p = phi(1.0, t);
+        let u = 1.0;
+        let q = u * grow(1.0, t);
+        let m2 = r.player.velocity.norm_squared() - q * q;
+        let lhs = u * p.phi2 * (1.0 / p.decay) * u;
+        let rhs = m2 * p.decay;
+        assert!((lhs - rhs).abs() < 1e-13, "{lhs} {rhs}");
+        assert!(t < r.barrier_time());
+    }
+
+    #[test]
+    fn boundary_points_carry_double_roots() {
+        let r = Reach::new(player(), 1.0);
+        let b = r.mrr_boundary(64);
+        for (k, t) in b.times_i.iter().chain(b.times_ii.iter()).enumerate().skip(1) {
+            if k == 63 || k == 64 || k == 127 {
+                continue; // cusp and barrier points: triple/degenerate
+            }
+            for sign in [1.0, -1.0] {
+                let x = r.boundary_point(*t, sign);
+                // F and dF/dt both vanish at t: the isochrone touches x there
+                let f = r.f(&x, *t);
+                assert!(f.abs() < 1e-12, "t={t} f={f}");
+                let (e, v) = r.heading_to(&x, *t);
+                assert!(v.dot(&e).abs() < 1e-9, "t={t}");
+            }
+        }
+    }
+
+    #[test]
+    fn many_matches_single() {
+        let r = Reach::new(player(), 0.7);
+        let pts: Vec<f64> = (0..1000).flat_map(|i| [(i as f64) * 0.003 - 1.0, 0.1 * ((i % 7) as f64)]).collect();
+        let mut times = vec![0.0; 3000];
+        let mut counts = vec![0u8; 1000];
+        reaching_times_many(&r, &pts, &mut times, &mut counts);
+        for i in 0..1000 {
+            let one = r.times(Vec2::new(pts[2 * i], pts[2 * i + 1]), &mut Hint::default());
+            assert_eq!(one.count, counts[i]);
+            for j in 0..one.count as usize {
+                assert!((one.t[j] - times[3 * i + j]).abs() <= 1e-13 * one.t[j].max(1e-300));
+            }
+        }
+    }
+}

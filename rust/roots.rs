@@ -1,0 +1,504 @@
+//! Certified isolation of the roots of the one root family the paper needs
+//! (DESIGN section 3):
+//!
+//! ```text
+//! F(t) = |a + b phi1(t)|^2 - (k phi2(t))^2,    t >= 0
+//! ```
+//!
+//! Reaching times (a = x0 - x, b = v0, k = u), external tangency (k = u_A + u_D) and
+//! internal tangency (k = u_D - u_A) are all roots of F.
+//!
+//! # The structure argument
+//! Write `H = -F` and change variable to `s = phi1(t)` (increasing in t). `|a + b s|^2` is
+//! quadratic in s and `phi2 = psi(s)` with `psi', psi'', psi''' >= 0`, so
+//! `H_ss / 2 = k^2 e^{2 mu t}(phi1^2 + phi2) - |b|^2` is increasing in t, starting at
+//! `-|b|^2`. Hence
+//! 1. `H_ss` has exactly one zero `t2` (the root of the monotone [`Shape::g2`]);
+//! 2. `H_s` decreases on `[0, t2]` and increases after, starting at `-2 a.b`: H has at most
+//!    two critical points `c1 < t2 < c2`, and none before `t2` when `a.b >= 0`;
+//! 3. H is monotone between consecutive critical points, `H(0) = -|a|^2 <= 0`, and H > 0
+//!    beyond the closed-form horizon of [`Shape::horizon`]: at most three roots, each
+//!    bracketed alone in its own monotone piece.
+//!
+//! Each bracketed root is refined by a safeguarded Newton iteration to full double
+//! precision. Where H is zero to rounding at a critical point, the double root is reported
+//! twice, so near-double roots come in pairs or not at all: the decision that a pair exists
+//! is one sign test at one critical point, never two independent searches.
+//!
+//! Only the signs of `H_s` and `H_ss` matter; they are evaluated in overflow-free forms
+//! ([`Shape::g1`], [`Shape::g2`]) in the variable t (s crowds against `1/mu`).
+
+use crate::kinematics::{phi, Phi, Vec2};
+
+const EPS: f64 = f64::EPSILON;
+/// Relative width under which `H` at a critical point counts as zero (a double root).
+const DOUBLE_ROOT_TOL: f64 = 16.0 * EPS;
+const MAX_ITER: usize = 200;
+
+/// The part of a root family shared by many values of `a` (one player, many points).
+#[derive(Clone, Copy, Debug)]
+pub struct Shape {
+    pub b: Vec2,
+    pub k: f64,
+    pub mu: f64,
+    bb: f64,
+    bn: f64,
+    /// The zero of `H_ss` (the cusp time `t_u` when the family is a reaching-time family).
+    pub t2: f64,
+    p_t2: Phi,
+}
+
+/// Roots of one family member, ascending; unused slots are NaN. `count` is 1 or 3.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Roots {
+    pub t: [f64; 3],
+    pub count: u8,
+}
+
+impl Roots {
+    pub const NONE: Roots = Roots { t: [f64::NAN; 3], count: 0 };
+
+    fn one(t: f64) -> Self {
+        Roots { t: [t, f64::NAN, f64::NAN], count: 1 }
+    }
+
+    fn three(t1: f64, t2: f64, t3: f64) -> Self {
+        Roots { t: [t1, t2, t3], count: 3 }
+    }
+
+    pub fn as_slice(&self) -> &[f64] {
+        &self.t[..self.count as usize]
+    }
+
+    /// The paper's index j of root `i` (0 for a single root, 1, 2, 3 for three).
+    pub fn index(&self, i: usize) -> u8 {
+        if self.count == 1 {
+            0
+        } else {
+            i as u8 + 1
+        }
+    }
+
+    /// Whether root `i` is an entering root (F goes + to -: j in {0, 1, 3}).
+    pub fn is_entering(&self, i: usize) -> bool {
+        self.index(i) != 2
+    }
+}
+
+/// Warm-start hints carried from one point to its neighbour (initial guesses only: every
+/// answer is still bracketed and certified).
+#[derive(Clone, Copy, Debug)]
+pub struct Hint {
+    single: f64,
+    crit: [f64; 2],
+    triple: [f64; 3],
+}
+
+impl Default for Hint {
+    fn default() -> Self {
+        Hint { single: f64::NAN, crit: [f64::NAN; 2], triple: [f64::NAN; 3] }
+    }
+}
+
+/// One evaluation of the family member at t.
+#[derive(Clone, Copy, Debug)]
+struct Eval {
+    /// `H = (k phi2)^2 - |d|^2` with `d = a + b phi1`
+    h: f64,
+    /// rounding scale of `h`
+    scale: f64,
+}
+
+/// Safeguarded Newton on a function with exactly one sign change in `[lo, hi]`.
+/// `f` returns `(value, derivative)`; `s_lo` is the sign of the value on the left.
+#[inline]
+fn refine(
+    mut f: impl FnMut(f64) -> (f64, f64),
+    mut lo: f64,
+    mut hi: f64,
+    s_lo: f64,
+    guess: f64,
+) -> f64 {
+    let mut t = if guess > lo && guess < hi { guess } else { 0.5 * (lo + hi) };
+    let mut step_old = hi - lo;
+    for _ in 0..MAX_ITER {
+        let (v, dv) = f(t);
+        if v == 0.0 {
+            return t;
+        }
+        if (v > 0.0) == (s_lo > 0.0) {
+            lo = t;
+        } else {
+            hi = t;
+        }
+        let newton = t - v / dv;
+        let next = if newton > lo && newton < hi && (2.0 * v).abs() <= (step_old * dv).abs() {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        step_old = (next - t).abs();
+        if step_old <= 4.0 * EPS * next.abs() || hi - lo <= 4.0 * EPS * hi.abs() {
+            return next;
+        }
+        t = next;
+    }
+    t
+}
+
+impl Shape {
+    /// Prepares the family `|a + b phi1|^2 - (k phi2)^2` for many `a`. Requires finite
+    /// `b`, `k > 0` and `mu >= 0` (checked by the callers).
+    pub fn new(b: Vec2, k: f64, mu: f64) -> Shape {
+        let bb = b.norm_squared();
+        let mut s = Shape { b, k, mu, bb, bn: bb.sqrt(), t2: 0.0, p_t2: phi(mu, 0.0) };
+        s.t2 = s.solve_t2();
+        s.p_t2 = phi(mu, s.t2);
+        s
+    }
+
+    /// `k^2 (phi1^2 + phi2) - |b|^2 e^{-2 mu t}`: the sign of `H_ss`, increasing in t,
+    /// with its t-derivative.
+    #[inline]
+    fn g2(&self, t: f64) -> (f64, f64) {
+        let p = phi(self.mu, t);
+        let kk = self.k * self.k;
+        let ee = p.decay * p.decay;
+        (
+            kk * (p.phi1 * p.phi1 + p.phi2) - self.bb * ee,
+            kk * p.phi1 * (2.0 * p.decay + 1.0) + 2.0 * self.mu * self.bb * ee,
+        )
+    }
+
+    fn solve_t2(&self) -> f64 {
+        if self.bb == 0.0 {
+            return 0.0;
+        }
+        // mu = 0: k^2 (3/2) t^2 = |b|^2 exactly.
+        let t0 = self.bn / (self.k * 1.5f64.sqrt());
+        if self.mu == 0.0 {
+            return t0;
+        }
+        let mut hi = t0;
+        while self.g2(hi).0 <= 0.0 {
+            hi *= 2.0;
+        }
+        refine(|t| self.g2(t), 0.0, hi, -1.0, t0)
+    }
+
+    /// A time after which H > 0 for good: the certificate `k phi2 - |b| phi1 - |a| > 0`
+    /// (once positive it stays positive: its derivative `k phi1 - |b| e^{-mu t}` increases).
+    /// Starts from the exact undamped bound and doubles, never beyond the closed form
+    /// `(mu/k)(|a| + |b|/mu) + 2/mu` (DESIGN 3.4).
+    fn horizon(&self, an: f64) -> f64 {
+        let k = self.k;
+        let t0 = (self.bn + (self.bb + 2.0 * k * an).sqrt()) / k;
+        let cap = if self.mu > 0.0 {
+            (self.mu / k) * (an + self.bn / self.mu) + 2.0 / self.mu
+        } else {
+            f64::INFINITY
+        };
+        let mut t = (t0 * 1.01).max(f64::MIN_POSITIVE);
+        while t < cap {
+            let p = phi(self.mu, t);
+            if k * p.phi2 - self.bn * p.phi1 - an > 0.0 {
+                return t;
+            }
+            t *= 2.0;
+        }
+        cap
+    }
+
+    #[inline]
+    fn eval(&self, a: &Vec2, t: f64) -> Eval {
+        let p = phi(self.mu, t);
+        let d = a + self.b * p.phi1;
+        let r = self.k * p.phi2;
+        let dd = d.norm_squared();
+        Eval { h: r * r - dd, scale: r * r + dd }
+    }
+
+    /// `g = k phi2 - |d|` (the sign of H) and its derivative, for Newton.
+    #[inline]
+    fn g(&self, a: &Vec2, t: f64) -> (f64, f64) {
+        let p = phi(self.mu, t);
+        let d = a + self.b * p.phi1;
+        let dn = d.norm();
+        let ddot = if dn > 0.0 { d.dot(&self.b) / dn } else { -self.bn };
+        (self.k * p.phi2 - dn, self.k * p.phi1 - ddot * p.decay)
+    }
+
+    /// `k^2 phi1 phi2 - e^{-mu t} (a + b phi1) . b`: the sign of `H_s`, and its derivative.
+    #[inline]
+    fn g1(&self, ab: f64, t: f64) -> (f64, f64) {
+        let p = phi(self.mu, t);
+        let kk = self.k * self.k;
+        let inner = ab + self.bb * p.phi1;
+        (
+            kk * p.phi1 * p.phi2 - p.decay * inner,
+            kk * (p.decay * p.phi2 + p.phi1 * p.phi1) + self.mu * p.decay * inner
+                - p.decay * p.decay * self.bb,
+        )
+    }
+
+    /// Sign of `H_s` at `t2` from the cached kinematics (no exponential).
+    #[inline]
+    fn g1_at_t2(&self, ab: f64) -> f64 {
+        let p = &self.p_t2;
+        self.k * self.k * p.phi1 * p.phi2 - p.decay * (ab + self.bb * p.phi1)
+    }
+
+    /// The single root when H has one sign change on `[lo, inf)` with `H(lo) <= 0`.
+    fn single(&self, a: &Vec2, lo: f64, guess: f64) -> f64 {
+        let g = |t| self.g(a, t);
+        if guess.is_finite() && guess > lo {
+            let (v, _) = g(guess);
+            if v > 0.0 {
+                return refine(g, lo, guess, -1.0, guess);
+            }
+            if v == 0.0 {
+                return guess;
+            }
+            let hi = self.horizon(a.norm()).max(guess);
+            return refine(g, guess, hi, -1.0, guess);
+        }
+        let hi = self.horizon(a.norm());
+        // Start on the right: g grows roughly linearly there, so Newton moves in fast.
+        refine(g, lo, hi, -1.0, 0.5 * (lo + hi).min(hi))
+    }
+
+    fn is_zero(e: &Eval) -> bool {
+        e.h.abs() <= DOUBLE_ROOT_TOL * e.scale
+    }
+
+    /// All roots in `t >= 0` of `|a + b phi1|^2 - (k phi2)^2`, certified.
+    pub fn roots(&self, a: Vec2, hint: &mut Hint) -> Roots {
+        let aa = a.norm_squared();
+        if aa == 0.0 {
+            if self.bb == 0.0 {
+                return Roots::one(0.0);
+            }
+            // x = x0 of a moving player: t1 = t2 = 0 (on B_I), t3 the positive root.
+            // g < 0 just after 0 (|b| t beats k t^2 / 2), so the bracket starts at 0+.
+            let t3 = self.single(&a, 0.0, hint.triple[2]);
+            hint.triple = [0.0, 0.0, t3];
+            return Roots::three(0.0, 0.0, t3);
+        }
+        let ab = a.dot(&self.b);
+        if ab >= 0.0 || self.g1_at_t2(ab) >= 0.0 {
+            // One critical point (a minimum) or none: exactly one root.
+            let t = self.single(&a, 0.0, hint.single);
+            hint.single = t;
+            return Roots::one(t);
+        }
+        // a.b < 0 and H_s(t2) < 0: a local maximum c1 in (0, t2), a local minimum c2 > t2.
+        let c1 = refine(|t| self.g1(ab, t), 0.0, self.t2, 1.0, hint.crit[0]);
+        hint.crit[0] = c1;
+        let e1 = self.eval(&a, c1);
+        if e1.h < 0.0 && !Self::is_zero(&e1) {
+            // H < 0 on [0, c2]: the only root follows the minimum.
+            let t = self.single(&a, c1, hint.single);
+            hint.single = t;
+            return Roots::one(t);
+        }
+        let horizon = self.horizon(a.norm());
+        let c2 = if self.t2 < horizon && self.g1(ab, horizon).0 > 0.0 {
+            Some(refine(|t| self.g1(ab, t), self.t2, horizon, -1.0, hint.crit[1]))
+        } else {
+            None // H decreasing from c1 up to the horizon, where H > 0
+        };
+        let g = |t| self.g(&a, t);
+        let Some(c2) = c2 else {
+            let t = if Self::is_zero(&e1) {
+                c1
+            } else {
+                refine(g, 0.0, c1, -1.0, hint.triple[0])
+            };
+            hint.single = t;
+            return Roots::one(t);
+        };
+        hint.crit[1] = c2;
+        let e2 = self.eval(&a, c2);
+        let zero1 = Self::is_zero(&e1);
+        let zero2 = Self::is_zero(&e2);
+        let roots = match (zero1, zero2) {
+            (true, true) => Roots::three(c1, 0.5 * (c1 + c2), c2),
+            (true, false) => {
+                // e2.h < e1.h ~ 0, so H(c2) < 0
+                let t3 = refine(g, c2, horizon, -1.0, hint.triple[2]);
+                Roots::three(c1, c1, t3)
+            }
+            (false, _) => {
+                // H(c1) > 0 here
+                let t1 = refine(g, 0.0, c1, -1.0, hint.triple[0]);
+                if zero2 {
+                    Roots::three(t1, c2, c2)
+                } else if e2.h > 0.0 {
+                    Roots::one(t1)
+                } else {
+                    let t2 = refine(g, c1, c2, 1.0, hint.triple[1]);
+                    let t3 = refine(g, c2, horizon, -1.0, hint.triple[2]);
+                    Roots::three(t1, t2, t3)
+                }
+            }
+        };
+        if roots.count == 3 {
+            hint.triple = roots.t;
+        } else {
+            hint.single = roots.t[0];
+        }
+        roots
+    }
+
+    /// F itself (positive outside the disk), for callers that need the value.
+    pub fn f(&self, a: &Vec2, t: f64) -> f64 {
+        -self.eval(a, t).h
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Dense-sampling reference: sign changes of F on a fine grid up to the horizon, each
+    /// refined by bisection. Misses nearly-double pairs, so tests avoid the near-boundary band.
+    fn sampled_roots(s: &Shape, a: Vec2, n: usize) -> (Vec<f64>, f64) {
+        let horizon = s.horizon(a.norm());
+        let mut out = vec![];
+        let f = |t: f64| s.g(&a, t).0;
+        let mut tp = 0.0;
+        let mut fp = -a.norm();
+        let mut min_abs_ext = f64::INFINITY;
+        let mut prev_slope = 0.0;
+        for i in 1..=n {
+            let t = horizon * i as f64 / n as f64;
+            let ft = f(t);
+            let slope = ft - fp;
+            if i > 1 && slope * prev_slope < 0.0 {
+                min_abs_ext = min_abs_ext.min(fp.abs() / (1.0 + s.k * phi(s.mu, tp).phi2));
+            }
+            prev_slope = slope;
+            if (fp < 0.0 && ft >= 0.0) || (fp > 0.0 && ft <= 0.0) {
+                let (mut lo, mut hi) = (tp, t);
+                for _ in 0..200 {
+                    let m = 0.5 * (lo + hi);
+                    if (f(m) < 0.0) == (fp < 0.0) {
+                        lo = m
+                    } else {
+                        hi = m
+                    }
+                }
+                out.push(0.5 * (lo + hi));
+            }
+            tp = t;
+            fp = ft;
+        }
+        (out, min_abs_ext)
+    }
+
+    #[test]
+    fn single_root_at_rest() {
+        // v0 = 0: |a| = k phi2(t)
+        let s = Shape::new(Vec2::new(0.0, 0.0), 2.0, 1.0);
+        let a = Vec2::new(0.6, -0.8);
+        let r = s.roots(a, &mut Hint::default());
+        assert_eq!(r.count, 1);
+        assert!((2.0 * phi(1.0, r.t[0]).phi2 - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn undamped_three_roots_against_quartic() {
+        // mu = 0, b along x, point behind: |a + b t| = k t^2/2 has three roots
+        let s = Shape::new(Vec2::new(3.0, 0.0), 1.0, 0.0);
+        let a = Vec2::new(-1.0, 0.05);
+        let r = s.roots(a, &mut Hint::default());
+        assert_eq!(r.count, 3, "{r:?}");
+        for &t in r.as_slice() {
+            let lhs = (a + s.b * t).norm();
+            assert!((lhs - 0.5 * t * t).abs() < 1e-13 * (1.0 + lhs), "t={t}");
+        }
+        assert!(r.t[0] < r.t[1] && r.t[1] < r.t[2]);
+    }
+
+    #[test]
+    fn double_root_is_reported_twice() {
+        // The point at the player's own position: t1 = t2 = 0.
+        let s = Shape::new(Vec2::new(1.0, 0.5), 1.0, 1.0);
+        let r = s.roots(Vec2::zeros(), &mut Hint::default());
+        assert_eq!(r.count, 3);
+        assert_eq!(r.t[0], 0.0);
+        assert_eq!(r.t[1], 0.0);
+        assert!(r.t[2] > 0.0);
+    }
+
+    #[test]
+    fn t2_solves_its_equation() {
+        for &(mu, k) in &[(1.0, 1.0), (0.3, 2.0), (5.0, 0.5), (1e-9, 1.0)] {
+            let s = Shape::new(Vec2::new(0.7, -1.3), k, mu);
+            let (v, _) = s.g2(s.t2);
+            assert!(v.abs() < 1e-14 * s.bb, "mu={mu} v={v}");
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(3000))]
+        #[test]
+        fn agrees_with_dense_sampling(
+            bx in -3.0f64..3.0, by in -3.0f64..3.0,
+            ax in -2.0f64..2.0, ay in -2.0f64..2.0,
+            k in 0.2f64..3.0, mu in prop_oneof![Just(0.0), 0.0f64..3.0],
+        ) {
+            let s = Shape::new(Vec2::new(bx, by), k, mu);
+            let a = Vec2::new(ax, ay);
+            let r = s.roots(a, &mut Hint::default());
+            let (sampled, near) = sampled_roots(&s, a, 20000);
+            prop_assume!(near > 1e-6); // outside the near-double band
+            prop_assert_eq!(r.count as usize, sampled.len(), "{:?} vs {:?}", r, sampled);
+            for (x, y) in r.as_slice().iter().zip(&sampled) {
+                prop_assert!((x - y).abs() <= 1e-12 * y.max(1e-300) + 1e-300, "{} vs {}", x, y);
+            }
+        }
+
+        #[test]
+        fn warm_start_gives_the_same_roots(
+            bx in -3.0f64..3.0, by in -3.0f64..3.0,
+            ax in -2.0f64..2.0, ay in -2.0f64..2.0, dx in -0.01f64..0.01,
+            k in 0.2f64..3.0, mu in 0.0f64..3.0,
+        ) {
+            let s = Shape::new(Vec2::new(bx, by), k, mu);
+            let mut hint = Hint::default();
+            s.roots(Vec2::new(ax + dx, ay), &mut hint);
+            let warm = s.roots(Vec2::new(ax, ay), &mut hint);
+            let cold = s.roots(Vec2::new(ax, ay), &mut Hint::default());
+            prop_assert_eq!(warm.count, cold.count);
+            for (x, y) in warm.as_slice().iter().zip(cold.as_slice()) {
+                prop_assert!((x - y).abs() <= 1e-13 * y.abs().max(1e-300));
+            }
+        }
+
+        #[test]
+        fn pairs_never_split(
+            bx in 0.5f64..3.0, k in 0.2f64..3.0, mu in 0.0f64..3.0, tb in 0.01f64..1.0,
+            side in 0.0f64..1.0, eps in -1e-7f64..1e-7,
+        ) {
+            // Points on and next to the MRR boundary (paper eq. "boundary"): the count is
+            // 1 or 3, never 2, and roots ascend.
+            let b = Vec2::new(bx, 0.0);
+            let s = Shape::new(b, k, mu);
+            let ts = (mu * bx / k).ln_1p() / if mu > 0.0 { mu } else { 1.0 };
+            let ts = if mu > 0.0 { ts } else { bx / k };
+            let t = tb * ts;
+            let q = crate::kinematics::grow(mu, t) * k;
+            let m = (bx * bx - q * q).max(0.0).sqrt();
+            let sign = if side < 0.5 { 1.0 } else { -1.0 };
+            let e = (b * (-q) + Vec2::new(0.0, bx) * (sign * m)) / (bx * bx);
+            let p = phi(mu, t);
+            let x = b * p.phi1 + e * (k * p.phi2) + Vec2::new(eps, eps);
+            let r = s.roots(-x, &mut Hint::default());
+            prop_assert!(r.count == 1 || r.count == 3);
+            let sl = r.as_slice();
+            for w in sl.windows(2) { prop_assert!(w[0] <= w[1]); }
+        }
+    }
+}
