@@ -111,6 +111,9 @@ struct Eval {
 
 /// Safeguarded Newton on a function with exactly one sign change in `[lo, hi]`.
 /// `f` returns `(value, derivative)`; `s_lo` is the sign of the value on the left.
+/// A Newton step that leaves the bracket is replaced by the secant of the bracket ends
+/// (or by bisection while an end value is unknown); every third step after the sixth is a
+/// bisection, so the bracket always shrinks geometrically.
 #[inline]
 fn refine(
     mut f: impl FnMut(f64) -> (f64, f64),
@@ -119,26 +122,30 @@ fn refine(
     s_lo: f64,
     guess: f64,
 ) -> f64 {
-    let mut t = if guess > lo && guess < hi { guess } else { 0.5 * (lo + hi) };
-    let mut step_old = hi - lo;
-    for _ in 0..MAX_ITER {
+    let mut t = if guess >= lo && guess <= hi { guess } else { 0.5 * (lo + hi) };
+    let (mut f_lo, mut f_hi) = (f64::NAN, f64::NAN);
+    for iter in 0..MAX_ITER {
         let (v, dv) = f(t);
         if v == 0.0 {
             return t;
         }
         if (v > 0.0) == (s_lo > 0.0) {
             lo = t;
+            f_lo = v;
         } else {
             hi = t;
+            f_hi = v;
         }
         let newton = t - v / dv;
-        let next = if newton > lo && newton < hi && (2.0 * v).abs() <= (step_old * dv).abs() {
+        let next = if iter >= 6 && iter % 3 == 0 {
+            0.5 * (lo + hi)
+        } else if newton > lo && newton < hi {
             newton
         } else {
-            0.5 * (lo + hi)
+            let secant = lo - f_lo * (hi - lo) / (f_hi - f_lo);
+            if secant > lo && secant < hi { secant } else { 0.5 * (lo + hi) }
         };
-        step_old = (next - t).abs();
-        if step_old <= 4.0 * EPS * next.abs() || hi - lo <= 4.0 * EPS * hi.abs() {
+        if (next - t).abs() <= 4.0 * EPS * next.abs() || hi - lo <= 4.0 * EPS * hi.abs() {
             return next;
         }
         t = next;
@@ -263,8 +270,8 @@ impl Shape {
             return refine(g, guess, hi, -1.0, guess);
         }
         let hi = self.horizon(a.norm());
-        // Start on the right: g grows roughly linearly there, so Newton moves in fast.
-        refine(g, lo, hi, -1.0, 0.5 * (lo + hi).min(hi))
+        // Cold start from the middle of the certified bracket.
+        refine(g, lo, hi, -1.0, 0.5 * (lo + hi))
     }
 
     fn is_zero(e: &Eval) -> bool {

@@ -1,0 +1,42 @@
+"""dampedra: reach-avoid differential games between players with damped double
+integrator dynamics.
+
+Reaching times, isochrones, barrier and cusp times, multiple reachable regions (MRR),
+the attacker's dominance regions and optimal strategies, computed by a certified Rust
+core that runs in parallel over all cores (``RAYON_NUM_THREADS`` sets the thread count).
+"""
+
+from ._core import __version__
+from .game import Game, Player
+from .reach import (
+    MRRBoundary,
+    ReachingTimes,
+    barrier_time,
+    cusp_time,
+    isochrone,
+    mrr_boundary,
+    normal_trajectory,
+    phi1,
+    phi2,
+    reaching_time_gradient,
+    reaching_times,
+    tangency_times,
+)
+
+__all__ = [
+    "__version__",
+    "Game",
+    "Player",
+    "MRRBoundary",
+    "ReachingTimes",
+    "barrier_time",
+    "cusp_time",
+    "isochrone",
+    "mrr_boundary",
+    "normal_trajectory",
+    "phi1",
+    "phi2",
+    "reaching_time_gradient",
+    "reaching_times",
+    "tangency_times",
+]

@@ -1,0 +1,113 @@
+"""The two value types of a game state: :class:`Player` and :class:`Game`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+import numpy as np
+
+from . import _core
+from ._validate import finite_scalar, vector2
+
+__all__ = ["Player", "Game"]
+
+
+@dataclass(frozen=True)
+class Player:
+    """One player with damped double integrator dynamics.
+
+    ``x' = v``, ``v' = -mu v + u [cos th, sin th]`` with ``0 <= u <= max_accel``; the
+    damping ``mu`` is a property of the game, shared by both players.
+
+    Parameters
+    ----------
+    position : array-like, shape (2,)
+        Initial position ``x0``.
+    velocity : array-like, shape (2,)
+        Initial velocity ``v0``.
+    max_accel : float
+        Thrust bound ``u_max > 0``.
+    """
+
+    position: tuple[float, float]
+    velocity: tuple[float, float]
+    max_accel: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position", vector2(self.position, "position"))
+        object.__setattr__(self, "velocity", vector2(self.velocity, "velocity"))
+        object.__setattr__(self, "max_accel", finite_scalar(self.max_accel, "max_accel", positive=True))
+
+    @property
+    def speed(self) -> float:
+        """``|v0|``."""
+        return float(np.hypot(*self.velocity))
+
+    def with_accel(self, max_accel: float) -> "Player":
+        """The same player with another thrust bound."""
+        return Player(self.position, self.velocity, max_accel)
+
+    def _core(self) -> tuple[tuple[float, float], tuple[float, float], float]:
+        return (self.position, self.velocity, self.max_accel)
+
+
+def _player(value: Any, name: str) -> Player:
+    if isinstance(value, Player):
+        return value
+    raise TypeError(f"{name} must be a dampedra.Player, got {type(value).__name__}")
+
+
+@dataclass(frozen=True)
+class Game:
+    """A reach-avoid game state: attacker, defender, common damping and target point.
+
+    Parameters
+    ----------
+    attacker, defender : Player
+        The players; the attacker must be the slower one
+        (``attacker.max_accel < defender.max_accel``).
+    damping : float
+        The damping ``mu >= 0`` (``0`` is the undamped double integrator).
+    target : array-like, shape (2,)
+        The point the attacker tries to reach, default the origin.
+    """
+
+    attacker: Player
+    defender: Player
+    damping: float
+    target: tuple[float, float] = field(default=(0.0, 0.0))
+
+    def __post_init__(self) -> None:
+        _player(self.attacker, "attacker")
+        _player(self.defender, "defender")
+        object.__setattr__(self, "damping", finite_scalar(self.damping, "damping", nonnegative=True))
+        object.__setattr__(self, "target", vector2(self.target, "target"))
+        if not self.attacker.max_accel < self.defender.max_accel:
+            raise ValueError(
+                "attacker.max_accel must be below defender.max_accel "
+                f"(got u_A = {self.attacker.max_accel}, u_D = {self.defender.max_accel})"
+            )
+
+    def _attacker_accel(self, attacker_accel: Optional[float]) -> float:
+        if attacker_accel is None:
+            return self.attacker.max_accel
+        u = finite_scalar(attacker_accel, "attacker_accel", positive=True)
+        if not u < self.defender.max_accel:
+            raise ValueError(
+                f"attacker_accel must be below the defender's max_accel {self.defender.max_accel}, got {u}"
+            )
+        return u
+
+    def tangency_times(self, kind: str = "external", attacker_accel: Optional[float] = None) -> np.ndarray:
+        """All times at which the isochrones are tangent; see :func:`dampedra.tangency_times`."""
+        if kind not in ("external", "internal"):
+            raise ValueError(f"kind must be 'external' or 'internal', got {kind!r}")
+        u = self._attacker_accel(attacker_accel)
+        return _core.tangency_times(self.attacker._core(), self.defender._core(), self.damping, kind, u)
+
+    def first_internal_tangency(self, attacker_accel: Optional[float] = None) -> float:
+        """``T*`` (or ``T*(u)`` with the attacker's thrust bound replaced by ``u``): the first
+        time the defender's isochrone disk holds the attacker's. Capture is certain after it.
+        """
+        return float(self.tangency_times("internal", attacker_accel)[0])

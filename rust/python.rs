@@ -1,0 +1,286 @@
+//! The Python binding (`dampedra._core`): converts arrays and errors, releases the GIL
+//! around every heavy call, and holds no numerical logic of its own.
+//!
+//! Arrays arrive C-contiguous float64 (the Python layer normalises them once); players
+//! arrive as `(position, velocity, max_accel)`.
+
+use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::{IntoPyArray, PyUntypedArrayMethods, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+use crate::error::{check_finite, CoreError};
+use crate::kinematics::{phi, Player, Vec2};
+use crate::reach::{f_many, reaching_times_many, Reach};
+use crate::tangency::{GameState, Tangency};
+
+impl From<CoreError> for PyErr {
+    fn from(e: CoreError) -> PyErr {
+        PyValueError::new_err(e.to_string())
+    }
+}
+
+type PlayerArg = ([f64; 2], [f64; 2], f64);
+
+fn player(name: &'static str, p: PlayerArg) -> Result<Player, CoreError> {
+    check_finite(name, &[p.0[0], p.0[1], p.1[0], p.1[1], p.2])?;
+    if p.2 <= 0.0 {
+        return Err(CoreError::InvalidArgument { name, expected: "a player with max_accel > 0", got: p.2.to_string() });
+    }
+    Ok(Player::new(p.0, p.1, p.2))
+}
+
+fn damping(mu: f64) -> Result<f64, CoreError> {
+    if !(mu.is_finite() && mu >= 0.0) {
+        return Err(CoreError::InvalidArgument { name: "damping", expected: "finite and >= 0", got: mu.to_string() });
+    }
+    Ok(mu)
+}
+
+fn reach(p: PlayerArg, mu: f64) -> Result<Reach, CoreError> {
+    Ok(Reach::new(player("player", p)?, damping(mu)?))
+}
+
+fn points_slice<'a>(points: &'a PyReadonlyArray2<'_, f64>) -> PyResult<&'a [f64]> {
+    if points.shape()[1] != 2 {
+        return Err(PyValueError::new_err("points must have shape (n, 2)"));
+    }
+    let s = points.as_slice().map_err(|_| PyValueError::new_err("points must be C-contiguous"))?;
+    check_finite("points", s)?;
+    Ok(s)
+}
+
+fn game(attacker: PlayerArg, defender: PlayerArg, mu: f64) -> Result<GameState, CoreError> {
+    let attacker = player("attacker", attacker)?;
+    let defender = player("defender", defender)?;
+    if attacker.max_accel >= defender.max_accel {
+        return Err(CoreError::InvalidArgument {
+            name: "attacker.max_accel",
+            expected: "below defender.max_accel",
+            got: attacker.max_accel.to_string(),
+        });
+    }
+    Ok(GameState { attacker, defender, mu: damping(mu)? })
+}
+
+/// `(exp(-mu t), phi1(t), phi2(t))` for an array of times.
+#[pyfunction(name = "kinematics")]
+fn kinematics_py<'py>(
+    py: Python<'py>,
+    t: PyReadonlyArray1<'py, f64>,
+    damping_: f64,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    let mu = damping(damping_)?;
+    let t = t.as_slice()?;
+    let n = t.len();
+    let (mut e, mut p1, mut p2) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+    for &ti in t {
+        let p = phi(mu, ti);
+        e.push(p.decay);
+        p1.push(p.phi1);
+        p2.push(p.phi2);
+    }
+    Ok((e.into_pyarray(py), p1.into_pyarray(py), p2.into_pyarray(py)))
+}
+
+/// Reaching times of `points (n, 2)`: `(times (n, 3) NaN-padded, counts (n,) uint8)`.
+#[pyfunction(name = "reaching_times")]
+fn reaching_times_py<'py>(
+    py: Python<'py>,
+    player_: PlayerArg,
+    damping_: f64,
+    points: PyReadonlyArray2<'py, f64>,
+) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<u8>>)> {
+    let r = reach(player_, damping_)?;
+    let pts = points_slice(&points)?;
+    let n = pts.len() / 2;
+    let (times, counts) = py.detach(|| {
+        let mut times = vec![0.0; 3 * n];
+        let mut counts = vec![0u8; n];
+        reaching_times_many(&r, pts, &mut times, &mut counts);
+        (times, counts)
+    });
+    let times = Array2::from_shape_vec((n, 3), times).expect("shape");
+    Ok((times.into_pyarray(py), counts.into_pyarray(py)))
+}
+
+/// One evaluation of F per point (the cost floor of root isolation, for benchmarks).
+#[pyfunction(name = "f_values")]
+fn f_values_py<'py>(
+    py: Python<'py>,
+    player_: PlayerArg,
+    damping_: f64,
+    points: PyReadonlyArray2<'py, f64>,
+    t: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let r = reach(player_, damping_)?;
+    let pts = points_slice(&points)?;
+    let n = pts.len() / 2;
+    let out = py.detach(|| {
+        let mut out = vec![0.0; n];
+        f_many(&r, pts, t, &mut out);
+        out
+    });
+    Ok(out.into_pyarray(py))
+}
+
+/// Gradients of the reaching times (eq. dtdx), shape (n, 3, 2), NaN-padded.
+#[pyfunction(name = "reaching_time_gradient")]
+fn reaching_time_gradient_py<'py>(
+    py: Python<'py>,
+    player_: PlayerArg,
+    damping_: f64,
+    points: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Bound<'py, PyArray3<f64>>> {
+    let r = reach(player_, damping_)?;
+    let pts = points_slice(&points)?;
+    let n = pts.len() / 2;
+    let out = py.detach(|| {
+        let mut times = vec![0.0; 3 * n];
+        let mut counts = vec![0u8; n];
+        reaching_times_many(&r, pts, &mut times, &mut counts);
+        let mut out = vec![f64::NAN; 6 * n];
+        for i in 0..n {
+            let x = Vec2::new(pts[2 * i], pts[2 * i + 1]);
+            for j in 0..counts[i] as usize {
+                let g = r.gradient(&x, times[3 * i + j]);
+                out[6 * i + 2 * j] = g.x;
+                out[6 * i + 2 * j + 1] = g.y;
+            }
+        }
+        out
+    });
+    Ok(Array3::from_shape_vec((n, 3, 2), out).expect("shape").into_pyarray(py))
+}
+
+#[pyfunction(name = "barrier_time")]
+fn barrier_time_py(player_: PlayerArg, damping_: f64) -> PyResult<f64> {
+    Ok(reach(player_, damping_)?.barrier_time())
+}
+
+#[pyfunction(name = "cusp_time")]
+fn cusp_time_py(player_: PlayerArg, damping_: f64) -> PyResult<f64> {
+    let r = reach(player_, damping_)?;
+    Ok(r.cusp_time().min(r.barrier_time()))
+}
+
+type Boundary<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<f64>>,
+);
+
+fn stack(branches: &[Vec<Vec2>; 2]) -> Array3<f64> {
+    let n = branches[0].len();
+    Array3::from_shape_fn((2, n, 2), |(b, i, c)| branches[b][i][c])
+}
+
+/// MRR boundary: `(times_i, b_i (2, n, 2), times_ii, b_ii (2, n, 2), cusps (2, 2), barrier (2,))`.
+#[pyfunction(name = "mrr_boundary")]
+fn mrr_boundary_py(py: Python<'_>, player_: PlayerArg, damping_: f64, n: usize) -> PyResult<Boundary<'_>> {
+    let r = reach(player_, damping_)?;
+    if n < 2 {
+        return Err(PyValueError::new_err(format!("n must be at least 2, got {n}")));
+    }
+    let b = py.detach(|| r.mrr_boundary(n));
+    let cusps = Array2::from_shape_fn((2, 2), |(i, c)| b.cusps[i][c]);
+    Ok((
+        b.times_i.into_pyarray(py),
+        stack(&b.b_i).into_pyarray(py),
+        b.times_ii.into_pyarray(py),
+        stack(&b.b_ii).into_pyarray(py),
+        cusps.into_pyarray(py),
+        Array1::from_vec(vec![b.barrier.x, b.barrier.y]).into_pyarray(py),
+    ))
+}
+
+/// States along the Normal strategy (or any constant heading and thrust).
+#[pyfunction(name = "normal_trajectory")]
+fn normal_trajectory_py<'py>(
+    py: Python<'py>,
+    player_: PlayerArg,
+    damping_: f64,
+    heading: f64,
+    times: PyReadonlyArray1<'py, f64>,
+    accel: f64,
+) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+    let r = reach(player_, damping_)?;
+    let ts = times.as_slice()?;
+    let n = ts.len();
+    let mut pos = Array2::zeros((n, 2));
+    let mut vel = Array2::zeros((n, 2));
+    for (i, &t) in ts.iter().enumerate() {
+        let (x, v) = r.player.normal_state(r.mu, heading, accel, t);
+        pos[[i, 0]] = x.x;
+        pos[[i, 1]] = x.y;
+        vel[[i, 0]] = v.x;
+        vel[[i, 1]] = v.y;
+    }
+    Ok((pos.into_pyarray(py), vel.into_pyarray(py)))
+}
+
+/// Isochrones at many times: `(centers (n, 2), radii (n,))`.
+#[pyfunction(name = "isochrone")]
+fn isochrone_py<'py>(
+    py: Python<'py>,
+    player_: PlayerArg,
+    damping_: f64,
+    times: PyReadonlyArray1<'py, f64>,
+) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)> {
+    let r = reach(player_, damping_)?;
+    let ts = times.as_slice()?;
+    let mut c = Array2::zeros((ts.len(), 2));
+    let mut rad = Array1::zeros(ts.len());
+    for (i, &t) in ts.iter().enumerate() {
+        let (ci, ri) = r.player.isochrone(r.mu, t);
+        c[[i, 0]] = ci.x;
+        c[[i, 1]] = ci.y;
+        rad[i] = ri;
+    }
+    Ok((c.into_pyarray(py), rad.into_pyarray(py)))
+}
+
+/// All tangency times (ascending; a double root twice).
+#[pyfunction(name = "tangency_times")]
+fn tangency_times_py<'py>(
+    py: Python<'py>,
+    attacker: PlayerArg,
+    defender: PlayerArg,
+    damping_: f64,
+    kind: &str,
+    attacker_accel: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let g = game(attacker, defender, damping_)?;
+    let kind = match kind {
+        "external" => Tangency::External,
+        "internal" => Tangency::Internal,
+        other => return Err(PyValueError::new_err(format!("kind must be 'external' or 'internal', got {other:?}"))),
+    };
+    if !(attacker_accel.is_finite() && attacker_accel > 0.0 && attacker_accel < g.defender.max_accel) {
+        return Err(PyValueError::new_err(format!(
+            "attacker_accel must be finite, > 0 and below the defender's max_accel {}, got {attacker_accel}",
+            g.defender.max_accel
+        )));
+    }
+    Ok(g.tangency_times(kind, attacker_accel).as_slice().to_vec().into_pyarray(py))
+}
+
+#[pymodule]
+#[pyo3(name = "_core")]
+fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(kinematics_py, m)?)?;
+    m.add_function(wrap_pyfunction!(reaching_times_py, m)?)?;
+    m.add_function(wrap_pyfunction!(f_values_py, m)?)?;
+    m.add_function(wrap_pyfunction!(reaching_time_gradient_py, m)?)?;
+    m.add_function(wrap_pyfunction!(barrier_time_py, m)?)?;
+    m.add_function(wrap_pyfunction!(cusp_time_py, m)?)?;
+    m.add_function(wrap_pyfunction!(mrr_boundary_py, m)?)?;
+    m.add_function(wrap_pyfunction!(normal_trajectory_py, m)?)?;
+    m.add_function(wrap_pyfunction!(isochrone_py, m)?)?;
+    m.add_function(wrap_pyfunction!(tangency_times_py, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
