@@ -5,7 +5,11 @@ use std::fmt;
 #[derive(Clone, Debug, PartialEq)]
 pub enum CoreError {
     /// An argument outside its accepted range: `(argument, what is accepted, what was given)`.
-    InvalidArgument { name: &'static str, expected: &'static str, got: String },
+    InvalidArgument {
+        name: &'static str,
+        expected: &'static str,
+        got: String,
+    },
     /// The computation was interrupted (Ctrl-C from Python).
     Interrupted,
 }
@@ -13,7 +17,11 @@ pub enum CoreError {
 impl fmt::Display for CoreError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            CoreError::InvalidArgument { name, expected, got } => {
+            CoreError::InvalidArgument {
+                name,
+                expected,
+                got,
+            } => {
                 write!(f, "{name} must be {expected}, got {got}")
             }
             CoreError::Interrupted => write!(f, "interrupted"),
@@ -27,6 +35,10 @@ impl std::error::Error for CoreError {}
 pub fn check_finite(name: &'static str, values: &[f64]) -> Result<(), CoreError> {
     match values.iter().find(|v| !v.is_finite()) {
         None => Ok(()),
-        Some(v) => Err(CoreError::InvalidArgument { name, expected: "finite", got: v.to_string() }),
+        Some(v) => Err(CoreError::InvalidArgument {
+            name,
+            expected: "finite",
+            got: v.to_string(),
+        }),
     }
 }

@@ -49,7 +49,7 @@ fn phi2_series(x: f64) -> f64 {
     let mut i = 15;
     while i > 0 {
         i -= 1;
-        acc = acc.mul_add(x, PHI2_SERIES[i]);
+        acc = acc * x + PHI2_SERIES[i]; // not mul_add: a libm call without FMA
     }
     acc
 }
@@ -66,11 +66,19 @@ pub fn phi(mu: f64, t: f64) -> Phi {
         } else {
             -em1 / mu
         };
-        Phi { decay: 1.0 + em1, phi1, phi2: t * t * phi2_series(x) }
+        Phi {
+            decay: 1.0 + em1,
+            phi1,
+            phi2: t * t * phi2_series(x),
+        }
     } else {
         let em1 = (-x).exp_m1();
         let phi1 = -em1 / mu;
-        Phi { decay: 1.0 + em1, phi1, phi2: (t - phi1) / mu }
+        Phi {
+            decay: 1.0 + em1,
+            phi1,
+            phi2: (t - phi1) / mu,
+        }
     }
 }
 
@@ -123,7 +131,10 @@ impl Player {
     #[inline]
     pub fn isochrone(&self, mu: f64, t: f64) -> (Vec2, f64) {
         let p = phi(mu, t);
-        (self.position + self.velocity * p.phi1, self.max_accel * p.phi2)
+        (
+            self.position + self.velocity * p.phi1,
+            self.max_accel * p.phi2,
+        )
     }
 
     /// State at `t` under the constant control `accel * [cos heading, sin heading]`.

@@ -5,7 +5,10 @@
 //! arrive as `(position, velocity, max_accel)`.
 
 use numpy::ndarray::{Array1, Array2, Array3};
-use numpy::{IntoPyArray, PyUntypedArrayMethods, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2,
+    PyUntypedArrayMethods,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
@@ -25,14 +28,22 @@ type PlayerArg = ([f64; 2], [f64; 2], f64);
 fn player(name: &'static str, p: PlayerArg) -> Result<Player, CoreError> {
     check_finite(name, &[p.0[0], p.0[1], p.1[0], p.1[1], p.2])?;
     if p.2 <= 0.0 {
-        return Err(CoreError::InvalidArgument { name, expected: "a player with max_accel > 0", got: p.2.to_string() });
+        return Err(CoreError::InvalidArgument {
+            name,
+            expected: "a player with max_accel > 0",
+            got: p.2.to_string(),
+        });
     }
     Ok(Player::new(p.0, p.1, p.2))
 }
 
 fn damping(mu: f64) -> Result<f64, CoreError> {
     if !(mu.is_finite() && mu >= 0.0) {
-        return Err(CoreError::InvalidArgument { name: "damping", expected: "finite and >= 0", got: mu.to_string() });
+        return Err(CoreError::InvalidArgument {
+            name: "damping",
+            expected: "finite and >= 0",
+            got: mu.to_string(),
+        });
     }
     Ok(mu)
 }
@@ -45,7 +56,9 @@ fn points_slice<'a>(points: &'a PyReadonlyArray2<'_, f64>) -> PyResult<&'a [f64]
     if points.shape()[1] != 2 {
         return Err(PyValueError::new_err("points must have shape (n, 2)"));
     }
-    let s = points.as_slice().map_err(|_| PyValueError::new_err("points must be C-contiguous"))?;
+    let s = points
+        .as_slice()
+        .map_err(|_| PyValueError::new_err("points must be C-contiguous"))?;
     check_finite("points", s)?;
     Ok(s)
 }
@@ -60,7 +73,11 @@ fn game(attacker: PlayerArg, defender: PlayerArg, mu: f64) -> Result<GameState, 
             got: attacker.max_accel.to_string(),
         });
     }
-    Ok(GameState { attacker, defender, mu: damping(mu)? })
+    Ok(GameState {
+        attacker,
+        defender,
+        mu: damping(mu)?,
+    })
 }
 
 /// `(exp(-mu t), phi1(t), phi2(t))` for an array of times.
@@ -69,11 +86,19 @@ fn kinematics_py<'py>(
     py: Python<'py>,
     t: PyReadonlyArray1<'py, f64>,
     damping_: f64,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+) -> PyResult<(
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+)> {
     let mu = damping(damping_)?;
     let t = t.as_slice()?;
     let n = t.len();
-    let (mut e, mut p1, mut p2) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+    let (mut e, mut p1, mut p2) = (
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    );
     for &ti in t {
         let p = phi(mu, ti);
         e.push(p.decay);
@@ -104,21 +129,31 @@ fn reaching_times_py<'py>(
     Ok((times.into_pyarray(py), counts.into_pyarray(py)))
 }
 
-/// One evaluation of F per point (the cost floor of root isolation, for benchmarks).
+/// `F(t_i)` at each point (one evaluation per point: the cost floor of root isolation,
+/// for benchmarks). `t` has one time per point.
 #[pyfunction(name = "f_values")]
 fn f_values_py<'py>(
     py: Python<'py>,
     player_: PlayerArg,
     damping_: f64,
     points: PyReadonlyArray2<'py, f64>,
-    t: f64,
+    t: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let r = reach(player_, damping_)?;
     let pts = points_slice(&points)?;
     let n = pts.len() / 2;
+    let ts = t
+        .as_slice()
+        .map_err(|_| PyValueError::new_err("t must be C-contiguous"))?;
+    if ts.len() != n {
+        return Err(PyValueError::new_err(format!(
+            "t must have one time per point ({n}), got {}",
+            ts.len()
+        )));
+    }
     let out = py.detach(|| {
         let mut out = vec![0.0; n];
-        f_many(&r, pts, t, &mut out);
+        f_many(&r, pts, ts, &mut out);
         out
     });
     Ok(out.into_pyarray(py))
@@ -150,7 +185,9 @@ fn reaching_time_gradient_py<'py>(
         }
         out
     });
-    Ok(Array3::from_shape_vec((n, 3, 2), out).expect("shape").into_pyarray(py))
+    Ok(Array3::from_shape_vec((n, 3, 2), out)
+        .expect("shape")
+        .into_pyarray(py))
 }
 
 #[pyfunction(name = "barrier_time")]
@@ -180,10 +217,17 @@ fn stack(branches: &[Vec<Vec2>; 2]) -> Array3<f64> {
 
 /// MRR boundary: `(times_i, b_i (2, n, 2), times_ii, b_ii (2, n, 2), cusps (2, 2), barrier (2,))`.
 #[pyfunction(name = "mrr_boundary")]
-fn mrr_boundary_py(py: Python<'_>, player_: PlayerArg, damping_: f64, n: usize) -> PyResult<Boundary<'_>> {
+fn mrr_boundary_py(
+    py: Python<'_>,
+    player_: PlayerArg,
+    damping_: f64,
+    n: usize,
+) -> PyResult<Boundary<'_>> {
     let r = reach(player_, damping_)?;
     if n < 2 {
-        return Err(PyValueError::new_err(format!("n must be at least 2, got {n}")));
+        return Err(PyValueError::new_err(format!(
+            "n must be at least 2, got {n}"
+        )));
     }
     let b = py.detach(|| r.mrr_boundary(n));
     let cusps = Array2::from_shape_fn((2, 2), |(i, c)| b.cusps[i][c]);
@@ -257,15 +301,25 @@ fn tangency_times_py<'py>(
     let kind = match kind {
         "external" => Tangency::External,
         "internal" => Tangency::Internal,
-        other => return Err(PyValueError::new_err(format!("kind must be 'external' or 'internal', got {other:?}"))),
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "kind must be 'external' or 'internal', got {other:?}"
+            )))
+        }
     };
-    if !(attacker_accel.is_finite() && attacker_accel > 0.0 && attacker_accel < g.defender.max_accel) {
+    if !(attacker_accel.is_finite()
+        && attacker_accel > 0.0
+        && attacker_accel < g.defender.max_accel)
+    {
         return Err(PyValueError::new_err(format!(
             "attacker_accel must be finite, > 0 and below the defender's max_accel {}, got {attacker_accel}",
             g.defender.max_accel
         )));
     }
-    Ok(g.tangency_times(kind, attacker_accel).as_slice().to_vec().into_pyarray(py))
+    Ok(g.tangency_times(kind, attacker_accel)
+        .as_slice()
+        .to_vec()
+        .into_pyarray(py))
 }
 
 #[pymodule]

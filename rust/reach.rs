@@ -21,7 +21,11 @@ pub struct Reach {
 
 impl Reach {
     pub fn new(player: Player, mu: f64) -> Reach {
-        Reach { player, mu, shape: Shape::new(player.velocity, player.max_accel, mu) }
+        Reach {
+            player,
+            mu,
+            shape: Shape::new(player.velocity, player.max_accel, mu),
+        }
     }
 
     /// The same player with thrust bound `accel`.
@@ -77,9 +81,16 @@ impl Reach {
         } else {
             // x at the centre: only possible at t = 0 or for r = 0; any heading reaches it
             let v = self.player.velocity;
-            if v.norm() > 0.0 { v / v.norm() } else { Vec2::new(1.0, 0.0) }
+            if v.norm() > 0.0 {
+                v / v.norm()
+            } else {
+                Vec2::new(1.0, 0.0)
+            }
         };
-        (e, self.player.velocity * p.decay + e * (self.player.max_accel * p.phi1))
+        (
+            e,
+            self.player.velocity * p.decay + e * (self.player.max_accel * p.phi1),
+        )
     }
 
     /// Gradient of the reaching time t at x (eq. dtdx): `e / (v_f . e)`.
@@ -112,12 +123,15 @@ impl Reach {
             if n == 1 {
                 vec![a]
             } else {
-                (0..n).map(|i| a + (b - a) * i as f64 / (n - 1) as f64).collect()
+                (0..n)
+                    .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
+                    .collect()
             }
         };
         let times_i = lin(0.0, tu);
         let times_ii = lin(tu, ts);
-        let branch = |ts: &[f64], sign: f64| ts.iter().map(|&t| self.boundary_point(t, sign)).collect();
+        let branch =
+            |ts: &[f64], sign: f64| ts.iter().map(|&t| self.boundary_point(t, sign)).collect();
         MrrBoundary {
             b_i: [branch(&times_i, 1.0), branch(&times_i, -1.0)],
             b_ii: [branch(&times_ii, 1.0), branch(&times_ii, -1.0)],
@@ -158,15 +172,17 @@ pub fn reaching_times_many(reach: &Reach, points: &[f64], times: &mut [f64], cou
         });
 }
 
-/// One evaluation of F per point (the cost floor the benchmark compares against).
-pub fn f_many(reach: &Reach, points: &[f64], t: f64, out: &mut [f64]) {
-    out.par_chunks_mut(BLOCK).zip(points.par_chunks(2 * BLOCK)).for_each(|(ob, pb)| {
-        for (i, o) in ob.iter_mut().enumerate() {
-            // a different t per point keeps the exponential from being hoisted
-            let ti = t * (1.0 + 1e-3 * (i as f64));
-            *o = reach.f(&Vec2::new(pb[2 * i], pb[2 * i + 1]), ti);
-        }
-    });
+/// One evaluation of F per point, at that point's own time `t[i]` (the cost floor the
+/// benchmark compares root isolation against).
+pub fn f_many(reach: &Reach, points: &[f64], t: &[f64], out: &mut [f64]) {
+    out.par_chunks_mut(BLOCK)
+        .zip(points.par_chunks(2 * BLOCK))
+        .zip(t.par_chunks(BLOCK))
+        .for_each(|((ob, pb), tb)| {
+            for (i, o) in ob.iter_mut().enumerate() {
+                *o = reach.f(&Vec2::new(pb[2 * i], pb[2 * i + 1]), tb[i]);
+            }
+        });
 }
 
 #[cfg(test)]
@@ -196,7 +212,13 @@ mod tests {
     fn boundary_points_carry_double_roots() {
         let r = Reach::new(player(), 1.0);
         let b = r.mrr_boundary(64);
-        for (k, t) in b.times_i.iter().chain(b.times_ii.iter()).enumerate().skip(1) {
+        for (k, t) in b
+            .times_i
+            .iter()
+            .chain(b.times_ii.iter())
+            .enumerate()
+            .skip(1)
+        {
             if k == 63 || k == 64 || k == 127 {
                 continue; // cusp and barrier points: triple/degenerate
             }
@@ -214,7 +236,9 @@ mod tests {
     #[test]
     fn many_matches_single() {
         let r = Reach::new(player(), 0.7);
-        let pts: Vec<f64> = (0..1000).flat_map(|i| [(i as f64) * 0.003 - 1.0, 0.1 * ((i % 7) as f64)]).collect();
+        let pts: Vec<f64> = (0..1000)
+            .flat_map(|i| [(i as f64) * 0.003 - 1.0, 0.1 * ((i % 7) as f64)])
+            .collect();
         let mut times = vec![0.0; 3000];
         let mut counts = vec![0u8; 1000];
         reaching_times_many(&r, &pts, &mut times, &mut counts);

@@ -56,14 +56,23 @@ pub struct Roots {
 }
 
 impl Roots {
-    pub const NONE: Roots = Roots { t: [f64::NAN; 3], count: 0 };
+    pub const NONE: Roots = Roots {
+        t: [f64::NAN; 3],
+        count: 0,
+    };
 
     fn one(t: f64) -> Self {
-        Roots { t: [t, f64::NAN, f64::NAN], count: 1 }
+        Roots {
+            t: [t, f64::NAN, f64::NAN],
+            count: 1,
+        }
     }
 
     fn three(t1: f64, t2: f64, t3: f64) -> Self {
-        Roots { t: [t1, t2, t3], count: 3 }
+        Roots {
+            t: [t1, t2, t3],
+            count: 3,
+        }
     }
 
     pub fn as_slice(&self) -> &[f64] {
@@ -96,7 +105,11 @@ pub struct Hint {
 
 impl Default for Hint {
     fn default() -> Self {
-        Hint { single: f64::NAN, crit: [f64::NAN; 2], triple: [f64::NAN; 3] }
+        Hint {
+            single: f64::NAN,
+            crit: [f64::NAN; 2],
+            triple: [f64::NAN; 3],
+        }
     }
 }
 
@@ -112,18 +125,42 @@ struct Eval {
 /// Safeguarded Newton on a function with exactly one sign change in `[lo, hi]`.
 /// `f` returns `(value, derivative)`; `s_lo` is the sign of the value on the left.
 /// A Newton step that leaves the bracket is replaced by the secant of the bracket ends
-/// (or by bisection while an end value is unknown); every third step after the sixth is a
-/// bisection, so the bracket always shrinks geometrically.
+/// (an end whose value is unknown is evaluated first); every third step after the sixth
+/// is a bisection, so the bracket always shrinks geometrically.
+///
+/// Stops when the bracket or the step reaches rounding, or (with `early`, for simple
+/// roots of monotone pieces far from a double root) when two consecutive Newton steps
+/// `d_old`, `d` show quadratic convergence and the predicted error of the last one,
+/// `d^3 / d_old^2` (from `d ~ C d_old^2`), is below a quarter of an ulp of the result.
 #[inline]
 fn refine(
-    mut f: impl FnMut(f64) -> (f64, f64),
-    mut lo: f64,
-    mut hi: f64,
+    f: impl FnMut(f64) -> (f64, f64),
+    lo: f64,
+    hi: f64,
     s_lo: f64,
     guess: f64,
+    early: bool,
 ) -> f64 {
-    let mut t = if guess >= lo && guess <= hi { guess } else { 0.5 * (lo + hi) };
-    let (mut f_lo, mut f_hi) = (f64::NAN, f64::NAN);
+    refine_known(f, (lo, f64::NAN), (hi, f64::NAN), s_lo, guess, early)
+}
+
+/// [`refine`] with the function values at the bracket ends where known (NaN if not),
+/// so that the secant fallback is available from the first step.
+#[inline]
+fn refine_known(
+    mut f: impl FnMut(f64) -> (f64, f64),
+    (mut lo, mut f_lo): (f64, f64),
+    (mut hi, mut f_hi): (f64, f64),
+    s_lo: f64,
+    guess: f64,
+    early: bool,
+) -> f64 {
+    let mut t = if guess >= lo && guess <= hi {
+        guess
+    } else {
+        0.5 * (lo + hi)
+    };
+    let mut d_old = f64::INFINITY;
     for iter in 0..MAX_ITER {
         let (v, dv) = f(t);
         if v == 0.0 {
@@ -137,16 +174,47 @@ fn refine(
             f_hi = v;
         }
         let newton = t - v / dv;
-        let next = if iter >= 6 && iter % 3 == 0 {
-            0.5 * (lo + hi)
+        if (newton - t).abs() <= 2.0 * EPS * t.abs() {
+            // the Newton correction is below rounding: t is the root to full precision
+            return if newton >= lo && newton <= hi {
+                newton
+            } else {
+                t
+            };
+        }
+        let (next, is_newton) = if iter >= 6 && iter % 3 == 0 {
+            (0.5 * (lo + hi), false)
         } else if newton > lo && newton < hi {
-            newton
+            (newton, true)
+        } else if f_lo.is_nan() {
+            (lo, false) // learn the end value: the secant needs it
+        } else if f_hi.is_nan() {
+            (hi, false)
         } else {
             let secant = lo - f_lo * (hi - lo) / (f_hi - f_lo);
-            if secant > lo && secant < hi { secant } else { 0.5 * (lo + hi) }
+            (
+                if secant > lo && secant < hi {
+                    secant
+                } else {
+                    0.5 * (lo + hi)
+                },
+                false,
+            )
         };
-        if (next - t).abs() <= 4.0 * EPS * next.abs() || hi - lo <= 4.0 * EPS * hi.abs() {
+        let d = (next - t).abs();
+        if d <= 4.0 * EPS * next.abs() || hi - lo <= 4.0 * EPS * hi.abs() {
             return next;
+        }
+        if early && is_newton {
+            if d_old.is_finite()
+                && d < 1e-3 * d_old
+                && d * d * d <= 0.25 * EPS * next.abs() * d_old * d_old
+            {
+                return next;
+            }
+            d_old = d;
+        } else {
+            d_old = f64::INFINITY;
         }
         t = next;
     }
@@ -158,7 +226,15 @@ impl Shape {
     /// `b`, `k > 0` and `mu >= 0` (checked by the callers).
     pub fn new(b: Vec2, k: f64, mu: f64) -> Shape {
         let bb = b.norm_squared();
-        let mut s = Shape { b, k, mu, bb, bn: bb.sqrt(), t2: 0.0, p_t2: phi(mu, 0.0) };
+        let mut s = Shape {
+            b,
+            k,
+            mu,
+            bb,
+            bn: bb.sqrt(),
+            t2: 0.0,
+            p_t2: phi(mu, 0.0),
+        };
         s.t2 = s.solve_t2();
         s.p_t2 = phi(mu, s.t2);
         s
@@ -190,7 +266,7 @@ impl Shape {
         while self.g2(hi).0 <= 0.0 {
             hi *= 2.0;
         }
-        refine(|t| self.g2(t), 0.0, hi, -1.0, t0)
+        refine(|t| self.g2(t), 0.0, hi, -1.0, t0, false)
     }
 
     /// A time after which H > 0 for good: the certificate `k phi2 - |b| phi1 - |a| > 0`
@@ -222,7 +298,10 @@ impl Shape {
         let d = a + self.b * p.phi1;
         let r = self.k * p.phi2;
         let dd = d.norm_squared();
-        Eval { h: r * r - dd, scale: r * r + dd }
+        Eval {
+            h: r * r - dd,
+            scale: r * r + dd,
+        }
     }
 
     /// `g = k phi2 - |d|` (the sign of H) and its derivative, for Newton.
@@ -231,7 +310,11 @@ impl Shape {
         let p = phi(self.mu, t);
         let d = a + self.b * p.phi1;
         let dn = d.norm();
-        let ddot = if dn > 0.0 { d.dot(&self.b) / dn } else { -self.bn };
+        let ddot = if dn > 0.0 {
+            d.dot(&self.b) / dn
+        } else {
+            -self.bn
+        };
         (self.k * p.phi2 - dn, self.k * p.phi1 - ddot * p.decay)
     }
 
@@ -257,21 +340,79 @@ impl Shape {
 
     /// The single root when H has one sign change on `[lo, inf)` with `H(lo) <= 0`.
     fn single(&self, a: &Vec2, lo: f64, guess: f64) -> f64 {
-        let g = |t| self.g(a, t);
+        self.last_crossing(|t| self.g(a, t), lo, guess, a.norm(), true)
+    }
+
+    /// The zero of `f` on `[lo, inf)` where `f` has exactly one sign change, from - to +,
+    /// and tends to +inf; positive beyond `horizon(an)` when `past_horizon` (H itself),
+    /// otherwise (H_s) the bracket is doubled from the horizon until `f > 0`. Any `hi > lo`
+    /// with `f(hi) > 0` brackets the zero, so a few Newton steps from the left of a warm
+    /// guess usually find the bracket without the horizon (a few evaluations of its own).
+    fn last_crossing(
+        &self,
+        f: impl Fn(f64) -> (f64, f64),
+        mut lo: f64,
+        guess: f64,
+        an: f64,
+        past_horizon: bool,
+    ) -> f64 {
+        let mut f_lo = f64::NAN;
         if guess.is_finite() && guess > lo {
-            let (v, _) = g(guess);
-            if v > 0.0 {
-                return refine(g, lo, guess, -1.0, guess);
+            let mut t = guess;
+            let mut d_old = f64::INFINITY;
+            for _ in 0..3 {
+                let (v, dv) = f(t);
+                if v == 0.0 {
+                    return t;
+                }
+                // the a-posteriori stop of `refine` (quadratic convergence, predicted
+                // error below a quarter ulp), for simple roots of H only
+                let d = (v / dv).abs();
+                let next = t - v / dv;
+                if past_horizon
+                    && next > lo
+                    && d_old.is_finite()
+                    && d < 1e-3 * d_old
+                    && d * d * d <= 0.25 * EPS * next * d_old * d_old
+                {
+                    return next;
+                }
+                d_old = d;
+                if v > 0.0 {
+                    return refine_known(&f, (lo, f_lo), (t, v), -1.0, t - v / dv, past_horizon);
+                }
+                lo = t;
+                f_lo = v;
+                if next - t <= 2.0 * EPS * t {
+                    // converged from the left (or g not increasing here: fall back)
+                    if next >= t {
+                        return t;
+                    }
+                    break;
+                }
+                if !(next > t) {
+                    break;
+                }
+                t = next;
             }
-            if v == 0.0 {
-                return guess;
-            }
-            let hi = self.horizon(a.norm()).max(guess);
-            return refine(g, guess, hi, -1.0, guess);
         }
-        let hi = self.horizon(a.norm());
+        let mut hi = self.horizon(an).max(lo);
+        if !past_horizon {
+            while f(hi).0 <= 0.0 && hi < f64::MAX / 4.0 {
+                lo = hi;
+                hi *= 2.0;
+                f_lo = f64::NAN;
+            }
+        }
         // Cold start from the middle of the certified bracket.
-        refine(g, lo, hi, -1.0, 0.5 * (lo + hi))
+        refine_known(
+            &f,
+            (lo, f_lo),
+            (hi, f64::NAN),
+            -1.0,
+            0.5 * (lo + hi),
+            past_horizon,
+        )
     }
 
     fn is_zero(e: &Eval) -> bool {
@@ -299,7 +440,18 @@ impl Shape {
             return Roots::one(t);
         }
         // a.b < 0 and H_s(t2) < 0: a local maximum c1 in (0, t2), a local minimum c2 > t2.
-        let c1 = refine(|t| self.g1(ab, t), 0.0, self.t2, 1.0, hint.crit[0]);
+        // Cheap certificate that H < 0 on all of [0, t2] (no exponential): there
+        // k phi2 <= k phi2(t2), and |a + b s| over s in [0, phi1(t2)] is at least the distance
+        // from -a to that segment. Then H < 0 up to c2 and the only root follows t2.
+        let s_min = (-ab / self.bb).clamp(0.0, self.p_t2.phi1);
+        let d_min = (a + self.b * s_min).norm_squared();
+        let r_max = self.k * self.p_t2.phi2;
+        if r_max * r_max < d_min * (1.0 - 8.0 * EPS) {
+            let t = self.single(&a, self.t2, hint.single);
+            hint.single = t;
+            return Roots::one(t);
+        }
+        let c1 = refine(|t| self.g1(ab, t), 0.0, self.t2, 1.0, hint.crit[0], false);
         hint.crit[0] = c1;
         let e1 = self.eval(&a, c1);
         if e1.h < 0.0 && !Self::is_zero(&e1) {
@@ -308,22 +460,10 @@ impl Shape {
             hint.single = t;
             return Roots::one(t);
         }
-        let horizon = self.horizon(a.norm());
-        let c2 = if self.t2 < horizon && self.g1(ab, horizon).0 > 0.0 {
-            Some(refine(|t| self.g1(ab, t), self.t2, horizon, -1.0, hint.crit[1]))
-        } else {
-            None // H decreasing from c1 up to the horizon, where H > 0
-        };
+        // H_s is increasing on [t2, inf) and tends to +inf: the minimum c2 always exists.
+        // When c2 lies past the horizon, H(c2) > 0 and only t1 is a root.
+        let c2 = self.last_crossing(|t| self.g1(ab, t), self.t2, hint.crit[1], a.norm(), false);
         let g = |t| self.g(&a, t);
-        let Some(c2) = c2 else {
-            let t = if Self::is_zero(&e1) {
-                c1
-            } else {
-                refine(g, 0.0, c1, -1.0, hint.triple[0])
-            };
-            hint.single = t;
-            return Roots::one(t);
-        };
         hint.crit[1] = c2;
         let e2 = self.eval(&a, c2);
         let zero1 = Self::is_zero(&e1);
@@ -332,19 +472,19 @@ impl Shape {
             (true, true) => Roots::three(c1, 0.5 * (c1 + c2), c2),
             (true, false) => {
                 // e2.h < e1.h ~ 0, so H(c2) < 0
-                let t3 = refine(g, c2, horizon, -1.0, hint.triple[2]);
+                let t3 = self.last_crossing(g, c2, hint.triple[2], a.norm(), true);
                 Roots::three(c1, c1, t3)
             }
             (false, _) => {
                 // H(c1) > 0 here
-                let t1 = refine(g, 0.0, c1, -1.0, hint.triple[0]);
+                let t1 = refine(g, 0.0, c1, -1.0, hint.triple[0], false);
                 if zero2 {
                     Roots::three(t1, c2, c2)
                 } else if e2.h > 0.0 {
                     Roots::one(t1)
                 } else {
-                    let t2 = refine(g, c1, c2, 1.0, hint.triple[1]);
-                    let t3 = refine(g, c2, horizon, -1.0, hint.triple[2]);
+                    let t2 = refine(g, c1, c2, 1.0, hint.triple[1], false);
+                    let t3 = self.last_crossing(g, c2, hint.triple[2], a.norm(), true);
                     Roots::three(t1, t2, t3)
                 }
             }

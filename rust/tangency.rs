@@ -63,7 +63,11 @@ mod tests {
                 let (ca, ra) = g.attacker.isochrone(1.0, t);
                 let (cd, rd) = g.defender.isochrone(1.0, t);
                 let dist = (ca - cd).norm();
-                let want = if kind == Tangency::External { ra + rd } else { rd - ra };
+                let want = if kind == Tangency::External {
+                    ra + rd
+                } else {
+                    rd - ra
+                };
                 assert!((dist - want).abs() < 1e-12 * (1.0 + dist), "{kind:?} t={t}");
             }
         }
