@@ -42,3 +42,21 @@ pub fn check_finite(name: &'static str, values: &[f64]) -> Result<(), CoreError>
         }),
     }
 }
+
+/// Largest accepted magnitude of an input (squared lengths must stay finite).
+pub const MAX_MAGNITUDE: f64 = 1e150;
+/// Smallest accepted thrust bound.
+pub const MIN_ACCEL: f64 = 1e-150;
+
+/// Checks that every value is finite and at most [`MAX_MAGNITUDE`] in magnitude.
+pub fn check_range(name: &'static str, values: &[f64]) -> Result<(), CoreError> {
+    check_finite(name, values)?;
+    match values.iter().find(|v| v.abs() > MAX_MAGNITUDE) {
+        None => Ok(()),
+        Some(v) => Err(CoreError::InvalidArgument {
+            name,
+            expected: "at most 1e150 in magnitude (rescale the units)",
+            got: v.to_string(),
+        }),
+    }
+}

@@ -12,7 +12,7 @@ use numpy::{
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use crate::error::{check_finite, CoreError};
+use crate::error::{check_finite, check_range, CoreError, MIN_ACCEL};
 use crate::kinematics::{phi, Player, Vec2};
 use crate::reach::{f_many, reaching_times_many, Reach};
 use crate::tangency::{GameState, Tangency};
@@ -26,11 +26,11 @@ impl From<CoreError> for PyErr {
 type PlayerArg = ([f64; 2], [f64; 2], f64);
 
 fn player(name: &'static str, p: PlayerArg) -> Result<Player, CoreError> {
-    check_finite(name, &[p.0[0], p.0[1], p.1[0], p.1[1], p.2])?;
-    if p.2 <= 0.0 {
+    check_range(name, &[p.0[0], p.0[1], p.1[0], p.1[1], p.2])?;
+    if !(p.2 >= MIN_ACCEL) {
         return Err(CoreError::InvalidArgument {
             name,
-            expected: "a player with max_accel > 0",
+            expected: "a player with max_accel >= 1e-150",
             got: p.2.to_string(),
         });
     }
@@ -38,10 +38,10 @@ fn player(name: &'static str, p: PlayerArg) -> Result<Player, CoreError> {
 }
 
 fn damping(mu: f64) -> Result<f64, CoreError> {
-    if !(mu.is_finite() && mu >= 0.0) {
+    if !(mu.is_finite() && (0.0..=1e150).contains(&mu)) {
         return Err(CoreError::InvalidArgument {
             name: "damping",
-            expected: "finite and >= 0",
+            expected: "finite, >= 0 and at most 1e150",
             got: mu.to_string(),
         });
     }
@@ -59,7 +59,7 @@ fn points_slice<'a>(points: &'a PyReadonlyArray2<'_, f64>) -> PyResult<&'a [f64]
     let s = points
         .as_slice()
         .map_err(|_| PyValueError::new_err("points must be C-contiguous"))?;
-    check_finite("points", s)?;
+    check_range("points", s)?;
     Ok(s)
 }
 

@@ -105,8 +105,27 @@ impl Reach {
     pub fn boundary_point(&self, t: f64, sign: f64) -> Vec2 {
         let v0 = self.player.velocity;
         let vv = v0.norm_squared();
+        if vv == 0.0 {
+            return self.player.position; // at rest: no MRR, every curve is the start
+        }
         let q = self.player.max_accel * grow(self.mu, t);
         let m = (vv - q * q).max(0.0).sqrt();
+        self.boundary_point_with(t, sign, q, m)
+    }
+
+    /// The barrier point (t = t_s, where both branches of B_II meet): heading `-v0/|v0|`.
+    /// In closed form, not through `boundary_point`, whose square root is singular at t_s.
+    pub fn barrier_point(&self) -> Vec2 {
+        let vn = self.player.velocity.norm();
+        if vn == 0.0 {
+            return self.player.position;
+        }
+        self.boundary_point_with(self.barrier_time(), 1.0, vn, 0.0)
+    }
+
+    fn boundary_point_with(&self, t: f64, sign: f64, q: f64, m: f64) -> Vec2 {
+        let v0 = self.player.velocity;
+        let vv = v0.norm_squared();
         let perp = Vec2::new(-v0.y, v0.x);
         let e = (v0 * (-q) + perp * (sign * m)) / vv;
         let p = phi(self.mu, t);
@@ -132,13 +151,20 @@ impl Reach {
         let times_ii = lin(tu, ts);
         let branch =
             |ts: &[f64], sign: f64| ts.iter().map(|&t| self.boundary_point(t, sign)).collect();
+        let mut b_ii: [Vec<Vec2>; 2] = [branch(&times_ii, 1.0), branch(&times_ii, -1.0)];
+        let barrier = self.barrier_point();
+        if n > 1 && ts > tu {
+            // both branches end exactly at the barrier point
+            b_ii[0][n - 1] = barrier;
+            b_ii[1][n - 1] = barrier;
+        }
         MrrBoundary {
             b_i: [branch(&times_i, 1.0), branch(&times_i, -1.0)],
-            b_ii: [branch(&times_ii, 1.0), branch(&times_ii, -1.0)],
+            b_ii,
             times_i,
             times_ii,
             cusps: [self.boundary_point(tu, 1.0), self.boundary_point(tu, -1.0)],
-            barrier: self.boundary_point(ts, 1.0),
+            barrier,
         }
     }
 }

@@ -443,7 +443,7 @@ impl Shape {
         // Cheap certificate that H < 0 on all of [0, t2] (no exponential): there
         // k phi2 <= k phi2(t2), and |a + b s| over s in [0, phi1(t2)] is at least the distance
         // from -a to that segment. Then H < 0 up to c2 and the only root follows t2.
-        let s_min = (-ab / self.bb).clamp(0.0, self.p_t2.phi1);
+        let s_min = (-ab / self.bb).max(0.0).min(self.p_t2.phi1); // NaN-safe, unlike clamp
         let d_min = (a + self.b * s_min).norm_squared();
         let r_max = self.k * self.p_t2.phi2;
         if r_max * r_max < d_min * (1.0 - 8.0 * EPS) {

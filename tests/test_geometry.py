@@ -735,8 +735,6 @@ def test_mrr_boundary_sides():
                     assert np.all(out.count == 1), (x0, v0, u, mu, delta, out.count)
 
 
-@pytest.mark.xfail(strict=True, reason="bug: barrier_point (x_s) and the B_II end points carry "
-                   "sqrt(eps) errors (~5e-9 of the MRR size) and the two B_II branches do not meet")
 def test_barrier_point_accuracy():
     """x_s = x0 + v0 phi1(t_s) - u phi2(t_s) v0 / |v0| (eq. boundary with M = 0) has no
     cancellation; both B_II branches end there (MRRBoundary docstring)."""
@@ -755,8 +753,6 @@ def test_barrier_point_accuracy():
     assert not bad, bad
 
 
-@pytest.mark.xfail(strict=True, reason="bug: mrr_boundary of a player at rest is all NaN, "
-                   "its docstring says every curve collapses to the initial position")
 @pytest.mark.parametrize("mu", [0.0, 0.5])
 def test_mrr_boundary_player_at_rest(mu):
     x0 = np.array([0.5, -1.0])
@@ -883,12 +879,15 @@ def _scaled_times(s, mu):
     return rt.count, rt.times, dampedra.barrier_time(p, mu), dampedra.cusp_time(p, mu)
 
 
-SCALES = [1e-100, 1e-7, 1e-3, 1e3, 1e7, 1e100] + [
-    pytest.param(s, marks=pytest.mark.xfail(strict=True, reason="bug: squared lengths overflow/underflow: times "
-                                            "become inf or spurious, or a Rust panic for mu = 0 (s >= ~1e154), or 0 "
-                                            "(s <= ~1e-165)"))
-    for s in (1e160, 1e-170)
-]
+SCALES = [1e-100, 1e-7, 1e-3, 1e3, 1e7, 1e100]
+
+
+@pytest.mark.parametrize("s", [1e160, 1e-170])
+def test_scales_beyond_the_accepted_range_are_rejected(s):
+    """Beyond 1e150 (or a thrust below 1e-150) squared lengths overflow or underflow:
+    the package refuses such input with a clear message instead of wrong times."""
+    with pytest.raises(ValueError, match="rescale the units"):
+        _scaled_times(s, 0.7)
 
 
 @pytest.mark.parametrize("s", SCALES)

@@ -285,8 +285,6 @@ def test_times_shapes_preserved(name):
         assert np.all(np.isfinite(o))
 
 
-@pytest.mark.xfail(strict=True, reason="bug: a scalar time comes back with shape (1,) (np.ascontiguousarray "
-                   "in _validate promotes 0-d arrays), not t.shape + (2,) as documented")
 def test_scalar_time_keeps_scalar_shape():
     c, r = dampedra.isochrone(P, 0.5, 1.0)
     x, v = dampedra.normal_trajectory(P, 0.5, 0.3, 1.0)
@@ -363,21 +361,21 @@ def test_mrr_boundary_n_minimal_and_numpy_int():
 # --------------------------------------------------------------------------------------
 
 EXTREME_PLAYERS = [
-    ((1e300, -1e300), (0.0, 0.0), 1.0),
-    ((0.0, 0.0), (1e300, 1e300), 1.0),
-    ((0.0, 0.0), (1.0, 1.0), 1e-300),
-    ((0.0, 0.0), (1.0, 1.0), 1e300),
-    ((1e-300, 0.0), (1e-300, 1e-300), 1e-300),
+    ((1e150, -1e150), (0.0, 0.0), 1.0),
+    ((0.0, 0.0), (1e150, 1e150), 1.0),
+    ((0.0, 0.0), (1.0, 1.0), 1e-150),
+    ((0.0, 0.0), (1.0, 1.0), 5e149),
+    ((1e-300, 0.0), (1e-300, 1e-300), 1e-150),
 ]
 
 
-@pytest.mark.parametrize("mu", [0.7, 1e-300, 1e300])
+@pytest.mark.parametrize("mu", [0.7, 1e-300, 1e150])
 @pytest.mark.parametrize("pl", EXTREME_PLAYERS)
 def test_extreme_magnitudes_never_crash(pl, mu):
     """No crash for finite extremes (the numbers themselves are not checked here: see
     test_geometry.test_scale_invariance for the overflow of squared lengths)."""
     p = make_player(*pl)
-    pts = np.array([[1.0, 1.0], [1e300, -1e300], [-1.7e308, 1.7e308], [1e-300, 0.0]])
+    pts = np.array([[1.0, 1.0], [1e150, -1e150], [-1e150, 1e150], [1e-300, 0.0]])
     rt = returns_or_raises_clean(lambda: dampedra.reaching_times(p, mu, pts))
     if rt is not None:
         assert rt.times.shape == (4, 3) and set(np.unique(rt.count)) <= {1, 3}
@@ -398,15 +396,20 @@ PANIC_CASES = {
 }
 
 
-@pytest.mark.xfail(strict=True, reason="bug: Rust panic 'min > max, or either was NaN' (f64::clamp in "
-                   "roots::Shape::roots) once squared lengths overflow")
-@pytest.mark.parametrize("call", ["reaching_times", "reaching_time_gradient", "tangency_external"])
 @pytest.mark.parametrize("case", list(PANIC_CASES))
-def test_huge_magnitudes_do_not_panic(case, call):
+def test_huge_magnitudes_are_rejected_cleanly(case):
+    """Inputs whose squared lengths would overflow are refused, naming the argument."""
     pl, mu = PANIC_CASES[case]
-    p = make_player(*pl)
-    if call == "tangency_external":
-        g = dampedra.Game(p, make_player((1.0, 1.0), (0.0, 0.0), 1.75e308), mu)
-        returns_or_raises_clean(lambda: g.tangency_times("external"))
-    else:
-        returns_or_raises_clean(lambda: POINT_FUNCS[call]([[1.0, 1.0]], mu=mu, p=p))
+    with pytest.raises(ValueError, match="(velocity|position|max_accel).*rescale the units") as ei:
+        make_player(*pl)
+    assert_clean_error(ei)
+    with pytest.raises(ValueError, match="points.*rescale") as ei:
+        dampedra.reaching_times(P, 0.5, [[1e200, 0.0]])
+    assert_clean_error(ei)
+    with pytest.raises(ValueError, match="max_accel") as ei:
+        make_player((0.0, 0.0), (1.0, 0.0), 1e-200)
+    assert_clean_error(ei)
+    with pytest.raises(ValueError, match="damping") as ei:
+        dampedra.reaching_times(P, 1e200, [[1.0, 0.0]])
+    assert_clean_error(ei)
+

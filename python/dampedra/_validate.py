@@ -9,7 +9,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["finite_scalar", "vector2", "points_array", "times_array"]
+__all__ = ["finite_scalar", "vector2", "points_array", "times_array", "MAX_MAGNITUDE", "MIN_ACCEL"]
+
+#: Largest accepted magnitude of any coordinate, velocity, thrust, damping or time.
+#: Squared lengths must not overflow (nor the squares of 1/scale underflow); rescale the
+#: units of a problem that falls outside [MIN_ACCEL, MAX_MAGNITUDE].
+MAX_MAGNITUDE = 1e150
+#: Smallest accepted thrust bound.
+MIN_ACCEL = 1e-150
 
 
 def finite_scalar(value: Any, name: str, *, positive: bool = False, nonnegative: bool = False) -> float:
@@ -19,6 +26,8 @@ def finite_scalar(value: Any, name: str, *, positive: bool = False, nonnegative:
     v = float(value)
     if not math.isfinite(v):
         raise ValueError(f"{name} must be finite, got {v}")
+    if abs(v) > MAX_MAGNITUDE:
+        raise ValueError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude (rescale the units), got {v}")
     if positive and not v > 0.0:
         raise ValueError(f"{name} must be > 0, got {v}")
     if nonnegative and not v >= 0.0:
@@ -37,7 +46,7 @@ def _as_float_array(value: Any, name: str) -> np.ndarray:
         raise TypeError(f"{name} must hold real numbers, got dtype {arr.dtype}")
     if arr.dtype.kind == "b":
         raise TypeError(f"{name} must hold real numbers, got booleans")
-    return np.ascontiguousarray(arr, dtype=np.float64)
+    return np.require(arr.astype(np.float64, copy=False), requirements="C")
 
 
 def vector2(value: Any, name: str) -> tuple[float, float]:
@@ -47,6 +56,8 @@ def vector2(value: Any, name: str) -> tuple[float, float]:
         raise ValueError(f"{name} must have shape (2,), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    if np.max(np.abs(arr)) > MAX_MAGNITUDE:
+        raise ValueError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude (rescale the units), got {arr.tolist()}")
     return float(arr[0]), float(arr[1])
 
 
@@ -58,6 +69,8 @@ def points_array(value: Any, name: str = "points") -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0][:-1]
         raise ValueError(f"{name} must be finite; first bad point at index {tuple(int(i) for i in bad)}")
+    if arr.size and np.max(np.abs(arr)) > MAX_MAGNITUDE:
+        raise ValueError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude (rescale the units)")
     return arr
 
 
@@ -66,6 +79,8 @@ def times_array(value: Any, name: str = "t", *, nonnegative: bool = True) -> np.
     arr = _as_float_array(value, name)
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite")
+    if arr.size and np.max(np.abs(arr)) > MAX_MAGNITUDE:
+        raise ValueError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude")
     if nonnegative and arr.size and np.min(arr) < 0.0:
         raise ValueError(f"{name} must be >= 0, got minimum {np.min(arr)}")
     return arr

@@ -8,7 +8,7 @@ from typing import Any, Optional
 import numpy as np
 
 from . import _core
-from ._validate import finite_scalar, vector2
+from ._validate import MIN_ACCEL, finite_scalar, vector2
 
 __all__ = ["Player", "Game"]
 
@@ -38,6 +38,8 @@ class Player:
         object.__setattr__(self, "position", vector2(self.position, "position"))
         object.__setattr__(self, "velocity", vector2(self.velocity, "velocity"))
         object.__setattr__(self, "max_accel", finite_scalar(self.max_accel, "max_accel", positive=True))
+        if self.max_accel < MIN_ACCEL:
+            raise ValueError(f"max_accel must be at least {MIN_ACCEL:g} (rescale the units), got {self.max_accel}")
 
     @property
     def speed(self) -> float:
