@@ -5,6 +5,7 @@
 pub mod error;
 pub mod kinematics;
 pub mod reach;
+pub mod regions;
 pub mod roots;
 pub mod tangency;
 

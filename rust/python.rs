@@ -12,9 +12,10 @@ use numpy::{
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use crate::error::{check_finite, check_range, CoreError, MIN_ACCEL};
+use crate::error::{check_range, CoreError, MIN_ACCEL};
 use crate::kinematics::{phi, Player, Vec2};
 use crate::reach::{f_many, reaching_times_many, Reach};
+use crate::regions::{classify_many, classify_rows, with_threads, Classifier, Grid};
 use crate::tangency::{GameState, Tangency};
 
 impl From<CoreError> for PyErr {
@@ -322,6 +323,99 @@ fn tangency_times_py<'py>(
         .into_pyarray(py))
 }
 
+type Masks<'py> = (
+    Bound<'py, PyArray1<u8>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<bool>>,
+);
+
+/// Region labels and MRR masks of `points (n, 2)`: `(labels u8, in_mrr_attacker,
+/// in_mrr_defender)`, each (n,). `threads = 0` uses all cores.
+#[pyfunction(name = "classify_points")]
+fn classify_points_py<'py>(
+    py: Python<'py>,
+    attacker: PlayerArg,
+    defender: PlayerArg,
+    damping_: f64,
+    points: PyReadonlyArray2<'py, f64>,
+    threads: usize,
+) -> PyResult<Masks<'py>> {
+    let cl = Classifier::new(game(attacker, defender, damping_)?);
+    let pts = points_slice(&points)?;
+    let n = pts.len() / 2;
+    let (l, a, d) = py.detach(|| {
+        let (mut l, mut a, mut d) = (vec![0u8; n], vec![false; n], vec![false; n]);
+        with_threads(threads, || classify_many(&cl, pts, &mut l, &mut a, &mut d));
+        (l, a, d)
+    });
+    Ok((l.into_pyarray(py), a.into_pyarray(py), d.into_pyarray(py)))
+}
+
+/// Rows `row0 .. row1` of the region map on the cell centres of an `nx` x `ny` grid over
+/// `extent = (xmin, xmax, ymin, ymax)`, row 0 at ymin: flat arrays of `(row1 - row0) nx`.
+#[pyfunction(name = "classify_grid")]
+#[allow(clippy::too_many_arguments)]
+fn classify_grid_py<'py>(
+    py: Python<'py>,
+    attacker: PlayerArg,
+    defender: PlayerArg,
+    damping_: f64,
+    extent: [f64; 4],
+    nx: usize,
+    ny: usize,
+    row0: usize,
+    row1: usize,
+    threads: usize,
+) -> PyResult<Masks<'py>> {
+    let cl = Classifier::new(game(attacker, defender, damping_)?);
+    check_range("extent", &extent)?;
+    if !(extent[0] < extent[1] && extent[2] < extent[3]) {
+        return Err(PyValueError::new_err(
+            "extent must be (xmin, xmax, ymin, ymax) with xmin < xmax and ymin < ymax",
+        ));
+    }
+    if nx == 0 || ny == 0 || row0 > row1 || row1 > ny {
+        return Err(PyValueError::new_err(format!(
+            "bad grid rows {row0}..{row1} of {nx} x {ny}"
+        )));
+    }
+    let grid = Grid { extent, nx, ny };
+    let n = (row1 - row0) * nx;
+    let (l, a, d) = py.detach(|| {
+        let (mut l, mut a, mut d) = (vec![0u8; n], vec![false; n], vec![false; n]);
+        with_threads(threads, || {
+            classify_rows(&cl, &grid, row0, &mut l, &mut a, &mut d)
+        });
+        (l, a, d)
+    });
+    Ok((l.into_pyarray(py), a.into_pyarray(py), d.into_pyarray(py)))
+}
+
+/// Intersection points of the two isochrones at `times`: (n, 2, 2), branch on axis 1,
+/// NaN where the circles do not meet.
+#[pyfunction(name = "l_points")]
+fn l_points_py<'py>(
+    py: Python<'py>,
+    attacker: PlayerArg,
+    defender: PlayerArg,
+    damping_: f64,
+    times: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray3<f64>>> {
+    let cl = Classifier::new(game(attacker, defender, damping_)?);
+    let ts = times
+        .as_slice()
+        .map_err(|_| PyValueError::new_err("times must be C-contiguous"))?;
+    check_range("times", ts)?;
+    let mut out = Array3::<f64>::zeros((ts.len(), 2, 2));
+    for (i, &t) in ts.iter().enumerate() {
+        for (k, p) in cl.l_points(t).iter().enumerate() {
+            out[[i, k, 0]] = p.x;
+            out[[i, k, 1]] = p.y;
+        }
+    }
+    Ok(out.into_pyarray(py))
+}
+
 #[pymodule]
 #[pyo3(name = "_core")]
 fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -335,6 +429,9 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(normal_trajectory_py, m)?)?;
     m.add_function(wrap_pyfunction!(isochrone_py, m)?)?;
     m.add_function(wrap_pyfunction!(tangency_times_py, m)?)?;
+    m.add_function(wrap_pyfunction!(classify_points_py, m)?)?;
+    m.add_function(wrap_pyfunction!(classify_grid_py, m)?)?;
+    m.add_function(wrap_pyfunction!(l_points_py, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -7,7 +7,8 @@ core that runs in parallel over all cores (``RAYON_NUM_THREADS`` sets the thread
 """
 
 from ._core import __version__
-from .game import Game, Player
+from .game import PAPER_CASES, Game, Player
+from .regions import LCurve, RegionLabel, RegionMap, classify, l_curve, load_region_map, region_map
 from .reach import (
     MRRBoundary,
     ReachingTimes,
@@ -25,6 +26,14 @@ from .reach import (
 
 __all__ = [
     "__version__",
+    "PAPER_CASES",
+    "LCurve",
+    "RegionLabel",
+    "RegionMap",
+    "classify",
+    "l_curve",
+    "load_region_map",
+    "region_map",
     "Game",
     "Player",
     "MRRBoundary",

@@ -113,3 +113,50 @@ class Game:
         time the defender's isochrone disk holds the attacker's. Capture is certain after it.
         """
         return float(self.tangency_times("internal", attacker_accel)[0])
+
+    def first_external_tangency(self, attacker_accel: Optional[float] = None) -> float:
+        """The first time the two isochrones touch from outside (start of the curve L)."""
+        return float(self.tangency_times("external", attacker_accel)[0])
+
+    def classify(self, points: Any, *, masks: bool = False, threads: Optional[int] = None):
+        """Region labels of ``points``; see :func:`dampedra.classify`."""
+        from .regions import classify
+
+        return classify(self, points, masks=masks, threads=threads)
+
+    def region_map(
+        self,
+        extent: Any = (-1.0, 1.0, -1.0, 1.0),
+        resolution: Any = 512,
+        *,
+        masks: bool = True,
+        progress: bool = True,
+        threads: Optional[int] = None,
+    ):
+        """Region map on a grid; see :func:`dampedra.region_map`."""
+        from .regions import region_map
+
+        return region_map(self, extent, resolution, masks=masks, progress=progress, threads=threads)
+
+    def l_curve(self, n: int = 512):
+        """The curve L of isochrone intersections; see :func:`dampedra.l_curve`."""
+        from .regions import l_curve
+
+        return l_curve(self, n)
+
+    @classmethod
+    def paper_case(cls, case: int) -> "Game":
+        """The paper's game states (u_A = 1, u_D = 2, mu = 1, target at the origin):
+        case 1 (Table 1), case 2 (R_III non-empty), case 3 (terminal point in R_II)."""
+        if case not in PAPER_CASES:
+            raise ValueError(f"case must be 1, 2 or 3, got {case!r}")
+        xa, va, xd, vd = PAPER_CASES[case]
+        return cls(Player(xa, va, 1.0), Player(xd, vd, 2.0), 1.0)
+
+
+#: Initial states ``(x_A0, v_A0, x_D0, v_D0)`` of the paper's three cases (DESIGN 8).
+PAPER_CASES = {
+    1: ((1.0, -0.1), (0.0, 0.0), (1.2, 0.1), (-0.5, -1.0)),
+    2: ((-0.3457, 0.0517), (0.0862, 0.0338), (-0.6728, -0.0455), (1.6534, 0.0907)),
+    3: ((0.0, -5.0), (0.0, 0.0), (-0.5, -4.9), (2.0, 0.0)),
+}

@@ -1,0 +1,303 @@
+"""The attacker's dominance regions of one game state: per-point labels, high-resolution
+region maps, and the closed-form curve L of isochrone intersections.
+
+Labels (DESIGN section 5, :class:`RegionLabel`):
+
+* ``R_I``: the attacker reaches the point before ``T*`` while it is outside the defender's
+  disk, along a full-thrust Normal path that never enters the defender's reachable disk:
+  safe against any defender (certified by a Lipschitz bound, never by sampling).
+* ``R_II``: the attacker reaches it first (ADR) but its path passes through the defender's
+  reachable disk: the defender may capture earlier.
+* ``R_III``: not in the ADR, but inside the defender's multiple reachable region the
+  attacker, with reduced thrust ``u_hat``, arrives exactly when the defender's disk leaves
+  the point (``t_D2``) and before ``T*(u_hat)``.
+* ``CAPTURE``: everything else.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import os
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Optional, Sequence, Union
+
+import numpy as np
+
+from . import _core
+from ._validate import finite_scalar, points_array
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .game import Game
+
+__all__ = ["RegionLabel", "RegionMap", "LCurve", "classify", "region_map", "load_region_map", "l_curve"]
+
+#: Largest accepted number of cells of one map (the labels of 65536 x 65536 are 4 GiB).
+MAX_CELLS = 1 << 32
+
+
+class RegionLabel(enum.IntEnum):
+    """Region label of a point (values as stored in :attr:`RegionMap.labels`)."""
+
+    CAPTURE = 0
+    R_I = 1
+    R_II = 2
+    R_III = 3
+
+
+def _threads(threads: Optional[int]) -> int:
+    if threads is None:
+        return 0
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+        raise ValueError(f"threads must be a positive integer or None (all cores), got {threads!r}")
+    return int(threads)
+
+
+def classify(game: "Game", points: Any, *, masks: bool = False, threads: Optional[int] = None):
+    """Region labels of ``points`` for ``game`` (see :class:`RegionLabel`).
+
+    Parameters
+    ----------
+    game : Game
+    points : array-like, shape ``(..., 2)``
+    masks : bool
+        Also return the MRR masks.
+    threads : int, optional
+        Number of threads (default: all cores). Results do not depend on it.
+
+    Returns
+    -------
+    labels : ndarray of uint8, shape ``points.shape[:-1]``
+    in_mrr_attacker, in_mrr_defender : ndarray of bool (only with ``masks=True``)
+    """
+    pts = points_array(points, "points")
+    lead = pts.shape[:-1]
+    lab, ma, md = _core.classify_points(
+        game.attacker._core(), game.defender._core(), game.damping, pts.reshape(-1, 2), _threads(threads)
+    )
+    if masks:
+        return lab.reshape(lead), ma.reshape(lead), md.reshape(lead)
+    return lab.reshape(lead)
+
+
+def _extent(extent: Any) -> tuple[float, float, float, float]:
+    if isinstance(extent, (str, bytes)) or not hasattr(extent, "__len__") or len(extent) != 4:
+        raise ValueError(f"extent must be (xmin, xmax, ymin, ymax), got {extent!r}")
+    e = tuple(finite_scalar(v, f"extent[{i}]") for i, v in enumerate(extent))
+    if not (e[0] < e[1] and e[2] < e[3]):
+        raise ValueError(f"extent must have xmin < xmax and ymin < ymax, got {e}")
+    return e  # type: ignore[return-value]
+
+
+def _resolution(resolution: Any) -> tuple[int, int]:
+    if isinstance(resolution, (int, np.integer)) and not isinstance(resolution, bool):
+        nx = ny = int(resolution)
+    elif isinstance(resolution, Sequence) and len(resolution) == 2 and all(
+        isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in resolution
+    ):
+        nx, ny = int(resolution[0]), int(resolution[1])
+    else:
+        raise TypeError(f"resolution must be an int N or a pair (nx, ny) of ints, got {resolution!r}")
+    if nx < 1 or ny < 1:
+        raise ValueError(f"resolution must be at least 1 cell per side, got ({nx}, {ny})")
+    if nx * ny > MAX_CELLS:
+        raise ValueError(f"resolution {nx} x {ny} exceeds the maximum of {MAX_CELLS} cells")
+    return nx, ny
+
+
+@dataclass(frozen=True, eq=False)
+class RegionMap:
+    """A region map on the cell centres of a regular grid.
+
+    Attributes
+    ----------
+    labels : ndarray of uint8, shape ``(ny, nx)``
+        :class:`RegionLabel` values; row 0 at ``ymin``, column 0 at ``xmin``.
+    in_mrr_attacker, in_mrr_defender : ndarray of bool, shape ``(ny, nx)``, or None
+        MRR masks (None when the map was computed with ``masks=False``).
+    extent : tuple
+        ``(xmin, xmax, ymin, ymax)`` of the whole grid (cell edges).
+    game : Game
+        The game state it was computed for.
+    """
+
+    labels: np.ndarray
+    in_mrr_attacker: Optional[np.ndarray]
+    in_mrr_defender: Optional[np.ndarray]
+    extent: tuple[float, float, float, float]
+    game: "Game"
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.labels.shape  # type: ignore[return-value]
+
+    @property
+    def x(self) -> np.ndarray:
+        """Cell-centre abscissae, shape (nx,)."""
+        x0, x1 = self.extent[:2]
+        nx = self.labels.shape[1]
+        return x0 + (x1 - x0) * (np.arange(nx) + 0.5) / nx
+
+    @property
+    def y(self) -> np.ndarray:
+        """Cell-centre ordinates, shape (ny,)."""
+        y0, y1 = self.extent[2:]
+        ny = self.labels.shape[0]
+        return y0 + (y1 - y0) * (np.arange(ny) + 0.5) / ny
+
+    @property
+    def cell_area(self) -> float:
+        x0, x1, y0, y1 = self.extent
+        return (x1 - x0) * (y1 - y0) / self.labels.size
+
+    def fractions(self) -> dict[str, float]:
+        """Share of cells per label."""
+        counts = np.bincount(self.labels.reshape(-1), minlength=4)
+        return {RegionLabel(i).name: float(c) / self.labels.size for i, c in enumerate(counts)}
+
+    def area(self, label: Union[RegionLabel, int]) -> float:
+        """Area covered by ``label`` (cells times cell area)."""
+        return float(np.count_nonzero(self.labels == int(label))) * self.cell_area
+
+    def save(self, path: Union[str, os.PathLike]) -> None:
+        """Writes the map and its game state to an ``.npz`` file (exact round trip)."""
+        g = self.game
+        arrays: dict[str, np.ndarray] = dict(
+            labels=self.labels,
+            extent=np.array(self.extent, dtype=np.float64),
+            attacker=np.array([*g.attacker.position, *g.attacker.velocity, g.attacker.max_accel]),
+            defender=np.array([*g.defender.position, *g.defender.velocity, g.defender.max_accel]),
+            damping=np.array(g.damping),
+            target=np.array(g.target),
+        )
+        if self.in_mrr_attacker is not None and self.in_mrr_defender is not None:
+            arrays["in_mrr_attacker"] = self.in_mrr_attacker
+            arrays["in_mrr_defender"] = self.in_mrr_defender
+        np.savez_compressed(path, **arrays)
+
+    def plot(self, ax=None, **kwargs):
+        """Paper-style figure of the map; see :func:`dampedra.plot.region_map`."""
+        from .plot import region_map as _plot
+
+        return _plot(self, ax=ax, **kwargs)
+
+
+def load_region_map(path: Union[str, os.PathLike]) -> RegionMap:
+    """Reads a map written by :meth:`RegionMap.save`."""
+    from .game import Game, Player
+
+    with np.load(path) as z:
+        a, d = z["attacker"], z["defender"]
+        game = Game(
+            Player((a[0], a[1]), (a[2], a[3]), a[4]),
+            Player((d[0], d[1]), (d[2], d[3]), d[4]),
+            float(z["damping"]),
+            tuple(z["target"]),
+        )
+        has = "in_mrr_attacker" in z.files
+        return RegionMap(
+            labels=z["labels"],
+            in_mrr_attacker=z["in_mrr_attacker"] if has else None,
+            in_mrr_defender=z["in_mrr_defender"] if has else None,
+            extent=tuple(float(v) for v in z["extent"]),  # type: ignore[arg-type]
+            game=game,
+        )
+
+
+def region_map(
+    game: "Game",
+    extent: Any = (-1.0, 1.0, -1.0, 1.0),
+    resolution: Any = 512,
+    *,
+    masks: bool = True,
+    progress: bool = True,
+    threads: Optional[int] = None,
+    chunk_cells: int = 1 << 18,
+) -> RegionMap:
+    """Region map of ``game`` on an ``nx`` x ``ny`` grid of cell centres over ``extent``.
+
+    The grid is computed in chunks of rows (about ``chunk_cells`` cells, a fraction of a
+    second each) in the Rust core, in parallel over all cores with the GIL released, so
+    a progress bar advances and Ctrl-C stops the work within a second. Memory is the
+    output only: ``nx ny`` bytes of labels, twice that again for the masks (pass
+    ``masks=False`` to keep only the labels, e.g. for 16384 x 16384).
+
+    Parameters
+    ----------
+    game : Game
+    extent : (xmin, xmax, ymin, ymax)
+    resolution : int or (nx, ny)
+    masks : bool
+        Keep the MRR masks.
+    progress : bool
+        Show a tqdm progress bar.
+    threads : int, optional
+        Number of threads (default all cores); the result does not depend on it.
+    chunk_cells : int
+        Cells per call into the core.
+    """
+    ext = _extent(extent)
+    nx, ny = _resolution(resolution)
+    nthreads = _threads(threads)
+    if isinstance(chunk_cells, bool) or not isinstance(chunk_cells, (int, np.integer)) or chunk_cells < 1:
+        raise ValueError(f"chunk_cells must be a positive integer, got {chunk_cells!r}")
+    rows = max(1, int(chunk_cells) // nx)
+    labels = np.empty((ny, nx), dtype=np.uint8)
+    ma = np.empty((ny, nx), dtype=bool) if masks else None
+    md = np.empty((ny, nx), dtype=bool) if masks else None
+    a, d = game.attacker._core(), game.defender._core()
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=ny, unit="row", desc=f"region map {nx}x{ny}", leave=False)
+    try:
+        for r0 in range(0, ny, rows):
+            r1 = min(ny, r0 + rows)
+            lab, m1, m2 = _core.classify_grid(a, d, game.damping, ext, nx, ny, r0, r1, nthreads)
+            labels[r0:r1] = lab.reshape(r1 - r0, nx)
+            if ma is not None and md is not None:
+                ma[r0:r1] = m1.reshape(r1 - r0, nx)
+                md[r0:r1] = m2.reshape(r1 - r0, nx)
+            if bar is not None:
+                bar.update(r1 - r0)
+    finally:
+        if bar is not None:
+            bar.close()
+    return RegionMap(labels, ma, md, ext, game)
+
+
+@dataclass(frozen=True, eq=False)
+class LCurve:
+    """The curve L: intersections of the two full-thrust isochrones for ``t`` from the
+    first external tangency to ``T*`` (both branches).
+
+    Attributes
+    ----------
+    times : ndarray, shape (n,)
+    points : ndarray, shape (2, n, 2)
+        Branch on axis 0 (left and right of the line from the attacker's isochrone centre
+        to the defender's); NaN where the circles do not meet (between a second and third
+        external tangency).
+    t_external, t_star : float
+        The end times.
+    """
+
+    times: np.ndarray
+    points: np.ndarray
+    t_external: float
+    t_star: float
+
+
+def l_curve(game: "Game", n: int = 512) -> LCurve:
+    """The curve L of ``game`` sampled at ``n`` times (see :class:`LCurve`)."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
+        raise ValueError(f"n must be an integer >= 2, got {n!r}")
+    te = float(game.tangency_times("external")[0])
+    ts = game.first_internal_tangency()
+    # denser near both ends, where the branches meet at the tangency points
+    s = 0.5 - 0.5 * np.cos(np.linspace(0.0, math.pi, int(n)))
+    times = te + (ts - te) * s
+    times[0], times[-1] = te, ts
+    pts = _core.l_points(game.attacker._core(), game.defender._core(), game.damping, np.ascontiguousarray(times))
+    return LCurve(times, np.ascontiguousarray(pts.transpose(1, 0, 2)), te, ts)

@@ -1,0 +1,428 @@
+//! The attacker's dominance regions of one game state (DESIGN 5): per-point labels
+//! CAPTURE / R_I / R_II / R_III and the two MRR masks, on point sets and on grids.
+//!
+//! * ADR: some attacker root `t < T*` with the point strictly outside the defender's
+//!   disk at `t`.
+//! * R_I: such a root whose full-thrust Normal path stays strictly outside the defender's
+//!   disk on all of `[0, t)`. The path check is certified by a Lipschitz bound (see
+//!   [`Classifier::path_safe`]); a path it cannot certify within its budget is not R_I,
+//!   so R_I is always safe (at worst a point next to the R_I/R_II border is called R_II).
+//! * R_II: ADR but not R_I.
+//! * R_III: not ADR, in the defender's MRR, an entering attacker root in `(tD1, tD2)`,
+//!   and `u_hat = |x - c_A(tD2)| / phi2(tD2) <= u_A` with `tD2 < T*(u_hat)`.
+
+use rayon::prelude::*;
+
+use crate::kinematics::{phi, Vec2};
+use crate::reach::{Reach, BLOCK};
+use crate::roots::{Hint, Roots};
+use crate::tangency::GameState;
+
+pub const CAPTURE: u8 = 0;
+pub const R_I: u8 = 1;
+pub const R_II: u8 = 2;
+pub const R_III: u8 = 3;
+
+/// Evaluations of the path distance allowed per root in the R_I check.
+const PATH_BUDGET: usize = 400;
+const EPS: f64 = f64::EPSILON;
+
+/// Label and masks of one point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Cell {
+    pub label: u8,
+    pub in_mrr_attacker: bool,
+    pub in_mrr_defender: bool,
+}
+
+/// Everything shared by all points of one game state.
+#[derive(Clone, Copy, Debug)]
+pub struct Classifier {
+    pub game: GameState,
+    pub attacker: Reach,
+    pub defender: Reach,
+    /// First internal tangency time with full thrust.
+    pub t_star: f64,
+}
+
+/// Warm-start hints of both players (see [`Hint`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Hints {
+    pub attacker: Hint,
+    pub defender: Hint,
+}
+
+impl Classifier {
+    pub fn new(game: GameState) -> Classifier {
+        Classifier {
+            game,
+            attacker: Reach::new(game.attacker, game.mu),
+            defender: Reach::new(game.defender, game.mu),
+            t_star: game.t_star(),
+        }
+    }
+
+    /// Label and masks of the point `x`.
+    pub fn classify(&self, x: Vec2, hints: &mut Hints) -> Cell {
+        let ta = self.attacker.times(x, &mut hints.attacker);
+        let td = self.defender.times(x, &mut hints.defender);
+        Cell {
+            label: self.label_from_roots(&x, &ta, &td),
+            in_mrr_attacker: ta.count == 3,
+            in_mrr_defender: td.count == 3,
+        }
+    }
+
+    /// The label of `x` given both players' reaching times there.
+    pub fn label_from_roots(&self, x: &Vec2, ta: &Roots, td: &Roots) -> u8 {
+        let mut adr = false;
+        for &t in ta.as_slice() {
+            if !(t < self.t_star) {
+                break; // ascending
+            }
+            if self.defender.outside(x, t) {
+                adr = true;
+                if self.path_safe(x, t) {
+                    return R_I;
+                }
+            }
+        }
+        if adr {
+            return R_II;
+        }
+        if self.in_r_iii(x, ta, td) {
+            R_III
+        } else {
+            CAPTURE
+        }
+    }
+
+    /// The R_III conditions for a point that is not in the ADR.
+    fn in_r_iii(&self, x: &Vec2, ta: &Roots, td: &Roots) -> bool {
+        if td.count != 3 {
+            return false;
+        }
+        let (d1, d2) = (td.t[0], td.t[1]);
+        let entering =
+            (0..ta.count as usize).any(|i| ta.is_entering(i) && ta.t[i] > d1 && ta.t[i] < d2);
+        if !entering {
+            return false;
+        }
+        match self.u_hat(x, d2) {
+            Some(u) => d2 < self.game.first_internal_tangency(u),
+            None => false,
+        }
+    }
+
+    /// `u_hat = |x - c_A(t)| / phi2(t)`: the attacker thrust whose Normal path arrives at x
+    /// exactly at t; `None` unless `0 <= u_hat <= u_A` and t > 0.
+    pub fn u_hat(&self, x: &Vec2, t: f64) -> Option<f64> {
+        let p = phi(self.game.mu, t);
+        if !(p.phi2 > 0.0) {
+            return None;
+        }
+        let c = self.game.attacker.position + self.game.attacker.velocity * p.phi1;
+        let u = (x - c).norm() / p.phi2;
+        (u <= self.game.attacker.max_accel).then_some(u)
+    }
+
+    /// Whether the attacker's full-thrust Normal path to x, arriving at t (a root of the
+    /// attacker's F), stays strictly outside the defender's disk on `[0, t)`.
+    ///
+    /// With `w(tau) = x_A(tau) - c_D(tau) = a + b phi1 + u_A e phi2` (a = x_A0 - x_D0,
+    /// b = v_A0 - v_D0) the signed distance to the disk is `g = |w| - u_D phi2`, and on
+    /// `[t0, t1]` `|g'| <= |b| e^{-mu t0} + (u_A + u_D) phi1(t1) = L`, so
+    /// `g >= (g(t0) + g(t1) - L (t1 - t0)) / 2` there. Intervals are halved until that
+    /// bound is positive (beyond a rounding margin) everywhere, or an evaluated
+    /// `g <= margin` shows the path touching the disk. Not certified within the budget:
+    /// not safe.
+    pub fn path_safe(&self, x: &Vec2, t: f64) -> bool {
+        let gs = &self.game;
+        let mu = gs.mu;
+        let (ua, ud) = (gs.attacker.max_accel, gs.defender.max_accel);
+        let pt = phi(mu, t);
+        let ca = gs.attacker.position + gs.attacker.velocity * pt.phi1;
+        let d = x - ca;
+        let dn = d.norm();
+        let e = if dn > 0.0 { d / dn } else { Vec2::zeros() };
+        let a = gs.attacker.position - gs.defender.position;
+        let b = gs.attacker.velocity - gs.defender.velocity;
+        let c = e * ua;
+        let bn = b.norm();
+        let scale = a.norm() + bn * pt.phi1 + (ua + ud) * pt.phi2;
+        let margin = 64.0 * EPS * scale;
+        // (value, decay, phi1) at tau
+        let eval = |tau: f64| -> (f64, f64, f64) {
+            let p = phi(mu, tau);
+            let w = a + b * p.phi1 + c * p.phi2;
+            (w.norm() - ud * p.phi2, p.decay, p.phi1)
+        };
+        let (g0, e0, _) = eval(0.0);
+        let (g1, _, p1) = eval(t);
+        if !(g0 > margin && g1 > margin) {
+            return false;
+        }
+        // depth-first over intervals (t0, g0, decay(t0), t1, g1, phi1(t1))
+        let mut stack: [(f64, f64, f64, f64, f64, f64); 64] = [(0.0, 0.0, 0.0, 0.0, 0.0, 0.0); 64];
+        let mut top = 0;
+        stack[top] = (0.0, g0, e0, t, g1, p1);
+        top += 1;
+        let mut budget = PATH_BUDGET;
+        while top > 0 {
+            top -= 1;
+            let (t0, ga, da, t1, gb, pb) = stack[top];
+            let lip = bn * da + (ua + ud) * pb;
+            if ga + gb - lip * (t1 - t0) > 2.0 * margin {
+                continue;
+            }
+            if budget == 0 || top + 2 > stack.len() {
+                return false;
+            }
+            budget -= 1;
+            let tm = 0.5 * (t0 + t1);
+            if !(tm > t0 && tm < t1) {
+                return false; // interval at rounding width and still not certified
+            }
+            let (gm, dm, pm) = eval(tm);
+            if !(gm > margin) {
+                return false;
+            }
+            // the right half first on the stack, so the left half is examined next
+            stack[top] = (tm, gm, dm, t1, gb, pb);
+            stack[top + 1] = (t0, ga, da, tm, gm, pm);
+            top += 2;
+        }
+        true
+    }
+
+    /// The two intersection points of the isochrones at t (branch +1 / -1: left / right
+    /// of the line from the attacker's centre to the defender's), or NaN where the
+    /// circles do not meet.
+    pub fn l_points(&self, t: f64) -> [Vec2; 2] {
+        let (ca, ra) = self.game.attacker.isochrone(self.game.mu, t);
+        let (cd, rd) = self.game.defender.isochrone(self.game.mu, t);
+        let dv = cd - ca;
+        let d = dv.norm();
+        let nan = Vec2::new(f64::NAN, f64::NAN);
+        if !(d > 0.0) {
+            return [nan, nan];
+        }
+        let along = (ra * ra - rd * rd + d * d) / (2.0 * d);
+        let h2 = ra * ra - along * along;
+        if h2 < -1e-12 * ra * ra.max(d) {
+            return [nan, nan];
+        }
+        let h = h2.max(0.0).sqrt();
+        let u = dv / d;
+        let perp = Vec2::new(-u.y, u.x);
+        let base = ca + u * along;
+        [base + perp * h, base - perp * h]
+    }
+}
+
+/// Runs `f` on a pool of `threads` threads (0: rayon's global pool, all cores).
+pub fn with_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    if threads == 0 {
+        return f();
+    }
+    match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+        Ok(pool) => pool.install(f),
+        Err(_) => f(),
+    }
+}
+
+/// Labels and masks of many points (`points` flat, x/y interleaved), in parallel over
+/// fixed blocks.
+pub fn classify_many(
+    cl: &Classifier,
+    points: &[f64],
+    labels: &mut [u8],
+    mrr_a: &mut [bool],
+    mrr_d: &mut [bool],
+) {
+    labels
+        .par_chunks_mut(BLOCK)
+        .zip(mrr_a.par_chunks_mut(BLOCK))
+        .zip(mrr_d.par_chunks_mut(BLOCK))
+        .zip(points.par_chunks(2 * BLOCK))
+        .for_each(|(((lb, ab), db), pb)| {
+            let mut hints = Hints::default();
+            for i in 0..lb.len() {
+                let c = cl.classify(Vec2::new(pb[2 * i], pb[2 * i + 1]), &mut hints);
+                lb[i] = c.label;
+                ab[i] = c.in_mrr_attacker;
+                db[i] = c.in_mrr_defender;
+            }
+        });
+}
+
+/// A regular grid of cell centres: `nx` columns over `[xmin, xmax]`, `ny` rows over
+/// `[ymin, ymax]`, row 0 at `ymin`.
+#[derive(Clone, Copy, Debug)]
+pub struct Grid {
+    pub extent: [f64; 4],
+    pub nx: usize,
+    pub ny: usize,
+}
+
+impl Grid {
+    #[inline]
+    pub fn x(&self, j: usize) -> f64 {
+        let [x0, x1, _, _] = self.extent;
+        x0 + (x1 - x0) * (j as f64 + 0.5) / self.nx as f64
+    }
+
+    #[inline]
+    pub fn y(&self, i: usize) -> f64 {
+        let [_, _, y0, y1] = self.extent;
+        y0 + (y1 - y0) * (i as f64 + 0.5) / self.ny as f64
+    }
+}
+
+/// Labels and masks of grid rows `row0..row0 + labels.len() / nx`, in parallel over rows;
+/// warm starts restart every [`BLOCK`] columns, so results do not depend on the thread
+/// count or on how the rows are chunked.
+pub fn classify_rows(
+    cl: &Classifier,
+    grid: &Grid,
+    row0: usize,
+    labels: &mut [u8],
+    mrr_a: &mut [bool],
+    mrr_d: &mut [bool],
+) {
+    let nx = grid.nx;
+    labels
+        .par_chunks_mut(nx)
+        .zip(mrr_a.par_chunks_mut(nx))
+        .zip(mrr_d.par_chunks_mut(nx))
+        .enumerate()
+        .for_each(|(r, ((lb, ab), db))| {
+            let y = grid.y(row0 + r);
+            let mut hints = Hints::default();
+            for j in 0..nx {
+                if j % BLOCK == 0 {
+                    hints = Hints::default();
+                }
+                let c = cl.classify(Vec2::new(grid.x(j), y), &mut hints);
+                lb[j] = c.label;
+                ab[j] = c.in_mrr_attacker;
+                db[j] = c.in_mrr_defender;
+            }
+        });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::Player;
+
+    fn case2() -> Classifier {
+        Classifier::new(GameState {
+            attacker: Player::new([-0.3457, 0.0517], [0.0862, 0.0338], 1.0),
+            defender: Player::new([-0.6728, -0.0455], [1.6534, 0.0907], 2.0),
+            mu: 1.0,
+        })
+    }
+
+    /// Dense-sampling reference of the path check.
+    fn path_safe_sampled(cl: &Classifier, x: &Vec2, t: f64, n: usize) -> bool {
+        let gs = &cl.game;
+        let ca = gs.attacker.center(gs.mu, t);
+        let e = (x - ca).normalize();
+        (0..n).all(|i| {
+            let tau = t * i as f64 / n as f64;
+            let (xa, _) = gs
+                .attacker
+                .state_under(gs.mu, &(e * gs.attacker.max_accel), tau);
+            let (cd, rd) = gs.defender.isochrone(gs.mu, tau);
+            (xa - cd).norm() > rd
+        })
+    }
+
+    #[test]
+    fn path_check_agrees_with_dense_sampling() {
+        let cl = case2();
+        let mut hints = Hints::default();
+        let mut checked = 0;
+        for i in 0..60 {
+            for j in 0..60 {
+                let x = Vec2::new(
+                    -1.0 + 2.0 * (i as f64 + 0.5) / 60.0,
+                    -1.0 + 2.0 * (j as f64 + 0.5) / 60.0,
+                );
+                let ta = cl.attacker.times(x, &mut hints.attacker);
+                for &t in ta.as_slice() {
+                    if t < cl.t_star && cl.defender.outside(&x, t) {
+                        let fast = cl.path_safe(&x, t);
+                        let slow = path_safe_sampled(&cl, &x, t, 20_000);
+                        // certified safe implies safe at every sample
+                        if fast {
+                            assert!(slow, "x={x:?} t={t}");
+                        }
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked > 500);
+    }
+
+    #[test]
+    fn case2_has_all_three_regions() {
+        let cl = case2();
+        let grid = Grid {
+            extent: [-1.0, 1.0, -1.0, 1.0],
+            nx: 128,
+            ny: 128,
+        };
+        let n = 128 * 128;
+        let (mut l, mut a, mut d) = (vec![0u8; n], vec![false; n], vec![false; n]);
+        classify_rows(&cl, &grid, 0, &mut l, &mut a, &mut d);
+        for label in [R_I, R_II, R_III, CAPTURE] {
+            assert!(l.contains(&label), "label {label} missing");
+        }
+        // thread count does not change anything
+        let (mut l1, mut a1, mut d1) = (vec![0u8; n], vec![false; n], vec![false; n]);
+        with_threads(1, || {
+            classify_rows(&cl, &grid, 0, &mut l1, &mut a1, &mut d1)
+        });
+        assert_eq!(l, l1);
+        assert_eq!(a, a1);
+        assert_eq!(d, d1);
+        // chunked rows give the same labels
+        let (mut l2, mut a2, mut d2) = (vec![0u8; n], vec![false; n], vec![false; n]);
+        for r0 in (0..128).step_by(40) {
+            let r1 = (r0 + 40).min(128);
+            classify_rows(
+                &cl,
+                &grid,
+                r0,
+                &mut l2[r0 * 128..r1 * 128],
+                &mut a2[r0 * 128..r1 * 128],
+                &mut d2[r0 * 128..r1 * 128],
+            );
+        }
+        assert_eq!(l, l2);
+    }
+
+    #[test]
+    fn l_points_lie_on_both_isochrones() {
+        let cl = case2();
+        let te = cl
+            .game
+            .tangency_times(crate::tangency::Tangency::External, 1.0)
+            .t[0];
+        for k in 1..50 {
+            let t = te + (cl.t_star - te) * k as f64 / 50.0;
+            for p in cl.l_points(t) {
+                if p.x.is_nan() {
+                    continue;
+                }
+                let (ca, ra) = cl.game.attacker.isochrone(1.0, t);
+                let (cd, rd) = cl.game.defender.isochrone(1.0, t);
+                assert!(((p - ca).norm() - ra).abs() < 1e-12);
+                assert!(((p - cd).norm() - rd).abs() < 1e-12);
+            }
+        }
+    }
+}
