@@ -1,0 +1,44 @@
+"""Type stubs of the private native module (the Rust core). Players are passed as
+``((x, y), (vx, vy), max_accel)`` tuples; every array is float64 and C-contiguous."""
+
+from typing import Tuple
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+_Player = Tuple[Tuple[float, float], Tuple[float, float], float]
+_F64 = npt.NDArray[np.float64]
+_U8 = npt.NDArray[np.uint8]
+_Bool = npt.NDArray[np.bool_]
+
+def kinematics(t: _F64, damping: float) -> Tuple[_F64, _F64, _F64]: ...
+def reaching_times(player: _Player, damping: float, points: _F64) -> Tuple[_F64, _U8]: ...
+def f_values(player: _Player, damping: float, points: _F64, t: _F64) -> _F64: ...
+def reaching_time_gradient(player: _Player, damping: float, points: _F64) -> _F64: ...
+def barrier_time(player: _Player, damping: float) -> float: ...
+def cusp_time(player: _Player, damping: float) -> float: ...
+def mrr_boundary(player: _Player, damping: float, n: int) -> Tuple[_F64, _F64, _F64, _F64, _F64, _F64]: ...
+def normal_trajectory(
+    player: _Player, damping: float, heading: float, times: _F64, accel: float
+) -> Tuple[_F64, _F64]: ...
+def isochrone(player: _Player, damping: float, times: _F64) -> Tuple[_F64, _F64]: ...
+def tangency_times(
+    attacker: _Player, defender: _Player, damping: float, kind: str, attacker_accel: float
+) -> _F64: ...
+def classify_points(
+    attacker: _Player, defender: _Player, damping: float, points: _F64, threads: int
+) -> Tuple[_U8, _Bool, _Bool]: ...
+def classify_grid(
+    attacker: _Player,
+    defender: _Player,
+    damping: float,
+    extent: Tuple[float, float, float, float],
+    nx: int,
+    ny: int,
+    row0: int,
+    row1: int,
+    threads: int,
+) -> Tuple[_U8, _Bool, _Bool]: ...
+def l_points(attacker: _Player, defender: _Player, damping: float, times: _F64) -> _F64: ...

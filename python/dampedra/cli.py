@@ -1,0 +1,248 @@
+"""The ``dampedra`` command line.
+
+Subcommands::
+
+    dampedra demo                      reaching times and tangency times of the paper's cases
+    dampedra map ...                   a region map (PNG and/or NPZ) for one game state
+
+Run ``dampedra <command> --help`` for the options of each.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Optional, Sequence
+
+__all__ = ["main"]
+
+
+#: Default map extents of the paper's cases (case 3 lies far from the target).
+DEFAULT_EXTENTS = {3: (-3.0, 3.0, -6.0, 1.0)}
+
+
+class CliError(Exception):
+    """A bad command-line value: printed as ``dampedra: error: ...`` with exit status 2."""
+
+
+def _floats(text: str, n: int, what: str) -> tuple[float, ...]:
+    parts = [p for p in text.replace(" ", "").split(",") if p != ""]
+    if len(parts) != n:
+        raise argparse.ArgumentTypeError(f"{what} needs {n} comma-separated numbers, got {text!r}")
+    try:
+        vals = tuple(float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{what} needs numbers, got {text!r}") from None
+    if not all(abs(v) < float("inf") and v == v for v in vals):
+        raise argparse.ArgumentTypeError(f"{what} must be finite, got {text!r}")
+    return vals
+
+
+def _state(text: str) -> tuple[float, ...]:
+    return _floats(text, 4, "a player state X,Y,VX,VY")
+
+
+def _extent(text: str) -> tuple[float, ...]:
+    return _floats(text, 4, "--extent XMIN,XMAX,YMIN,YMAX")
+
+
+def _point(text: str) -> tuple[float, ...]:
+    return _floats(text, 2, "a point X,Y")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
+    return v
+
+
+def _resolution(text: str):
+    if "x" in text.lower():
+        a, b = text.lower().split("x", 1)
+        return (_positive_int(a), _positive_int(b))
+    return _positive_int(text)
+
+
+def add_game_options(p: argparse.ArgumentParser) -> None:
+    """Options that define one game state (shared by map, solve and simulate)."""
+    g = p.add_argument_group("game state (either --case or --attacker and --defender)")
+    g.add_argument("--case", type=int, choices=(1, 2, 3),
+                   help="one of the paper's states (u_A=1, u_D=2, mu=1, target at the origin); "
+                        "--ua/--ud/--mu/--target override its values when given")
+    g.add_argument("--attacker", type=_state, metavar="X,Y,VX,VY", help="attacker's initial position and velocity")
+    g.add_argument("--defender", type=_state, metavar="X,Y,VX,VY", help="defender's initial position and velocity")
+    g.add_argument("--ua", type=float, default=None, help="attacker's thrust bound u_A (default 1)")
+    g.add_argument("--ud", type=float, default=None, help="defender's thrust bound u_D > u_A (default 2)")
+    g.add_argument("--mu", type=float, default=None, help="damping mu >= 0 (default 1; 0 = undamped)")
+    g.add_argument("--target", type=_point, default=None, metavar="X,Y", help="target point (default 0,0)")
+
+
+def game_from_args(args: argparse.Namespace):
+    from .game import PAPER_CASES, Game, Player
+
+    if args.case is not None:
+        if args.attacker is not None or args.defender is not None:
+            raise CliError("give either --case or --attacker/--defender, not both")
+        xa, va, xd, vd = PAPER_CASES[args.case]
+    else:
+        if args.attacker is None or args.defender is None:
+            raise CliError("a game state needs --case N, or both --attacker X,Y,VX,VY and --defender X,Y,VX,VY")
+        xa, va = args.attacker[:2], args.attacker[2:]
+        xd, vd = args.defender[:2], args.defender[2:]
+    ua = 1.0 if args.ua is None else args.ua
+    ud = 2.0 if args.ud is None else args.ud
+    mu = 1.0 if args.mu is None else args.mu
+    target = (0.0, 0.0) if args.target is None else args.target
+    try:
+        return Game(Player(xa, va, ua), Player(xd, vd, ud), mu, target)
+    except (TypeError, ValueError) as exc:
+        raise CliError(str(exc)) from None
+
+
+# ----------------------------------------------------------------------------- demo
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """Reaching times of a few points and the tangency times of the paper's cases."""
+    import numpy as np
+
+    from .game import Game
+    from .reach import barrier_time, cusp_time, reaching_times
+
+    for case in (1, 2, 3):
+        g = Game.paper_case(case)
+        print(f"case {case}: attacker {g.attacker.position} v {g.attacker.velocity}, "
+              f"defender {g.defender.position} v {g.defender.velocity}")
+        te = g.tangency_times("external")
+        print(f"  external tangency times {np.array2string(te, precision=6)}, "
+              f"T* = {g.first_internal_tangency():.6f}")
+        d = g.defender
+        print(f"  defender: barrier time t_s = {barrier_time(d, g.damping):.6f}, "
+              f"cusp time t_u = {cusp_time(d, g.damping):.6f}")
+        pts = np.array([g.target, g.attacker.position, np.asarray(d.position) + 0.6 * np.asarray(d.velocity)])
+        for name, p in (("attacker", g.attacker), ("defender", d)):
+            rt = reaching_times(p, g.damping, pts)
+            for x, t, c in zip(pts, rt.times, rt.count):
+                ts = ", ".join(f"{v:.9f}" for v in t[:c])
+                print(f"  {name} reaches ({x[0]:+.4f}, {x[1]:+.4f}) at t = {ts}"
+                      f"{'   (in its MRR: three Normal strategies)' if c == 3 else ''}")
+    return 0
+
+
+# ----------------------------------------------------------------------------- map
+
+
+def cmd_map(args: argparse.Namespace) -> int:
+    game = game_from_args(args)
+    extent = args.extent
+    if extent is None:
+        extent = DEFAULT_EXTENTS.get(args.case, (-1.0, 1.0, -1.0, 1.0))
+    if not (extent[0] < extent[1] and extent[2] < extent[3]):
+        raise CliError(f"--extent must have XMIN < XMAX and YMIN < YMAX, got {extent}")
+    if args.output is None and args.npz is None:
+        raise CliError("nothing to write: give -o map.png and/or --npz map.npz")
+    t0 = time.perf_counter()
+    try:
+        m = game.region_map(extent, args.resolution, progress=not args.quiet, masks=True, threads=args.threads)
+    except (TypeError, ValueError) as exc:
+        raise CliError(str(exc)) from None
+    dt = time.perf_counter() - t0
+    ny, nx = m.labels.shape
+    if not args.quiet:
+        fr = m.fractions()
+        print(f"{nx} x {ny} cells in {dt:.2f} s ({nx * ny / dt / 1e6:.2f} Mcells/s): "
+              + ", ".join(f"{k} {v:.2%}" for k, v in fr.items()))
+    if args.npz:
+        m.save(args.npz)
+        if not args.quiet:
+            print(f"wrote {args.npz}")
+    if args.output:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from .plot import region_map as plot_map
+
+        fig, ax = plt.subplots(figsize=(7, 7))
+        times = args.isochrones
+        plot_map(m, ax, isochrone_times=times, title=args.title)
+        fig.savefig(args.output, dpi=args.dpi, bbox_inches="tight")
+        plt.close(fig)
+        if not args.quiet:
+            print(f"wrote {args.output}")
+    return 0
+
+
+def _times(text: str) -> list:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated times, got {text!r}") from None
+
+
+# ----------------------------------------------------------------------------- parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="dampedra",
+        description="Reach-avoid games between players with damped double integrator dynamics.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="Run 'dampedra <command> --help' for the options of a command.",
+    )
+    sub = p.add_subparsers(dest="command", metavar="<command>")
+
+    d = sub.add_parser("demo", help="print reaching and tangency times of the paper's cases",
+                       description=cmd_demo.__doc__)
+    d.set_defaults(func=cmd_demo)
+
+    m = sub.add_parser(
+        "map",
+        help="compute and draw a region map (R_I, R_II, R_III, both MRRs)",
+        description="Region map of one game state on a grid of cell centres: labels CAPTURE / R_I / R_II / "
+                    "R_III and both players' MRR masks, computed in parallel in the Rust core. Writes a "
+                    "paper-style PNG (-o) and/or the raw arrays (--npz, read back with "
+                    "dampedra.load_region_map).",
+    )
+    add_game_options(m)
+    m.add_argument("--extent", type=_extent, default=None, metavar="XMIN,XMAX,YMIN,YMAX",
+                   help="region of the plane (default -1,1,-1,1; case 3: -3,3,-6,1)")
+    m.add_argument("--resolution", type=_resolution, default=1024, metavar="N or NXxNY",
+                   help="cells per side (default 1024), or NXxNY")
+    m.add_argument("-o", "--output", default=None, metavar="PNG", help="write the figure here")
+    m.add_argument("--npz", default=None, metavar="NPZ", help="write labels, masks and the game state here")
+    m.add_argument("--isochrones", type=_times, default=None, metavar="T1,T2,...",
+                   help="draw both isochrones at these times (default: first external tangency and T*)")
+    m.add_argument("--title", default=None, help="figure title")
+    m.add_argument("--dpi", type=int, default=150, help="figure resolution (default 150)")
+    m.add_argument("--threads", type=_positive_int, default=None, help="threads (default: all cores)")
+    m.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    m.set_defaults(func=cmd_map)
+
+    return p
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "command", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except CliError as exc:
+        parser.exit(2, f"dampedra {args.command}: error: {exc}\n")
+    except KeyboardInterrupt:
+        print("\ninterrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
