@@ -7,6 +7,7 @@ pub mod kinematics;
 pub mod reach;
 pub mod regions;
 pub mod roots;
+pub mod solve;
 pub mod tangency;
 
 #[cfg(feature = "python")]

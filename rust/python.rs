@@ -11,11 +11,13 @@ use numpy::{
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::error::{check_range, CoreError, MIN_ACCEL};
 use crate::kinematics::{phi, Player, Vec2};
 use crate::reach::{f_many, reaching_times_many, Reach};
 use crate::regions::{classify_many, classify_rows, with_threads, Classifier, Grid};
+use crate::solve::{solve, solve_many, Solution};
 use crate::tangency::{GameState, Tangency};
 
 impl From<CoreError> for PyErr {
@@ -416,6 +418,132 @@ fn l_points_py<'py>(
     Ok(out.into_pyarray(py))
 }
 
+fn solution_dict<'py>(py: Python<'py>, s: &Solution) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("outcome", s.outcome)?;
+    d.set_item("strategy", s.strategy)?;
+    d.set_item("terminal_point", (s.terminal_point.x, s.terminal_point.y))?;
+    d.set_item("value", s.value)?;
+    d.set_item("terminal_time", s.terminal_time)?;
+    d.set_item(
+        "attacker_heading",
+        (s.attacker_heading.x, s.attacker_heading.y),
+    )?;
+    d.set_item(
+        "defender_heading",
+        (s.defender_heading.x, s.defender_heading.y),
+    )?;
+    d.set_item("attacker_accel", s.attacker_accel)?;
+    d.set_item("defender_accel", s.defender_accel)?;
+    d.set_item("index_pair", s.index_pair)?;
+    d.set_item("in_r_ii", s.in_r_ii)?;
+    d.set_item("hamiltonian", s.hamiltonian)?;
+    Ok(d)
+}
+
+/// Solves one game state (DESIGN 6); returns a dict of the solution's fields.
+#[pyfunction(name = "solve")]
+fn solve_py<'py>(
+    py: Python<'py>,
+    attacker: PlayerArg,
+    defender: PlayerArg,
+    damping_: f64,
+    target: [f64; 2],
+    include_r_iii: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let g = game(attacker, defender, damping_)?;
+    check_range("target", &target)?;
+    let s = py.detach(|| solve(g, Vec2::new(target[0], target[1]), include_r_iii));
+    solution_dict(py, &s)
+}
+
+type Batch<'py> = (
+    Bound<'py, PyArray1<u8>>,
+    Bound<'py, PyArray1<u8>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<f64>>,
+);
+
+/// Solves many states `(n, 8)`: `(outcome u8, strategy u8, value, terminal_point (n, 2),
+/// terminal_time)`, each row exactly as `solve`.
+#[pyfunction(name = "solve_batch")]
+#[allow(clippy::too_many_arguments)]
+fn solve_batch_py<'py>(
+    py: Python<'py>,
+    states: PyReadonlyArray2<'py, f64>,
+    attacker_accel: f64,
+    defender_accel: f64,
+    damping_: f64,
+    target: [f64; 2],
+    include_r_iii: bool,
+    threads: usize,
+) -> PyResult<Batch<'py>> {
+    if states.shape()[1] != 8 {
+        return Err(PyValueError::new_err("states must have shape (n, 8)"));
+    }
+    let s = states
+        .as_slice()
+        .map_err(|_| PyValueError::new_err("states must be C-contiguous"))?;
+    check_range("states", s)?;
+    check_range("target", &target)?;
+    // validate the thrusts and damping once through the single-state path
+    game(
+        ([0.0, 0.0], [0.0, 0.0], attacker_accel),
+        ([0.0, 0.0], [0.0, 0.0], defender_accel),
+        damping_,
+    )?;
+    let n = s.len() / 8;
+    let sols = py.detach(|| {
+        let mut out = vec![
+            Solution {
+                outcome: 0,
+                strategy: 0,
+                terminal_point: Vec2::zeros(),
+                value: 0.0,
+                terminal_time: 0.0,
+                attacker_heading: Vec2::zeros(),
+                defender_heading: Vec2::zeros(),
+                attacker_accel: 0.0,
+                defender_accel: 0.0,
+                index_pair: (0, 0),
+                in_r_ii: false,
+                hamiltonian: 0.0,
+            };
+            n
+        ];
+        let t = Vec2::new(target[0], target[1]);
+        with_threads(threads, || {
+            solve_many(
+                s,
+                attacker_accel,
+                defender_accel,
+                damping_,
+                t,
+                include_r_iii,
+                &mut out,
+            )
+        });
+        out
+    });
+    let outcome: Vec<u8> = sols.iter().map(|x| x.outcome).collect();
+    let strategy: Vec<u8> = sols.iter().map(|x| x.strategy).collect();
+    let value: Vec<f64> = sols.iter().map(|x| x.value).collect();
+    let time: Vec<f64> = sols.iter().map(|x| x.terminal_time).collect();
+    let mut tp = Array2::<f64>::zeros((n, 2));
+    for (i, x) in sols.iter().enumerate() {
+        tp[[i, 0]] = x.terminal_point.x;
+        tp[[i, 1]] = x.terminal_point.y;
+    }
+    Ok((
+        outcome.into_pyarray(py),
+        strategy.into_pyarray(py),
+        value.into_pyarray(py),
+        tp.into_pyarray(py),
+        time.into_pyarray(py),
+    ))
+}
+
 #[pymodule]
 #[pyo3(name = "_core")]
 fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -432,6 +560,8 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(classify_points_py, m)?)?;
     m.add_function(wrap_pyfunction!(classify_grid_py, m)?)?;
     m.add_function(wrap_pyfunction!(l_points_py, m)?)?;
+    m.add_function(wrap_pyfunction!(solve_py, m)?)?;
+    m.add_function(wrap_pyfunction!(solve_batch_py, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -8,6 +8,7 @@ core that runs in parallel over all cores (``RAYON_NUM_THREADS`` sets the thread
 
 from ._core import __version__
 from .game import PAPER_CASES, Game, Player
+from .solve import Solution, solve
 from .regions import LCurve, RegionLabel, RegionMap, classify, l_curve, load_region_map, region_map
 from .reach import (
     MRRBoundary,
@@ -27,6 +28,8 @@ from .reach import (
 __all__ = [
     "__version__",
     "PAPER_CASES",
+    "Solution",
+    "solve",
     "LCurve",
     "RegionLabel",
     "RegionMap",

@@ -1,0 +1,820 @@
+"""Region labels (DESIGN 5), region maps, the curve L and the figures.
+
+The reference is a slow classifier written here from DESIGN sections 2-5 with plain
+NumPy and dense sampling; it never calls the package:
+
+* reaching times of both players: F(t) = |x0 - x + v0 phi1(t)|^2 - (u phi2(t))^2 sampled
+  on a uniform grid of 4096 steps up to a horizon (the doubling search below), every
+  sign change refined by bisection; + to - is an entering root, - to + a leaving one;
+* T* and T*(u): the first sign change of the internal-tangency family
+  |a + b phi1|^2 - ((u_D - u) phi2)^2 (a = x_A0 - x_D0, b = v_A0 - v_D0), same method;
+* the R_I path check: |x_A(tau) - c_D(tau)| - r_D(tau) at 2048 samples of [0, t) along
+  the attacker's full-thrust Normal path to x arriving at the root t;
+* R_III exactly as DESIGN 5, with u_hat = |x - c_A(tD2)| / phi2(tD2).
+
+Kinematics (phi1, phi2) come from tests/oracle.py (independent of the package).
+"""
+
+from __future__ import annotations
+
+import enum
+import functools
+import math
+
+import numpy as np
+import pytest
+
+import dampedra
+import oracle as O
+from conftest import assert_clean_error, make_player
+
+CAPTURE, R_I, R_II, R_III = 0, 1, 2, 3
+
+NT = 4096  # time samples of a root family
+NPATH = 2048  # samples of the attacker's path in the R_I check
+BISECT = 64
+
+
+# --------------------------------------------------------------------------------------
+# the slow classifier
+# --------------------------------------------------------------------------------------
+
+
+def _phi(t, mu):
+    _, p1, p2 = O.phi_np(t, mu)
+    return p1, p2
+
+
+def _horizon(amax, bnorm, k, mu):
+    """A time T after which |a + b phi1| <= amax + bnorm phi1 < k phi2 (so F < 0 for good).
+
+    g(t) = k phi2 - bnorm phi1 - amax is convex with g(0) <= 0: once positive it stays so.
+    """
+    T = 1e-3
+    while True:
+        p1, p2 = _phi(np.array([T]), mu)
+        if k * p2[0] > amax + bnorm * p1[0]:
+            return T
+        T *= 2.0
+
+
+def _family_roots(a, b, k, mu, nt=NT, chunk=256):
+    """Roots in t > 0 of F(t) = |a + b phi1|^2 - (k phi2)^2 per row.
+
+    a: (n, 2); b: (2,) or (n, 2); k: scalar or (n,).  Returns (times (n, 3) NaN padded,
+    count (n,), entering (n, 3) bool).
+    """
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
+    n = a.shape[0]
+    b = np.broadcast_to(np.asarray(b, dtype=np.float64), (n, 2))
+    k = np.broadcast_to(np.asarray(k, dtype=np.float64), (n,))
+    times = np.full((n, 3), np.nan)
+    entering = np.zeros((n, 3), dtype=bool)
+    count = np.zeros(n, dtype=np.int64)
+    if n == 0:
+        return times, count, entering
+    T = _horizon(float(np.max(np.hypot(a[:, 0], a[:, 1]))), float(np.max(np.hypot(b[:, 0], b[:, 1]))),
+                 float(np.min(k)), mu)
+    tg = np.linspace(0.0, T, nt + 1)
+    p1, p2 = _phi(tg, mu)
+
+    def F(rows, t):
+        q1, q2 = _phi(t, mu)
+        cx = a[rows, 0] + b[rows, 0] * q1
+        cy = a[rows, 1] + b[rows, 1] * q1
+        r = k[rows] * q2
+        return cx * cx + cy * cy - r * r
+
+    for s in range(0, n, chunk):
+        rows = np.arange(s, min(n, s + chunk))
+        cx = a[rows, 0, None] + b[rows, 0, None] * p1
+        cy = a[rows, 1, None] + b[rows, 1, None] * p1
+        r = k[rows, None] * p2
+        neg = cx * cx + cy * cy - r * r < 0
+        i, j = np.nonzero(neg[:, 1:] != neg[:, :-1])
+        if i.size == 0:
+            continue
+        gi = rows[i]
+        lo, hi = tg[j].copy(), tg[j + 1].copy()
+        slo = neg[i, j]
+        for _ in range(BISECT):
+            mid = 0.5 * (lo + hi)
+            same = (F(gi, mid) < 0) == slo
+            lo = np.where(same, mid, lo)
+            hi = np.where(same, hi, mid)
+        root = 0.5 * (lo + hi)
+        # rank of each root within its row (np.nonzero is row-major, so ascending)
+        first = np.searchsorted(i, i, side="left")
+        rank = np.arange(i.size) - first
+        assert rank.max() < 3, "more than three roots sampled: the oracle is broken"
+        times[gi, rank] = root
+        entering[gi, rank] = ~slo  # F >= 0 before, < 0 after: + to -
+        np.add.at(count, gi, 1)
+    return times, count, entering
+
+
+def _first_internal(st, u):
+    """T*(u) for an array of attacker thrusts u (first internal tangency)."""
+    u = np.atleast_1d(np.asarray(u, dtype=np.float64))
+    a = np.broadcast_to(st["xa"] - st["xd"], (u.size, 2))
+    t, c, _ = _family_roots(a, st["va"] - st["vd"], st["ud"] - u, st["mu"], nt=8 * NT)
+    assert np.all(c >= 1)
+    return t[:, 0]
+
+
+def _center(x0, v0, mu, t):
+    p1, _ = _phi(t, mu)
+    return x0 + v0 * p1[..., None]
+
+
+def _path_safe(st, pts, t, npath=NPATH, chunk=256):
+    """Dense-sampling R_I path check for points pts (m, 2) reached at times t (m,)."""
+    mu, ua, ud = st["mu"], st["ua"], st["ud"]
+    out = np.zeros(t.size, dtype=bool)
+    s = np.arange(npath) / npath  # [0, 1)
+    for c0 in range(0, t.size, chunk):
+        sl = slice(c0, min(t.size, c0 + chunk))
+        tt = t[sl]
+        d = pts[sl] - _center(st["xa"], st["va"], mu, tt)
+        e = d / np.hypot(d[:, 0], d[:, 1])[:, None]
+        tau = tt[:, None] * s
+        p1, p2 = _phi(tau, mu)
+        wx = (st["xa"][0] - st["xd"][0]) + (st["va"][0] - st["vd"][0]) * p1 + ua * e[:, 0, None] * p2
+        wy = (st["xa"][1] - st["xd"][1]) + (st["va"][1] - st["vd"][1]) * p1 + ua * e[:, 1, None] * p2
+        g = np.hypot(wx, wy) - ud * p2
+        out[sl] = np.all(g > 0, axis=1)
+    return out
+
+
+def slow_classify(st, pts):
+    """Labels, attacker root count and defender root count of pts (..., 2)."""
+    pts = np.asarray(pts, dtype=np.float64)
+    lead = pts.shape[:-1]
+    P = pts.reshape(-1, 2)
+    n = P.shape[0]
+    mu = st["mu"]
+    ta, na, ent_a = _family_roots(st["xa"] - P, st["va"], st["ua"], mu)
+    td, nd, _ = _family_roots(st["xd"] - P, st["vd"], st["ud"], mu)
+    tstar = _first_internal(st, st["ua"])[0]
+
+    # ADR / R_I candidates: attacker roots before T* with x strictly outside D's disk
+    with np.errstate(invalid="ignore"):
+        cand = ta < tstar
+    ii, jj = np.nonzero(cand)
+    tc = ta[ii, jj]
+    cdx = _center(st["xd"], st["vd"], mu, tc)
+    _, p2 = _phi(tc, mu)
+    outside = np.hypot(*(P[ii] - cdx).T) > st["ud"] * p2
+    ii, tc = ii[outside], tc[outside]
+    adr = np.zeros(n, dtype=bool)
+    adr[ii] = True
+    r1 = np.zeros(n, dtype=bool)
+    if ii.size:
+        r1[ii[_path_safe(st, P[ii], tc)]] = True
+
+    # R_III
+    r3 = np.zeros(n, dtype=bool)
+    m = np.nonzero(~adr & (nd == 3))[0]
+    if m.size:
+        d1, d2 = td[m, 0], td[m, 1]
+        with np.errstate(invalid="ignore"):
+            ok = np.any(ent_a[m] & (ta[m] > d1[:, None]) & (ta[m] < d2[:, None]), axis=1)
+        m, d2 = m[ok], d2[ok]
+        if m.size:
+            _, p2 = _phi(d2, mu)
+            ca = _center(st["xa"], st["va"], mu, d2)
+            uhat = np.hypot(*(P[m] - ca).T) / p2
+            ok = uhat <= st["ua"]
+            m, d2, uhat = m[ok], d2[ok], uhat[ok]
+            if m.size:
+                r3[m[d2 < _first_internal(st, uhat)]] = True
+
+    lab = np.full(n, CAPTURE, dtype=np.uint8)
+    lab[r3] = R_III
+    lab[adr] = R_II
+    lab[r1] = R_I
+    return lab.reshape(lead), na.reshape(lead), nd.reshape(lead)
+
+
+# --------------------------------------------------------------------------------------
+# game states
+# --------------------------------------------------------------------------------------
+
+
+def _state(xa, va, ua, xd, vd, ud, mu):
+    return dict(xa=np.array(xa, float), va=np.array(va, float), ua=float(ua),
+                xd=np.array(xd, float), vd=np.array(vd, float), ud=float(ud), mu=float(mu))
+
+
+def _game(st):
+    return dampedra.Game(make_player(st["xa"], st["va"], st["ua"]), make_player(st["xd"], st["vd"], st["ud"]), st["mu"])
+
+
+def _case_state(case):
+    xa, va, xd, vd = dampedra.PAPER_CASES[case]
+    return _state(xa, va, 1.0, xd, vd, 2.0, 1.0)
+
+
+def _cell_centres(extent, n):
+    x0, x1, y0, y1 = extent
+    x = x0 + (x1 - x0) * (np.arange(n) + 0.5) / n
+    y = y0 + (y1 - y0) * (np.arange(n) + 0.5) / n
+    X, Y = np.meshgrid(x, y)
+    return np.stack([X, Y], axis=-1)
+
+
+def random_states(seed=7):
+    """(state, extent, resolution) triples: near paper case 2, a fast defender just behind
+    a slow attacker, and generic states."""
+    rng = np.random.default_rng(seed)
+    out = []
+    c2 = _case_state(2)
+    for _ in range(18):  # around case 2
+        st = _state(c2["xa"] + 0.05 * rng.normal(size=2), c2["va"] + 0.15 * rng.normal(size=2), 1.0,
+                    c2["xd"] + 0.05 * rng.normal(size=2), c2["vd"] + 0.25 * rng.normal(size=2),
+                    rng.uniform(1.6, 2.6), rng.uniform(0.6, 1.6))
+        h = rng.uniform(0.3, 0.6)
+        out.append((st, (st["xa"][0] - h, st["xa"][0] + h, st["xa"][1] - h, st["xa"][1] + h), 32))
+    for _ in range(20):  # fast defender just behind a slow attacker
+        ang = rng.uniform(0, 2 * np.pi)
+        n_ = np.array([np.cos(ang), np.sin(ang)])
+        perp = np.array([-n_[1], n_[0]])
+        xa = rng.normal(size=2)
+        va = 0.1 * rng.normal(size=2)
+        dist = rng.uniform(0.2, 0.5)
+        xd = xa - dist * n_ + rng.choice([-1.0, 1.0]) * rng.uniform(0.06, 0.2) * perp
+        vd = rng.uniform(1.0, 2.5) * n_ + 0.1 * rng.normal(size=2)
+        mu = 0.0 if rng.uniform() < 0.2 else rng.uniform(0.3, 2.0)
+        st = _state(xa, va, 1.0, xd, vd, rng.uniform(1.5, 2.6), mu)
+        h = rng.uniform(0.3, 0.6)
+        out.append((st, (xa[0] - h, xa[0] + h, xa[1] - h, xa[1] + h), 32))
+    for _ in range(14):  # generic
+        ua = rng.uniform(0.3, 1.0)
+        st = _state(rng.normal(size=2), rng.normal(size=2), ua, rng.normal(size=2), rng.normal(size=2),
+                    ua * rng.uniform(1.2, 3.0), 0.0 if rng.uniform() < 0.2 else rng.uniform(0.2, 2.0))
+        lo = np.minimum(st["xa"], st["xd"]) - 1.0
+        hi = np.maximum(st["xa"], st["xd"]) + 1.0
+        out.append((st, (lo[0], hi[0], lo[1], hi[1]), 24))
+    return out
+
+
+def _touches_boundary(lab):
+    """Cells with an 8-neighbour of a different label."""
+    ny, nx = lab.shape
+    p = np.pad(lab, 1, mode="edge")
+    out = np.zeros(lab.shape, dtype=bool)
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            out |= p[1 + di : 1 + di + ny, 1 + dj : 1 + dj + nx] != lab
+    return out
+
+
+def _boundary_nearby(st, game, x, h, m=7):
+    """Whether either classifier changes label within one cell (h = (hx, hy)) of x."""
+    sx = x[0] + h[0] * np.linspace(-1.0, 1.0, m)
+    sy = x[1] + h[1] * np.linspace(-1.0, 1.0, m)
+    P = np.stack(np.meshgrid(sx, sy), axis=-1)
+    a = slow_classify(st, P)[0]
+    b = game.classify(P)
+    return np.unique(a).size > 1 or np.unique(b).size > 1
+
+
+def _all_states():
+    c2 = _case_state(2)
+    xa = c2["xa"]
+    return [
+        (c2, (xa[0] - 0.4, xa[0] + 0.4, xa[1] - 0.4, xa[1] + 0.4), 40),
+        (c2, (-1.0, 1.0, -1.0, 1.0), 40),
+    ] + random_states()
+
+
+@functools.lru_cache(maxsize=None)
+def comparisons():
+    """Package and slow labels on every state of _all_states (cached: tests 1-3 share it).
+
+    Even states go through region_map, odd ones through classify(points, masks=True) on
+    the same cell centres.
+    """
+    rows = []
+    for k, (st, ext, n) in enumerate(_all_states()):
+        game = _game(st)
+        pts = _cell_centres(ext, n)
+        if k % 2 == 0:
+            m = game.region_map(ext, n, progress=False)
+            np.testing.assert_allclose(m.x, pts[0, :, 0], rtol=0, atol=1e-15)
+            np.testing.assert_allclose(m.y, pts[:, 0, 1], rtol=0, atol=1e-15)
+            lab, ma, md = m.labels, m.in_mrr_attacker, m.in_mrr_defender
+        else:
+            lab, ma, md = game.classify(pts, masks=True)
+        ref, na, nd = slow_classify(st, pts)
+        rows.append(dict(st=st, ext=ext, n=n, game=game, pts=pts, lab=lab, ma=ma, md=md, ref=ref, na=na, nd=nd))
+    return rows
+
+
+def _describe_state(st):
+    return (f"xA={st['xa'].tolist()} vA={st['va'].tolist()} uA={st['ua']!r} xD={st['xd'].tolist()} "
+            f"vD={st['vd'].tolist()} uD={st['ud']!r} mu={st['mu']!r}")
+
+
+# --------------------------------------------------------------------------------------
+# 1. labels against the slow classifier
+# --------------------------------------------------------------------------------------
+
+
+def test_labels_match_slow_classifier():
+    rows = comparisons()
+    assert len(rows) >= 50
+    total = differ = 0
+    unexplained = []
+    for r in rows:
+        lab, ref = r["lab"], r["ref"]
+        assert lab.dtype == np.uint8 and lab.shape == ref.shape
+        assert set(np.unique(lab).tolist()) <= {0, 1, 2, 3}
+        bad = lab != ref
+        total += lab.size
+        differ += int(bad.sum())
+        near = _touches_boundary(lab) | _touches_boundary(ref)
+        x0, x1, y0, y1 = r["ext"]
+        h = ((x1 - x0) / r["n"], (y1 - y0) / r["n"])
+        for i, j in zip(*np.nonzero(bad & ~near)):
+            x = r["pts"][i, j]
+            if not _boundary_nearby(r["st"], r["game"], x, h):
+                unexplained.append(f"{_describe_state(r['st'])} x={x.tolist()}: package {lab[i, j]}, slow {ref[i, j]}")
+    rate = 1.0 - differ / total
+    # the mix must exercise every label
+    ref_all = [r["ref"] for r in rows]
+    assert sum(bool((x == R_II).any()) for x in ref_all) >= 8
+    assert sum(bool((x == R_III).any()) for x in ref_all) >= 8
+    assert sum(int((x == R_III).sum()) for x in ref_all) >= 50
+    assert rate >= 0.999, f"agreement {rate:.6f} ({differ} of {total} cells differ)"
+    assert not unexplained, f"agreement {rate:.6f}; disagreements away from any label boundary:\n" + "\n".join(unexplained[:10])
+
+
+def test_mrr_masks_match_slow_root_counts():
+    total = differ = 0
+    unexplained = []
+    for r in comparisons():
+        for mask, count, who in ((r["ma"], r["na"], "attacker"), (r["md"], r["nd"], "defender")):
+            assert mask.dtype == np.bool_
+            assert set(np.unique(count).tolist()) <= {1, 3}
+            ref = count == 3
+            bad = mask != ref
+            total += mask.size
+            differ += int(bad.sum())
+            near = _touches_boundary(mask) | _touches_boundary(ref)
+            for i, j in zip(*np.nonzero(bad & ~near)):
+                unexplained.append(f"{who} {_describe_state(r['st'])} x={r['pts'][i, j].tolist()}: package {mask[i, j]}")
+    assert 1.0 - differ / total >= 0.999, (differ, total)
+    assert not unexplained, "\n".join(unexplained[:10])
+
+
+# --------------------------------------------------------------------------------------
+# 2. R_I points: the attacker's path, integrated independently, avoids the defender's disk
+# --------------------------------------------------------------------------------------
+
+
+def _rk4_paths(st, pts, t, e, nsteps=2000):
+    """Integrates x' = v, v' = -mu v + u_A e (RK4, nsteps steps on [0, t]) for each row.
+
+    Returns positions (nsteps + 1, m, 2) and the sample times (nsteps + 1, m)."""
+    mu, ua = st["mu"], st["ua"]
+    m = t.size
+    h = (t / nsteps)[:, None]
+    x = np.broadcast_to(st["xa"], (m, 2)).copy()
+    v = np.broadcast_to(st["va"], (m, 2)).copy()
+    acc = ua * e
+
+    def f(x, v):
+        return v, -mu * v + acc
+
+    xs = [x.copy()]
+    for _ in range(nsteps):
+        k1x, k1v = f(x, v)
+        k2x, k2v = f(x + 0.5 * h * k1x, v + 0.5 * h * k1v)
+        k3x, k3v = f(x + 0.5 * h * k2x, v + 0.5 * h * k2v)
+        k4x, k4v = f(x + h * k3x, v + h * k3v)
+        x = x + h / 6 * (k1x + 2 * k2x + 2 * k3x + k4x)
+        v = v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        xs.append(x.copy())
+    taus = np.arange(nsteps + 1)[:, None] * (t / nsteps)[None, :]
+    return np.array(xs), taus
+
+
+def _rk4_safe_arrival(st, pts, tstar):
+    """For each point: whether some oracle root t < T* of the attacker has its RK4 path
+    strictly outside the defender's disk at every step before t, arrives at the point,
+    and the point is strictly outside the disk at t."""
+    rt = O.reaching_times(st["xa"], st["va"], st["ua"], st["mu"], pts)
+    ii, jj = np.nonzero(np.isfinite(rt.times))
+    t = rt.times[ii, jj]
+    P = pts[ii]
+    # heading: towards x from the attacker's isochrone centre at t
+    _, p1, _ = O.phi_np(t, st["mu"])
+    d = P - (st["xa"] + st["va"] * p1[:, None])
+    e = d / np.hypot(d[:, 0], d[:, 1])[:, None]
+    xs, taus = _rk4_paths(st, P, t, e)
+    _, q1, q2 = O.phi_np(taus, st["mu"])
+    cd = st["xd"] + st["vd"] * q1[..., None]
+    g = np.hypot(*(xs - cd).transpose(2, 0, 1)) - st["ud"] * q2
+    arrive = np.hypot(*(xs[-1] - P).T)
+    ok = (np.all(g[:-1] > 0, axis=0) & (g[-1] > 0) & (arrive < 1e-9 * (1 + np.hypot(*P.T))) & (t < tstar))
+    out = np.zeros(pts.shape[0], dtype=bool)
+    out[ii[ok]] = True
+    return out, rt
+
+
+def test_r_i_points_are_safe_by_integration():
+    rng = np.random.default_rng(5)
+    rows = comparisons()
+    chosen = [rows[0]] + [r for r in rows[2:] if (r["lab"] == R_I).sum() >= 20 and (r["lab"] == R_II).any()][:3]
+    assert len(chosen) == 4
+    checked = 0
+    for r in chosen:
+        st = r["st"]
+        idx = np.argwhere(r["lab"] == R_I)
+        idx = idx[rng.choice(len(idx), size=min(len(idx), 60), replace=False)]
+        pts = r["pts"][idx[:, 0], idx[:, 1]]
+        tstar = float(O.tangency(st["xa"], st["va"], st["ua"], st["xd"], st["vd"], st["ud"], st["mu"], "internal").times[0, 0])
+        ok, _ = _rk4_safe_arrival(st, pts, tstar)
+        bad = pts[~ok]
+        assert bad.size == 0, f"{_describe_state(st)}: R_I points not safe by integration: {bad[:5].tolist()}"
+        checked += len(pts)
+    assert checked >= 200
+
+
+# --------------------------------------------------------------------------------------
+# 3. R_III lies in the defender's MRR
+# --------------------------------------------------------------------------------------
+
+
+def test_r_iii_points_are_in_defender_mrr():
+    c2 = _case_state(2)
+    xa = c2["xa"]
+    game = _game(c2)
+    ext = (xa[0] - 0.3, xa[0] + 0.3, xa[1] - 0.3, xa[1] + 0.3)
+    m = game.region_map(ext, 64, progress=False)
+    sets = [(c2, m.labels, m.in_mrr_defender, _cell_centres(ext, 64))]
+    sets += [(r["st"], r["lab"], r["md"], r["pts"]) for r in comparisons() if (r["lab"] == R_III).any()]
+    assert len(sets) >= 8
+    n3 = 0
+    for st, lab, md, pts in sets:
+        sel = lab == R_III
+        P = pts[sel]
+        assert md[sel].all(), f"{_describe_state(st)}: R_III outside the defender's MRR mask"
+        lab2, ma2, md2 = _game(st).classify(P, masks=True)
+        assert (lab2 == R_III).all() and md2.all()
+        ref = O.reaching_times(st["xd"], st["vd"], st["ud"], st["mu"], P)
+        assert (ref.count == 3).all(), f"{_describe_state(st)}: oracle root counts {ref.count.tolist()} at {P.tolist()}"
+        # and the defender's disk is entered, left, re-entered: the attacker arrives in between
+        n3 += int(sel.sum())
+    assert n3 >= 60
+
+
+# --------------------------------------------------------------------------------------
+# 4. invariance to threads and chunking
+# --------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("which", ["case2", "random"])
+def test_labels_invariant_to_threads_and_chunks(which):
+    if which == "case2":
+        game, ext = dampedra.Game.paper_case(2), (-1.0, 1.0, -1.0, 1.0)
+    else:
+        st, ext, _ = random_states()[16]
+        game = _game(st)
+    res = (97, 83)
+    ref = game.region_map(ext, res, progress=False)
+    assert ref.labels.shape == (83, 97)
+    variants = [
+        game.region_map(ext, res, progress=False, threads=1),
+        game.region_map(ext, res, progress=False, threads=2),
+        game.region_map(ext, res, progress=False, threads=None),
+        dampedra.region_map(game, ext, res, progress=False, chunk_cells=1000),
+        dampedra.region_map(game, ext, res, progress=False, chunk_cells=1, threads=2),
+        dampedra.region_map(game, ext, res, progress=False, chunk_cells=97 * 7 + 3, threads=1),
+    ]
+    for v in variants:
+        for name in ("labels", "in_mrr_attacker", "in_mrr_defender"):
+            a, b = getattr(ref, name), getattr(v, name)
+            assert a.dtype == b.dtype and a.shape == b.shape
+            assert np.array_equal(a, b), name
+    pts = np.stack(np.meshgrid(ref.x, ref.y), axis=-1)
+    c = [game.classify(pts, masks=True, threads=t) for t in (1, 2, None)]
+    for other in c[1:]:
+        for a, b in zip(c[0], other):
+            assert a.dtype == b.dtype and np.array_equal(a, b)
+    # reordered points: a point's label does not depend on its neighbours
+    perm = np.random.default_rng(0).permutation(pts.reshape(-1, 2).shape[0])
+    shuffled = game.classify(pts.reshape(-1, 2)[perm], threads=2)
+    assert np.array_equal(shuffled, c[0][0].reshape(-1)[perm])
+
+
+# --------------------------------------------------------------------------------------
+# 5. the paper's cases
+# --------------------------------------------------------------------------------------
+
+
+def test_paper_case_2_has_all_regions_near_attacker():
+    game = dampedra.Game.paper_case(2)
+    m = game.region_map((-1.0, 1.0, -1.0, 1.0), 256, progress=False)
+    X, Y = np.meshgrid(m.x, m.y)
+    xa = np.array(dampedra.PAPER_CASES[2][0])
+    near = np.hypot(X - xa[0], Y - xa[1]) <= 0.3
+    for label in (dampedra.RegionLabel.R_I, dampedra.RegionLabel.R_II, dampedra.RegionLabel.R_III):
+        assert np.any(near & (m.labels == label)), label.name
+    fr = m.fractions()
+    assert set(fr) == {"CAPTURE", "R_I", "R_II", "R_III"} and math.isclose(sum(fr.values()), 1.0)
+    assert math.isclose(m.area(dampedra.RegionLabel.R_III), fr["R_III"] * 4.0)
+
+
+def _mrr_box(x0, v0, u, mu, pad=0.2):
+    ts = float(O.barrier_time_mp(v0, u, mu))
+    pts, _ = O.mrr_boundary_np(x0, v0, u, mu, np.linspace(0.0, ts, 2001))
+    lo, hi = pts.reshape(-1, 2).min(0), pts.reshape(-1, 2).max(0)
+    w = pad * (hi - lo).max()
+    return (lo[0] - w, hi[0] + w, lo[1] - w, hi[1] + w)
+
+
+def test_paper_case_1_has_no_r_iii():
+    st = _case_state(1)
+    game = dampedra.Game.paper_case(1)
+    # R_III lies in the defender's MRR: a fine grid over it, and a wide one around the game
+    box = _mrr_box(st["xd"], st["vd"], st["ud"], st["mu"])
+    fine = game.region_map(box, 512, progress=False)
+    assert fine.in_mrr_defender.sum() > 1000  # the MRR is really on the grid
+    assert not np.any(fine.labels == R_III)
+    wide = game.region_map((-1.0, 3.0, -2.0, 2.0), 512, progress=False, masks=False)
+    assert not np.any(wide.labels == R_III)
+    assert np.any(wide.labels == R_I)
+    # the slow classifier agrees on a coarse grid over the MRR
+    ref, _, nd = slow_classify(st, _cell_centres(box, 40))
+    assert (nd == 3).sum() > 50 and not np.any(ref == R_III)
+
+
+# --------------------------------------------------------------------------------------
+# 6. save / load, label enum, classify shapes, the curve L
+# --------------------------------------------------------------------------------------
+
+
+def test_save_load_round_trip(tmp_path):
+    A = make_player((-0.3457123456789, 0.0517), (0.0862, 0.0338 + 1e-13), 1.0 / 3.0)
+    D = make_player((-0.6728, -0.0455), (1.6534, 0.0907), 2.0 + 1e-12)
+    game = dampedra.Game(A, D, 0.9876543210123, target=(0.1 / 3.0, -2.0 / 7.0))
+    ext = (-1.0 / 3.0 - 0.5, 0.2 + 1e-9, -0.7, 0.45)
+    m = game.region_map(ext, (37, 29), progress=False)
+    p = tmp_path / "map.npz"
+    m.save(p)
+    assert p.stat().st_size > 0
+    back = dampedra.load_region_map(p)
+    assert isinstance(back, dampedra.RegionMap)
+    for name in ("labels", "in_mrr_attacker", "in_mrr_defender"):
+        a, b = getattr(m, name), getattr(back, name)
+        assert a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b), name
+    assert back.extent == m.extent and all(type(v) is float for v in back.extent)
+    assert back.game == game
+    assert back.game.target == game.target and back.game.damping == game.damping
+    np.testing.assert_array_equal(back.x, m.x)
+    np.testing.assert_array_equal(back.y, m.y)
+
+    lo = game.region_map(ext, (37, 29), progress=False, masks=False)
+    assert lo.in_mrr_attacker is None and lo.in_mrr_defender is None
+    assert np.array_equal(lo.labels, m.labels)
+    q = tmp_path / "labels_only.npz"
+    lo.save(q)
+    with np.load(q) as z:
+        assert "in_mrr_attacker" not in z.files and "in_mrr_defender" not in z.files
+    back2 = dampedra.load_region_map(q)
+    assert back2.in_mrr_attacker is None and back2.in_mrr_defender is None
+    assert np.array_equal(back2.labels, m.labels) and back2.extent == m.extent and back2.game == game
+
+
+def test_region_label_enum():
+    L = dampedra.RegionLabel
+    assert issubclass(L, enum.IntEnum)
+    assert [(x.name, int(x)) for x in L] == [("CAPTURE", 0), ("R_I", 1), ("R_II", 2), ("R_III", 3)]
+    assert L(3) is L.R_III and L.R_I == 1
+
+
+@pytest.mark.parametrize("shape", [(2,), (1, 2), (5, 2), (3, 4, 2), (0, 2), (2, 0, 2), (1, 1, 1, 2)])
+def test_classify_shape(shape):
+    game = dampedra.Game.paper_case(2)
+    pts = np.random.default_rng(1).uniform(-1, 1, size=shape)
+    lab = game.classify(pts)
+    assert isinstance(lab, np.ndarray) and lab.dtype == np.uint8 and lab.shape == shape[:-1]
+    lab2, ma, md = dampedra.classify(game, pts.tolist() if pts.size else pts, masks=True)
+    assert lab2.shape == ma.shape == md.shape == shape[:-1]
+    assert ma.dtype == md.dtype == np.bool_
+    assert np.array_equal(lab, lab2)
+    if pts.size:
+        flat = game.classify(pts.reshape(-1, 2))
+        assert np.array_equal(flat, lab.reshape(-1))
+
+
+def _l_states():
+    return [_case_state(1), _case_state(2)] + [s for s, _, _ in random_states()[::9]]
+
+
+@pytest.mark.parametrize("k", range(len(_l_states())))
+def test_l_curve(k):
+    st = _l_states()[k]
+    game = _game(st)
+    L = game.l_curve(301)
+    assert isinstance(L, dampedra.LCurve)
+    assert L.times.shape == (301,) and L.points.shape == (2, 301, 2)
+    te = _family_roots(st["xa"][None] - st["xd"], st["va"] - st["vd"], st["ud"] + st["ua"], st["mu"], nt=8 * NT)[0][0, 0]
+    ts = _first_internal(st, st["ua"])[0]
+    assert te < ts
+    assert math.isclose(L.t_external, te, rel_tol=1e-9) and math.isclose(L.t_star, ts, rel_tol=1e-9)
+    assert L.times[0] == L.t_external and L.times[-1] == L.t_star
+    assert np.all(np.diff(L.times) >= 0)
+    # independently computed isochrones at the sample times
+    t = L.times
+    _, p1, p2 = O.phi_np(t, st["mu"])
+    ca = st["xa"] + st["va"] * p1[:, None]
+    cd = st["xd"] + st["vd"] * p1[:, None]
+    ra, rd = st["ua"] * p2, st["ud"] * p2
+    d = np.hypot(*(cd - ca).T)
+    scale = 1.0 + np.hypot(*ca.T) + np.hypot(*cd.T) + rd
+    tol = 1e-9 * scale
+    finite = np.all(np.isfinite(L.points), axis=-1)  # (2, n)
+    assert np.array_equal(finite[0], finite[1])
+    meet = (d <= ra + rd + tol) & (d >= rd - ra - tol)
+    assert np.all(meet[finite[0]])
+    assert np.all(~meet[~finite[0]] | (np.abs(d - ra - rd) < 1e-6 * scale)[~finite[0]])
+    assert finite[0, 0] and finite[0, -1]  # both tangency points exist
+    assert finite[0].mean() > 0.5
+    for b in range(2):
+        p = L.points[b][finite[b]]
+        assert np.all(np.abs(np.hypot(*(p - ca[finite[b]]).T) - ra[finite[b]]) <= tol[finite[b]])
+        assert np.all(np.abs(np.hypot(*(p - cd[finite[b]]).T) - rd[finite[b]]) <= tol[finite[b]])
+    # branch 0 left of the line from c_A to c_D, branch 1 right
+    u = cd - ca
+    for b, sign in ((0, 1.0), (1, -1.0)):
+        w = L.points[b] - ca
+        cross = u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]
+        assert np.all(sign * cross[finite[b]] >= -1e-9 * scale[finite[b]] ** 2)
+
+
+# --------------------------------------------------------------------------------------
+# 7. bad input
+# --------------------------------------------------------------------------------------
+
+
+def _raises(fn, names, *args, **kwargs):
+    with pytest.raises((ValueError, TypeError)) as ei:
+        fn(*args, **kwargs)
+    assert_clean_error(ei)
+    for name in names:
+        assert name in str(ei.value), (name, str(ei.value))
+    return ei.value
+
+
+NAN = float("nan")
+
+
+@pytest.mark.parametrize(
+    "extent, names",
+    [
+        ((1.0, 0.0, -1.0, 1.0), ["extent", "xmin"]),
+        ((0.0, 0.0, -1.0, 1.0), ["extent", "xmin"]),
+        ((-1.0, 1.0, 1.0, -1.0), ["extent", "ymin"]),
+        ((-1.0, 1.0, 0.5, 0.5), ["extent", "ymin"]),
+        ((NAN, 1.0, -1.0, 1.0), ["extent[0]"]),
+        ((-1.0, NAN, -1.0, 1.0), ["extent[1]"]),
+        ((-1.0, 1.0, -1.0, float("inf")), ["extent[3]"]),
+        ((-1.0, 1.0, -1.0), ["extent"]),
+        ((-1.0, 1.0, -1.0, 1.0, 2.0), ["extent"]),
+        ("abcd", ["extent"]),
+        (None, ["extent"]),
+        ((-1.0, "x", -1.0, 1.0), ["extent[1]"]),
+    ],
+)
+def test_bad_extent(extent, names):
+    game = dampedra.Game.paper_case(2)
+    _raises(game.region_map, names, extent, 8, progress=False)
+
+
+@pytest.mark.parametrize(
+    "resolution",
+    [0, -1, -100, (0, 5), (5, -1), 2.5, 8.0, "16", None, True, (4, 4.0), (4,), (4, 4, 4), 70000, (2**17, 2**16), (2**33, 1)],
+)
+def test_bad_resolution(resolution):
+    game = dampedra.Game.paper_case(2)
+    _raises(game.region_map, ["resolution"], (-1.0, 1.0, -1.0, 1.0), resolution, progress=False)
+
+
+def test_resolution_limit_is_exactly_2_32_cells():
+    # more than 2**32 cells is refused before anything is allocated; 2**32 itself is the
+    # documented maximum (not computed here)
+    game = dampedra.Game.paper_case(2)
+    _raises(game.region_map, ["resolution"], (-1.0, 1.0, -1.0, 1.0), (2**16 + 1, 2**16), progress=False)
+    _raises(game.region_map, ["resolution"], (-1.0, 1.0, -1.0, 1.0), (2**32 + 1, 1), progress=False)
+
+
+@pytest.mark.parametrize("threads", [0, -1, 1.5, "2", True])
+def test_bad_threads(threads):
+    game = dampedra.Game.paper_case(2)
+    _raises(game.region_map, ["threads"], (-1.0, 1.0, -1.0, 1.0), 8, progress=False, threads=threads)
+    _raises(game.classify, ["threads"], [[0.0, 0.0]], threads=threads)
+    _raises(dampedra.classify, ["threads"], game, [[0.0, 0.0]], masks=True, threads=threads)
+
+
+@pytest.mark.parametrize("chunk", [0, -5, 2.5, None])
+def test_bad_chunk_cells(chunk):
+    game = dampedra.Game.paper_case(2)
+    _raises(dampedra.region_map, ["chunk_cells"], game, (-1.0, 1.0, -1.0, 1.0), 8, progress=False, chunk_cells=chunk)
+
+
+@pytest.mark.parametrize(
+    "points",
+    [
+        [0.0, 0.0, 0.0],
+        [[0.0, 0.0, 0.0]],
+        np.zeros((4, 3)),
+        np.zeros((2, 1)),
+        np.zeros((3,)),
+        np.zeros(()),
+        1.0,
+        [[0.0, 1.0], [2.0]],
+        [[0.0, NAN]],
+        [[0.0, float("inf")]],
+        "ab",
+        [["a", "b"]],
+        np.array([[True, False]]),
+        np.array([[1 + 2j, 0]]),
+    ],
+)
+def test_bad_points(points):
+    game = dampedra.Game.paper_case(2)
+    _raises(game.classify, ["points"], points)
+    _raises(dampedra.classify, ["points"], game, points, masks=True)
+
+
+def test_bad_l_curve_n():
+    game = dampedra.Game.paper_case(2)
+    for n in (0, 1, -3, 2.5, "10", True):
+        _raises(game.l_curve, ["n"], n)
+
+
+# --------------------------------------------------------------------------------------
+# 8. the figures
+# --------------------------------------------------------------------------------------
+
+
+@pytest.fixture
+def agg():
+    mpl = pytest.importorskip("matplotlib")
+    mpl.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
+    yield plt
+    plt.close("all")
+
+
+def _save_png(ax, path):
+    fig = ax.figure
+    fig.savefig(path, dpi=60)
+    data = path.read_bytes()
+    assert len(data) > 1000 and data[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plot_region_map(agg, tmp_path):
+    from matplotlib.axes import Axes
+
+    import dampedra.plot as P
+
+    game = dampedra.Game.paper_case(2)
+    m = game.region_map((-1.0, 1.0, -1.0, 1.0), 48, progress=False)
+    ax = P.region_map(m, title="case 2")
+    assert isinstance(ax, Axes)
+    _save_png(ax, tmp_path / "map.png")
+    # into a given Axes, and via the method; a labels-only map draws too
+    fig, axs = agg.subplots(1, 2)
+    assert m.plot(ax=axs[0], legend=False, show_l=False, show_mrr=False) is axs[0]
+    lo = game.region_map((-1.0, 1.0, -1.0, 1.0), 32, progress=False, masks=False)
+    assert P.region_map(lo, ax=axs[1], isochrone_times=[0.5, 1.0]) is axs[1]
+    _save_png(axs[0], tmp_path / "two.png")
+
+
+def test_plot_reaching_time_surfaces(agg, tmp_path):
+    from matplotlib.axes import Axes
+
+    import dampedra.plot as P
+
+    ax = P.reaching_time_surfaces(dampedra.Game.paper_case(2), n=21)
+    assert isinstance(ax, Axes)
+    _save_png(ax, tmp_path / "surfaces.png")
+    ax2 = P.reaching_time_surfaces(dampedra.Game.paper_case(2), n=15, t_max=1.0)
+    assert isinstance(ax2, Axes)
+    _save_png(ax2, tmp_path / "surfaces_tmax.png")
+
+
+def test_plot_r_iii_versus_accel(agg, tmp_path):
+    from matplotlib.axes import Axes
+
+    import dampedra.plot as P
+
+    ax = P.r_iii_versus_accel(dampedra.Game.paper_case(2), resolution=40)
+    assert isinstance(ax, Axes)
+    _save_png(ax, tmp_path / "r3.png")
