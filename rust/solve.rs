@@ -26,11 +26,11 @@ pub const ADR: u8 = 1;
 pub const MRR: u8 = 2;
 
 /// Samples per branch of L and of B_II before refinement.
-const L_SAMPLES: usize = 96;
+const L_SAMPLES: usize = 64;
 const B_SAMPLES: usize = 48;
 /// Offsets (relative to the local length scale) at which winning labels are looked for.
 const PROBE: f64 = 1e-7;
-const PROBE_DIRECTIONS: usize = 12;
+const PROBE_DIRECTIONS: usize = 8;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Solution {
@@ -101,31 +101,30 @@ impl Solver {
     /// Labels found on a small circle around x: (ADR seen, R_I seen, R_III seen).
     fn probe(&self, x: &Vec2) -> (bool, bool, bool) {
         let r = PROBE * (self.scale + x.norm());
-        let (mut adr, mut r1, mut r3) = (false, false, false);
+        let (mut adr, mut r3) = (false, false);
         for k in 0..PROBE_DIRECTIONS {
             let th = std::f64::consts::TAU * (k as f64 + 0.5) / PROBE_DIRECTIONS as f64;
             let y = x + Vec2::new(th.cos(), th.sin()) * r;
             match self.label(&y) {
-                R_I => {
-                    adr = true;
-                    r1 = true
-                }
+                R_I => return (true, true, r3),
                 R_II => adr = true,
                 R_III => r3 = true,
                 _ => {}
             }
         }
-        (adr, r1, r3)
+        (adr, false, r3)
     }
 
-    /// Golden-section minimum of `f` on [a, b].
+    /// Golden-section minimum of `f` on [a, b] (to 1e-10 relative in t; the end points
+    /// themselves are kept by the caller when they are lower).
     fn golden(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> (f64, f64) {
         const R: f64 = 0.618_033_988_749_894_8;
         let mut c = b - R * (b - a);
         let mut d = a + R * (b - a);
         let (mut fc, mut fd) = (f(c), f(d));
         for _ in 0..200 {
-            if (b - a) <= 4.0 * f64::EPSILON * b.abs().max(1e-300) {
+            // t to 1e-10 relative: the value (smooth in t, minimal inside) to ~1e-20
+            if (b - a) <= 1e-10 * b.abs().max(1e-300) {
                 break;
             }
             if fc < fd || fd.is_nan() {

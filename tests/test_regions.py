@@ -290,13 +290,15 @@ def _all_states():
 
 @functools.lru_cache(maxsize=None)
 def comparisons():
-    """Package and slow labels on every state of _all_states (cached: tests 1-3 share it).
+    """Package and slow labels on every state of _all_states (cached: tests 1-3 share it)."""
+    return _compare(_all_states())
 
-    Even states go through region_map, odd ones through classify(points, masks=True) on
-    the same cell centres.
-    """
+
+def _compare(states):
+    """Even states go through region_map, odd ones through classify(points, masks=True) on
+    the same cell centres."""
     rows = []
-    for k, (st, ext, n) in enumerate(_all_states()):
+    for k, (st, ext, n) in enumerate(states):
         game = _game(st)
         pts = _cell_centres(ext, n)
         if k % 2 == 0:
@@ -321,9 +323,8 @@ def _describe_state(st):
 # --------------------------------------------------------------------------------------
 
 
-def test_labels_match_slow_classifier():
-    rows = comparisons()
-    assert len(rows) >= 50
+def _agreement(rows):
+    """(agreement rate, differing cells, cells, disagreements not explained by a boundary)."""
     total = differ = 0
     unexplained = []
     for r in rows:
@@ -340,14 +341,38 @@ def test_labels_match_slow_classifier():
             x = r["pts"][i, j]
             if not _boundary_nearby(r["st"], r["game"], x, h):
                 unexplained.append(f"{_describe_state(r['st'])} x={x.tolist()}: package {lab[i, j]}, slow {ref[i, j]}")
-    rate = 1.0 - differ / total
+    return 1.0 - differ / total, differ, total, unexplained
+
+
+def _check_agreement(rows, min_states):
+    assert len(rows) >= min_states
+    rate, differ, total, unexplained = _agreement(rows)
     # the mix must exercise every label
     ref_all = [r["ref"] for r in rows]
     assert sum(bool((x == R_II).any()) for x in ref_all) >= 8
     assert sum(bool((x == R_III).any()) for x in ref_all) >= 8
     assert sum(int((x == R_III).sum()) for x in ref_all) >= 50
     assert rate >= 0.999, f"agreement {rate:.6f} ({differ} of {total} cells differ)"
-    assert not unexplained, f"agreement {rate:.6f}; disagreements away from any label boundary:\n" + "\n".join(unexplained[:10])
+    assert not unexplained, (
+        f"agreement {rate:.6f} ({differ} of {total} cells differ); disagreements away from any label "
+        "boundary:\n" + "\n".join(unexplained[:10])
+    )
+
+
+def test_labels_match_slow_classifier():
+    """54 game states (52 random), 24x24 to 40x40 cells each, against the slow classifier."""
+    _check_agreement(comparisons(), 50)
+
+
+@pytest.mark.slow
+def test_labels_match_slow_classifier_large():
+    """A larger tier: 156 more random states at 40x40 and case 2 at 128x128."""
+    c2 = _case_state(2)
+    xa = c2["xa"]
+    states = [(c2, (xa[0] - 0.4, xa[0] + 0.4, xa[1] - 0.4, xa[1] + 0.4), 128)]
+    for seed in (11, 12, 13):
+        states += [(st, ext, 40) for st, ext, _ in random_states(seed)]
+    _check_agreement(_compare(states), 150)
 
 
 def test_mrr_masks_match_slow_root_counts():
@@ -465,7 +490,21 @@ def test_r_iii_points_are_in_defender_mrr():
         assert (lab2 == R_III).all() and md2.all()
         ref = O.reaching_times(st["xd"], st["vd"], st["ud"], st["mu"], P)
         assert (ref.count == 3).all(), f"{_describe_state(st)}: oracle root counts {ref.count.tolist()} at {P.tolist()}"
-        # and the defender's disk is entered, left, re-entered: the attacker arrives in between
+        # the rest of DESIGN 5's R_III conditions with the mpmath oracle: an entering attacker
+        # root in (tD1, tD2), u_hat <= u_A, tD2 < T*(u_hat)
+        ra = O.reaching_times(st["xa"], st["va"], st["ua"], st["mu"], P)
+        enter = np.where(ra.count[:, None] == 1, [True, False, False], [True, False, True])
+        d1, d2 = ref.times[:, 0], ref.times[:, 1]
+        with np.errstate(invalid="ignore"):
+            between = enter & (ra.times > d1[:, None]) & (ra.times < d2[:, None])
+        assert between.any(axis=1).all(), _describe_state(st)
+        _, p1, p2 = O.phi_np(d2, st["mu"])
+        uhat = np.hypot(*(P - st["xa"] - st["va"] * p1[:, None]).T) / p2
+        assert np.all(uhat <= st["ua"]), _describe_state(st)
+        n = len(P)
+        tu = O.tangency(np.tile(st["xa"], (n, 1)), np.tile(st["va"], (n, 1)), uhat, np.tile(st["xd"], (n, 1)),
+                        np.tile(st["vd"], (n, 1)), np.full(n, st["ud"]), np.full(n, st["mu"]), "internal")
+        assert np.all(d2 < tu.times[:, 0]), _describe_state(st)
         n3 += int(sel.sum())
     assert n3 >= 60
 
@@ -535,20 +574,43 @@ def _mrr_box(x0, v0, u, mu, pad=0.2):
     return (lo[0] - w, hi[0] + w, lo[1] - w, hi[1] + w)
 
 
-def test_paper_case_1_has_no_r_iii():
+def test_paper_case_1_r_iii():
+    """Case 1: the issue asked for an empty R_III, but by DESIGN 5 (checked here with the
+    slow classifier, and with the mpmath oracle in the report) case 1 has a thin R_III
+    sliver just beyond L, where t_D1 < t_A < t_D2 with t_D2 - t_A ~ 0.01, u_hat ~ 0.96 and
+    t_D2 ~ 0.43 far below T*(u_hat) ~ 1.2.  So this checks the sliver instead: it is tiny,
+    it borders the ADR, and the slow classifier labels every one of its cells R_III; no
+    other R_III exists on a wide grid.
+    """
     st = _case_state(1)
     game = dampedra.Game.paper_case(1)
     # R_III lies in the defender's MRR: a fine grid over it, and a wide one around the game
     box = _mrr_box(st["xd"], st["vd"], st["ud"], st["mu"])
     fine = game.region_map(box, 512, progress=False)
     assert fine.in_mrr_defender.sum() > 1000  # the MRR is really on the grid
-    assert not np.any(fine.labels == R_III)
+    r3 = fine.labels == R_III
+    assert fine.area(R_III) < 1e-3
+    assert np.all(fine.in_mrr_defender[r3])
+    pts = _cell_centres(box, 512)
+    ref, _, nd = slow_classify(st, pts[r3])
+    assert np.all(ref == R_III) and np.all(nd == 3)
+    # it borders the ADR: some R_III cell has an R_I / R_II 8-neighbour
+    adr = ((fine.labels == R_I) | (fine.labels == R_II)).astype(np.uint8)
+    assert np.any(_touches_boundary(adr)[r3])
+    # the slow classifier on a coarse grid over the MRR: R_III only where the package has it
+    coarse = _cell_centres(box, 48)
+    ref, _, nd = slow_classify(st, coarse)
+    assert (nd == 3).sum() > 50
+    assert np.array_equal(ref == R_III, game.classify(coarse) == R_III)
+    # nothing else: a wide grid has R_III only inside the sliver's bounding box
     wide = game.region_map((-1.0, 3.0, -2.0, 2.0), 512, progress=False, masks=False)
-    assert not np.any(wide.labels == R_III)
+    X, Y = np.meshgrid(wide.x, wide.y)
+    Xf, Yf = np.meshgrid(fine.x, fine.y)
+    w = wide.labels == R_III
+    h = 4.0 / 512
+    assert np.all((X[w] >= Xf[r3].min() - h) & (X[w] <= Xf[r3].max() + h))
+    assert np.all((Y[w] >= Yf[r3].min() - h) & (Y[w] <= Yf[r3].max() + h))
     assert np.any(wide.labels == R_I)
-    # the slow classifier agrees on a coarse grid over the MRR
-    ref, _, nd = slow_classify(st, _cell_centres(box, 40))
-    assert (nd == 3).sum() > 50 and not np.any(ref == R_III)
 
 
 # --------------------------------------------------------------------------------------
@@ -752,8 +814,8 @@ def test_bad_points(points):
 
 def test_bad_l_curve_n():
     game = dampedra.Game.paper_case(2)
-    for n in (0, 1, -3, 2.5, "10", True):
-        _raises(game.l_curve, ["n"], n)
+    for n in (0, 1, -3, 2.5, "10", True, None):
+        _raises(game.l_curve, ["n must"], n)
 
 
 # --------------------------------------------------------------------------------------

@@ -9,6 +9,7 @@ core that runs in parallel over all cores (``RAYON_NUM_THREADS`` sets the thread
 from ._core import __version__
 from .game import PAPER_CASES, Game, Player
 from .solve import Solution, solve
+from .simulate import GameState, SimulationResult, simulate
 from .regions import LCurve, RegionLabel, RegionMap, classify, l_curve, load_region_map, region_map
 from .reach import (
     MRRBoundary,
@@ -30,6 +31,9 @@ __all__ = [
     "PAPER_CASES",
     "Solution",
     "solve",
+    "GameState",
+    "SimulationResult",
+    "simulate",
     "LCurve",
     "RegionLabel",
     "RegionMap",

@@ -18,7 +18,7 @@ from .regions import RegionLabel, RegionMap
 if TYPE_CHECKING:  # pragma: no cover
     from .game import Game
 
-__all__ = ["region_map", "reaching_time_surfaces", "r_iii_versus_accel", "COLORS"]
+__all__ = ["region_map", "reaching_time_surfaces", "r_iii_versus_accel", "trajectories", "COLORS"]
 
 #: Fill colours of the figures (RGBA).
 COLORS = {
@@ -192,4 +192,40 @@ def r_iii_versus_accel(
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.legend(handles=handles, fontsize=7, loc="upper right", title="filled: R_III, dashed: ADR", title_fontsize=7)
+    return ax
+
+
+def trajectories(result, ax=None, *, show_terminal: bool = True, every: int = 0, title: Optional[str] = None):
+    """Both players' simulated paths (attacker red, defender blue), the target, the start
+    and end points; with ``every > 0`` also the re-solved optimal terminal point every
+    ``every`` steps (the paper's moving-terminal-point figure). Returns the Axes."""
+    plt = _plt()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6.4, 6.0))
+    xa, xd = result.attacker_positions, result.defender_positions
+    ax.plot(xa[:, 0], xa[:, 1], color="tab:red", lw=1.5, label="attacker")
+    ax.plot(xd[:, 0], xd[:, 1], color="tab:blue", lw=1.5, label="defender")
+    ax.plot(*xa[0], "o", color="tab:red")
+    ax.plot(*xd[0], "o", color="tab:blue")
+    ax.plot(*xa[-1], "x", color="tab:red", ms=8)
+    ax.plot(*xd[-1], "x", color="tab:blue", ms=8)
+    g = result.game
+    if g is not None:
+        ax.plot(*g.target, "*", color="k", ms=11, label="target")
+        if every > 0:
+            from .game import Game, Player
+
+            pts = []
+            for i in range(0, len(result.times) - 1, every):
+                gi = Game(Player(tuple(xa[i]), tuple(result.attacker_velocities[i]), g.attacker.max_accel),
+                          Player(tuple(xd[i]), tuple(result.defender_velocities[i]), g.defender.max_accel),
+                          g.damping, g.target)
+                pts.append(gi.solve(include_r_iii=False).terminal_point)
+            pts = np.array(pts)
+            ax.plot(pts[:, 0], pts[:, 1], ".", color="tab:green", ms=4, label="terminal point (re-solved)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.legend(fontsize=8, loc="best")
+    ax.set_title(title or f"{result.outcome} at t = {result.end_time:.3f}, final distance {result.final_distance:.3f}")
     return ax

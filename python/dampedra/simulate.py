@@ -1,0 +1,355 @@
+"""Closed-loop simulation of the game under state-feedback strategies (DESIGN 7).
+
+Every step each player's strategy maps the current state to a thrust and a heading,
+held constant over the step (zero-order hold). The step is integrated exactly with the
+closed-form solution of the damped double integrator, and capture and target arrival
+are events located inside the step, not only checked at its ends.
+
+Strategies (for either role, by name or as any callable ``(state) -> (accel, heading)``,
+with ``heading`` an angle in radians or a 2-vector):
+
+* ``"optimal"``: re-solve the game each step and play its answer (ADR or MRR; the
+  attacker heads for the target as soon as the target is in R_I).
+* ``"adr"``: as ``"optimal"`` but ignoring R_III.
+* ``"pure_pursuit"``: attacker heads straight at the target, defender at the attacker.
+* ``"optimal_pursuit"``: both head, at full thrust, toward the point where the
+  isochrones first become internally tangent (at ``T*``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Optional, Union
+
+import numpy as np
+
+from . import _core
+from ._validate import finite_scalar
+
+__all__ = ["GameState", "SimulationResult", "simulate", "STRATEGY_NAMES", "strategy"]
+
+STRATEGY_NAMES = ("optimal", "adr", "pure_pursuit", "optimal_pursuit")
+
+
+@dataclass(frozen=True)
+class GameState:
+    """What a strategy sees at one step: time, both players' states, the game's constants."""
+
+    t: float
+    attacker_position: tuple[float, float]
+    attacker_velocity: tuple[float, float]
+    defender_position: tuple[float, float]
+    defender_velocity: tuple[float, float]
+    attacker_accel: float
+    defender_accel: float
+    damping: float
+    target: tuple[float, float]
+
+    def game(self):
+        """This state as a :class:`dampedra.Game`."""
+        from .game import Game, Player
+
+        return Game(
+            Player(self.attacker_position, self.attacker_velocity, self.attacker_accel),
+            Player(self.defender_position, self.defender_velocity, self.defender_accel),
+            self.damping,
+            self.target,
+        )
+
+    def _core_players(self):
+        return (
+            (self.attacker_position, self.attacker_velocity, self.attacker_accel),
+            (self.defender_position, self.defender_velocity, self.defender_accel),
+        )
+
+
+Strategy = Callable[[GameState], tuple]
+
+
+class _Solved:
+    """One core solve per state and flag, shared by both players' strategies."""
+
+    def __init__(self) -> None:
+        self.key: Any = None
+        self.value: Optional[dict] = None
+
+    def get(self, s: GameState, include_r_iii: bool) -> dict:
+        key = (s.t, s.attacker_position, s.attacker_velocity, s.defender_position, s.defender_velocity, include_r_iii)
+        if key != self.key:
+            a, d = s._core_players()
+            self.value = _core.solve(a, d, s.damping, s.target, include_r_iii)
+            self.key = key
+        assert self.value is not None
+        return self.value
+
+
+def _unit(dx: float, dy: float, fallback: tuple[float, float] = (1.0, 0.0)) -> tuple[float, float]:
+    n = math.hypot(dx, dy)
+    if n > 0.0 and math.isfinite(n):
+        return dx / n, dy / n
+    return fallback
+
+
+def strategy(name: str, role: str, cache: Optional[_Solved] = None) -> Strategy:
+    """The named strategy for ``role`` (``"attacker"`` or ``"defender"``) as a callable."""
+    if role not in ("attacker", "defender"):
+        raise ValueError(f"role must be 'attacker' or 'defender', got {role!r}")
+    cache = cache or _Solved()
+    if name in ("optimal", "adr"):
+        r3 = name == "optimal"
+
+        def solved(s: GameState):
+            d = cache.get(s, r3)
+            if role == "attacker":
+                return d["attacker_accel"], d["attacker_heading"]
+            return d["defender_accel"], d["defender_heading"]
+
+        solved.__name__ = f"{name}_{role}"
+        return solved
+    if name == "pure_pursuit":
+        if role == "attacker":
+            def pure_a(s: GameState):
+                return s.attacker_accel, _unit(s.target[0] - s.attacker_position[0], s.target[1] - s.attacker_position[1])
+
+            return pure_a
+
+        def pure_d(s: GameState):
+            return s.defender_accel, _unit(
+                s.attacker_position[0] - s.defender_position[0], s.attacker_position[1] - s.defender_position[1]
+            )
+
+        return pure_d
+    if name == "optimal_pursuit":
+
+        def pursuit(s: GameState):
+            a, d = s._core_players()
+            tt = _core.tangency_times(a, d, s.damping, "internal", s.attacker_accel)[0]
+            e, p1, _ = _core.kinematics(np.array([tt]), s.damping)
+            ca = (s.attacker_position[0] + s.attacker_velocity[0] * p1[0], s.attacker_position[1] + s.attacker_velocity[1] * p1[0])
+            cd = (s.defender_position[0] + s.defender_velocity[0] * p1[0], s.defender_position[1] + s.defender_velocity[1] * p1[0])
+            # at the internal tangency the touching point lies on the ray from c_D through
+            # c_A: both Normal headings toward it are this unit vector
+            u = _unit(ca[0] - cd[0], ca[1] - cd[1], _unit(s.attacker_position[0] - s.defender_position[0],
+                                                            s.attacker_position[1] - s.defender_position[1]))
+            return (s.attacker_accel if role == "attacker" else s.defender_accel), u
+
+        return pursuit
+    raise ValueError(f"unknown strategy {name!r}; expected one of {STRATEGY_NAMES} or a callable")
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """A simulated game.
+
+    Attributes
+    ----------
+    times : ndarray (n,)
+        Time stamps; the last one is the event time when the game ended by an event.
+    attacker_positions, attacker_velocities, defender_positions, defender_velocities : ndarray (n, 2)
+    attacker_controls, defender_controls : ndarray (n - 1, 2)
+        Acceleration vectors held over each step.
+    outcome : str
+        ``"capture"``, ``"target_reached"`` or ``"timeout"``.
+    final_distance : float
+        Attacker to target at the end.
+    end_time : float
+    """
+
+    times: np.ndarray
+    attacker_positions: np.ndarray
+    attacker_velocities: np.ndarray
+    defender_positions: np.ndarray
+    defender_velocities: np.ndarray
+    attacker_controls: np.ndarray
+    defender_controls: np.ndarray
+    outcome: str
+    final_distance: float
+    end_time: float
+    game: Any = None
+
+    def plot(self, ax=None, **kwargs):
+        """Both trajectories; see :func:`dampedra.plot.trajectories`."""
+        from .plot import trajectories
+
+        return trajectories(self, ax=ax, **kwargs)
+
+
+def _control(out: Any, u_max: float, who: str) -> tuple[float, float]:
+    try:
+        accel, heading = out
+    except (TypeError, ValueError):
+        raise TypeError(f"the {who} strategy must return (accel, heading), got {out!r}") from None
+    accel = float(accel)
+    if not (math.isfinite(accel) and accel >= 0.0):
+        raise ValueError(f"the {who} strategy returned accel {accel}; expected a finite value >= 0")
+    if accel > u_max * (1.0 + 1e-12):
+        raise ValueError(f"the {who} strategy returned accel {accel} above its bound {u_max}")
+    accel = min(accel, u_max)
+    if isinstance(heading, (int, float, np.floating, np.integer)):
+        h = float(heading)
+        if not math.isfinite(h):
+            raise ValueError(f"the {who} strategy returned a non-finite heading {heading!r}")
+        ex, ey = math.cos(h), math.sin(h)
+    else:
+        try:
+            hx, hy = (float(v) for v in heading)
+        except (TypeError, ValueError):
+            raise TypeError(f"the {who} strategy returned heading {heading!r}; expected an angle or a 2-vector") from None
+        if not (math.isfinite(hx) and math.isfinite(hy)):
+            raise ValueError(f"the {who} strategy returned a non-finite heading {heading!r}")
+        ex, ey = _unit(hx, hy, (0.0, 0.0))
+    return accel * ex, accel * ey
+
+
+def _phis(mu: float, t: float) -> tuple[float, float, float]:
+    e, p1, p2 = _core.kinematics(np.array([t]), mu)
+    return float(e[0]), float(p1[0]), float(p2[0])
+
+
+def _first_event(a: tuple, b: tuple, c: tuple, radius: float, mu: float, dt: float, grid: tuple) -> Optional[float]:
+    """First tau in (0, dt] with |a + b phi1(tau) + c phi2(tau)| <= radius, or None.
+
+    The relative position under constant controls is exactly this curve; it is sampled
+    at the step's sub-grid (16 pieces) and the first sign change of
+    ``|r|^2 - radius^2`` refined by bisection to rounding.
+    """
+
+    def q(p1: float, p2: float) -> float:
+        x = a[0] + b[0] * p1 + c[0] * p2
+        y = a[1] + b[1] * p1 + c[1] * p2
+        return x * x + y * y - radius * radius
+
+    taus, p1s, p2s = grid
+    prev_tau = 0.0
+    for tau, p1, p2 in zip(taus, p1s, p2s):
+        if q(p1, p2) <= 0.0:
+            lo, hi = prev_tau, tau
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                if not (lo < mid < hi):
+                    break
+                _, m1, m2 = _phis(mu, mid)
+                if q(m1, m2) <= 0.0:
+                    hi = mid
+                else:
+                    lo = mid
+            return hi
+        prev_tau = tau
+    return None
+
+
+def simulate(
+    game,
+    attacker: Union[str, Strategy] = "optimal",
+    defender: Union[str, Strategy] = "optimal",
+    dt: float = 0.0025,
+    capture_radius: float = 0.005,
+    t_max: float = 20.0,
+    target_radius: Optional[float] = None,
+) -> SimulationResult:
+    """Simulates ``game`` in closed loop.
+
+    Parameters
+    ----------
+    game : Game
+        Initial state.
+    attacker, defender : str or callable
+        Strategy names (see the module docstring) or callables ``(GameState) ->
+        (accel, heading)``.
+    dt : float
+        Step of the zero-order hold.
+    capture_radius : float
+        The defender captures when the players are this close.
+    t_max : float
+        Give up (``"timeout"``) at this time.
+    target_radius : float, optional
+        The attacker reaches the target within this distance (default: ``capture_radius``).
+    """
+    from .game import Game
+
+    if not isinstance(game, Game):
+        raise TypeError(f"game must be a dampedra.Game, got {type(game).__name__}")
+    dt = finite_scalar(dt, "dt", positive=True)
+    capture_radius = finite_scalar(capture_radius, "capture_radius", nonnegative=True)
+    t_max = finite_scalar(t_max, "t_max", positive=True)
+    target_radius = capture_radius if target_radius is None else finite_scalar(target_radius, "target_radius", nonnegative=True)
+    if t_max / dt > 5e7:
+        raise ValueError(f"t_max / dt = {t_max / dt:.3g} steps is too many (at most 5e7)")
+    cache = _Solved()
+    fa = attacker if callable(attacker) else strategy(attacker, "attacker", cache)
+    fd = defender if callable(defender) else strategy(defender, "defender", cache)
+    mu = game.damping
+    ua, ud = game.attacker.max_accel, game.defender.max_accel
+    target = game.target
+    xa, va = game.attacker.position, game.attacker.velocity
+    xd, vd = game.defender.position, game.defender.velocity
+    e_dt, p1_dt, p2_dt = _phis(mu, dt)
+    sub = np.linspace(dt / 16, dt, 16)
+    _, sp1, sp2 = _core.kinematics(sub, mu)
+    grid = (sub.tolist(), sp1.tolist(), sp2.tolist())
+
+    T, XA, VA, XD, VD, CA, CD = [0.0], [xa], [va], [xd], [vd], [], []
+    outcome = "timeout"
+    t = 0.0
+    # already over at t = 0?
+    if math.hypot(xa[0] - xd[0], xa[1] - xd[1]) <= capture_radius:
+        outcome = "capture"
+    elif math.hypot(xa[0] - target[0], xa[1] - target[1]) <= target_radius:
+        outcome = "target_reached"
+    nsteps = int(math.ceil(t_max / dt - 1e-9))
+    step = 0
+    while outcome == "timeout" and step < nsteps:
+        s = GameState(t, xa, va, xd, vd, ua, ud, mu, target)
+        uA = _control(fa(s), ua, "attacker")
+        uD = _control(fd(s), ud, "defender")
+        h = min(dt, t_max - t)
+        if h < dt:
+            e_h, p1_h, p2_h = _phis(mu, h)
+            g = np.linspace(h / 16, h, 16)
+            _, g1, g2 = _core.kinematics(g, mu)
+            sgrid = (g.tolist(), g1.tolist(), g2.tolist())
+        else:
+            e_h, p1_h, p2_h, sgrid = e_dt, p1_dt, p2_dt, grid
+        # events inside the step: capture (relative position) and target arrival
+        rel = ((xa[0] - xd[0], xa[1] - xd[1]), (va[0] - vd[0], va[1] - vd[1]), (uA[0] - uD[0], uA[1] - uD[1]))
+        tc = _first_event(*rel, capture_radius, mu, h, sgrid)
+        tg = _first_event((xa[0] - target[0], xa[1] - target[1]), va, uA, target_radius, mu, h, sgrid)
+        ev = None
+        if tc is not None and (tg is None or tc <= tg):
+            ev, outcome = tc, "capture"
+        elif tg is not None:
+            ev, outcome = tg, "target_reached"
+        if ev is not None:
+            e_h, p1_h, p2_h = _phis(mu, ev)
+            h = ev
+        xa, va = (
+            (xa[0] + va[0] * p1_h + uA[0] * p2_h, xa[1] + va[1] * p1_h + uA[1] * p2_h),
+            (va[0] * e_h + uA[0] * p1_h, va[1] * e_h + uA[1] * p1_h),
+        )
+        xd, vd = (
+            (xd[0] + vd[0] * p1_h + uD[0] * p2_h, xd[1] + vd[1] * p1_h + uD[1] * p2_h),
+            (vd[0] * e_h + uD[0] * p1_h, vd[1] * e_h + uD[1] * p1_h),
+        )
+        step += 1
+        t = step * dt if ev is None and h == dt else t + h
+        T.append(t)
+        XA.append(xa)
+        VA.append(va)
+        XD.append(xd)
+        VD.append(vd)
+        CA.append(uA)
+        CD.append(uD)
+    return SimulationResult(
+        times=np.array(T),
+        attacker_positions=np.array(XA),
+        attacker_velocities=np.array(VA),
+        defender_positions=np.array(XD),
+        defender_velocities=np.array(VD),
+        attacker_controls=np.array(CA).reshape(-1, 2),
+        defender_controls=np.array(CD).reshape(-1, 2),
+        outcome=outcome,
+        final_distance=float(math.hypot(xa[0] - target[0], xa[1] - target[1])),
+        end_time=float(t),
+        game=game,
+    )
