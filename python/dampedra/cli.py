@@ -2,8 +2,11 @@
 
 Subcommands::
 
-    dampedra demo                      reaching times and tangency times of the paper's cases
+    dampedra reproduce --out DIR       the paper's simulations, Table 1 and figures
+    dampedra solve ...                 who wins one game state, where and how (--json)
+    dampedra simulate ...              the closed-loop game of one state
     dampedra map ...                   a region map (PNG and/or NPZ) for one game state
+    dampedra demo                      reaching times and tangency times of the paper's cases
 
 Run ``dampedra <command> --help`` for the options of each.
 """
@@ -179,6 +182,81 @@ def cmd_map(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import reproduce
+
+    t0 = time.perf_counter()
+    summary = reproduce(args.out, resolution=args.resolution, progress=not args.quiet)
+    if not args.quiet:
+        print(f"wrote {args.out}/ in {time.perf_counter() - t0:.1f} s: table1.csv, table1.md, report.md, figures")
+        for r in summary["table1"]:
+            print(f"  Table 1 ({r['defender']}, {r['attacker']}): final distance {r['final_distance']:.3f} "
+                  f"(paper {r['paper']:.2f}, difference {r['difference']:+.3f})")
+        c2 = summary["case2"]
+        print(f"  case 2: value {c2['with_r_iii']['value']:.6f} ({c2['with_r_iii']['strategy']}) vs ADR only "
+              f"{c2['adr_only']['value']:.6f}")
+        c3 = summary["case3"]
+        print(f"  case 3: terminal point in R_II: {c3['solution']['in_r_ii']}, captured earlier: {c3['captured_earlier']}")
+    return 0
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    import json
+
+    game = game_from_args(args)
+    s = game.solve(include_r_iii=not args.adr_only)
+    if args.json:
+        print(json.dumps(s.to_dict(), indent=2))
+        return 0
+    print(f"{s.outcome} ({s.strategy} strategy)")
+    print(f"  terminal point   ({s.terminal_point[0]:.9f}, {s.terminal_point[1]:.9f})")
+    print(f"  value            {s.value:.9f}  (distance from the terminal point to the target)")
+    print(f"  terminal time    {s.terminal_time:.9f}")
+    print(f"  attacker         heading {s.attacker_heading_angle():+.6f} rad, thrust {s.attacker_accel:.6f}")
+    print(f"  defender         heading {s.defender_heading_angle():+.6f} rad, thrust {s.defender_accel:.6f}")
+    print(f"  index pair (j,k) {s.index_pair}   terminal point on R_II: {s.in_r_ii}")
+    print(f"  Hamiltonian      {s.hamiltonian:.3e}  (Theorem 4: 0 for same-kind index pairs)")
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    import json
+
+    from .simulate import simulate
+
+    game = game_from_args(args)
+    try:
+        r = simulate(game, attacker=args.attacker_strategy, defender=args.defender_strategy, dt=args.dt,
+                     capture_radius=args.capture_radius, t_max=args.t_max)
+    except (TypeError, ValueError) as exc:
+        raise CliError(str(exc)) from None
+    info = dict(outcome=r.outcome, final_distance=r.final_distance, end_time=r.end_time, steps=len(r.times) - 1,
+                attacker_final=list(r.attacker_positions[-1]), defender_final=list(r.defender_positions[-1]))
+    if args.json:
+        print(json.dumps(info, indent=2))
+    else:
+        print(f"{r.outcome} at t = {r.end_time:.4f} after {len(r.times) - 1} steps; "
+              f"attacker ends {r.final_distance:.4f} from the target")
+    if args.output:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(6.5, 6))
+        r.plot(ax)
+        fig.savefig(args.output, dpi=140, bbox_inches="tight")
+        plt.close(fig)
+    if args.npz:
+        import numpy as np
+
+        np.savez_compressed(args.npz, times=r.times, attacker_positions=r.attacker_positions,
+                            attacker_velocities=r.attacker_velocities, defender_positions=r.defender_positions,
+                            defender_velocities=r.defender_velocities, attacker_controls=r.attacker_controls,
+                            defender_controls=r.defender_controls)
+    return 0
+
+
 def _times(text: str) -> list:
     try:
         return [float(v) for v in text.split(",") if v.strip()]
@@ -197,6 +275,45 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Run 'dampedra <command> --help' for the options of a command.",
     )
     sub = p.add_subparsers(dest="command", metavar="<command>")
+
+    r = sub.add_parser(
+        "reproduce",
+        help="reproduce the paper: Table 1, cases 2 and 3, figures and a report",
+        description="Runs the paper's three cases (DESIGN 8): Table 1 of case 1 (five strategy pairs, simulated "
+                    "final distances beside the paper's), case 2 (the value with and without R_III, the moving "
+                    "terminal point, MRR versus ADR), case 3 (the attacker aiming at a point of R_II is captured "
+                    "earlier), region maps, the reaching-time surfaces and R_III versus u_A. Writes CSV, "
+                    "Markdown, JSON and PNG files and a report.md into --out.",
+    )
+    r.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
+    r.add_argument("--resolution", type=_positive_int, default=1024, help="region-map cells per side (default 1024)")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    r.set_defaults(func=cmd_reproduce)
+
+    so = sub.add_parser("solve", help="solve one game state: outcome, terminal point, value, strategy",
+                        description="Solves one game state (DESIGN 6): who wins, the terminal point nearest to the "
+                                    "target, the value, the strategy (target / ADR / MRR), headings, thrusts, the "
+                                    "index pair and the Theorem 4 Hamiltonian check.")
+    add_game_options(so)
+    so.add_argument("--adr-only", action="store_true", help="ignore R_III (the paper's ADR-only answer)")
+    so.add_argument("--json", action="store_true", help="print the solution as JSON")
+    so.set_defaults(func=cmd_solve)
+
+    si = sub.add_parser("simulate", help="simulate the closed-loop game of one state",
+                        description="Closed-loop simulation: each step both strategies act on the current state; "
+                                    "exact zero-order-hold integration, capture and target arrival located inside "
+                                    "the step.")
+    add_game_options(si)
+    names = ("optimal", "adr", "pure_pursuit", "optimal_pursuit")
+    si.add_argument("--attacker-strategy", choices=names, default="optimal", help="attacker's strategy (default optimal)")
+    si.add_argument("--defender-strategy", choices=names, default="optimal", help="defender's strategy (default optimal)")
+    si.add_argument("--dt", type=float, default=0.0025, help="step (default 0.0025)")
+    si.add_argument("--capture-radius", type=float, default=0.005, help="capture radius (default 0.005)")
+    si.add_argument("--t-max", type=float, default=20.0, help="give up at this time (default 20)")
+    si.add_argument("-o", "--output", default=None, metavar="PNG", help="write a trajectory figure here")
+    si.add_argument("--npz", default=None, metavar="NPZ", help="write the trajectories here")
+    si.add_argument("--json", action="store_true", help="print the result as JSON")
+    si.set_defaults(func=cmd_simulate)
 
     d = sub.add_parser("demo", help="print reaching and tangency times of the paper's cases",
                        description=cmd_demo.__doc__)

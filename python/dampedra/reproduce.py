@@ -1,0 +1,278 @@
+"""``dampedra reproduce``: the paper's simulations and figures from scratch.
+
+Writes into one folder:
+
+* ``table1.csv`` / ``table1.md``: case 1, the five strategy pairs of Table 1, simulated
+  final distances beside the paper's values;
+* ``case2.json`` and figures: the solver's value with and without R_III, the simulation
+  where both ignore R_III (the optimal terminal point moves over time), and the MRR
+  versus ADR simulations;
+* ``case3.json`` and a figure: the attacker aims at a terminal point on R_II and is
+  captured earlier;
+* region maps of all three cases, the reaching-time surfaces and R_III versus u_A;
+* ``report.md`` tying them together.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import time
+from pathlib import Path
+from typing import Callable, Optional
+
+import numpy as np
+
+__all__ = ["reproduce", "TABLE1"]
+
+#: Table 1 of the paper: (defender strategy, attacker strategy, final distance).
+TABLE1 = [
+    ("optimal", "optimal", 0.79),
+    ("optimal", "pure_pursuit", 0.86),
+    ("pure_pursuit", "optimal", 0.0),
+    ("optimal", "optimal_pursuit", 1.56),
+    ("optimal_pursuit", "optimal", 0.72),
+]
+TABLE1_TOLERANCE = 0.03
+
+_NAMES = {"optimal": "theta*", "pure_pursuit": "pure pursuit", "optimal_pursuit": "optimal pursuit"}
+
+
+def _open_loop(heading, accel: float) -> Callable:
+    """A strategy that holds one heading and thrust (open loop)."""
+
+    def play(_state):
+        return accel, heading
+
+    return play
+
+
+def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: float = 0.005,
+              resolution: int = 1024, progress: bool = True) -> dict:
+    """Runs everything and writes it to ``out``; returns a summary dict."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from . import plot
+    from .game import Game
+    from .simulate import simulate
+
+    outdir = Path(out)
+    outdir.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    steps = 11
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=steps, desc="reproduce", unit="task")
+
+    def tick(what: str) -> None:
+        if bar is not None:
+            bar.set_postfix_str(what)
+            bar.update(1)
+
+    summary: dict = {}
+    figs: list[tuple[str, str]] = []
+
+    def save(fig, name: str, caption: str) -> None:
+        fig.savefig(outdir / name, dpi=130, bbox_inches="tight")
+        plt.close(fig)
+        figs.append((name, caption))
+
+    try:
+        # ---------------------------------------------------------------- case 1
+        g1 = Game.paper_case(1)
+        s1 = g1.solve()
+        summary["case1"] = dict(open_loop=s1.to_dict())
+        rows = []
+        sims1 = {}
+        for dname, aname, paper in TABLE1:
+            r = simulate(g1, attacker=aname, defender=dname, dt=dt, capture_radius=capture_radius)
+            sims1[(dname, aname)] = r
+            rows.append(dict(defender=dname, attacker=aname, outcome=r.outcome, end_time=round(r.end_time, 4),
+                             final_distance=round(r.final_distance, 4), paper=paper,
+                             difference=round(r.final_distance - paper, 4),
+                             within_tolerance=abs(r.final_distance - paper) <= TABLE1_TOLERANCE))
+        tick("table 1")
+        with open(outdir / "table1.csv", "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+        md = ["| (defender, attacker) | outcome | end time | final distance | paper | difference |",
+              "|---|---|---|---|---|---|"]
+        for r in rows:
+            md.append(f"| ({_NAMES[r['defender']]}, {_NAMES[r['attacker']]}) | {r['outcome']} | {r['end_time']:.3f} | "
+                      f"{r['final_distance']:.3f} | {r['paper']:.2f} | {r['difference']:+.3f} |")
+        (outdir / "table1.md").write_text("\n".join(md) + "\n")
+        summary["table1"] = rows
+
+        fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
+        m1 = g1.region_map((-0.5, 2.0, -1.0, 1.0), resolution, progress=False)
+        plot.region_map(m1, axes[0], title="case 1: regions (ADR yellow)")
+        axes[0].plot(*s1.terminal_point, "D", color="k", ms=5)
+        plot.trajectories(sims1[("optimal", "optimal")], axes[1], title="case 1: (theta_D*, theta_A*)")
+        save(fig, "case1.png", "Case 1: region map with the open-loop terminal point, and the closed-loop game of Table 1's first row.")
+        tick("case 1 figure")
+
+        fig, ax = plt.subplots(figsize=(7, 6))
+        for (dname, aname), r in sims1.items():
+            ax.plot(r.attacker_positions[:, 0], r.attacker_positions[:, 1], lw=1.2,
+                    label=f"A, ({_NAMES[dname]}, {_NAMES[aname]}): {r.final_distance:.2f}")
+            ax.plot(r.defender_positions[:, 0], r.defender_positions[:, 1], lw=0.8, ls="--", color=ax.lines[-1].get_color())
+        ax.plot(0, 0, "*", color="k", ms=11)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.legend(fontsize=7)
+        ax.set_title("Table 1: attacker (solid) and defender (dashed) paths")
+        save(fig, "table1.png", "The five strategy pairs of Table 1.")
+        tick("table 1 figure")
+
+        # ---------------------------------------------------------------- case 2
+        g2 = Game.paper_case(2)
+        s2 = g2.solve()
+        s2a = g2.solve(include_r_iii=False)
+        r_adr = simulate(g2, attacker="adr", defender="adr", dt=dt, capture_radius=capture_radius)
+        r_mrr = simulate(g2, attacker="optimal", defender="optimal", dt=dt, capture_radius=capture_radius)
+        r_mix = simulate(g2, attacker="optimal", defender="adr", dt=dt, capture_radius=capture_radius)
+        tick("case 2 simulations")
+        summary["case2"] = dict(
+            with_r_iii=s2.to_dict(), adr_only=s2a.to_dict(),
+            r_iii_better=s2.value < s2a.value,
+            simulations={
+                "both ignore R_III (adr, adr)": dict(outcome=r_adr.outcome, final_distance=r_adr.final_distance, end_time=r_adr.end_time),
+                "both optimal (MRR)": dict(outcome=r_mrr.outcome, final_distance=r_mrr.final_distance, end_time=r_mrr.end_time),
+                "attacker MRR, defender ADR": dict(outcome=r_mix.outcome, final_distance=r_mix.final_distance, end_time=r_mix.end_time),
+            },
+        )
+        (outdir / "case2.json").write_text(json.dumps(summary["case2"], indent=2))
+
+        fig, ax = plt.subplots(figsize=(7, 6.5))
+        m2 = g2.region_map((-1.0, 1.0, -1.0, 1.0), resolution, progress=False)
+        plot.region_map(m2, ax, title="case 2: R_I, R_II, R_III and the MRRs")
+        ax.plot(*s2.terminal_point, "D", color="m", ms=6, label="MRR terminal point")
+        ax.plot(*s2a.terminal_point, "s", color="k", ms=5, label="ADR-only terminal point")
+        save(fig, "case2_regions.png", "Case 2: regions; the MRR terminal point (magenta) is nearer the target than the ADR-only one (black).")
+        tick("case 2 map")
+
+        fig, ax = plt.subplots(figsize=(7, 6))
+        plot.trajectories(r_adr, ax, every=max(1, len(r_adr.times) // 40),
+                          title="case 2, both ignore R_III: the optimal terminal point moves")
+        save(fig, "example4.png", "Case 2 when both players ignore R_III: re-solving each step, the ADR terminal point (green) moves over time.")
+        tick("example4")
+
+        fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
+        plot.trajectories(r_mrr, axes[0], title=f"MRR strategy: final distance {r_mrr.final_distance:.4f}")
+        plot.trajectories(r_adr, axes[1], title=f"ADR strategy: final distance {r_adr.final_distance:.4f}")
+        save(fig, "example4s.png", "Case 2: the MRR strategy (left) against both ignoring R_III (right).")
+        tick("example4s")
+
+        # ---------------------------------------------------------------- case 3
+        g3 = Game.paper_case(3)
+        s3 = g3.solve()
+        aim = _open_loop(s3.attacker_heading, s3.attacker_accel)
+        r3 = simulate(g3, attacker=aim, defender="pure_pursuit", dt=dt, capture_radius=capture_radius)
+        r3o = simulate(g3, attacker=aim, defender="optimal", dt=dt, capture_radius=capture_radius)
+        summary["case3"] = dict(
+            solution=s3.to_dict(),
+            aim_at_r_ii_vs_pure_pursuit=dict(outcome=r3.outcome, end_time=r3.end_time, final_distance=r3.final_distance),
+            aim_at_r_ii_vs_optimal=dict(outcome=r3o.outcome, end_time=r3o.end_time, final_distance=r3o.final_distance),
+            captured_earlier=min(r3.end_time, r3o.end_time) < s3.terminal_time and "capture" in (r3.outcome, r3o.outcome),
+        )
+        (outdir / "case3.json").write_text(json.dumps(summary["case3"], indent=2))
+        tick("case 3 simulations")
+        fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
+        m3 = g3.region_map((-3.0, 3.0, -6.0, 1.0), resolution, progress=False)
+        plot.region_map(m3, axes[0], title="case 3: regions")
+        axes[0].plot(*s3.terminal_point, "D", color="k", ms=6)
+        best = r3 if r3.end_time <= r3o.end_time else r3o
+        plot.trajectories(best, axes[1], title=f"attacker aims at the R_II point: {best.outcome} at t = {best.end_time:.3f} "
+                                               f"< {s3.terminal_time:.3f}")
+        axes[1].plot(*s3.terminal_point, "D", color="k", ms=6)
+        save(fig, "example5.png", "Case 3: the terminal point lies on R_II; aiming at it, the attacker is captured before the terminal time.")
+        tick("example5")
+
+        # ---------------------------------------------------------------- general figures
+        fig = plt.figure(figsize=(8, 6.5))
+        ax = fig.add_subplot(projection="3d")
+        plot.reaching_time_surfaces(g2, (-1.0, 0.6, -0.6, 0.6), n=90, ax=ax, t_max=2.0)
+        ax.set_title("case 2: reaching-time surfaces (three sheets inside the MRR)")
+        save(fig, "reaching_time.png", "Reaching-time surfaces of both players in case 2.")
+        tick("reaching-time surfaces")
+
+        fig, ax = plt.subplots(figsize=(7, 6.5))
+        plot.r_iii_versus_accel(g2, (0.6, 0.8, 1.0, 1.2), (-0.6, 0.0, -0.3, 0.3), resolution=max(200, resolution // 3), ax=ax)
+        ax.set_title("case 2: R_III for several u_A")
+        save(fig, "changeR3.png", "R_III of case 2 as the attacker's thrust bound changes.")
+        tick("R_III vs u_A")
+    finally:
+        if bar is not None:
+            bar.close()
+
+    elapsed = time.perf_counter() - t_start
+    summary["elapsed_seconds"] = elapsed
+    (outdir / "report.md").write_text(_report(summary, figs, elapsed))
+    return summary
+
+
+def _fmt_sol(s: dict) -> str:
+    tp = s["terminal_point"]
+    return (f"{s['outcome']}, strategy {s['strategy']}, terminal point ({tp[0]:.4f}, {tp[1]:.4f}), "
+            f"value {s['value']:.6f}, terminal time {s['terminal_time']:.4f}, index pair {tuple(s['index_pair'])}, "
+            f"in R_II: {s['in_r_ii']}, attacker thrust {s['attacker_accel']:.4f}, "
+            f"Hamiltonian {s['hamiltonian'] if s['hamiltonian'] is None else format(s['hamiltonian'], '.3g')}")
+
+
+def _report(summary: dict, figs: list, elapsed: float) -> str:
+    t1 = summary["table1"]
+    ok = all(r["within_tolerance"] for r in t1)
+    c2, c3 = summary["case2"], summary["case3"]
+    lines = [
+        "# dampedra: reproduction of the paper's simulations",
+        "",
+        f"Generated by `dampedra reproduce` in {elapsed:.1f} s (u_A = 1, u_D = 2, mu = 1, target at the origin; "
+        "dt = 0.0025, capture radius 0.005).",
+        "",
+        "## Case 1: Table 1",
+        "",
+        f"Open-loop solution: {_fmt_sol(summary['case1']['open_loop'])}. The paper gives a value of about 0.7789.",
+        "",
+        "\n".join(
+            ["| (defender, attacker) | outcome | final distance | paper | difference |", "|---|---|---|---|---|"]
+            + [f"| ({_NAMES[r['defender']]}, {_NAMES[r['attacker']]}) | {r['outcome']} | {r['final_distance']:.3f} | "
+               f"{r['paper']:.2f} | {r['difference']:+.3f} |" for r in t1]),
+        "",
+        f"Every row is within {TABLE1_TOLERANCE} of the paper: **{ok}**.",
+        "",
+        "## Case 2: R_III and the MRR strategy",
+        "",
+        f"- With R_III: {_fmt_sol(c2['with_r_iii'])}.",
+        f"- ADR only: {_fmt_sol(c2['adr_only'])}.",
+        f"- The MRR strategy is strictly better: **{c2['r_iii_better']}**. The ADR-only answer has a mixed index "
+        "pair and a non-zero Hamiltonian: the ADR headings are not a saddle point there.",
+        "",
+        "| simulation | outcome | final distance | end time |",
+        "|---|---|---|---|",
+    ]
+    for name, r in c2["simulations"].items():
+        lines.append(f"| {name} | {r['outcome']} | {r['final_distance']:.4f} | {r['end_time']:.3f} |")
+    lines += [
+        "",
+        "## Case 3: a terminal point on R_II",
+        "",
+        f"Solution: {_fmt_sol(c3['solution'])}.",
+        "",
+        f"- Aiming open-loop at that point against pure pursuit: {c3['aim_at_r_ii_vs_pure_pursuit']['outcome']} at "
+        f"t = {c3['aim_at_r_ii_vs_pure_pursuit']['end_time']:.3f}.",
+        f"- Against the optimal defender: {c3['aim_at_r_ii_vs_optimal']['outcome']} at "
+        f"t = {c3['aim_at_r_ii_vs_optimal']['end_time']:.3f}.",
+        f"- Captured before the terminal time {c3['solution']['terminal_time']:.3f}: **{c3['captured_earlier']}**.",
+        "",
+        "## Figures",
+        "",
+    ]
+    for name, caption in figs:
+        lines += [f"### {name}", "", caption, "", f"![{name}]({name})", ""]
+    return "\n".join(lines)
