@@ -9,7 +9,8 @@ NumPy and dense sampling; it never calls the package:
 * T* and T*(u): the first sign change of the internal-tangency family
   |a + b phi1|^2 - ((u_D - u) phi2)^2 (a = x_A0 - x_D0, b = v_A0 - v_D0), same method;
 * the R_I path check: |x_A(tau) - c_D(tau)| - r_D(tau) at 2048 samples of [0, t) along
-  the attacker's full-thrust Normal path to x arriving at the root t;
+  the attacker's full-thrust Normal path to x arriving at the root t (the smallest
+  sample then refined by golden section between its neighbours);
 * R_III exactly as DESIGN 5, with u_hat = |x - c_A(tD2)| / phi2(tD2).
 
 Kinematics (phi1, phi2) come from tests/oracle.py (independent of the package).
@@ -142,7 +143,28 @@ def _path_safe(st, pts, t, npath=NPATH, chunk=256):
         wx = (st["xa"][0] - st["xd"][0]) + (st["va"][0] - st["vd"][0]) * p1 + ua * e[:, 0, None] * p2
         wy = (st["xa"][1] - st["xd"][1]) + (st["va"][1] - st["vd"][1]) * p1 + ua * e[:, 1, None] * p2
         g = np.hypot(wx, wy) - ud * p2
-        out[sl] = np.all(g > 0, axis=1)
+        safe = np.all(g > 0, axis=1)
+        # refine the sampled minimum (golden section between its neighbours), so a dip
+        # narrower than the sample step is still seen
+        k = np.argmin(g, axis=1)
+        lo = tt * np.maximum(k - 1, 0) / npath
+        hi = tt * np.minimum(k + 1, npath) / npath
+        a_ = st["xa"] - st["xd"]
+        b_ = st["va"] - st["vd"]
+
+        def gval(tau):
+            q1, q2 = _phi(tau, mu)
+            w = a_ + b_ * q1[:, None] + ua * e * q2[:, None]
+            return np.hypot(w[:, 0], w[:, 1]) - ud * q2
+
+        r = (math.sqrt(5) - 1) / 2
+        for _ in range(40):
+            m1 = hi - r * (hi - lo)
+            m2 = lo + r * (hi - lo)
+            left = gval(m1) < gval(m2)
+            hi = np.where(left, m2, hi)
+            lo = np.where(left, lo, m1)
+        out[sl] = safe & (gval(0.5 * (lo + hi)) > 0)
     return out
 
 
@@ -542,6 +564,9 @@ def test_labels_invariant_to_threads_and_chunks(which):
     for other in c[1:]:
         for a, b in zip(c[0], other):
             assert a.dtype == b.dtype and np.array_equal(a, b)
+    # the same labels and masks as the grid
+    assert np.array_equal(c[0][0], ref.labels)
+    assert np.array_equal(c[0][1], ref.in_mrr_attacker) and np.array_equal(c[0][2], ref.in_mrr_defender)
     # reordered points: a point's label does not depend on its neighbours
     perm = np.random.default_rng(0).permutation(pts.reshape(-1, 2).shape[0])
     shuffled = game.classify(pts.reshape(-1, 2)[perm], threads=2)
@@ -765,9 +790,9 @@ def test_bad_resolution(resolution):
     _raises(game.region_map, ["resolution"], (-1.0, 1.0, -1.0, 1.0), resolution, progress=False)
 
 
-def test_resolution_limit_is_exactly_2_32_cells():
-    # more than 2**32 cells is refused before anything is allocated; 2**32 itself is the
-    # documented maximum (not computed here)
+def test_resolution_over_2_32_cells_refused():
+    # more than 2**32 cells is refused before anything is allocated (2**32 itself is the
+    # documented maximum; not computed here)
     game = dampedra.Game.paper_case(2)
     _raises(game.region_map, ["resolution"], (-1.0, 1.0, -1.0, 1.0), (2**16 + 1, 2**16), progress=False)
     _raises(game.region_map, ["resolution"], (-1.0, 1.0, -1.0, 1.0), (2**32 + 1, 1), progress=False)

@@ -10,6 +10,15 @@ from ._core import __version__
 from .game import PAPER_CASES, Game, Player
 from .solve import Solution, solve
 from .simulate import GameState, SimulationResult, simulate
+from .montecarlo import (
+    BatchResult,
+    BoxSampler,
+    DiskSampler,
+    MonteCarloError,
+    MonteCarloResult,
+    monte_carlo,
+    solve_batch,
+)
 from .regions import LCurve, RegionLabel, RegionMap, classify, l_curve, load_region_map, region_map
 from .reach import (
     MRRBoundary,
@@ -31,6 +40,13 @@ __all__ = [
     "PAPER_CASES",
     "Solution",
     "solve",
+    "BatchResult",
+    "BoxSampler",
+    "DiskSampler",
+    "MonteCarloError",
+    "MonteCarloResult",
+    "monte_carlo",
+    "solve_batch",
     "GameState",
     "SimulationResult",
     "simulate",

@@ -6,6 +6,7 @@ Subcommands::
     dampedra solve ...                 who wins one game state, where and how (--json)
     dampedra simulate ...              the closed-loop game of one state
     dampedra map ...                   a region map (PNG and/or NPZ) for one game state
+    dampedra montecarlo ...            many random initial states, locally or on Dask
     dampedra demo                      reaching times and tangency times of the paper's cases
 
 Run ``dampedra <command> --help`` for the options of each.
@@ -257,6 +258,72 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_montecarlo(args: argparse.Namespace) -> int:
+    from .montecarlo import BoxSampler, MonteCarloError, monte_carlo
+
+    def box(v):
+        return ((v[0], v[1]), (v[2], v[3]))
+
+    pos = args.box if args.box is not None else (-2.0, 2.0, -2.0, 2.0)
+    try:
+        sampler = BoxSampler(
+            attacker_position=box(args.attacker_box or pos),
+            defender_position=box(args.defender_box or pos),
+            attacker_velocity=box(args.velocity_box or (-1.0, 1.0, -1.0, 1.0)),
+            defender_velocity=box(args.velocity_box or (-1.0, 1.0, -1.0, 1.0)),
+        )
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    client = None
+    if args.scheduler:
+        try:
+            from dask.distributed import Client
+        except ImportError:
+            raise CliError("--scheduler needs dask: pip install 'dampedra[dask]'") from None
+        try:
+            client = Client(args.scheduler, timeout=args.connect_timeout)
+        except OSError as exc:
+            raise CliError(f"cannot reach the scheduler {args.scheduler}: {exc}") from None
+    ua = 1.0 if args.ua is None else args.ua
+    ud = 2.0 if args.ud is None else args.ud
+    mu = 1.0 if args.mu is None else args.mu
+    try:
+        r = monte_carlo(args.n, sampler, ua, ud, mu, args.target or (0.0, 0.0), seed=args.seed,
+                        chunk_size=args.chunk_size, client=client, progress=not args.quiet,
+                        include_r_iii=not args.adr_only)
+    except MonteCarloError as exc:
+        if args.out:
+            exc.partial.save(args.out)
+        print(str(exc), file=sys.stderr)
+        return 1
+    except (TypeError, ValueError) as exc:
+        raise CliError(str(exc)) from None
+    finally:
+        if client is not None:
+            client.close()
+    if args.out:
+        r.save(args.out)
+    if not args.quiet:
+        print(r.format_summary())
+        if args.out:
+            print(f"wrote {args.out}")
+    if args.figures:
+        import os
+
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        os.makedirs(args.figures, exist_ok=True)
+        for name, fn in (("value_histogram.png", r.plot_value_histogram), ("win_map.png", r.plot_win_map)):
+            fig, ax = plt.subplots(figsize=(6.4, 5.2))
+            fn(ax)
+            fig.savefig(os.path.join(args.figures, name), dpi=130, bbox_inches="tight")
+            plt.close(fig)
+    return 0
+
+
 def _times(text: str) -> list:
     try:
         return [float(v) for v in text.split(",") if v.strip()]
@@ -314,6 +381,38 @@ def build_parser() -> argparse.ArgumentParser:
     si.add_argument("--npz", default=None, metavar="NPZ", help="write the trajectories here")
     si.add_argument("--json", action="store_true", help="print the result as JSON")
     si.set_defaults(func=cmd_simulate)
+
+    mc = sub.add_parser(
+        "montecarlo",
+        help="solve many random initial states (locally or on a Dask cluster)",
+        description="Monte Carlo over random initial states drawn uniformly from boxes: positions from --box "
+                    "(or --attacker-box / --defender-box), velocities from --velocity-box. The result depends "
+                    "only on --seed, not on --chunk-size or the workers. With --scheduler the chunks run on "
+                    "that Dask cluster.",
+    )
+    mc.add_argument("--n", type=_positive_int, default=1_000_000, help="number of states (default 1,000,000)")
+    mc.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    mc.add_argument("--box", type=_extent, default=None, metavar="XMIN,XMAX,YMIN,YMAX",
+                    help="initial positions of both players (default -2,2,-2,2)")
+    mc.add_argument("--attacker-box", type=_extent, default=None, metavar="XMIN,XMAX,YMIN,YMAX",
+                    help="attacker's initial positions (overrides --box)")
+    mc.add_argument("--defender-box", type=_extent, default=None, metavar="XMIN,XMAX,YMIN,YMAX",
+                    help="defender's initial positions (overrides --box)")
+    mc.add_argument("--velocity-box", type=_extent, default=None, metavar="VXMIN,VXMAX,VYMIN,VYMAX",
+                    help="initial velocities of both players (default -1,1,-1,1)")
+    mc.add_argument("--ua", type=float, default=None, help="attacker's thrust bound (default 1)")
+    mc.add_argument("--ud", type=float, default=None, help="defender's thrust bound (default 2)")
+    mc.add_argument("--mu", type=float, default=None, help="damping (default 1)")
+    mc.add_argument("--target", type=_point, default=None, metavar="X,Y", help="target (default 0,0)")
+    mc.add_argument("--adr-only", action="store_true", help="ignore R_III")
+    mc.add_argument("--chunk-size", type=_positive_int, default=None, help="states per task (default 65536)")
+    mc.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="run on the Dask cluster of this scheduler, e.g. tcp://host:8786")
+    mc.add_argument("--connect-timeout", type=float, default=10.0, help="seconds to wait for the scheduler (default 10)")
+    mc.add_argument("--out", default=None, metavar="NPZ", help="write states and results here")
+    mc.add_argument("--figures", default=None, metavar="DIR", help="write the value histogram and win map here")
+    mc.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    mc.set_defaults(func=cmd_montecarlo)
 
     d = sub.add_parser("demo", help="print reaching and tangency times of the paper's cases",
                        description=cmd_demo.__doc__)

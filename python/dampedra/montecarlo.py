@@ -1,0 +1,488 @@
+"""Batch solving and Monte Carlo over random initial states, locally or on Dask.
+
+* :func:`solve_batch` solves an ``(N, 8)`` array of states ``(xA, yA, vxA, vyA, xD, yD,
+  vxD, vyD)`` in the Rust core, in parallel with the GIL released; each row equals
+  ``Game(...).solve()`` of that row, bitwise, whatever the thread count or chunking.
+* :func:`monte_carlo` draws states from a sampler and solves them chunk by chunk, on this
+  machine or on the workers of a ``dask.distributed.Client``.
+
+Reproducibility: states are drawn in fixed blocks of :data:`SAMPLE_BLOCK` rows, block
+``b`` from ``numpy.random.default_rng(SeedSequence(seed, spawn_key=(b,)))``. A chunk
+draws the blocks it covers, so the states (and so every result) depend only on the seed,
+never on ``chunk_size`` or on which worker ran what.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Optional, Sequence
+
+import numpy as np
+
+from . import _core
+from ._validate import finite_scalar, vector2
+from .solve import OUTCOMES, STRATEGIES
+
+__all__ = [
+    "BatchResult",
+    "BoxSampler",
+    "DiskSampler",
+    "MonteCarloError",
+    "MonteCarloResult",
+    "SAMPLE_BLOCK",
+    "monte_carlo",
+    "solve_batch",
+]
+
+#: Rows per independently seeded block of samples.
+SAMPLE_BLOCK = 1 << 14
+#: Default rows per chunk of work.
+DEFAULT_CHUNK = 1 << 16
+
+
+def _check_game_constants(attacker_accel: Any, defender_accel: Any, damping: Any, target: Any):
+    ua = finite_scalar(attacker_accel, "attacker_accel", positive=True)
+    ud = finite_scalar(defender_accel, "defender_accel", positive=True)
+    mu = finite_scalar(damping, "damping", nonnegative=True)
+    tg = vector2(target, "target")
+    if not ua < ud:
+        raise ValueError(f"attacker_accel must be below defender_accel (got u_A = {ua}, u_D = {ud})")
+    return ua, ud, mu, tg
+
+
+def _check_states(states: Any, name: str = "states") -> np.ndarray:
+    if isinstance(states, (str, bytes)):
+        raise TypeError(f"{name} must be an (N, 8) array of numbers, got {type(states).__name__}")
+    arr = np.asarray(states)
+    if arr.dtype == object or arr.dtype.kind not in "iuf":
+        raise TypeError(f"{name} must hold real numbers, got dtype {arr.dtype}")
+    if arr.ndim != 2 or arr.shape[1] != 8:
+        raise ValueError(f"{name} must have shape (N, 8) = (xA, yA, vxA, vyA, xD, yD, vxD, vyD) per row, got {arr.shape}")
+    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    bad = ~np.all(np.isfinite(arr), axis=1)
+    if bad.any():
+        rows = np.nonzero(bad)[0]
+        shown = ", ".join(str(int(r)) for r in rows[:10]) + (", ..." if rows.size > 10 else "")
+        raise ValueError(f"{name} has {rows.size} row(s) with NaN or infinite values: rows {shown}")
+    big = np.abs(arr).max(axis=1) > 1e150 if arr.size else np.zeros(0, bool)
+    if big.any():
+        rows = np.nonzero(big)[0]
+        raise ValueError(f"{name} rows {', '.join(str(int(r)) for r in rows[:10])} exceed 1e150 in magnitude")
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class BatchResult:
+    """Solutions of many states (arrays of length N).
+
+    Attributes
+    ----------
+    outcome : ndarray of uint8
+        1 where the attacker wins, 0 where the defender wins (names in :data:`OUTCOMES`).
+    strategy : ndarray of uint8
+        0 target, 1 ADR, 2 MRR (names in :data:`STRATEGIES`).
+    value, terminal_time : ndarray of float64
+    terminal_point : ndarray of float64, shape (N, 2)
+    """
+
+    outcome: np.ndarray
+    strategy: np.ndarray
+    value: np.ndarray
+    terminal_point: np.ndarray
+    terminal_time: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.value.shape[0])
+
+    @property
+    def attacker_wins(self) -> np.ndarray:
+        return self.outcome == 1
+
+    def outcome_names(self) -> np.ndarray:
+        return np.array(OUTCOMES, dtype=object)[self.outcome]
+
+    def strategy_names(self) -> np.ndarray:
+        return np.array(STRATEGIES, dtype=object)[self.strategy]
+
+
+def _solve_rows(states: np.ndarray, ua: float, ud: float, mu: float, target, include_r_iii: bool, threads: int):
+    return _core.solve_batch(states, ua, ud, mu, tuple(target), include_r_iii, threads)
+
+
+def solve_batch(
+    states: Any,
+    attacker_accel: float,
+    defender_accel: float,
+    damping: float,
+    target: Any = (0.0, 0.0),
+    *,
+    include_r_iii: bool = True,
+    threads: Optional[int] = None,
+) -> BatchResult:
+    """Solves every row of ``states`` (shape ``(N, 8)``) with the given game constants.
+
+    Each row equals ``Game(Player(row[0:2], row[2:4], attacker_accel), Player(row[4:6],
+    row[6:8], defender_accel), damping, target).solve(include_r_iii)``, bitwise.
+    """
+    ua, ud, mu, tg = _check_game_constants(attacker_accel, defender_accel, damping, target)
+    arr = _check_states(states)
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1):
+        raise ValueError(f"threads must be a positive integer or None, got {threads!r}")
+    o, s, v, p, t = _solve_rows(arr, ua, ud, mu, tg, bool(include_r_iii), int(threads or 0))
+    return BatchResult(o, s, v, p, t)
+
+
+# ------------------------------------------------------------------------------ samplers
+
+
+@dataclass(frozen=True)
+class BoxSampler:
+    """Uniform initial states in boxes.
+
+    Defaults: attacker position in ``[-2, 2]^2``, defender position in ``[-2, 2]^2``, both
+    velocities in ``[-1, 1]^2``.
+    """
+
+    attacker_position: tuple = ((-2.0, 2.0), (-2.0, 2.0))
+    defender_position: tuple = ((-2.0, 2.0), (-2.0, 2.0))
+    attacker_velocity: tuple = ((-1.0, 1.0), (-1.0, 1.0))
+    defender_velocity: tuple = ((-1.0, 1.0), (-1.0, 1.0))
+
+    def __post_init__(self) -> None:
+        for name in ("attacker_position", "defender_position", "attacker_velocity", "defender_velocity"):
+            box = np.asarray(getattr(self, name), dtype=float)
+            if box.shape != (2, 2) or not np.all(np.isfinite(box)) or np.any(box[:, 0] > box[:, 1]):
+                raise ValueError(f"{name} must be ((xmin, xmax), (ymin, ymax)) with min <= max, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, tuple(map(tuple, box.tolist())))
+
+    def __call__(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        out = np.empty((n, 8))
+        for k, name in enumerate(("attacker_position", "attacker_velocity", "defender_position", "defender_velocity")):
+            box = np.asarray(getattr(self, name))
+            out[:, 2 * k : 2 * k + 2] = rng.uniform(box[:, 0], box[:, 1], size=(n, 2))
+        return out
+
+
+@dataclass(frozen=True)
+class DiskSampler:
+    """Initial positions uniform in disks around given centres, speeds uniform up to a
+    bound with uniform directions.
+
+    Defaults: attacker in the annulus ``0.5 <= |x| <= 2`` around the target at the
+    origin (``attacker_radius=(0.5, 2)``), defender in the disk of radius 2, speeds up
+    to 1.
+    """
+
+    attacker_center: tuple = (0.0, 0.0)
+    attacker_radius: tuple = (0.5, 2.0)
+    defender_center: tuple = (0.0, 0.0)
+    defender_radius: tuple = (0.0, 2.0)
+    attacker_max_speed: float = 1.0
+    defender_max_speed: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("attacker_center", "defender_center"):
+            object.__setattr__(self, name, vector2(getattr(self, name), name))
+        for name in ("attacker_radius", "defender_radius"):
+            r = np.asarray(getattr(self, name), dtype=float)
+            if r.shape != (2,) or not np.all(np.isfinite(r)) or not (0.0 <= r[0] <= r[1]):
+                raise ValueError(f"{name} must be (r_min, r_max) with 0 <= r_min <= r_max, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, (float(r[0]), float(r[1])))
+        for name in ("attacker_max_speed", "defender_max_speed"):
+            object.__setattr__(self, name, finite_scalar(getattr(self, name), name, nonnegative=True))
+
+    @staticmethod
+    def _disk(rng, n, center, radius):
+        r0, r1 = radius
+        r = np.sqrt(rng.uniform(r0 * r0, r1 * r1, n))
+        th = rng.uniform(0.0, 2 * np.pi, n)
+        return np.column_stack([center[0] + r * np.cos(th), center[1] + r * np.sin(th)])
+
+    def __call__(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        out = np.empty((n, 8))
+        out[:, 0:2] = self._disk(rng, n, self.attacker_center, self.attacker_radius)
+        out[:, 2:4] = self._disk(rng, n, (0.0, 0.0), (0.0, self.attacker_max_speed))
+        out[:, 4:6] = self._disk(rng, n, self.defender_center, self.defender_radius)
+        out[:, 6:8] = self._disk(rng, n, (0.0, 0.0), (0.0, self.defender_max_speed))
+        return out
+
+
+def _draw(sampler: Callable, seed: int, start: int, stop: int) -> np.ndarray:
+    """Rows ``start:stop`` of the sample stream of ``seed`` (block-seeded)."""
+    b0, b1 = start // SAMPLE_BLOCK, (stop - 1) // SAMPLE_BLOCK
+    parts = []
+    for b in range(b0, b1 + 1):
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(b,)))
+        block = np.asarray(sampler(rng, SAMPLE_BLOCK))
+        if block.shape != (SAMPLE_BLOCK, 8):
+            raise ValueError(f"the sampler must return an array of shape (n, 8) = ({SAMPLE_BLOCK}, 8), got {block.shape}")
+        lo = max(start, b * SAMPLE_BLOCK) - b * SAMPLE_BLOCK
+        hi = min(stop, (b + 1) * SAMPLE_BLOCK) - b * SAMPLE_BLOCK
+        parts.append(block[lo:hi])
+    return np.concatenate(parts) if len(parts) > 1 else parts[0]
+
+
+def _run_chunk(sampler, seed, start, stop, ua, ud, mu, target, include_r_iii, threads):
+    """One chunk of work (also what a Dask worker runs)."""
+    states = _check_states(_draw(sampler, seed, start, stop), f"sampled states of rows {start}:{stop}")
+    o, s, v, p, t = _solve_rows(states, ua, ud, mu, target, include_r_iii, threads)
+    return states, o, s, v, p, t
+
+
+class MonteCarloError(RuntimeError):
+    """Some chunks failed. ``failed`` maps chunk index -> (row range, error text);
+    ``partial`` is the result with NaN values (outcome 255) in the failed rows."""
+
+    def __init__(self, message: str, failed: dict, partial: "MonteCarloResult"):
+        super().__init__(message)
+        self.failed = failed
+        self.partial = partial
+
+
+@dataclass(frozen=True, eq=False)
+class MonteCarloResult(BatchResult):
+    """:class:`BatchResult` of sampled states, with the states and the run's settings."""
+
+    states: np.ndarray = field(default_factory=lambda: np.empty((0, 8)))
+    attacker_accel: float = 1.0
+    defender_accel: float = 2.0
+    damping: float = 1.0
+    target: tuple = (0.0, 0.0)
+    seed: int = 0
+    elapsed: float = 0.0
+
+    def summary(self, confidence: float = 0.95) -> dict:
+        """Attacker win rate with a Wilson confidence interval, value quantiles among
+        defender wins, the strategy mix and the mean terminal time."""
+        ok = self.outcome != 255
+        n = int(ok.sum())
+        wins = int((self.outcome[ok] == 1).sum())
+        z = _normal_quantile(0.5 + confidence / 2)
+        p = wins / n if n else float("nan")
+        if n:
+            den = 1 + z * z / n
+            mid = (p + z * z / (2 * n)) / den
+            half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+            ci = (mid - half, mid + half)
+        else:
+            ci = (float("nan"), float("nan"))
+        dv = self.value[ok & (self.outcome == 0)]
+        qs = (0.05, 0.25, 0.5, 0.75, 0.95)
+        quant = {f"q{int(q * 100):02d}": float(np.quantile(dv, q)) for q in qs} if dv.size else {}
+        mix = {name: float(np.mean(self.strategy[ok] == k)) if n else float("nan") for k, name in enumerate(STRATEGIES)}
+        return dict(
+            n=n,
+            attacker_win_rate=p,
+            attacker_win_rate_ci=ci,
+            confidence=confidence,
+            defender_win_value_mean=float(dv.mean()) if dv.size else float("nan"),
+            defender_win_value_quantiles=quant,
+            strategy_mix=mix,
+            terminal_time_mean=float(np.mean(self.terminal_time[ok])) if n else float("nan"),
+            elapsed_seconds=self.elapsed,
+            states_per_second=n / self.elapsed if self.elapsed > 0 else float("nan"),
+        )
+
+    def format_summary(self) -> str:
+        s = self.summary()
+        lo, hi = s["attacker_win_rate_ci"]
+        q = s["defender_win_value_quantiles"]
+        lines = [
+            f"{s['n']:,} states in {s['elapsed_seconds']:.2f} s ({s['states_per_second']:,.0f} states/s)",
+            f"attacker win rate {s['attacker_win_rate']:.4f}  ({int(s['confidence'] * 100)}% CI {lo:.4f} .. {hi:.4f})",
+            "strategy mix      " + ", ".join(f"{k} {v:.2%}" for k, v in s["strategy_mix"].items()),
+        ]
+        if q:
+            lines.append("value (defender wins): mean {:.4f}; quantiles ".format(s["defender_win_value_mean"])
+                         + ", ".join(f"{k} {v:.4f}" for k, v in q.items()))
+        return "\n".join(lines)
+
+    def save(self, path) -> None:
+        """Writes states, results and settings to an ``.npz`` file."""
+        np.savez_compressed(
+            path, states=self.states, outcome=self.outcome, strategy=self.strategy, value=self.value,
+            terminal_point=self.terminal_point, terminal_time=self.terminal_time,
+            settings=np.array([self.attacker_accel, self.defender_accel, self.damping, *self.target, self.seed]),
+        )
+
+    def plot_value_histogram(self, ax=None, bins: int = 80):
+        """Histogram of the value over defender-winning states."""
+        from .plot import _plt
+
+        plt = _plt()
+        if ax is None:
+            _, ax = plt.subplots(figsize=(6.4, 4.2))
+        v = self.value[self.outcome == 0]
+        ax.hist(v, bins=bins, color="tab:blue", alpha=0.8)
+        ax.set_xlabel("value (distance from the terminal point to the target)")
+        ax.set_ylabel("states")
+        ax.set_title(f"defender wins: {v.size:,} of {len(self):,} states")
+        return ax
+
+    def plot_win_map(self, ax=None, bins: int = 60):
+        """Attacker win probability over its initial position (binned)."""
+        from .plot import _plt
+
+        plt = _plt()
+        if ax is None:
+            _, ax = plt.subplots(figsize=(6.4, 5.6))
+        x, y = self.states[:, 0], self.states[:, 1]
+        ok = self.outcome != 255
+        H, xe, ye = np.histogram2d(x[ok], y[ok], bins=bins)
+        W, _, _ = np.histogram2d(x[ok], y[ok], bins=[xe, ye], weights=(self.outcome[ok] == 1).astype(float))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            P = W / H
+        im = ax.imshow(P.T, origin="lower", extent=(xe[0], xe[-1], ye[0], ye[-1]), vmin=0, vmax=1, cmap="magma",
+                       aspect="equal")
+        plt.colorbar(im, ax=ax, label="attacker win probability")
+        ax.plot(*self.target, "*", color="w", ms=10)
+        ax.set_xlabel("attacker x0")
+        ax.set_ylabel("attacker y0")
+        return ax
+
+
+def _normal_quantile(p: float) -> float:
+    """Inverse standard normal CDF (Acklam's rational approximation, |error| < 1.2e-9)."""
+    a = [-3.969683028665376e01, 2.209460984245205e02, -2.759285104469687e02, 1.383577518672690e02,
+         -3.066479806614716e01, 2.506628277459239e00]
+    b = [-5.447609879822406e01, 1.615858368580409e02, -1.556989798598866e02, 6.680131188771972e01,
+         -1.328068155288572e01]
+    c = [-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e00, -2.549732539343734e00,
+         4.374664141464968e00, 2.938163982698783e00]
+    d = [7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e00, 3.754408661907416e00]
+    if not 0 < p < 1:
+        raise ValueError(f"confidence must be in (0, 1), got {2 * p - 1}")
+    lo = 0.02425
+    if p < lo:
+        q = math.sqrt(-2 * math.log(p))
+        return (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) / ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1)
+    if p > 1 - lo:
+        return -_normal_quantile(1 - p)
+    q = p - 0.5
+    r = q * q
+    return (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q / (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1)
+
+
+def monte_carlo(
+    n: int,
+    sampler: Optional[Callable] = None,
+    attacker_accel: float = 1.0,
+    defender_accel: float = 2.0,
+    damping: float = 1.0,
+    target: Any = (0.0, 0.0),
+    seed: int = 0,
+    chunk_size: Optional[int] = None,
+    client: Any = None,
+    progress: bool = True,
+    *,
+    include_r_iii: bool = True,
+    threads: Optional[int] = None,
+) -> MonteCarloResult:
+    """Solves ``n`` random initial states.
+
+    Parameters
+    ----------
+    n : int
+        Number of states.
+    sampler : callable, optional
+        ``(rng, n) -> (n, 8)`` array, e.g. :class:`BoxSampler` (the default) or
+        :class:`DiskSampler`.
+    attacker_accel, defender_accel, damping, target
+        The game's constants.
+    seed : int
+        The result depends on the seed only (not on ``chunk_size`` or the workers).
+    chunk_size : int, optional
+        Rows per task (default 65,536 locally; ``n / (4 workers)`` capped likewise on
+        Dask).
+    client : dask.distributed.Client, optional
+        Run the chunks on this cluster's workers (``pip install 'dampedra[dask]'``).
+    progress : bool
+        Show a progress bar.
+
+    Raises
+    ------
+    MonteCarloError
+        When chunks fail: the message names them; ``.partial`` keeps the others.
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n must be a positive integer, got {n!r}")
+    n = int(n)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    ua, ud, mu, tg = _check_game_constants(attacker_accel, defender_accel, damping, target)
+    sampler = BoxSampler() if sampler is None else sampler
+    if not callable(sampler):
+        raise TypeError(f"sampler must be callable (rng, n) -> (n, 8), got {type(sampler).__name__}")
+    if chunk_size is None:
+        chunk_size = DEFAULT_CHUNK
+        if client is not None:
+            try:
+                workers = max(1, len(client.scheduler_info()["workers"]))
+            except Exception:  # pragma: no cover
+                workers = 1
+            chunk_size = max(SAMPLE_BLOCK, min(DEFAULT_CHUNK * 4, -(-n // (4 * workers))))
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+        raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
+    chunk_size = int(chunk_size)
+    thr = int(threads or 0)
+    bounds = [(s, min(n, s + chunk_size)) for s in range(0, n, chunk_size)]
+
+    states = np.full((n, 8), np.nan)
+    outcome = np.full(n, 255, dtype=np.uint8)
+    strategy = np.full(n, 255, dtype=np.uint8)
+    value = np.full(n, np.nan)
+    tpoint = np.full((n, 2), np.nan)
+    ttime = np.full(n, np.nan)
+    failed: dict = {}
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=n, unit="state", unit_scale=True, desc="monte carlo", leave=False)
+
+    def store(i: int, res) -> None:
+        a, b = bounds[i]
+        st, o, s, v, p, t = res
+        states[a:b], outcome[a:b], strategy[a:b], value[a:b], tpoint[a:b], ttime[a:b] = st, o, s, v, p, t
+        if bar is not None:
+            bar.update(b - a)
+
+    t0 = time.perf_counter()
+    try:
+        if client is None:
+            for i, (a, b) in enumerate(bounds):
+                try:
+                    store(i, _run_chunk(sampler, seed, a, b, ua, ud, mu, tg, include_r_iii, thr))
+                except (ValueError, TypeError, RuntimeError) as exc:
+                    failed[i] = ((a, b), f"{type(exc).__name__}: {exc}")
+        else:
+            from dask.distributed import as_completed
+
+            futures = {}
+            for i, (a, b) in enumerate(bounds):
+                f = client.submit(_run_chunk, sampler, seed, a, b, ua, ud, mu, tg, include_r_iii, 0,
+                                  key=f"dampedra-mc-{seed}-{n}-{a}-{b}-{time.time_ns()}", pure=False)
+                futures[f] = i
+            for f in as_completed(list(futures)):
+                i = futures[f]
+                try:
+                    store(i, f.result())
+                except Exception as exc:  # errors travel back from the workers
+                    failed[i] = (bounds[i], f"{type(exc).__name__}: {exc}")
+                finally:
+                    f.release()
+    finally:
+        if bar is not None:
+            bar.close()
+    elapsed = time.perf_counter() - t0
+    result = MonteCarloResult(outcome, strategy, value, tpoint, ttime, states=states, attacker_accel=ua,
+                              defender_accel=ud, damping=mu, target=tg, seed=int(seed), elapsed=elapsed)
+    if failed:
+        lines = [f"chunk {i} (rows {r[0]}:{r[1]}): {msg}" for i, (r, msg) in sorted(failed.items())]
+        raise MonteCarloError(
+            f"{len(failed)} of {len(bounds)} chunks failed; the others are kept in .partial:\n" + "\n".join(lines),
+            failed, result,
+        )
+    return result
