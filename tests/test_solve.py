@@ -36,7 +36,6 @@ from conftest import assert_clean_error, make_player
 CAPTURE, R_I, ADR, R_III = 0, 1, 2, 3  # slow labels: ADR = R_I or R_II (R_I only on request)
 
 NT = 512  # uniform samples of a root family up to its horizon
-BISECT = 58
 
 
 # --------------------------------------------------------------------------------------
@@ -45,8 +44,31 @@ BISECT = 58
 
 
 def _phi(t, mu):
-    """(exp(-mu t), phi1, phi2) in float64 (tests/oracle.py, independent of the package)."""
-    return O.phi_np(t, mu)
+    """(exp(-mu t), phi1, phi2) in float64, elementwise: expm1 where mu t >= 0.05 (t - phi1
+    then loses under two digits), the Taylor series t^2 sum (-x)^n / (n + 2)! below."""
+    t = np.asarray(t, dtype=np.float64)
+    if mu == 0.0:
+        return np.ones_like(t), t, 0.5 * t * t
+    x = mu * t
+    em1 = np.expm1(-x)
+    p1 = -em1 / mu
+    p2 = (t - p1) / mu
+    small = x < 0.05
+    if np.any(small):
+        xs, ts = x[small], t[small]
+        s1 = np.zeros_like(xs)
+        s2 = np.zeros_like(xs)
+        for n in range(13, -1, -1):
+            s1 = s1 * (-xs) + _INV_FACT[n + 1]
+            s2 = s2 * (-xs) + _INV_FACT[n + 2]
+        p1 = np.array(p1)
+        p2 = np.array(p2)
+        p1[small] = ts * s1
+        p2[small] = ts * ts * s2
+    return em1 + 1.0, p1, p2
+
+
+_INV_FACT = [1.0 / math.factorial(n) for n in range(20)]
 
 
 def _horizon(amax, bmax, kmin, mu):
@@ -59,7 +81,7 @@ def _horizon(amax, bmax, kmin, mu):
         T *= 2.0
 
 
-def _bisect(fun, lo, hi, pos_lo, iters=BISECT):
+def _bisect(fun, lo, hi, pos_lo, iters):
     """Vectorised bisection of fun(rows-masked t) for brackets [lo, hi]; pos_lo: sign at lo."""
     lo = lo.copy()
     hi = hi.copy()
@@ -117,7 +139,7 @@ def family_roots(a, b, k, mu, nt=NT, chunk=2048):
         J.append(j)
         S.append(pos[i, j])
     i, j, spos = np.concatenate(I), np.concatenate(J), np.concatenate(S)
-    tc = _bisect(lambda t: dF(i, t), tg[j], tg[j + 1], spos) if i.size else np.zeros(0)
+    tc = _bisect(lambda t: dF(i, t), tg[j], tg[j + 1], spos, 32) if i.size else np.zeros(0)
     # 2. F is monotone between consecutive piece ends (0, the extrema, the horizon)
     er = np.concatenate([np.arange(n), i, np.arange(n)])
     et = np.concatenate([np.zeros(n), tc, np.full(n, T)])
@@ -129,7 +151,7 @@ def family_roots(a, b, k, mu, nt=NT, chunk=2048):
         return times, count, entering
     rr = er[c]
     plo = ef[c] > 0
-    root = _bisect(lambda t: F(rr, t), et[c], et[c + 1], plo)
+    root = _bisect(lambda t: F(rr, t), et[c], et[c + 1], plo, 50)
     first = np.searchsorted(rr, rr, side="left")
     rank = np.arange(rr.size) - first
     assert rank.max() < 3, "more than three roots: the reference is broken"
@@ -176,7 +198,7 @@ def t_star_of(st, u):
     """T*(u) for an array of attacker thrusts u."""
     u = np.atleast_1d(np.asarray(u, dtype=np.float64))
     a = np.broadcast_to(st["xa"] - st["xd"], (u.size, 2))
-    t, c, _ = family_roots(a, st["va"] - st["vd"], st["ud"] - u, st["mu"], nt=4 * NT)
+    t, c, _ = family_roots(a, st["va"] - st["vd"], st["ud"] - u, st["mu"])
     assert np.all(c >= 1)
     return t[:, 0]
 
@@ -373,9 +395,10 @@ def _winning(st, pts, tstar):
     return lab
 
 
-def ray_hits(st, thetas, rho_max, nr, tstar, bisect=40):
+def ray_hits(st, thetas, rho_max, nr, tstar, sect=16, rounds=9):
     """For each ray from the target: the first radius in (0, rho_max] labelled ADR or
-    R_III (marched at nr samples, the first hit bisected), and the label just beyond.
+    R_III (marched at nr samples, the first hit refined by multisection), and the label
+    just beyond.
 
     Returns (rho (m,), label (m,)); rho is inf where the ray hits nothing."""
     tgt = st["target"]
@@ -393,25 +416,33 @@ def ray_hits(st, thetas, rho_max, nr, tstar, bisect=40):
     idx = np.nonzero(has)[0]
     if idx.size == 0:
         return rho, out_lab
+    # refine only the rays whose first hit can still be the nearest one
+    near = rs[first[idx]] <= rs[first[idx]].min() + 2.0 * rs[0]
+    idx = idx[near]
     lo = np.where(first[idx] > 0, rs[np.maximum(first[idx] - 1, 0)], 0.0)
     hi = rs[first[idx]]
     hl = lab[idx, first[idx]]
     d = dirs[idx]
-    for _ in range(bisect):
-        mid = 0.5 * (lo + hi)
-        lm = _winning(st, tgt + d * mid[:, None], tstar)
+    frac = np.arange(1, sect) / sect
+    for _ in range(rounds):  # multisection: the bracket shrinks by `sect` per round
+        mid = lo[:, None] + (hi - lo)[:, None] * frac
+        lm = _winning(st, tgt + d[:, None, :] * mid[:, :, None], tstar)
         w = lm != CAPTURE
-        hi = np.where(w, mid, hi)
-        hl = np.where(w, lm, hl)
-        lo = np.where(w, lo, mid)
+        anyw = w.any(axis=1)
+        f = np.argmax(w, axis=1)
+        r = np.arange(idx.size)
+        new_hi = np.where(anyw, mid[r, f], hi)
+        new_lo = np.where(anyw, np.where(f > 0, mid[r, np.maximum(f - 1, 0)], lo), mid[:, -1])
+        hl = np.where(anyw, lm[r, f], hl)
+        lo, hi = new_lo, new_hi
     rho[idx] = hi
     out_lab[idx] = hl
     return rho, out_lab
 
 
-def grid_value(st, rho_max, n0=144, nr0=64, levels=9, nz=17, nrz=40):
+def grid_value(st, rho_max, n0=144, nr0=64, levels=6, nz=33, nrz=24):
     """Oracle (b): the distance from the target to the nearest point labelled ADR or
-    R_III, by rays zoomed in angle around the best one ``levels`` times (factor 4 each).
+    R_III, by rays zoomed in angle around the best one ``levels`` times (factor 8 each).
 
     Returns (value, label there, point)."""
     tstar = float(t_star_of(st, st["ua"])[0])
@@ -424,7 +455,7 @@ def grid_value(st, rho_max, n0=144, nr0=64, levels=9, nz=17, nrz=40):
     for _ in range(levels):
         th = b_th + dth * np.linspace(-2.0, 2.0, nz)
         rho, lab = ray_hits(st, th, b_rho * (1 + 1e-3), nrz, tstar)
-        dth /= 4.0
+        dth /= 8.0
         i = int(np.argmin(rho))
         if rho[i] < b_rho:
             b_th, b_rho, b_lab = th[i], rho[i], lab[i]

@@ -405,7 +405,7 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--mu", type=float, default=None, help="damping (default 1)")
     mc.add_argument("--target", type=_point, default=None, metavar="X,Y", help="target (default 0,0)")
     mc.add_argument("--adr-only", action="store_true", help="ignore R_III")
-    mc.add_argument("--chunk-size", type=_positive_int, default=None, help="states per task (default 65536)")
+    mc.add_argument("--chunk-size", type=_positive_int, default=None, help="states per task (default 32768)")
     mc.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="run on the Dask cluster of this scheduler, e.g. tcp://host:8786")
     mc.add_argument("--connect-timeout", type=float, default=10.0, help="seconds to wait for the scheduler (default 10)")

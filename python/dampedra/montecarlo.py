@@ -39,7 +39,7 @@ __all__ = [
 #: Rows per independently seeded block of samples.
 SAMPLE_BLOCK = 1 << 14
 #: Default rows per chunk of work.
-DEFAULT_CHUNK = 1 << 16
+DEFAULT_CHUNK = 1 << 15
 
 
 def _check_game_constants(attacker_accel: Any, defender_accel: Any, damping: Any, target: Any):
@@ -394,7 +394,7 @@ def monte_carlo(
     seed : int
         The result depends on the seed only (not on ``chunk_size`` or the workers).
     chunk_size : int, optional
-        Rows per task (default 65,536 locally; ``n / (4 workers)`` capped likewise on
+        Rows per task (default 32,768 locally, under a second of work, so Ctrl-C stops soon; ``n / (4 workers)`` capped likewise on
         Dask).
     client : dask.distributed.Client, optional
         Run the chunks on this cluster's workers (``pip install 'dampedra[dask]'``).
