@@ -444,9 +444,32 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: Options whose value is a comma-separated list that may start with a minus sign.
+LIST_OPTIONS = {"--attacker", "--defender", "--target", "--extent", "--box", "--attacker-box", "--defender-box",
+                "--velocity-box", "--isochrones"}
+
+
+def _join_negative_lists(argv: Sequence[str]) -> list:
+    """``--box -2,2,-2,2`` -> ``--box=-2,2,-2,2`` (argparse would read ``-2,2,...`` as an
+    option), so negative coordinates can be written naturally."""
+    out: list = []
+    i = 0
+    argv = list(argv)
+    while i < len(argv):
+        tok = argv[i]
+        if tok in LIST_OPTIONS and i + 1 < len(argv) and argv[i + 1].startswith("-") and len(argv[i + 1]) > 1 \
+                and (argv[i + 1][1].isdigit() or argv[i + 1][1] == "."):
+            out.append(f"{tok}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(tok)
+        i += 1
+    return out
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_negative_lists(sys.argv[1:] if argv is None else argv))
     if not getattr(args, "command", None):
         parser.print_help()
         return 2

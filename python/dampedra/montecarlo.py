@@ -52,10 +52,15 @@ def _check_game_constants(attacker_accel: Any, defender_accel: Any, damping: Any
     return ua, ud, mu, tg
 
 
-def _check_states(states: Any, name: str = "states") -> np.ndarray:
+def _check_states(states: Any, name: str = "states", offset: int = 0) -> np.ndarray:
+    """Validated C-contiguous float64 ``(N, 8)`` states; row numbers in errors are
+    reported plus ``offset`` (for the rows of a chunk)."""
     if isinstance(states, (str, bytes)):
         raise TypeError(f"{name} must be an (N, 8) array of numbers, got {type(states).__name__}")
-    arr = np.asarray(states)
+    try:
+        arr = np.asarray(states)
+    except (TypeError, ValueError) as exc:  # ragged sequences
+        raise ValueError(f"{name} must be a rectangular (N, 8) array of numbers: {exc}") from None
     if arr.dtype == object or arr.dtype.kind not in "iuf":
         raise TypeError(f"{name} must hold real numbers, got dtype {arr.dtype}")
     if arr.ndim != 2 or arr.shape[1] != 8:
@@ -63,12 +68,12 @@ def _check_states(states: Any, name: str = "states") -> np.ndarray:
     arr = np.ascontiguousarray(arr, dtype=np.float64)
     bad = ~np.all(np.isfinite(arr), axis=1)
     if bad.any():
-        rows = np.nonzero(bad)[0]
+        rows = np.nonzero(bad)[0] + offset
         shown = ", ".join(str(int(r)) for r in rows[:10]) + (", ..." if rows.size > 10 else "")
         raise ValueError(f"{name} has {rows.size} row(s) with NaN or infinite values: rows {shown}")
     big = np.abs(arr).max(axis=1) > 1e150 if arr.size else np.zeros(0, bool)
     if big.any():
-        rows = np.nonzero(big)[0]
+        rows = np.nonzero(big)[0] + offset
         raise ValueError(f"{name} rows {', '.join(str(int(r)) for r in rows[:10])} exceed 1e150 in magnitude")
     return arr
 
@@ -127,6 +132,8 @@ def solve_batch(
     row[6:8], defender_accel), damping, target).solve(include_r_iii)``, bitwise.
     """
     ua, ud, mu, tg = _check_game_constants(attacker_accel, defender_accel, damping, target)
+    if not isinstance(include_r_iii, (bool, np.bool_)):
+        raise TypeError(f"include_r_iii must be a bool, got {type(include_r_iii).__name__}")
     arr = _check_states(states)
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1):
         raise ValueError(f"threads must be a positive integer or None, got {threads!r}")
@@ -226,7 +233,7 @@ def _draw(sampler: Callable, seed: int, start: int, stop: int) -> np.ndarray:
 
 def _run_chunk(sampler, seed, start, stop, ua, ud, mu, target, include_r_iii, threads):
     """One chunk of work (also what a Dask worker runs)."""
-    states = _check_states(_draw(sampler, seed, start, stop), f"sampled states of rows {start}:{stop}")
+    states = _check_states(_draw(sampler, seed, start, stop), f"sampled states of rows {start}:{stop}", offset=start)
     o, s, v, p, t = _solve_rows(states, ua, ud, mu, target, include_r_iii, threads)
     return states, o, s, v, p, t
 
@@ -256,6 +263,8 @@ class MonteCarloResult(BatchResult):
     def summary(self, confidence: float = 0.95) -> dict:
         """Attacker win rate with a Wilson confidence interval, value quantiles among
         defender wins, the strategy mix and the mean terminal time."""
+        if not (isinstance(confidence, (int, float)) and 0.0 < confidence < 1.0):
+            raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
         ok = self.outcome != 255
         n = int(ok.sum())
         wins = int((self.outcome[ok] == 1).sum())
@@ -455,7 +464,7 @@ def monte_carlo(
             for i, (a, b) in enumerate(bounds):
                 try:
                     store(i, _run_chunk(sampler, seed, a, b, ua, ud, mu, tg, include_r_iii, thr))
-                except (ValueError, TypeError, RuntimeError) as exc:
+                except Exception as exc:  # a failing chunk must not lose the others
                     failed[i] = ((a, b), f"{type(exc).__name__}: {exc}")
         else:
             from dask.distributed import as_completed
