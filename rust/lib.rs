@@ -2,6 +2,9 @@
 //! dynamics. Pure Rust (no Python types); the binding lives in `python.rs` behind the
 //! `python` feature.
 
+// `!(x > y)` is deliberate throughout: it is true for NaN, which must take the safe branch.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod error;
 pub mod kinematics;
 pub mod reach;

@@ -1,3 +1,6 @@
+// Tuples of NumPy arrays are the natural return types of this binding.
+#![allow(clippy::type_complexity)]
+
 //! The Python binding (`dampedra._core`): converts arrays and errors, releases the GIL
 //! around every heavy call, and holds no numerical logic of its own.
 //!
