@@ -135,16 +135,27 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
         s2 = g2.solve()
         s2a = g2.solve(include_r_iii=False)
         r_adr = simulate(g2, attacker="adr", defender="adr", dt=dt, capture_radius=capture_radius)
-        r_mrr = simulate(g2, attacker="optimal", defender="optimal", dt=dt, capture_radius=capture_radius)
-        r_mix = simulate(g2, attacker="optimal", defender="adr", dt=dt, capture_radius=capture_radius)
+        # the paper's Fig. example4s: the attacker plays the MRR strategy (thrust u_hat toward
+        # the MRR terminal point); (a) the defender heads for the same point at full thrust,
+        # (b) the defender keeps playing ADR
+        mrr_a = _open_loop(s2.attacker_heading, s2.attacker_accel)
+        mrr_d = _open_loop(s2.defender_heading, s2.defender_accel)
+        r_mrr = simulate(g2, attacker=mrr_a, defender=mrr_d, dt=dt, capture_radius=capture_radius)
+        r_mix = simulate(g2, attacker=mrr_a, defender="adr", dt=dt, capture_radius=capture_radius)
+        r_opt = simulate(g2, attacker="optimal", defender="optimal", dt=dt, capture_radius=capture_radius)
         tick("case 2 simulations")
+
+        def _sim(r):
+            return dict(outcome=r.outcome, final_distance=r.final_distance, end_time=r.end_time)
+
         summary["case2"] = dict(
             with_r_iii=s2.to_dict(), adr_only=s2a.to_dict(),
             r_iii_better=s2.value < s2a.value,
             simulations={
-                "both ignore R_III (adr, adr)": dict(outcome=r_adr.outcome, final_distance=r_adr.final_distance, end_time=r_adr.end_time),
-                "both optimal (MRR)": dict(outcome=r_mrr.outcome, final_distance=r_mrr.final_distance, end_time=r_mrr.end_time),
-                "attacker MRR, defender ADR": dict(outcome=r_mix.outcome, final_distance=r_mix.final_distance, end_time=r_mix.end_time),
+                "both ignore R_III (adr, adr), closed loop": _sim(r_adr),
+                "attacker MRR, defender to the same point at full thrust": _sim(r_mrr),
+                "attacker MRR, defender ADR (closed loop)": _sim(r_mix),
+                "both optimal, re-solving every step": _sim(r_opt),
             },
         )
         (outdir / "case2.json").write_text(json.dumps(summary["case2"], indent=2))
@@ -164,9 +175,11 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
         tick("example4")
 
         fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
-        plot.trajectories(r_mrr, axes[0], title=f"MRR strategy: final distance {r_mrr.final_distance:.4f}")
-        plot.trajectories(r_adr, axes[1], title=f"ADR strategy: final distance {r_adr.final_distance:.4f}")
-        save(fig, "example4s.png", "Case 2: the MRR strategy (left) against both ignoring R_III (right).")
+        plot.trajectories(r_mrr, axes[0], title=f"(a) both MRR: final distance {r_mrr.final_distance:.4f}")
+        plot.trajectories(r_mix, axes[1], title=f"(b) attacker MRR, defender ADR: {r_mix.final_distance:.4f}")
+        for ax in axes:
+            ax.plot(*s2.terminal_point, "D", color="m", ms=6)
+        save(fig, "example4s.png", "Case 2 (paper Fig. example4s): the attacker plays the MRR strategy toward the R_III terminal point (magenta); (a) the defender heads for the same point at full thrust and both arrive together, (b) the defender keeps playing ADR and the final distance is smaller.")
         tick("example4s")
 
         # ---------------------------------------------------------------- case 3
@@ -252,6 +265,10 @@ def _report(summary: dict, figs: list, elapsed: float) -> str:
         f"- ADR only: {_fmt_sol(c2['adr_only'])}.",
         f"- The MRR strategy is strictly better: **{c2['r_iii_better']}**. The ADR-only answer has a mixed index "
         "pair and a non-zero Hamiltonian: the ADR headings are not a saddle point there.",
+        "- Against the MRR attacker, a defender who keeps playing ADR does worse than one who heads for the MRR "
+        "point (open loop, both arrive together up to the capture radius). When both players re-solve "
+        "every step, the MRR terminal point is not kept: after about 0.1 s the re-solved answer switches "
+        "to ADR points nearer the target, and the final distance ends below the open-loop value.",
         "",
         "| simulation | outcome | final distance | end time |",
         "|---|---|---|---|",
