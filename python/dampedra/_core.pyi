@@ -42,3 +42,15 @@ def classify_grid(
     threads: int,
 ) -> Tuple[_U8, _Bool, _Bool]: ...
 def l_points(attacker: _Player, defender: _Player, damping: float, times: _F64) -> _F64: ...
+def solve(
+    attacker: _Player, defender: _Player, damping: float, target: Tuple[float, float], include_r_iii: bool
+) -> dict: ...
+def solve_batch(
+    states: _F64,
+    attacker_accel: float,
+    defender_accel: float,
+    damping: float,
+    target: Tuple[float, float],
+    include_r_iii: bool,
+    threads: int,
+) -> Tuple[_U8, _U8, _F64, _F64, _F64]: ...

@@ -144,6 +144,16 @@ class Game:
 
         return l_curve(self, n)
 
+    def solve(self, include_r_iii: bool = True):
+        """Solves the game state: who wins, the terminal point, the value and the strategy.
+
+        See :class:`dampedra.Solution`. ``include_r_iii=False`` gives the paper's ADR-only
+        answer (the attacker's winning region without R_III).
+        """
+        from .solve import solve
+
+        return solve(self, include_r_iii)
+
     @classmethod
     def paper_case(cls, case: int) -> "Game":
         """The paper's game states (u_A = 1, u_D = 2, mu = 1, target at the origin):
@@ -160,17 +170,3 @@ PAPER_CASES = {
     2: ((-0.3457, 0.0517), (0.0862, 0.0338), (-0.6728, -0.0455), (1.6534, 0.0907)),
     3: ((0.0, -5.0), (0.0, 0.0), (-0.5, -4.9), (2.0, 0.0)),
 }
-
-
-def _solve(self: Game, include_r_iii: bool = True):
-    """Solves the game state: who wins, the terminal point, the value and the strategy.
-
-    See :class:`dampedra.Solution`. ``include_r_iii=False`` gives the paper's ADR-only
-    answer (the attacker's winning region without R_III).
-    """
-    from .solve import solve
-
-    return solve(self, include_r_iii)
-
-
-Game.solve = _solve  # type: ignore[attr-defined]

@@ -215,13 +215,13 @@ def trajectories(result, ax=None, *, show_terminal: bool = True, every: int = 0,
         if every > 0:
             from .game import Game, Player
 
-            pts = []
+            found = []
             for i in range(0, len(result.times) - 1, every):
                 gi = Game(Player(tuple(xa[i]), tuple(result.attacker_velocities[i]), g.attacker.max_accel),
                           Player(tuple(xd[i]), tuple(result.defender_velocities[i]), g.defender.max_accel),
                           g.damping, g.target)
-                pts.append(gi.solve(include_r_iii=False).terminal_point)
-            pts = np.array(pts)
+                found.append(gi.solve(include_r_iii=False).terminal_point)
+            pts = np.array(found)
             ax.plot(pts[:, 0], pts[:, 1], ".", color="tab:green", ms=4, label="terminal point (re-solved)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x")

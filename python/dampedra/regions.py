@@ -173,7 +173,7 @@ class RegionMap:
         if self.in_mrr_attacker is not None and self.in_mrr_defender is not None:
             arrays["in_mrr_attacker"] = self.in_mrr_attacker
             arrays["in_mrr_defender"] = self.in_mrr_defender
-        np.savez_compressed(path, **arrays)
+        np.savez_compressed(path, **arrays)  # type: ignore[arg-type]
 
     def plot(self, ax=None, **kwargs):
         """Paper-style figure of the map; see :func:`dampedra.plot.region_map`."""

@@ -88,15 +88,15 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
         g1 = Game.paper_case(1)
         s1 = g1.solve()
         summary["case1"] = dict(open_loop=s1.to_dict())
-        rows = []
+        rows: list[dict] = []
         sims1 = {}
         for dname, aname, paper in TABLE1:
-            r = simulate(g1, attacker=aname, defender=dname, dt=dt, capture_radius=capture_radius)
-            sims1[(dname, aname)] = r
-            rows.append(dict(defender=dname, attacker=aname, outcome=r.outcome, end_time=round(r.end_time, 4),
-                             final_distance=round(r.final_distance, 4), paper=paper,
-                             difference=round(r.final_distance - paper, 4),
-                             within_tolerance=abs(r.final_distance - paper) <= TABLE1_TOLERANCE))
+            sim = simulate(g1, attacker=aname, defender=dname, dt=dt, capture_radius=capture_radius)
+            sims1[(dname, aname)] = sim
+            rows.append(dict(defender=dname, attacker=aname, outcome=sim.outcome, end_time=round(sim.end_time, 4),
+                             final_distance=round(sim.final_distance, 4), paper=paper,
+                             difference=round(sim.final_distance - paper, 4),
+                             within_tolerance=abs(sim.final_distance - paper) <= TABLE1_TOLERANCE))
         tick("table 1")
         with open(outdir / "table1.csv", "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=list(rows[0]))
@@ -104,9 +104,10 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
             w.writerows(rows)
         md = ["| (defender, attacker) | outcome | end time | final distance | paper | difference |",
               "|---|---|---|---|---|---|"]
-        for r in rows:
-            md.append(f"| ({_NAMES[r['defender']]}, {_NAMES[r['attacker']]}) | {r['outcome']} | {r['end_time']:.3f} | "
-                      f"{r['final_distance']:.3f} | {r['paper']:.2f} | {r['difference']:+.3f} |")
+        for row in rows:
+            md.append(f"| ({_NAMES[row['defender']]}, {_NAMES[row['attacker']]}) | {row['outcome']} | "
+                      f"{row['end_time']:.3f} | {row['final_distance']:.3f} | {row['paper']:.2f} | "
+                      f"{row['difference']:+.3f} |")
         (outdir / "table1.md").write_text("\n".join(md) + "\n")
         summary["table1"] = rows
 
@@ -119,10 +120,11 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
         tick("case 1 figure")
 
         fig, ax = plt.subplots(figsize=(7, 6))
-        for (dname, aname), r in sims1.items():
-            ax.plot(r.attacker_positions[:, 0], r.attacker_positions[:, 1], lw=1.2,
-                    label=f"A, ({_NAMES[dname]}, {_NAMES[aname]}): {r.final_distance:.2f}")
-            ax.plot(r.defender_positions[:, 0], r.defender_positions[:, 1], lw=0.8, ls="--", color=ax.lines[-1].get_color())
+        for (dname, aname), sim in sims1.items():
+            ax.plot(sim.attacker_positions[:, 0], sim.attacker_positions[:, 1], lw=1.2,
+                    label=f"A, ({_NAMES[dname]}, {_NAMES[aname]}): {sim.final_distance:.2f}")
+            ax.plot(sim.defender_positions[:, 0], sim.defender_positions[:, 1], lw=0.8, ls="--",
+                    color=ax.lines[-1].get_color())
         ax.plot(0, 0, "*", color="k", ms=11)
         ax.set_aspect("equal", adjustable="datalim")
         ax.legend(fontsize=7)

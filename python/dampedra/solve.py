@@ -98,14 +98,14 @@ def _from_core(d: dict) -> Solution:
     return Solution(
         outcome=OUTCOMES[d["outcome"]],
         strategy=STRATEGIES[d["strategy"]],
-        terminal_point=tuple(d["terminal_point"]),
+        terminal_point=(float(d["terminal_point"][0]), float(d["terminal_point"][1])),
         value=float(d["value"]),
         terminal_time=float(d["terminal_time"]),
-        attacker_heading=tuple(d["attacker_heading"]),
-        defender_heading=tuple(d["defender_heading"]),
+        attacker_heading=(float(d["attacker_heading"][0]), float(d["attacker_heading"][1])),
+        defender_heading=(float(d["defender_heading"][0]), float(d["defender_heading"][1])),
         attacker_accel=float(d["attacker_accel"]),
         defender_accel=float(d["defender_accel"]),
-        index_pair=tuple(int(v) for v in d["index_pair"]),
+        index_pair=(int(d["index_pair"][0]), int(d["index_pair"][1])),
         in_r_ii=bool(d["in_r_ii"]),
         hamiltonian=float(d["hamiltonian"]),
     )
