@@ -132,10 +132,12 @@ impl Classifier {
     /// With `w(tau) = x_A(tau) - c_D(tau) = a + b phi1 + u_A e phi2` (a = x_A0 - x_D0,
     /// b = v_A0 - v_D0) the signed distance to the disk is `g = |w| - u_D phi2`, and on
     /// `[t0, t1]` `|g'| <= |b| e^{-mu t0} + (u_A + u_D) phi1(t1) = L`, so
-    /// `g >= (g(t0) + g(t1) - L (t1 - t0)) / 2` there. Intervals are halved until that
-    /// bound is positive (beyond a rounding margin) everywhere, or an evaluated
-    /// `g <= margin` shows the path touching the disk. Not certified within the budget:
-    /// not safe.
+    /// `g >= (g(t0) + g(t1) - L (t1 - t0)) / 2` there; and around the midpoint the
+    /// second-order bound `g >= g(tm) - |g'(tm)| r - M r^2 / 2` with a bound M of `|g''|`
+    /// (see the code), which certifies small clearances near a minimum of g in a few
+    /// halvings. Intervals are halved until one of the bounds is positive (beyond a
+    /// rounding margin) everywhere, or an evaluated `g <= margin` shows the path touching
+    /// the disk. Not certified within the budget: not safe.
     pub fn path_safe(&self, x: &Vec2, t: f64) -> bool {
         let gs = &self.game;
         let mu = gs.mu;
@@ -151,14 +153,21 @@ impl Classifier {
         let bn = b.norm();
         let scale = a.norm() + bn * pt.phi1 + (ua + ud) * pt.phi2;
         let margin = 64.0 * EPS * scale;
-        // (value, decay, phi1) at tau
-        let eval = |tau: f64| -> (f64, f64, f64) {
+        // (g, decay, phi1, |w|, g') at tau
+        let eval = |tau: f64| -> (f64, f64, f64, f64, f64) {
             let p = phi(mu, tau);
             let w = a + b * p.phi1 + c * p.phi2;
-            (w.norm() - ud * p.phi2, p.decay, p.phi1)
+            let wn = w.norm();
+            let dw = b * p.decay + c * p.phi1;
+            let dg = if wn > 0.0 {
+                w.dot(&dw) / wn
+            } else {
+                -dw.norm()
+            } - ud * p.phi1;
+            (wn - ud * p.phi2, p.decay, p.phi1, wn, dg)
         };
-        let (g0, e0, _) = eval(0.0);
-        let (g1, _, p1) = eval(t);
+        let (g0, e0, _, _, _) = eval(0.0);
+        let (g1, _, p1, _, _) = eval(t);
         if !(g0 > margin && g1 > margin) {
             return false;
         }
@@ -171,7 +180,9 @@ impl Classifier {
         while top > 0 {
             top -= 1;
             let (t0, ga, da, t1, gb, pb) = stack[top];
-            let lip = bn * da + (ua + ud) * pb;
+            // first order: |g'| <= L on [t0, t1]
+            let w1 = bn * da + ua * pb;
+            let lip = w1 + ud * pb;
             if ga + gb - lip * (t1 - t0) > 2.0 * margin {
                 continue;
             }
@@ -183,9 +194,20 @@ impl Classifier {
             if !(tm > t0 && tm < t1) {
                 return false; // interval at rounding width and still not certified
             }
-            let (gm, dm, pm) = eval(tm);
+            let (gm, dm, pm, wm, dgm) = eval(tm);
             if !(gm > margin) {
                 return false;
+            }
+            // second order around the midpoint: g >= g(tm) - |g'(tm)| r - M r^2 / 2 with
+            // |g''| <= |w'|^2 / |w| + |w''| + u_D e^{-mu t0} <= M, |w'| <= w1,
+            // |w''| <= (mu |b| + u_A) e^{-mu t0}, |w| >= |w(tm)| - w1 r
+            let r = 0.5 * (t1 - t0);
+            let w_min = wm - w1 * r;
+            if w_min > 0.0 {
+                let m2 = w1 * w1 / w_min + (mu * bn + ua + ud) * da;
+                if gm - dgm.abs() * r - 0.5 * m2 * r * r > margin {
+                    continue;
+                }
             }
             // the right half first on the stack, so the left half is examined next
             stack[top] = (tm, gm, dm, t1, gb, pb);
