@@ -342,17 +342,27 @@ impl Solver {
         }
         let g = *self.game();
         let mut cands: Vec<Candidate> = Vec::with_capacity(16);
-        let te = g.tangency_times(Tangency::External, g.attacker.max_accel).t[0];
+        // L lives where the circles meet: from the first external tangency to T*, except
+        // between a second and a third external tangency (the circles part and meet
+        // again). Each piece is sampled on its own, so a short piece is never skipped.
+        let ext = g.tangency_times(Tangency::External, g.attacker.max_accel);
         let ts = self.cl.t_star;
-        for branch in 0..2 {
-            self.minima(
-                |t| self.cl.l_points(t)[branch],
-                te,
-                ts,
-                L_SAMPLES,
-                0,
-                &mut cands,
-            );
+        let pieces: [(f64, f64); 2] = if ext.count == 3 {
+            [(ext.t[0], ext.t[1].min(ts)), (ext.t[2], ts)]
+        } else {
+            [(ext.t[0], ts), (f64::NAN, f64::NAN)]
+        };
+        for (t0, t1) in pieces {
+            for branch in 0..2 {
+                self.minima(
+                    |t| self.cl.l_points(t)[branch],
+                    t0,
+                    t1,
+                    L_SAMPLES,
+                    0,
+                    &mut cands,
+                );
+            }
         }
         if self.include_r_iii && g.defender.velocity.norm() > 0.0 {
             let d = &self.cl.defender;

@@ -180,6 +180,8 @@ def _control(out: Any, u_max: float, who: str) -> tuple[float, float]:
         accel, heading = out
     except (TypeError, ValueError):
         raise TypeError(f"the {who} strategy must return (accel, heading), got {out!r}") from None
+    if isinstance(accel, (bool, np.bool_)) or not isinstance(accel, (int, float, np.integer, np.floating)):
+        raise TypeError(f"the {who} strategy returned accel {accel!r}; expected a real number")
     accel = float(accel)
     if not (math.isfinite(accel) and accel >= 0.0):
         raise ValueError(f"the {who} strategy returned accel {accel}; expected a finite value >= 0")
@@ -210,9 +212,12 @@ def _phis(mu: float, t: float) -> tuple[float, float, float]:
 def _first_event(a: tuple, b: tuple, c: tuple, radius: float, mu: float, dt: float, grid: tuple) -> Optional[float]:
     """First tau in (0, dt] with |a + b phi1(tau) + c phi2(tau)| <= radius, or None.
 
-    The relative position under constant controls is exactly this curve; it is sampled
-    at the step's sub-grid (16 pieces) and the first sign change of
-    ``|r|^2 - radius^2`` refined by bisection to rounding.
+    The relative position under constant controls is exactly this curve. ``q = |r|^2 -
+    radius^2`` is sampled on the step's sub-grid (16 pieces); a sample with ``q <= 0``
+    brackets the crossing, and so does a local minimum of the samples whose refined
+    minimum (golden section inside its two neighbouring pieces) has ``q <= 0``: a brief
+    pass through the disk between two samples is not missed. The crossing is then
+    refined by bisection to rounding.
     """
 
     def q(p1: float, p2: float) -> float:
@@ -220,22 +225,56 @@ def _first_event(a: tuple, b: tuple, c: tuple, radius: float, mu: float, dt: flo
         y = a[1] + b[1] * p1 + c[1] * p2
         return x * x + y * y - radius * radius
 
+    def q_at(tau: float) -> float:
+        _, m1, m2 = _phis(mu, tau)
+        return q(m1, m2)
+
+    def bisect(lo: float, hi: float) -> float:
+        for _ in range(80):
+            mid = 0.5 * (lo + hi)
+            if not (lo < mid < hi):
+                break
+            if q_at(mid) <= 0.0:
+                hi = mid
+            else:
+                lo = mid
+        return hi
+
     taus, p1s, p2s = grid
-    prev_tau = 0.0
-    for tau, p1, p2 in zip(taus, p1s, p2s):
-        if q(p1, p2) <= 0.0:
-            lo, hi = prev_tau, tau
-            for _ in range(60):
-                mid = 0.5 * (lo + hi)
-                if not (lo < mid < hi):
-                    break
-                _, m1, m2 = _phis(mu, mid)
-                if q(m1, m2) <= 0.0:
-                    hi = mid
-                else:
-                    lo = mid
-            return hi
-        prev_tau = tau
+    ts = [0.0] + list(taus)
+    qs = [q(0.0, 0.0)] + [q(p1, p2) for p1, p2 in zip(p1s, p2s)]
+    for i in range(1, len(ts)):
+        if qs[i] <= 0.0:
+            return bisect(ts[i - 1], ts[i])
+        if 1 <= i < len(ts) - 1 and qs[i] <= qs[i - 1] and qs[i] <= qs[i + 1]:
+            j = _dip(q_at, ts, qs, i)
+            if j is not None:
+                return bisect(ts[i - 1], j)
+    return None
+
+
+def _dip(q_at: Callable[[float], float], ts: list, qs: list, i: int) -> Optional[float]:
+    """A time in (ts[i-1], ts[i+1]) where q <= 0, from a golden-section search for the
+    minimum of q there, or None."""
+    lo, hi = ts[i - 1], ts[min(i + 1, len(ts) - 1)]
+    g = 0.6180339887498949
+    c, d = hi - g * (hi - lo), lo + g * (hi - lo)
+    fc, fd = q_at(c), q_at(d)
+    for _ in range(60):
+        if fc <= 0.0:
+            return c
+        if fd <= 0.0:
+            return d
+        if hi - lo <= 1e-15 * max(1.0, hi):
+            break
+        if fc < fd:
+            hi, d, fd = d, c, fc
+            c = hi - g * (hi - lo)
+            fc = q_at(c)
+        else:
+            lo, c, fc = c, d, fd
+            d = lo + g * (hi - lo)
+            fd = q_at(d)
     return None
 
 
