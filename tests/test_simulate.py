@@ -195,8 +195,10 @@ def test_nash_in_simulation():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="open: in some undamped states (e.g. the one in the message) the defender "
-                   "gains ~0.07 by switching to optimal_pursuit without a jump of the value along play")
+@pytest.mark.xfail(strict=True, reason="a known limit of the paper's theory: in some states the terminal point has a "
+                   "mixed index pair such as (2, 0) (the attacker arrives on a leaving root), Theorem 4 fails there "
+                   "(hamiltonian ~1) and the ADR headings are no saddle, so the defender gains ~0.07 by switching to "
+                   "optimal_pursuit")
 def test_nash_in_simulation_large():
     _check_nash(1, 400, 0.005, 0.88)
 
