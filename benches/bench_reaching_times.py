@@ -103,7 +103,7 @@ def main():
 
     rng = np.random.default_rng(0)
     sub = pts[rng.choice(pts.shape[0], args.baseline_points, replace=False)]
-    t_np, (bt, bc) = best_of(lambda: numpy_baseline(x0, v0, u, mu, sub), 1)
+    t_np, (bt, bc) = best_of(lambda: numpy_baseline(x0, v0, u, mu, sub), 2)
     # the baseline is a real root finder: it agrees wherever it sees every root
     ct, cc = _core.reaching_times(pl, mu, sub)
     same = bc == cc

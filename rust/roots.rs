@@ -99,6 +99,8 @@ impl Roots {
 #[derive(Clone, Copy, Debug)]
 pub struct Hint {
     single: f64,
+    /// the single root before `single` (for a linear prediction along a row of points)
+    single_prev: f64,
     crit: [f64; 2],
     triple: [f64; 3],
 }
@@ -107,9 +109,31 @@ impl Default for Hint {
     fn default() -> Self {
         Hint {
             single: f64::NAN,
+            single_prev: f64::NAN,
             crit: [f64::NAN; 2],
             triple: [f64::NAN; 3],
         }
+    }
+}
+
+impl Hint {
+    /// Guess of the next single root: linear extrapolation of the last two (neighbouring
+    /// points of a grid row), or the last one. Only a starting point: every root is still
+    /// bracketed and certified, so a poor guess costs evaluations, never correctness.
+    #[inline]
+    fn guess_single(&self) -> f64 {
+        let p = 2.0 * self.single - self.single_prev;
+        if p.is_finite() && p > 0.0 && (p - self.single).abs() <= 0.25 * self.single {
+            p
+        } else {
+            self.single
+        }
+    }
+
+    #[inline]
+    fn set_single(&mut self, t: f64) {
+        self.single_prev = self.single;
+        self.single = t;
     }
 }
 
@@ -435,8 +459,8 @@ impl Shape {
         let ab = a.dot(&self.b);
         if ab >= 0.0 || self.g1_at_t2(ab) >= 0.0 {
             // One critical point (a minimum) or none: exactly one root.
-            let t = self.single(&a, 0.0, hint.single);
-            hint.single = t;
+            let t = self.single(&a, 0.0, hint.guess_single());
+            hint.set_single(t);
             return Roots::one(t);
         }
         // a.b < 0 and H_s(t2) < 0: a local maximum c1 in (0, t2), a local minimum c2 > t2.
@@ -447,8 +471,8 @@ impl Shape {
         let d_min = (a + self.b * s_min).norm_squared();
         let r_max = self.k * self.p_t2.phi2;
         if r_max * r_max < d_min * (1.0 - 8.0 * EPS) {
-            let t = self.single(&a, self.t2, hint.single);
-            hint.single = t;
+            let t = self.single(&a, self.t2, hint.guess_single());
+            hint.set_single(t);
             return Roots::one(t);
         }
         let c1 = refine(|t| self.g1(ab, t), 0.0, self.t2, 1.0, hint.crit[0], false);
@@ -456,8 +480,8 @@ impl Shape {
         let e1 = self.eval(&a, c1);
         if e1.h < 0.0 && !Self::is_zero(&e1) {
             // H < 0 on [0, c2]: the only root follows the minimum.
-            let t = self.single(&a, c1, hint.single);
-            hint.single = t;
+            let t = self.single(&a, c1, hint.guess_single());
+            hint.set_single(t);
             return Roots::one(t);
         }
         // H_s is increasing on [t2, inf) and tends to +inf: the minimum c2 always exists.
@@ -492,7 +516,7 @@ impl Shape {
         if roots.count == 3 {
             hint.triple = roots.t;
         } else {
-            hint.single = roots.t[0];
+            hint.set_single(roots.t[0]);
         }
         roots
     }
