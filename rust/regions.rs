@@ -301,9 +301,9 @@ impl Grid {
     }
 }
 
-/// Labels and masks of grid rows `row0..row0 + labels.len() / nx`, in parallel over rows;
-/// warm starts restart every [`BLOCK`] columns, so results do not depend on the thread
-/// count or on how the rows are chunked.
+/// Labels and masks of grid rows `row0..row0 + labels.len() / nx`, in parallel over rows
+/// and over blocks of [`BLOCK`] columns; warm starts restart at every block, so results do
+/// not depend on the thread count or on how the rows are chunked.
 pub fn classify_rows(
     cl: &Classifier,
     grid: &Grid,
@@ -320,16 +320,21 @@ pub fn classify_rows(
         .enumerate()
         .for_each(|(r, ((lb, ab), db))| {
             let y = grid.y(row0 + r);
-            let mut hints = Hints::default();
-            for j in 0..nx {
-                if j % BLOCK == 0 {
-                    hints = Hints::default();
-                }
-                let c = cl.classify(Vec2::new(grid.x(j), y), &mut hints);
-                lb[j] = c.label;
-                ab[j] = c.in_mrr_attacker;
-                db[j] = c.in_mrr_defender;
-            }
+            // blocks of a row in parallel too (fine-grained work for the pool)
+            lb.par_chunks_mut(BLOCK)
+                .zip(ab.par_chunks_mut(BLOCK))
+                .zip(db.par_chunks_mut(BLOCK))
+                .enumerate()
+                .for_each(|(k, ((lbk, abk), dbk))| {
+                    let mut hints = Hints::default();
+                    for i in 0..lbk.len() {
+                        let j = k * BLOCK + i;
+                        let c = cl.classify(Vec2::new(grid.x(j), y), &mut hints);
+                        lbk[i] = c.label;
+                        abk[i] = c.in_mrr_attacker;
+                        dbk[i] = c.in_mrr_defender;
+                    }
+                });
         });
 }
 
