@@ -32,8 +32,11 @@ class Solution:
     Attributes
     ----------
     outcome : str
-        ``"attacker_wins"`` (the target is in the attacker's winning region) or
-        ``"defender_wins"``.
+        ``"attacker_wins"`` or ``"defender_wins"``. The attacker wins when the target is
+        in R_I (strategy ``"target"``: safe against any defender). It is also reported as
+        winning when the target lies in R_II (strategy ``"ADR"``, ``in_r_ii`` True: the
+        paper's open case, the defender may capture earlier; rare, about 6 in 100,000
+        random states) or in R_III (strategy ``"MRR"``).
     strategy : str
         ``"target"`` (target in R_I: the attacker takes its earliest safe Normal path),
         ``"ADR"`` (both players full thrust, constant headings to the terminal point,
