@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["finite_scalar", "vector2", "points_array", "times_array", "MAX_MAGNITUDE", "MIN_ACCEL"]
+__all__ = ["as_float_array", "finite_scalar", "vector2", "points_array", "times_array", "MAX_MAGNITUDE", "MIN_ACCEL"]
 
 #: Largest accepted magnitude of any coordinate, velocity, thrust, damping or time.
 #: Squared lengths must not overflow (nor the squares of 1/scale underflow); rescale the
@@ -35,7 +35,8 @@ def finite_scalar(value: Any, name: str, *, positive: bool = False, nonnegative:
     return v
 
 
-def _as_float_array(value: Any, name: str) -> np.ndarray:
+def as_float_array(value: Any, name: str) -> np.ndarray:
+    """A C-contiguous float64 array of real numbers (``TypeError``/``ValueError`` naming ``name``)."""
     if isinstance(value, (str, bytes)):
         raise TypeError(f"{name} must be array-like of numbers, got {type(value).__name__}")
     try:
@@ -51,7 +52,7 @@ def _as_float_array(value: Any, name: str) -> np.ndarray:
 
 def vector2(value: Any, name: str) -> tuple[float, float]:
     """A finite 2-vector as a tuple of floats."""
-    arr = _as_float_array(value, name)
+    arr = as_float_array(value, name)
     if arr.shape != (2,):
         raise ValueError(f"{name} must have shape (2,), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -63,7 +64,7 @@ def vector2(value: Any, name: str) -> tuple[float, float]:
 
 def points_array(value: Any, name: str = "points") -> np.ndarray:
     """A C-contiguous float64 array of shape ``(..., 2)`` with finite entries."""
-    arr = _as_float_array(value, name)
+    arr = as_float_array(value, name)
     if arr.ndim == 0 or arr.shape[-1] != 2:
         raise ValueError(f"{name} must have shape (..., 2), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -76,7 +77,7 @@ def points_array(value: Any, name: str = "points") -> np.ndarray:
 
 def times_array(value: Any, name: str = "t", *, nonnegative: bool = True) -> np.ndarray:
     """A C-contiguous float64 array of finite (by default non-negative) times."""
-    arr = _as_float_array(value, name)
+    arr = as_float_array(value, name)
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite")
     if arr.size and np.max(np.abs(arr)) > MAX_MAGNITUDE:

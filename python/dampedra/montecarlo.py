@@ -22,7 +22,7 @@ from typing import Any, Callable, Optional, Sequence
 import numpy as np
 
 from . import _core
-from ._validate import finite_scalar, vector2
+from ._validate import as_float_array, finite_scalar, vector2
 from .solve import OUTCOMES, STRATEGIES
 
 __all__ = [
@@ -55,17 +55,9 @@ def _check_game_constants(attacker_accel: Any, defender_accel: Any, damping: Any
 def _check_states(states: Any, name: str = "states", offset: int = 0) -> np.ndarray:
     """Validated C-contiguous float64 ``(N, 8)`` states; row numbers in errors are
     reported plus ``offset`` (for the rows of a chunk)."""
-    if isinstance(states, (str, bytes)):
-        raise TypeError(f"{name} must be an (N, 8) array of numbers, got {type(states).__name__}")
-    try:
-        arr = np.asarray(states)
-    except (TypeError, ValueError) as exc:  # ragged sequences
-        raise ValueError(f"{name} must be a rectangular (N, 8) array of numbers: {exc}") from None
-    if arr.dtype == object or arr.dtype.kind not in "iuf":
-        raise TypeError(f"{name} must hold real numbers, got dtype {arr.dtype}")
+    arr = as_float_array(states, name)
     if arr.ndim != 2 or arr.shape[1] != 8:
         raise ValueError(f"{name} must have shape (N, 8) = (xA, yA, vxA, vyA, xD, yD, vxD, vyD) per row, got {arr.shape}")
-    arr = np.ascontiguousarray(arr, dtype=np.float64)
     bad = ~np.all(np.isfinite(arr), axis=1)
     if bad.any():
         rows = np.nonzero(bad)[0] + offset
