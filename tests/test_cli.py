@@ -1,0 +1,97 @@
+"""The command line: every subcommand runs, writes what it says, and rejects bad values
+with exit status 2 and a message (never a traceback)."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+import dampedra
+from dampedra.cli import main
+
+
+def test_no_command_prints_help(capsys):
+    assert main([]) == 2
+    assert "reproduce" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("cmd", ["reproduce", "solve", "simulate", "map", "montecarlo", "demo"])
+def test_help_explains_every_command(cmd, capsys):
+    with pytest.raises(SystemExit) as e:
+        main([cmd, "--help"])
+    assert e.value.code == 0
+    assert "usage: dampedra " + cmd in capsys.readouterr().out
+
+
+def test_solve_json_matches_the_api(capsys):
+    assert main(["solve", "--case", "2", "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    want = dampedra.Game.paper_case(2).solve().to_dict()
+    assert got["value"] == want["value"] and got["strategy"] == want["strategy"] == "MRR"
+    assert main(["solve", "--case", "2", "--adr-only", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["value"] > got["value"]
+
+
+def test_solve_with_negative_coordinates(capsys):
+    args = ["solve", "--attacker", "-0.3457,0.0517,0.0862,0.0338", "--defender", "-0.6728,-0.0455,1.6534,0.0907",
+            "--ua", "1", "--ud", "2", "--mu", "1", "--json"]
+    assert main(args) == 0
+    assert json.loads(capsys.readouterr().out)["value"] == dampedra.Game.paper_case(2).solve().value
+
+
+def test_simulate_writes_figure_and_arrays(tmp_path, capsys):
+    png, npz = tmp_path / "s.png", tmp_path / "s.npz"
+    assert main(["simulate", "--case", "1", "--defender-strategy", "pure_pursuit", "-o", str(png), "--npz", str(npz),
+                 "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    r = dampedra.simulate(dampedra.Game.paper_case(1), attacker="optimal", defender="pure_pursuit")
+    assert info["outcome"] == r.outcome == "target_reached"
+    assert png.stat().st_size > 1000
+    with np.load(npz) as z:
+        np.testing.assert_array_equal(z["attacker_positions"], r.attacker_positions)
+
+
+def test_map_writes_png_and_npz(tmp_path):
+    png, npz = tmp_path / "m.png", tmp_path / "m.npz"
+    assert main(["map", "--case", "2", "--resolution", "64", "-o", str(png), "--npz", str(npz), "-q"]) == 0
+    m = dampedra.load_region_map(npz)
+    want = dampedra.Game.paper_case(2).region_map((-1, 1, -1, 1), 64, progress=False)
+    np.testing.assert_array_equal(m.labels, want.labels)
+    assert png.stat().st_size > 1000
+
+
+def test_reproduce_writes_table_report_and_figures(tmp_path):
+    out = tmp_path / "results"
+    assert main(["reproduce", "--out", str(out), "--resolution", "96", "-q"]) == 0
+    with open(out / "table1.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 5
+    for row in rows:
+        assert abs(float(row["final_distance"]) - float(row["paper"])) <= 0.03
+    for name in ("table1.md", "report.md", "case2.json", "case3.json", "example4.png", "example4s.png",
+                 "example5.png", "reaching_time.png", "changeR3.png"):
+        assert (out / name).stat().st_size > 0, name
+    c2 = json.loads((out / "case2.json").read_text())
+    assert c2["r_iii_better"] and c2["with_r_iii"]["strategy"] == "MRR"
+
+
+@pytest.mark.parametrize("args, text", [
+    (["solve", "--case", "2", "--ua", "3"], "attacker.max_accel"),
+    (["solve"], "needs --case"),
+    (["solve", "--case", "1", "--attacker", "0,0,0,0"], "not both"),
+    (["map", "--case", "2"], "nothing to write"),
+    (["map", "--case", "2", "--extent", "1,0,0,1", "-o", "x.png"], "XMIN < XMAX"),
+    (["map", "--attacker", "1,2", "--defender", "0,0,0,0", "-o", "x.png"], "4 comma-separated numbers"),
+    (["map", "--case", "2", "--resolution", "0", "-o", "x.png"], "positive integer"),
+    (["simulate", "--case", "1", "--dt", "-1"], "dt must be > 0"),
+    (["solve", "--case", "2", "--mu", "nan"], "damping"),
+])
+def test_bad_values_exit_2_with_a_message(args, text, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(args)
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert text in err and "Traceback" not in err
