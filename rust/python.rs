@@ -498,23 +498,7 @@ fn solve_batch_py<'py>(
     )?;
     let n = s.len() / 8;
     let sols = py.detach(|| {
-        let mut out = vec![
-            Solution {
-                outcome: 0,
-                strategy: 0,
-                terminal_point: Vec2::zeros(),
-                value: 0.0,
-                terminal_time: 0.0,
-                attacker_heading: Vec2::zeros(),
-                defender_heading: Vec2::zeros(),
-                attacker_accel: 0.0,
-                defender_accel: 0.0,
-                index_pair: (0, 0),
-                in_r_ii: false,
-                hamiltonian: 0.0,
-            };
-            n
-        ];
+        let mut out = vec![Solution::default(); n];
         let t = Vec2::new(target[0], target[1]);
         with_threads(threads, || {
             solve_many(

@@ -32,7 +32,7 @@ const B_SAMPLES: usize = 48;
 const PROBE: f64 = 1e-7;
 const PROBE_DIRECTIONS: usize = 8;
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Solution {
     pub outcome: u8,
     pub strategy: u8,
