@@ -20,7 +20,7 @@ use crate::error::{check_range, CoreError, MIN_ACCEL};
 use crate::kinematics::{phi, Player, Vec2};
 use crate::reach::{f_many, reaching_times_many, Reach};
 use crate::regions::{classify_many, classify_rows, with_threads, Classifier, Grid};
-use crate::solve::{solve, solve_many, Solution};
+use crate::solve::{solve_many, Solution, Solver, CAVEAT_NAMES};
 use crate::tangency::{GameState, Tangency};
 
 impl From<CoreError> for PyErr {
@@ -441,6 +441,7 @@ fn solution_dict<'py>(py: Python<'py>, s: &Solution) -> PyResult<Bound<'py, PyDi
     d.set_item("index_pair", s.index_pair)?;
     d.set_item("in_r_ii", s.in_r_ii)?;
     d.set_item("hamiltonian", s.hamiltonian)?;
+    d.set_item("caveats", s.caveats)?;
     Ok(d)
 }
 
@@ -456,8 +457,24 @@ fn solve_py<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let g = game(attacker, defender, damping_)?;
     check_range("target", &target)?;
-    let s = py.detach(|| solve(g, Vec2::new(target[0], target[1]), include_r_iii));
-    solution_dict(py, &s)
+    let (s, alts) = py.detach(|| {
+        Solver::new(g, Vec2::new(target[0], target[1]), include_r_iii).solve_with_alternatives()
+    });
+    let d = solution_dict(py, &s)?;
+    let alternatives: Vec<_> = alts
+        .iter()
+        .map(|a| {
+            (
+                (a.terminal_point.x, a.terminal_point.y),
+                a.value,
+                a.terminal_time,
+                a.index_pair,
+                a.strategy,
+            )
+        })
+        .collect();
+    d.set_item("alternatives", alternatives)?;
+    Ok(d)
 }
 
 type Batch<'py> = (
@@ -466,10 +483,11 @@ type Batch<'py> = (
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray2<f64>>,
     Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<u8>>,
 );
 
 /// Solves many states `(n, 8)`: `(outcome u8, strategy u8, value, terminal_point (n, 2),
-/// terminal_time)`, each row exactly as `solve`.
+/// terminal_time, caveats u8)`, each row exactly as `solve`.
 #[pyfunction(name = "solve_batch")]
 #[allow(clippy::too_many_arguments)]
 fn solve_batch_py<'py>(
@@ -517,6 +535,7 @@ fn solve_batch_py<'py>(
     let strategy: Vec<u8> = sols.iter().map(|x| x.strategy).collect();
     let value: Vec<f64> = sols.iter().map(|x| x.value).collect();
     let time: Vec<f64> = sols.iter().map(|x| x.terminal_time).collect();
+    let caveats: Vec<u8> = sols.iter().map(|x| x.caveats).collect();
     let mut tp = Array2::<f64>::zeros((n, 2));
     for (i, x) in sols.iter().enumerate() {
         tp[[i, 0]] = x.terminal_point.x;
@@ -528,6 +547,7 @@ fn solve_batch_py<'py>(
         value.into_pyarray(py),
         tp.into_pyarray(py),
         time.into_pyarray(py),
+        caveats.into_pyarray(py),
     ))
 }
 
@@ -550,5 +570,6 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve_py, m)?)?;
     m.add_function(wrap_pyfunction!(solve_batch_py, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("CAVEAT_NAMES", CAVEAT_NAMES.to_vec())?;
     Ok(())
 }

@@ -117,13 +117,18 @@ impl Classifier {
     /// `u_hat = |x - c_A(t)| / phi2(t)`: the attacker thrust whose Normal path arrives at x
     /// exactly at t; `None` unless `0 <= u_hat <= u_A` and t > 0.
     pub fn u_hat(&self, x: &Vec2, t: f64) -> Option<f64> {
+        let u = self.u_hat_unclamped(x, t);
+        (u <= self.game.attacker.max_accel).then_some(u)
+    }
+
+    /// `|x - c_A(t)| / phi2(t)` whatever its size (NaN at t = 0).
+    pub fn u_hat_unclamped(&self, x: &Vec2, t: f64) -> f64 {
         let p = phi(self.game.mu, t);
         if !(p.phi2 > 0.0) {
-            return None;
+            return f64::NAN;
         }
         let c = self.game.attacker.position + self.game.attacker.velocity * p.phi1;
-        let u = (x - c).norm() / p.phi2;
-        (u <= self.game.attacker.max_accel).then_some(u)
+        (x - c).norm() / p.phi2
     }
 
     /// Whether the attacker's full-thrust Normal path to x, arriving at t (a root of the
@@ -221,8 +226,16 @@ impl Classifier {
     /// of the line from the attacker's centre to the defender's), or NaN where the
     /// circles do not meet.
     pub fn l_points(&self, t: f64) -> [Vec2; 2] {
-        let (ca, ra) = self.game.attacker.isochrone(self.game.mu, t);
-        let (cd, rd) = self.game.defender.isochrone(self.game.mu, t);
+        self.l_points_with(t, self.game.attacker.max_accel)
+    }
+
+    /// [`Classifier::l_points`] with the attacker's thrust `u` in place of its bound.
+    pub fn l_points_with(&self, t: f64, u: f64) -> [Vec2; 2] {
+        // both isochrones from one evaluation of the kinematics (the same t and mu)
+        let p = phi(self.game.mu, t);
+        let (a, dp) = (&self.game.attacker, &self.game.defender);
+        let (ca, ra) = (a.position + a.velocity * p.phi1, u * p.phi2);
+        let (cd, rd) = (dp.position + dp.velocity * p.phi1, dp.max_accel * p.phi2);
         let dv = cd - ca;
         let d = dv.norm();
         let nan = Vec2::new(f64::NAN, f64::NAN);

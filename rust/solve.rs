@@ -1,22 +1,32 @@
 //! Solving one game state (DESIGN 6): who wins, the terminal point, the value, the
-//! strategy kind, both headings and thrusts, the paper's index pair and the Theorem 4
-//! Hamiltonian check.
+//! strategy kind, both headings and thrusts, the paper's index pair, the Theorem 4
+//! Hamiltonian check and the certificate.
 //!
-//! The terminal point is the point of the closure of the attacker's winning region
-//! (ADR, plus R_III unless excluded) nearest to the target. Its candidates are traced in
-//! closed form: the curve L (both branches of the isochrone intersections for t between
-//! the first external tangency and T*) and the defender's B_II (both branches); each
-//! branch is sampled, every local minimum of the distance to the target is refined by
-//! golden-section search to the rounding level of t (the value to ~1e-12), and a candidate
-//! counts when a point of the winning region lies within a tiny offset of it (labels of
-//! [`Classifier`]). The nearest such candidate is the terminal point.
+//! The terminal point is the feasible terminal point nearest to the target. Feasible
+//! points lie on curves traced in closed form, each with an exact test of what the point
+//! contributes ([`Kind`]):
+//! * L (isochrone intersections with full thrust, both branches): a point with
+//!   `tA_j = tD_k` bounds the ADR against the capture region when ordering that one pair
+//!   both ways changes the ADR predicate from the roots, and belongs to the closure of
+//!   R_III when either ordering is R_III;
+//! * the defender's B_II (`tD2 = tD3`): a point of the closure of R_III when the R_III
+//!   conditions hold in the limit from inside M_D;
+//! * the curve where `T*(u_hat)` jumps (see [`TangencyProfile`]): the intersections of the
+//!   attacker's isochrones with thrust `g_m` and the defender's, for `tD2` on the flat part
+//!   `[tau_m, tau_r]` of `G`; a point of the closure of R_III when the other conditions hold.
+//!
+//! Each curve is sampled; the test is evaluated at every sample; runs of feasible samples
+//! give candidates at their refined local minima of the distance (golden section) and at
+//! their ends (bisection on the test to the rounding width of t: the corners where another
+//! boundary curve meets this one). The nearest candidate is the terminal point; others
+//! within 1e-6 (relative) are reported as alternatives (ties).
 
 use rayon::prelude::*;
 
 use crate::kinematics::{phi, Player, Vec2};
 use crate::regions::{Classifier, Hints, R_I, R_II, R_III};
 use crate::roots::Roots;
-use crate::tangency::{GameState, Tangency};
+use crate::tangency::{GameState, Tangency, TangencyProfile};
 
 pub const DEFENDER_WINS: u8 = 0;
 pub const ATTACKER_WINS: u8 = 1;
@@ -25,12 +35,31 @@ pub const TARGET: u8 = 0;
 pub const ADR: u8 = 1;
 pub const MRR: u8 = 2;
 
-/// Samples per branch of L and of B_II before refinement.
-const L_SAMPLES: usize = 64;
-const B_SAMPLES: usize = 48;
-/// Offsets (relative to the local length scale) at which winning labels are looked for.
+/// Caveats of the certificate (DESIGN 6), one bit each, in this fixed order.
+pub const CAVEAT_MIXED_INDEX_PAIR: u8 = 1 << 0;
+pub const CAVEAT_TERMINAL_POINT_IN_R_II: u8 = 1 << 1;
+pub const CAVEAT_TARGET_IN_R_II: u8 = 1 << 2;
+pub const CAVEAT_TIE: u8 = 1 << 3;
+pub const CAVEAT_NEAR_T_STAR_JUMP: u8 = 1 << 4;
+pub const CAVEAT_NAMES: [&str; 5] = [
+    "mixed_index_pair",
+    "terminal_point_in_r_ii",
+    "target_in_r_ii",
+    "tie",
+    "near_t_star_jump",
+];
+
+/// Samples per piece of each traced curve before refinement.
+const L_SAMPLES: usize = 48;
+const B_SAMPLES: usize = 32;
+const JUMP_SAMPLES: usize = 32;
+/// Offsets (relative to the local length scale) at which R_I labels are looked for.
 const PROBE: f64 = 1e-7;
 const PROBE_DIRECTIONS: usize = 8;
+/// Relative gap within which another terminal point counts as a tie (DESIGN 6).
+pub const TIE_TOLERANCE: f64 = 1e-6;
+/// Relative size of the Theorem 4 residual that counts as zero (rounding).
+const HAMILTONIAN_TOLERANCE: f64 = 1e-9;
 
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Solution {
@@ -47,6 +76,113 @@ pub struct Solution {
     pub index_pair: (u8, u8),
     pub in_r_ii: bool,
     pub hamiltonian: f64,
+    /// Bit mask of the caveats ([`CAVEAT_NAMES`]); certified when 0.
+    pub caveats: u8,
+    /// Number of other terminal points within [`TIE_TOLERANCE`] of the value.
+    pub alternatives: u8,
+}
+
+impl Solution {
+    /// Whether the paper's theory vouches for this solution (no caveat).
+    pub fn certified(&self) -> bool {
+        self.caveats == 0
+    }
+}
+
+/// Another terminal point tied with the reported one.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Alternative {
+    pub terminal_point: Vec2,
+    pub value: f64,
+    pub terminal_time: f64,
+    pub index_pair: (u8, u8),
+    pub strategy: u8,
+}
+
+/// What a point of a traced curve contributes to the feasible terminal points.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    None,
+    /// bounds the ADR against the capture region (ADR strategy)
+    Adr,
+    /// in the closure of R_III (MRR strategy)
+    Mrr,
+}
+
+/// The traced curves.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Curve {
+    /// L with full thrust, branch 0 or 1
+    L(usize),
+    /// the defender's B_II, branch sign +1 / -1
+    BII(f64),
+    /// where `T*(u_hat)` jumps: L with the attacker's thrust `g_m`, branch 0 or 1
+    Jump(usize),
+}
+
+/// What the attacker reaches and in which order, on one side of a crossing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Side {
+    Adr,
+    RIII,
+    Capture,
+}
+
+/// One pair of roots `(attacker slot j, defender slot k)` that coincide at a point of L,
+/// and which of the two comes first on the side considered.
+#[derive(Clone, Copy, Debug)]
+struct Pair {
+    j: usize,
+    k: usize,
+    attacker_first: bool,
+}
+
+/// The test of one curve point: what it contributes and the paper's index pair there.
+#[derive(Clone, Copy, Debug)]
+struct Status {
+    kind: Kind,
+    index_pair: (u8, u8),
+    /// On L: the side where the attacker's root of the pair comes first is the ADR side.
+    adr_attacker_first: bool,
+}
+
+const NO: Status = Status {
+    kind: Kind::None,
+    index_pair: (0, 0),
+    adr_attacker_first: false,
+};
+
+/// One traced curve piece: its samples, their distances to the target and (lazily) the
+/// test at each sample.
+struct Track {
+    curve: Curve,
+    ts: Vec<f64>,
+    xs: Vec<Vec2>,
+    ds: Vec<f64>,
+    kinds: Vec<Option<Kind>>,
+    hints: Hints,
+}
+
+/// An interval `(lower bound, track, sample)` ordered for a min-heap on the bound (ties
+/// by track and sample, so the order is total and deterministic).
+struct Bound((f64, usize, usize));
+
+impl PartialEq for Bound {
+    fn eq(&self, o: &Self) -> bool {
+        self.cmp(o) == std::cmp::Ordering::Equal
+    }
+}
+impl Eq for Bound {}
+impl PartialOrd for Bound {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Bound {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        let (a, b) = (self.0, o.0);
+        b.0.total_cmp(&a.0).then(b.1.cmp(&a.1)).then(b.2.cmp(&a.2))
+    }
 }
 
 /// A terminal-point candidate on one of the traced curves.
@@ -55,8 +191,8 @@ struct Candidate {
     point: Vec2,
     time: f64,
     dist: f64,
-    /// 0: L, 1: defender's B_II
-    curve: u8,
+    kind: Kind,
+    curve: Curve,
 }
 
 pub struct Solver {
@@ -64,6 +200,7 @@ pub struct Solver {
     pub target: Vec2,
     pub include_r_iii: bool,
     scale: f64,
+    profile: TangencyProfile,
 }
 
 impl Solver {
@@ -80,6 +217,7 @@ impl Solver {
             target,
             include_r_iii,
             scale,
+            profile: game.full_profile(),
         }
     }
 
@@ -98,115 +236,402 @@ impl Solver {
         }
     }
 
-    /// Labels found on a small circle around x: (ADR seen, R_I seen, R_III seen).
-    fn probe(&self, x: &Vec2) -> (bool, bool, bool) {
+    /// Whether the ADR side of the point x of L (time t) is R_I rather than R_II: the label
+    /// at a small offset across L, along the gradient of `tD - tA` (eq. dtdx) towards the
+    /// side where the attacker comes first or last as `attacker_first` says; where that
+    /// probe is not ADR (a corner), the labels on a small circle around x.
+    fn r_i_nearby(&self, x: &Vec2, t: f64, attacker_first: bool) -> bool {
         let r = PROBE * (self.scale + x.norm());
-        let (mut adr, mut r3) = (false, false);
-        for k in 0..PROBE_DIRECTIONS {
-            let th = std::f64::consts::TAU * (k as f64 + 0.5) / PROBE_DIRECTIONS as f64;
-            let y = x + Vec2::new(th.cos(), th.sin()) * r;
-            match self.label(&y) {
-                R_I => return (true, true, r3),
-                R_II => adr = true,
-                R_III => r3 = true,
+        let n = self.cl.defender.gradient(x, t) - self.cl.attacker.gradient(x, t);
+        let n = if attacker_first { n } else { -n } / n.norm();
+        if n.x.is_finite() && n.y.is_finite() {
+            match self.label(&(x + n * r)) {
+                R_I => return true,
+                R_II => return false,
                 _ => {}
             }
         }
-        (adr, false, r3)
+        (0..PROBE_DIRECTIONS).any(|k| {
+            let th = std::f64::consts::TAU * (k as f64 + 0.5) / PROBE_DIRECTIONS as f64;
+            self.label(&(x + Vec2::new(th.cos(), th.sin()) * r)) == R_I
+        })
     }
 
-    /// Golden-section minimum of `f` on [a, b] (to 1e-10 relative in t; the end points
-    /// themselves are kept by the caller when they are lower).
-    fn golden(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> (f64, f64) {
-        const R: f64 = 0.618_033_988_749_894_8;
-        let mut c = b - R * (b - a);
-        let mut d = a + R * (b - a);
-        let (mut fc, mut fd) = (f(c), f(d));
-        for _ in 0..200 {
-            // t to 1e-10 relative: the value (smooth in t, minimal inside) to ~1e-20
-            if (b - a) <= 1e-10 * b.abs().max(1e-300) {
+    // ----- the exact tests, from the roots -------------------------------------------
+
+    /// Whether attacker root `i` comes before defender root `m` (the pair's order where
+    /// it is the pair).
+    #[inline]
+    fn before(ta: &Roots, i: usize, td: &Roots, m: usize, pair: Option<Pair>) -> bool {
+        match pair {
+            Some(p) if p.j == i && p.k == m => p.attacker_first,
+            _ => ta.t[i] < td.t[m],
+        }
+    }
+
+    /// The ADR predicate (DESIGN 5) from the roots: some attacker root before T* at which
+    /// the point is outside the defender's disk (an even number of defender roots before).
+    fn adr_with(&self, ta: &Roots, td: &Roots, pair: Option<Pair>) -> bool {
+        (0..ta.count as usize).any(|i| {
+            ta.t[i] < self.cl.t_star && {
+                let n = (0..td.count as usize)
+                    .filter(|&m| !Self::before(ta, i, td, m, pair))
+                    .count();
+                n % 2 == 0
+            }
+        })
+    }
+
+    /// The R_III predicate (DESIGN 5) from the roots. `jump_curve`: on the curve where
+    /// `T*(u_hat)` jumps the T* condition holds on one side by construction and is skipped.
+    /// Returns the attacker's index of the latest entering root in `(tD1, tD2)`.
+    fn r3_with(
+        &self,
+        x: &Vec2,
+        ta: &Roots,
+        td: &Roots,
+        pair: Option<Pair>,
+        jump_curve: bool,
+    ) -> Option<u8> {
+        if td.count != 3 || self.adr_with(ta, td, pair) {
+            return None;
+        }
+        let n = ta.count as usize;
+        let entering = (0..n).rev().find(|&i| {
+            ta.is_entering(i)
+                && !Self::before(ta, i, td, 0, pair)
+                && Self::before(ta, i, td, 1, pair)
+        })?;
+        // u_hat <= u_A: x inside the attacker's disk at tD2 (an odd number of roots before)
+        if (0..n).filter(|&i| Self::before(ta, i, td, 1, pair)).count() % 2 == 0 {
+            return None;
+        }
+        let d2 = td.t[1];
+        let t_star_ok = jump_curve
+            || matches!(pair, Some(p) if p.k == 1) // u_hat = u_A on L, where tD2 < T*
+            || {
+                let u = self.cl.u_hat_unclamped(x, d2).min(self.game().attacker.max_accel);
+                d2 < self.game().first_internal_tangency(u)
+            };
+        t_star_ok.then(|| ta.index(entering))
+    }
+
+    fn side(&self, x: &Vec2, ta: &Roots, td: &Roots, pair: Option<Pair>) -> Side {
+        if self.adr_with(ta, td, pair) {
+            Side::Adr
+        } else if self.include_r_iii && self.r3_with(x, ta, td, pair, false).is_some() {
+            Side::RIII
+        } else {
+            Side::Capture
+        }
+    }
+
+    /// Slot of the root of `r` nearest to t.
+    fn slot_near(r: &Roots, t: f64) -> usize {
+        (0..r.count as usize)
+            .min_by(|&a, &b| (r.t[a] - t).abs().total_cmp(&(r.t[b] - t).abs()))
+            .unwrap_or(0)
+    }
+
+    /// A point of L at time t: the crossing test of DESIGN 6, item 1.
+    fn status_l(&self, x: &Vec2, t: f64, h: &mut Hints) -> Status {
+        let ta = self.cl.attacker.times(*x, &mut h.attacker);
+        let td = self.cl.defender.times(*x, &mut h.defender);
+        let (j, k) = (Self::slot_near(&ta, t), Self::slot_near(&td, t));
+        let index_pair = (ta.index(j), td.index(k));
+        let pair = |attacker_first| {
+            Some(Pair {
+                j,
+                k,
+                attacker_first,
+            })
+        };
+        let s1 = self.side(x, &ta, &td, pair(true));
+        let s2 = self.side(x, &ta, &td, pair(false));
+        let kind = match (s1, s2) {
+            (Side::Adr, Side::Capture) | (Side::Capture, Side::Adr) => Kind::Adr,
+            (Side::RIII, _) | (_, Side::RIII) => Kind::Mrr,
+            _ => Kind::None,
+        };
+        Status {
+            kind,
+            index_pair,
+            adr_attacker_first: s1 == Side::Adr,
+        }
+    }
+
+    /// A point of the defender's B_II formed at t (`tD2 = tD3 = t`): in the closure of
+    /// R_III when the R_III conditions hold in the limit from inside M_D.
+    fn status_b2(&self, x: &Vec2, t: f64, h: &mut Hints) -> Status {
+        // u_hat <= u_A is necessary and costs no root
+        if !(self.cl.u_hat_unclamped(x, t) <= self.game().attacker.max_accel * (1.0 + 1e-9)) {
+            return NO;
+        }
+        let ta = self.cl.attacker.times(*x, &mut h.attacker);
+        let td = self.cl.defender.times(*x, &mut h.defender);
+        let d1 = td.t[0];
+        if !(d1 < t * (1.0 - 1e-12)) {
+            return NO;
+        }
+        let td = Roots {
+            t: [d1, t, t],
+            count: 3,
+        };
+        match self.r3_with(x, &ta, &td, None, false) {
+            Some(j) => Status {
+                kind: Kind::Mrr,
+                index_pair: (j, 2),
+                adr_attacker_first: false,
+            },
+            None => NO,
+        }
+    }
+
+    /// A point where `T*(u_hat)` jumps, with `tD2 = t`: in the closure of R_III when the
+    /// other R_III conditions hold there.
+    fn status_jump(&self, x: &Vec2, t: f64, h: &mut Hints) -> Status {
+        let ta = self.cl.attacker.times(*x, &mut h.attacker);
+        let td = self.cl.defender.times(*x, &mut h.defender);
+        if td.count != 3 || !((td.t[1] - t).abs() <= 1e-9 * t) {
+            return NO; // t is not this point's leaving root
+        }
+        let td = Roots {
+            t: [td.t[0], t, td.t[2]],
+            count: 3,
+        };
+        match self.r3_with(x, &ta, &td, None, true) {
+            Some(j) => Status {
+                kind: Kind::Mrr,
+                index_pair: (j, 2),
+                adr_attacker_first: false,
+            },
+            None => NO,
+        }
+    }
+
+    fn point(&self, c: Curve, t: f64) -> Vec2 {
+        match c {
+            Curve::L(b) => self.cl.l_points(t)[b],
+            Curve::BII(sign) => self.cl.defender.boundary_point(t, sign),
+            Curve::Jump(b) => {
+                let g = self
+                    .profile
+                    .bump
+                    .map_or(f64::NAN, |b| b.g_m(self.game().defender.max_accel));
+                self.cl.l_points_with(t, g)[b]
+            }
+        }
+    }
+
+    fn status(&self, c: Curve, t: f64, h: &mut Hints) -> Status {
+        let x = self.point(c, t);
+        if !(x.x.is_finite() && x.y.is_finite()) {
+            return NO;
+        }
+        match c {
+            Curve::L(_) => self.status_l(&x, t, h),
+            Curve::BII(_) => self.status_b2(&x, t, h),
+            Curve::Jump(_) => self.status_jump(&x, t, h),
+        }
+    }
+
+    fn dist_of(&self, x: &Vec2) -> f64 {
+        let d = (x - self.target).norm();
+        if d.is_nan() {
+            f64::INFINITY
+        } else {
+            d
+        }
+    }
+    /// Minimum of `f` on [a, b] by Brent's method (golden section with parabolic steps, as
+    /// in `fminbound`), to 1e-9 relative in t: at an interior minimum the value is then
+    /// exact to rounding. The end points themselves are kept by the caller when lower.
+    fn golden(f: impl Fn(f64) -> f64, a: f64, b: f64) -> (f64, f64) {
+        const C: f64 = 0.381_966_011_250_105_1; // (3 - sqrt 5) / 2
+        let (mut a, mut b) = (a, b);
+        let mut x = a + C * (b - a);
+        let (mut w, mut v) = (x, x);
+        let mut fx = f(x);
+        let (mut fw, mut fv) = (fx, fx);
+        let (mut d, mut e): (f64, f64) = (0.0, 0.0);
+        for _ in 0..100 {
+            let xm = 0.5 * (a + b);
+            let tol1 = 1e-9 * x.abs() + 1e-300;
+            let tol2 = 2.0 * tol1;
+            if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
                 break;
             }
-            if fc < fd || fd.is_nan() {
-                b = d;
-                d = c;
-                fd = fc;
-                c = b - R * (b - a);
-                fc = f(c);
+            let mut golden = true;
+            if e.abs() > tol1 {
+                // parabola through x, w, v
+                let r = (x - w) * (fx - fv);
+                let q0 = (x - v) * (fx - fw);
+                let mut p = (x - v) * q0 - (x - w) * r;
+                let mut q = 2.0 * (q0 - r);
+                if q > 0.0 {
+                    p = -p;
+                }
+                q = q.abs();
+                let etemp = e;
+                if p.abs() < (0.5 * q * etemp).abs() && p > q * (a - x) && p < q * (b - x) {
+                    e = d;
+                    d = p / q;
+                    let u = x + d;
+                    if u - a < tol2 || b - u < tol2 {
+                        d = if xm >= x { tol1 } else { -tol1 };
+                    }
+                    golden = false;
+                }
+            }
+            if golden {
+                e = if x >= xm { a - x } else { b - x };
+                d = C * e;
+            }
+            let u = if d.abs() >= tol1 {
+                x + d
             } else {
-                a = c;
-                c = d;
-                fc = fd;
-                d = a + R * (b - a);
-                fd = f(d);
+                x + if d > 0.0 { tol1 } else { -tol1 }
+            };
+            let fu = f(u);
+            if fu <= fx {
+                if u >= x {
+                    a = x;
+                } else {
+                    b = x;
+                }
+                (v, fv, w, fw, x, fx) = (w, fw, x, fx, u, fu);
+            } else {
+                if u < x {
+                    a = u;
+                } else {
+                    b = u;
+                }
+                if fu <= fw || w == x {
+                    (v, fv, w, fw) = (w, fw, u, fu);
+                } else if fu <= fv || v == x || v == w {
+                    (v, fv) = (u, fu);
+                }
             }
         }
-        if fc < fd {
-            (c, fc)
-        } else {
-            (d, fd)
-        }
+        (x, fx)
     }
 
-    /// Local minima of the distance to the target along `curve(t)` for t in [t0, t1],
-    /// each refined; pushed into `out`.
-    fn minima(
-        &self,
-        curve: impl Fn(f64) -> Vec2,
-        t0: f64,
-        t1: f64,
-        n: usize,
-        id: u8,
-        out: &mut Vec<Candidate>,
-    ) {
+    /// Samples `curve` on `[t0, t1]` (denser towards both ends, where L starts and ends
+    /// at tangencies); the tests are evaluated later, only where needed.
+    fn track(&self, curve: Curve, t0: f64, t1: f64, n: usize, out: &mut Vec<Track>) {
         if !(t1 > t0) {
             return;
         }
-        let dist = |t: f64| {
-            let p = curve(t);
-            let d = (p - self.target).norm();
-            if d.is_nan() {
-                f64::INFINITY
-            } else {
-                d
-            }
-        };
         let ts: Vec<f64> = (0..n)
-            .map(|i| {
-                let s = 0.5 - 0.5 * (std::f64::consts::PI * i as f64 / (n - 1) as f64).cos();
-                if i == 0 {
-                    t0
-                } else if i == n - 1 {
-                    t1
-                } else {
+            .map(|i| match i {
+                0 => t0,
+                _ if i == n - 1 => t1,
+                _ => {
+                    let s = 0.5 - 0.5 * (std::f64::consts::PI * i as f64 / (n - 1) as f64).cos();
                     t0 + (t1 - t0) * s
                 }
             })
             .collect();
-        let ds: Vec<f64> = ts.iter().map(|&t| dist(t)).collect();
-        for i in 0..n {
-            if !ds[i].is_finite() {
-                continue;
+        let xs: Vec<Vec2> = ts.iter().map(|&t| self.point(curve, t)).collect();
+        let ds = xs.iter().map(|x| self.dist_of(x)).collect();
+        out.push(Track {
+            curve,
+            ts,
+            xs,
+            ds,
+            kinds: vec![None; n],
+            hints: Hints::default(),
+        });
+    }
+
+    /// The candidates of the interval `[ts[i], ts[i + 1]]` of a track: the refined
+    /// minimum of the distance over each feasible part, and the refined ends of the
+    /// feasible parts (where the test changes).
+    fn interval_candidates(&self, tr: &mut Track, i: usize, out: &mut Vec<Candidate>) {
+        let curve = tr.curve;
+        let kind_at = |tr: &mut Track, k: usize| -> Kind {
+            if let Some(kd) = tr.kinds[k] {
+                return kd;
             }
-            let left = if i > 0 { ds[i - 1] } else { f64::INFINITY };
-            let right = if i + 1 < n { ds[i + 1] } else { f64::INFINITY };
-            if ds[i] <= left && ds[i] <= right {
-                let a = if i > 0 { ts[i - 1] } else { ts[0] };
-                let b = if i + 1 < n { ts[i + 1] } else { ts[n - 1] };
-                let (t, d) = if b > a {
-                    Self::golden(dist, a, b)
+            let kd = self.status(curve, tr.ts[k], &mut tr.hints).kind;
+            tr.kinds[k] = Some(kd);
+            kd
+        };
+        let (ka, kb) = (kind_at(tr, i), kind_at(tr, i + 1));
+        let (ta, tb) = (tr.ts[i], tr.ts[i + 1]);
+        let dist = |t: f64| self.dist_of(&self.point(curve, t));
+        let push = |t: f64, kind: Kind, out: &mut Vec<Candidate>| {
+            let point = self.point(curve, t);
+            out.push(Candidate {
+                point,
+                time: t,
+                dist: self.dist_of(&point),
+                kind,
+                curve,
+            })
+        };
+        // the minimum over a feasible part [t_in, t_end] (t_end the part's far end)
+        let minimum =
+            |h: &mut Hints, t_in: f64, t_end: f64, kind: Kind, out: &mut Vec<Candidate>| {
+                let (lo, hi) = if t_in < t_end {
+                    (t_in, t_end)
                 } else {
-                    (ts[i], ds[i])
+                    (t_end, t_in)
                 };
-                let (t, d) = if d <= ds[i] { (t, d) } else { (ts[i], ds[i]) };
-                out.push(Candidate {
-                    point: curve(t),
-                    time: t,
-                    dist: d,
-                    curve: id,
-                });
+                let (tg, dg) = Self::golden(dist, lo, hi);
+                let t =
+                    if dg < dist(t_in).min(dist(t_end)) && self.status(curve, tg, h).kind == kind {
+                        tg
+                    } else if dist(t_in) <= dist(t_end) {
+                        t_in
+                    } else {
+                        t_end
+                    };
+                push(t, kind, out);
+            };
+        if ka == kb {
+            if ka != Kind::None {
+                minimum(&mut tr.hints, ta, tb, ka, out);
+            }
+            return;
+        }
+        for (t_in, t_out, kind) in [(ta, tb, ka), (tb, ta, kb)] {
+            if kind != Kind::None {
+                let te = self.transition(curve, t_in, t_out, kind, &mut tr.hints);
+                minimum(&mut tr.hints, t_in, te, kind, out);
             }
         }
+    }
+
+    /// The end of a feasible run between `t_in` (status `kind`) and `t_out` (another
+    /// status), by bisection on the test until the two points are within 1e-11 of the
+    /// length scale (or at the rounding width of t); returns the last time known to have
+    /// status `kind` (a point of the closure of the run).
+    fn transition(
+        &self,
+        curve: Curve,
+        mut t_in: f64,
+        mut t_out: f64,
+        kind: Kind,
+        h: &mut Hints,
+    ) -> f64 {
+        let tol = 1e-11 * self.scale;
+        for _ in 0..80 {
+            let m = 0.5 * (t_in + t_out);
+            if m == t_in || m == t_out {
+                break;
+            }
+            let (pa, pb) = (self.point(curve, t_in), self.point(curve, t_out));
+            if (pa - pb).norm() <= tol {
+                break;
+            }
+            if self.status(curve, m, h).kind == kind {
+                t_in = m;
+            } else {
+                t_out = m;
+            }
+        }
+        t_in
     }
 
     /// Heading (unit) and arrival velocity of `p` reaching `x` at `t` with thrust `u`.
@@ -226,23 +651,10 @@ impl Solver {
         (e, p.velocity * ph.decay + e * (u * ph.phi1))
     }
 
-    /// Index (0, or 1..3) of the root of `roots` nearest to t.
-    fn index_near(roots: &Roots, t: f64) -> u8 {
-        let mut best = 0;
-        let mut bd = f64::INFINITY;
-        for (i, &r) in roots.as_slice().iter().enumerate() {
-            let d = (r - t).abs();
-            if d < bd {
-                bd = d;
-                best = i;
-            }
-        }
-        roots.index(best)
-    }
-
     /// Theorem 4 check (DESIGN 6): H at t = 0 with the co-states guessed from the
     /// Lagrange condition at the terminal point, attacker minimising, defender maximising.
-    fn hamiltonian(&self, x: &Vec2, t: f64, ua: f64) -> f64 {
+    /// Returns H and the magnitude of its terms (the rounding scale of H).
+    fn hamiltonian(&self, x: &Vec2, t: f64, ua: f64) -> (f64, f64) {
         let g = self.game();
         let (ea, va) = self.normal(&g.attacker, x, t, ua);
         let (ed, vd) = self.normal(&g.defender, x, t, g.defender.max_accel);
@@ -251,13 +663,13 @@ impl Solver {
         let nv = x - self.target;
         let nn = nv.norm();
         if !(nn > 0.0) {
-            return 0.0;
+            return (0.0, 0.0);
         }
         let n = nv / nn;
         let diff = ga - gd;
         let dd = diff.norm_squared();
         if !(dd > 0.0 && dd.is_finite()) {
-            return f64::NAN;
+            return (f64::NAN, 0.0);
         }
         let sigma = -n.dot(&diff) / dd;
         let lambda = gd * sigma;
@@ -265,11 +677,13 @@ impl Solver {
         let mu = g.mu;
         let p1 = phi(mu, t).phi1;
         let (va0, vd0) = (g.attacker.velocity, g.defender.velocity);
-        lambda.dot(&vd0)
-            + gamma.dot(&va0)
-            + p1 * (-mu * lambda.dot(&vd0) - mu * gamma.dot(&va0)
-                + g.defender.max_accel * lambda.norm()
-                - g.attacker.max_accel * gamma.norm())
+        let terms = [
+            lambda.dot(&vd0) * (1.0 - mu * p1),
+            gamma.dot(&va0) * (1.0 - mu * p1),
+            p1 * g.defender.max_accel * lambda.norm(),
+            -p1 * g.attacker.max_accel * gamma.norm(),
+        ];
+        (terms.iter().sum(), terms.iter().map(|v| v.abs()).sum())
     }
 
     /// The earliest attacker root at which `x` is ADR (and R_I when `safe`).
@@ -296,10 +710,7 @@ impl Solver {
             R_III => {
                 let t = td.t[1];
                 let u = self.cl.u_hat(&x, t).unwrap_or(g.attacker.max_accel);
-                let j = (0..ta.count as usize)
-                    .find(|&i| ta.is_entering(i) && ta.t[i] > td.t[0] && ta.t[i] < t)
-                    .map(|i| ta.index(i))
-                    .unwrap_or(0);
+                let j = self.r3_with(&x, &ta, &td, None, false).unwrap_or(0);
                 (MRR, t, u, j, false)
             }
             _ => {
@@ -319,6 +730,21 @@ impl Solver {
         let (ea, _) = self.normal(&g.attacker, &x, t, ua);
         let tdf = td.t[0];
         let (ed, _) = self.normal(&g.defender, &x, tdf, g.defender.max_accel);
+        // R_I is safe against any defender; elsewhere the answer rests on the theory
+        let caveats = match label {
+            R_I => 0,
+            _ => {
+                (if label == R_II {
+                    CAVEAT_TARGET_IN_R_II
+                } else {
+                    0
+                }) | if g.near_t_star_jump(&self.profile) {
+                    CAVEAT_NEAR_T_STAR_JUMP
+                } else {
+                    0
+                }
+            }
+        };
         Solution {
             outcome: ATTACKER_WINS,
             strategy,
@@ -332,19 +758,25 @@ impl Solver {
             index_pair: (j, td.index(0)),
             in_r_ii,
             hamiltonian: f64::NAN,
+            caveats,
+            alternatives: 0,
         }
     }
 
-    pub fn solve(&self) -> Solution {
-        let label = self.label(&self.target);
-        if label == R_I || label == R_II || (label == R_III && self.include_r_iii) {
-            return self.attacker_wins(label);
-        }
+    /// The feasible terminal-point candidates, nearest first: every candidate within the
+    /// tie tolerance of the nearest one, and possibly others.
+    ///
+    /// Intervals between samples are examined in the order of a lower bound of the
+    /// distance over them: the distance to the chord less half its length (the arc
+    /// between two close samples of a smooth curve stays within that of its chord), and
+    /// the search stops once the bound exceeds the nearest candidate found: the tests,
+    /// which need the roots, are evaluated only where the answer can be.
+    fn candidates(&self) -> Vec<Candidate> {
         let g = *self.game();
-        let mut cands: Vec<Candidate> = Vec::with_capacity(16);
+        let mut tracks: Vec<Track> = Vec::with_capacity(10);
         // L lives where the circles meet: from the first external tangency to T*, except
         // between a second and a third external tangency (the circles part and meet
-        // again). Each piece is sampled on its own, so a short piece is never skipped.
+        // again). Each piece is traced on its own, so a short piece is never skipped.
         let ext = g.tangency_times(Tangency::External, g.attacker.max_accel);
         let ts = self.cl.t_star;
         let pieces: [(f64, f64); 2] = if ext.count == 3 {
@@ -354,78 +786,159 @@ impl Solver {
         };
         for (t0, t1) in pieces {
             for branch in 0..2 {
-                self.minima(
-                    |t| self.cl.l_points(t)[branch],
-                    t0,
-                    t1,
-                    L_SAMPLES,
-                    0,
-                    &mut cands,
-                );
+                self.track(Curve::L(branch), t0, t1, L_SAMPLES, &mut tracks);
             }
         }
         if self.include_r_iii && g.defender.velocity.norm() > 0.0 {
             let d = &self.cl.defender;
             let (tu, tsd) = (d.cusp_time(), d.barrier_time());
             for sign in [1.0, -1.0] {
-                self.minima(
-                    |t| d.boundary_point(t, sign),
+                self.track(
+                    Curve::BII(sign),
                     tu.min(tsd),
-                    tsd,
+                    tsd.min(ts),
                     B_SAMPLES,
-                    1,
-                    &mut cands,
+                    &mut tracks,
                 );
+            }
+            if let Some(b) = self.profile.bump {
+                // tD2 on the flat part of G, before T* (u_hat <= u_A) and t_s (M_D)
+                let t1 = b.tau_r.min(ts).min(tsd);
+                if b.g_m(g.defender.max_accel) < g.attacker.max_accel {
+                    for branch in 0..2 {
+                        self.track(Curve::Jump(branch), b.tau_m, t1, JUMP_SAMPLES, &mut tracks);
+                    }
+                }
+            }
+        }
+        // (lower bound, track, interval)
+        let mut order: Vec<(f64, usize, usize)> = Vec::with_capacity(256);
+        for (k, tr) in tracks.iter().enumerate() {
+            for i in 0..tr.ts.len() - 1 {
+                let (da, db) = (tr.ds[i], tr.ds[i + 1]);
+                let lb = match (da.is_finite(), db.is_finite()) {
+                    (true, true) => {
+                        let (p, q) = (tr.xs[i], tr.xs[i + 1]);
+                        let chord = q - p;
+                        let cc = chord.norm_squared();
+                        let s = if cc > 0.0 {
+                            ((self.target - p).dot(&chord) / cc).clamp(0.0, 1.0)
+                        } else {
+                            0.0
+                        };
+                        (p + chord * s - self.target).norm() - 0.5 * cc.sqrt()
+                    }
+                    (false, false) => continue,
+                    _ => 0.0, // a piece where the circles do not meet: no bound
+                };
+                order.push((lb, k, i));
+            }
+        }
+        // a binary heap on the bound: only the intervals examined are ever ordered
+        let mut heap: std::collections::BinaryHeap<Bound> = order.into_iter().map(Bound).collect();
+        let mut cands: Vec<Candidate> = Vec::with_capacity(16);
+        let mut best = f64::INFINITY;
+        while let Some(Bound((lb, k, i))) = heap.pop() {
+            if lb > best + 2.0 * TIE_TOLERANCE * best {
+                break;
+            }
+            let n0 = cands.len();
+            self.interval_candidates(&mut tracks[k], i, &mut cands);
+            for c in &cands[n0..] {
+                best = best.min(c.dist);
             }
         }
         cands.sort_by(|a, b| a.dist.total_cmp(&b.dist));
-        let mut chosen: Option<(Candidate, bool, bool, bool)> = None;
-        for c in &cands {
-            let (adr, r1, r3) = self.probe(&c.point);
-            if adr || r3 {
-                chosen = Some((*c, adr, r1, r3));
+        cands
+    }
+
+    pub fn solve(&self) -> Solution {
+        self.solve_with_alternatives().0
+    }
+
+    /// The solution and the other terminal points tied with it (DESIGN 6).
+    pub fn solve_with_alternatives(&self) -> (Solution, Vec<Alternative>) {
+        let label = self.label(&self.target);
+        if label == R_I || label == R_II || (label == R_III && self.include_r_iii) {
+            return (self.attacker_wins(label), Vec::new());
+        }
+        let cands = self.candidates();
+        let Some(best) = cands.first().copied() else {
+            return (self.degenerate(), Vec::new());
+        };
+        // ties: other local minima within the tolerance, at distinct points
+        let sep = 1e-7 * (self.scale + best.point.norm());
+        let mut alts: Vec<Candidate> = Vec::new();
+        for c in &cands[1..] {
+            if c.dist > best.dist + TIE_TOLERANCE * best.dist.max(f64::MIN_POSITIVE) {
                 break;
             }
+            if (c.point - best.point).norm() > sep
+                && alts.iter().all(|a| (a.point - c.point).norm() > sep)
+            {
+                alts.push(*c);
+            }
         }
-        let (c, adr, r1, _r3) = match chosen {
-            Some(v) => v,
-            // nothing certified nearby (degenerate state): the nearest point of L
-            None => match cands.iter().find(|c| c.curve == 0) {
-                Some(c) => (*c, true, false, false),
-                None => return self.degenerate(),
-            },
-        };
+        let mut sol = self.describe(&best);
+        let alternatives: Vec<Alternative> = alts
+            .iter()
+            .map(|c| {
+                let s = self.describe(c);
+                Alternative {
+                    terminal_point: s.terminal_point,
+                    value: s.value,
+                    terminal_time: s.terminal_time,
+                    index_pair: s.index_pair,
+                    strategy: s.strategy,
+                }
+            })
+            .collect();
+        sol.alternatives = alternatives.len().min(u8::MAX as usize) as u8;
+        if !alternatives.is_empty() {
+            sol.caveats |= CAVEAT_TIE;
+        }
+        (sol, alternatives)
+    }
+
+    /// The defender-win solution with terminal point `c`.
+    fn describe(&self, c: &Candidate) -> Solution {
+        let g = *self.game();
         let x = c.point;
-        let mut h = Hints::default();
-        let ta = self.cl.attacker.times(x, &mut h.attacker);
-        let td = self.cl.defender.times(x, &mut h.defender);
+        let t = c.time;
         let ud = g.defender.max_accel;
-        let (strategy, t, ua, j, k) = if adr {
-            let t = c.time;
-            (
-                ADR,
-                t,
-                g.attacker.max_accel,
-                Self::index_near(&ta, t),
-                Self::index_near(&td, t),
-            )
-        } else {
-            // MRR: the defender arrives at tD2, the attacker with u_hat at the same time
-            let t = if td.count == 3 { td.t[1] } else { c.time };
-            let u = self
-                .cl
-                .u_hat(&x, t)
-                .unwrap_or(g.attacker.max_accel)
-                .min(g.attacker.max_accel);
-            let j = (0..ta.count as usize)
-                .filter(|&i| ta.is_entering(i))
-                .min_by(|&a, &b| (ta.t[a] - t).abs().total_cmp(&(ta.t[b] - t).abs()))
-                .map(|i| ta.index(i))
-                .unwrap_or(0);
-            (MRR, t, u, j, if td.count == 3 { 2 } else { td.index(0) })
+        let st = self.status(c.curve, t, &mut Hints::default());
+        let (strategy, ua) = match (c.kind, c.curve) {
+            (Kind::Adr, _) => (ADR, g.attacker.max_accel),
+            (_, Curve::L(_)) => (MRR, g.attacker.max_accel),
+            (_, Curve::Jump(_)) => (
+                MRR,
+                self.profile
+                    .bump
+                    .map_or(g.attacker.max_accel, |b| b.g_m(ud)),
+            ),
+            (_, Curve::BII(_)) => (
+                MRR,
+                self.cl.u_hat_unclamped(&x, t).min(g.attacker.max_accel),
+            ),
         };
+        let in_r_ii = c.kind == Kind::Adr && !self.r_i_nearby(&x, t, st.adr_attacker_first);
         let (ea, _) = self.normal(&g.attacker, &x, t, ua);
         let (ed, _) = self.normal(&g.defender, &x, t, ud);
+        let (ham, ham_scale) = self.hamiltonian(&x, t, g.attacker.max_accel);
+        let (j, k) = st.index_pair;
+        let entering = |i: u8| i != 2;
+        let mut caveats = 0;
+        if !(ham.abs() <= HAMILTONIAN_TOLERANCE * ham_scale.max(f64::MIN_POSITIVE))
+            || entering(j) != entering(k)
+        {
+            caveats |= CAVEAT_MIXED_INDEX_PAIR;
+        }
+        if in_r_ii {
+            caveats |= CAVEAT_TERMINAL_POINT_IN_R_II;
+        }
+        if g.near_t_star_jump(&self.profile) {
+            caveats |= CAVEAT_NEAR_T_STAR_JUMP;
+        }
         Solution {
             outcome: DEFENDER_WINS,
             strategy,
@@ -437,12 +950,15 @@ impl Solver {
             attacker_accel: ua,
             defender_accel: ud,
             index_pair: (j, k),
-            in_r_ii: adr && !r1,
-            hamiltonian: self.hamiltonian(&x, t, g.attacker.max_accel),
+            in_r_ii,
+            hamiltonian: ham,
+            caveats,
+            alternatives: 0,
         }
     }
 
-    /// No candidate at all (e.g. coincident players): capture at once where they are.
+    /// No feasible terminal point at all (e.g. coincident players): capture at once where
+    /// they are.
     fn degenerate(&self) -> Solution {
         let g = self.game();
         let x = g.attacker.position;
@@ -459,6 +975,8 @@ impl Solver {
             index_pair: (0, 0),
             in_r_ii: false,
             hamiltonian: f64::NAN,
+            caveats: CAVEAT_MIXED_INDEX_PAIR,
+            alternatives: 0,
         }
     }
 }

@@ -44,6 +44,224 @@ impl GameState {
     }
 }
 
+/// The point where `right` turns true on `[lo, hi]` (false at `lo`, true at `hi`, one
+/// change), by bisection to the rounding width.
+fn bisect(mut lo: f64, mut hi: f64, right: impl Fn(f64) -> bool) -> f64 {
+    loop {
+        let m = 0.5 * (lo + hi);
+        if !(m > lo && m < hi) {
+            return m;
+        }
+        if right(m) {
+            hi = m;
+        } else {
+            lo = m;
+        }
+    }
+}
+
+/// [`bisect`] on `[lo, inf)` where `right` is false at `lo` and true for all large t:
+/// the bracket is doubled until `right` holds.
+fn bisect_outward(lo: f64, right: impl Fn(f64) -> bool) -> f64 {
+    let (mut lo, mut hi) = (lo, 2.0 * lo);
+    while !right(hi) && hi < f64::MAX / 4.0 {
+        lo = hi;
+        hi *= 2.0;
+    }
+    bisect(lo, hi, right)
+}
+
+/// Evaluations allowed to the certified scan of [`GameState::tangency_profile`].
+const PROFILE_BUDGET: usize = 4000;
+/// Relative width of the band of thrusts around `u_A` in which a pair of internal
+/// tangencies counts as close to appearing or vanishing (caveat `near_t_star_jump`).
+pub const NEAR_JUMP_MARGIN: f64 = 0.05;
+
+/// The profile of `T*(u)` over the attacker's thrust `u`, in the form the R_III boundary
+/// needs (DESIGN 5, curves (c) and (d)).
+///
+/// With `rho(tau) = |c_A(tau) - c_D(tau)| / phi2(tau)`, the `u`-isochrone of the attacker
+/// lies inside the defender's at `tau` exactly when `rho(tau) <= u_D - u`, so
+/// `t < T*(u)` if and only if `u > G(t) = u_D - min_{tau <= t} rho(tau)`. Because every
+/// level of `rho` is crossed at most three times (the tangency family of DESIGN 3), `rho`
+/// falls from `+inf` to 0 with at most one bump: a local minimum at `tau_m` and a local
+/// maximum after it. `G` is then `u_D - rho` except on `[tau_m, tau_r]`, where it is flat
+/// at `g_m = u_D - rho(tau_m)` (`tau_r > tau_m` the later time with `rho = rho(tau_m)`):
+/// that flat part is where `T*(u)` jumps from `tau_m` to `tau_r` as `u` falls through `g_m`.
+/// Elsewhere the condition `u_hat > G(tD2)` fails only at the internal tangency point
+/// itself (`u_hat >= u_D - rho` on the defender's isochrone), a slit inside the closure.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bump {
+    /// The local minimum of `rho` (where a pair of internal tangencies appears).
+    pub tau_m: f64,
+    /// The later time at which `rho` is back at `rho_m`: `T*(u)` jumps from `tau_m` to it.
+    pub tau_r: f64,
+    pub rho_m: f64,
+    /// The local maximum of `rho` (where the pair vanishes) and its time.
+    pub tau_big_m: f64,
+    pub rho_big_m: f64,
+}
+
+impl Bump {
+    /// The flat level of `G`: the thrust at which `T*(u)` jumps.
+    pub fn g_m(&self, ud: f64) -> f64 {
+        ud - self.rho_m
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TangencyProfile {
+    /// The bump of `rho`, if the scanned range holds one.
+    pub bump: Option<Bump>,
+    /// Whether the scan proved its answer (a bump found by a sign, or its absence by a
+    /// Lipschitz bound); false when the budget ran out or `rho'` came within rounding of 0.
+    pub certified: bool,
+}
+
+impl GameState {
+    /// `w = (x_A0 - x_D0) + (v_A0 - v_D0) phi1(tau)` and `p = (w.b) e^{-mu tau} phi2/phi1 - |w|^2`,
+    /// which has the sign of `rho'` (`rho' = 2 phi1 p / phi2^3` up to a positive factor).
+    fn rho_slope(&self, tau: f64) -> (f64, f64, f64) {
+        let a = self.attacker.position - self.defender.position;
+        let b = self.attacker.velocity - self.defender.velocity;
+        let p = crate::kinematics::phi(self.mu, tau);
+        let w = a + b * p.phi1;
+        let ww = w.norm_squared();
+        let r = if p.phi1 > 0.0 { p.phi2 / p.phi1 } else { 0.0 };
+        let wb = w.dot(&b) * p.decay;
+        (wb * r - ww, wb.abs() * r + ww, w.norm())
+    }
+
+    /// `|c_A - c_D| - rho0 phi2` at tau (the sign of `rho - rho0`).
+    fn rho_minus(&self, tau: f64, rho0: f64) -> f64 {
+        let a = self.attacker.position - self.defender.position;
+        let b = self.attacker.velocity - self.defender.velocity;
+        let p = crate::kinematics::phi(self.mu, tau);
+        (a + b * p.phi1).norm() - rho0 * p.phi2
+    }
+
+    /// The profile of `T*(u)` for tangencies up to `t_end` (see [`TangencyProfile`]).
+    ///
+    /// The sign of `rho'` is scanned with a certified bound: on `[t0, t1]`,
+    /// `|p'| <= e^{-mu t0} ((|b|^2 e^{-mu t0} + mu W |b|) r(t1) + 3 W |b|)` with
+    /// `W = |a| + |b| phi1(t1)` and `r = phi2/phi1` (increasing, `0 <= r' <= 1` because
+    /// `e^x - 1 - x >= 0`), so an interval with `p(t0) + p(t1) + L (t1 - t0) < 0` has no
+    /// critical point. The first evaluated `p > 0` proves the bump; its two ends are then
+    /// single sign changes, refined by bisection on their signs.
+    pub fn tangency_profile(&self, t_end: f64) -> TangencyProfile {
+        let b = self.attacker.velocity - self.defender.velocity;
+        let a = self.attacker.position - self.defender.position;
+        let (bn, an, mu) = (b.norm(), a.norm(), self.mu);
+        let none = TangencyProfile {
+            bump: None,
+            certified: true,
+        };
+        if !(t_end > 0.0) || bn == 0.0 || an == 0.0 {
+            // b = 0: rho = |a| / phi2 is strictly decreasing; a = 0: rho = |b| phi1/phi2 too
+            return none;
+        }
+        let tol = 64.0 * f64::EPSILON;
+        let mut stack: Vec<(f64, f64, f64, f64)> = Vec::with_capacity(64);
+        let (p0, _, _) = self.rho_slope(0.0);
+        let (p1, s1, _) = self.rho_slope(t_end);
+        if p1 > tol * s1 {
+            return self.bump_from(t_end);
+        }
+        stack.push((0.0, p0, t_end, p1));
+        let mut budget = PROFILE_BUDGET;
+        let mut certified = true;
+        while let Some((t0, f0, t1, f1)) = stack.pop() {
+            let ph1 = crate::kinematics::phi(mu, t1);
+            let e0 = (-mu * t0).exp();
+            let w = an + bn * ph1.phi1;
+            let r1 = if ph1.phi1 > 0.0 {
+                ph1.phi2 / ph1.phi1
+            } else {
+                0.0
+            };
+            let lip = e0 * ((bn * bn * e0 + mu * w * bn) * r1 + 3.0 * w * bn);
+            if f0 + f1 + lip * (t1 - t0) < 0.0 {
+                continue;
+            }
+            let tm = 0.5 * (t0 + t1);
+            if budget == 0 || !(tm > t0 && tm < t1) {
+                certified = false;
+                continue;
+            }
+            budget -= 1;
+            let (fm, sm, _) = self.rho_slope(tm);
+            if fm > tol * sm {
+                return self.bump_from(tm);
+            }
+            if fm >= -tol * sm {
+                certified = false; // rho' zero to rounding: a bump about to appear
+                continue;
+            }
+            // left half examined first: the stack pops the last push
+            stack.push((tm, fm, t1, f1));
+            stack.push((t0, f0, tm, fm));
+        }
+        TangencyProfile {
+            bump: None,
+            certified,
+        }
+    }
+
+    /// The bump of `rho` given one time `tp` with `rho'(tp) > 0`: each of its ends is the
+    /// only sign change of a continuous function on its bracket, refined by bisection on
+    /// signs to the rounding width of t.
+    fn bump_from(&self, tp: f64) -> TangencyProfile {
+        let slope = |t: f64| self.rho_slope(t).0 > 0.0;
+        let rho = |t: f64| self.rho_slope(t).2 / crate::kinematics::phi(self.mu, t).phi2;
+        // tau_m: the only sign change of rho' on (0, tp), - to +
+        let tau_m = bisect(0.0, tp, slope);
+        let rho_m = rho(tau_m);
+        // tau_M: the only sign change of rho' after tp, + to - (rho' < 0 for large tau)
+        let tau_big_m = bisect_outward(tp, |t| !slope(t));
+        // tau_r: rho > rho_m on (tau_m, tau_r), < rho_m after (rho -> 0)
+        let tau_r = bisect_outward(tp, |t| self.rho_minus(t, rho_m) <= 0.0);
+        TangencyProfile {
+            bump: Some(Bump {
+                tau_m,
+                tau_r,
+                rho_m,
+                tau_big_m,
+                rho_big_m: rho(tau_big_m),
+            }),
+            certified: true,
+        }
+    }
+
+    /// The profile over the range that matters for thrusts up to `u_A (1 + margin)`: up to
+    /// the last internal tangency with that thrust (after it the defender's disk holds the
+    /// attacker's for good, and `rho` stays below every level that matters).
+    pub fn full_profile(&self) -> TangencyProfile {
+        let ud = self.defender.max_accel;
+        let u_hi = (self.attacker.max_accel * (1.0 + NEAR_JUMP_MARGIN))
+            .min(0.5 * (ud + self.attacker.max_accel));
+        let r = self.tangency_times(Tangency::Internal, u_hi);
+        self.tangency_profile(r.t[r.count as usize - 1])
+    }
+
+    /// Whether a pair of internal tangencies of the full-thrust isochrones exists (a brief
+    /// tangency before the attacker's disk leaves the defender's again), or appears or
+    /// vanishes with the attacker's thrust changed by the relative margin
+    /// [`NEAR_JUMP_MARGIN`]: then T*, and with it the value, can jump along play. An
+    /// uncertified profile counts as near a jump.
+    pub fn near_t_star_jump(&self, profile: &TangencyProfile) -> bool {
+        if !profile.certified {
+            return true;
+        }
+        let Some(b) = profile.bump else {
+            return false;
+        };
+        let ud = self.defender.max_accel;
+        let k_lo = ud - self.attacker.max_accel * (1.0 + NEAR_JUMP_MARGIN);
+        let k_hi = ud - self.attacker.max_accel * (1.0 - NEAR_JUMP_MARGIN);
+        b.rho_m <= k_hi && b.rho_big_m >= k_lo
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

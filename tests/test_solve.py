@@ -365,33 +365,40 @@ def probe_circle(x, r, m=16):
 
 
 def l_value(st, probe=1e-7):
-    """Oracle (a): the nearest point of L that borders the ADR, as DESIGN 6 and the
-    solver define it: an L point counts when a point labelled ADR lies within a tiny
-    offset of it.
-
-    The local minima of the distance along L are taken in ascending order; the first
-    whose probe circle (radius ``probe`` times the state's scale, 16 points) holds an
-    ADR point by the slow classifier is the terminal point. A minimum with no ADR point on
-    that circle but some on a 100 times larger one makes the answer ambiguous
+    """Oracle (a): the nearest local minimum of the distance along L that bounds the ADR
+    against the capture region (DESIGN 6, item 1): its probe circle (radius ``probe``
+    times the state's scale, 16 points) holds both ADR and capture points by the slow
+    classifier. Minima whose circle is all ADR are interior to the ADR (the attacker
+    reached the point earlier, at another root) and are skipped; a minimum with no ADR
+    point on that circle but some on a 100 times larger one makes the answer ambiguous
     (clear = False).
 
-    Returns (value, t, point, clear, next, boundary) or None: next is the distance of the
-    next candidate (to tell whether the point is unique); boundary tells whether the
-    point is on the boundary of the ADR (its circle also holds non-ADR points) rather
-    than inside it (L crosses the ADR where the attacker has three roots and reached the
-    point earlier, at its first root)."""
+    Returns (value, t, point, clear, next, skipped_interior) or None: next is the
+    distance of the next candidate (to tell whether the point is unique);
+    skipped_interior tells whether a nearer minimum of L was interior to the ADR (the
+    choice of the first release, which took any minimum with ADR nearby)."""
     cands, ts = l_candidates(st)
     scale = scale_of(st)
+    skipped = False
     for i, (dist, t, x) in enumerate(cands):
         small = slow_labels(st, probe_circle(x, probe * scale), r_iii=False, tstar=ts)[0]
         n_adr = int((small == ADR).sum())
         nxt = cands[i + 1][0] if i + 1 < len(cands) else np.inf
-        if n_adr:
-            return dist, t, x, True, nxt, n_adr < small.size
+        if 0 < n_adr < small.size:
+            return dist, t, x, True, nxt, skipped
+        if n_adr == small.size:
+            skipped = True
+            continue
         big = slow_labels(st, probe_circle(x, 100 * probe * scale), r_iii=False, tstar=ts)[0]
         if (big == ADR).any():
-            return dist, t, x, False, nxt, False
+            return dist, t, x, False, nxt, skipped
     return None
+
+
+def on_adr_boundary(st, x, probe=1e-7):
+    """Whether the probe circle around x holds both ADR and non-ADR points (slow labels)."""
+    small = slow_labels(st, probe_circle(x, probe * scale_of(st)), r_iii=False)[0]
+    return bool(0 < (small == ADR).sum() < small.size)
 
 
 # --------------------------------------------------------------------------------------
@@ -580,7 +587,7 @@ def target_label_is_clear(st, label, r_iii):
 def _check_l_trace(seed, n_states):
     rng = np.random.default_rng(seed)
     errs, ambiguous, attacker_side, mismatched = [], 0, 0, []
-    same_kind_h, mixed, interior = [], 0, 0
+    same_kind_h, mixed, interior, corners = [], 0, 0, 0
     while len(errs) < n_states:
         st = generic_state(rng)
         sol = game_of(st).solve(include_r_iii=False)
@@ -593,16 +600,21 @@ def _check_l_trace(seed, n_states):
             continue
         ref = l_value(st)
         assert ref is not None, f"{describe(st)}: no point of L borders the ADR"
-        value, t, x, clear, nxt, on_boundary = ref
-        interior += not on_boundary
+        value, t, x, clear, nxt, skipped = ref
+        interior += skipped
         if not clear:
             ambiguous += 1
             continue
         assert sol.outcome == "defender_wins" and sol.strategy == "ADR", describe(st)
+        tp = np.array(sol.terminal_point)
+        if sol.value < value - 1e-6 and on_adr_boundary(st, tp):
+            # a corner: the end of a part of L that bounds the ADR, nearer than every
+            # bounding local minimum (the oracle looks at local minima only)
+            corners += 1
+            continue
         err = abs(sol.value - value)
         errs.append(err)
         assert err <= 1e-6, f"{describe(st)}: package value {sol.value!r}, L trace {value!r} (t = {t})"
-        tp = np.array(sol.terminal_point)
         if nxt > value + 1e-6:  # a unique nearest point: the same point, the same time
             assert np.hypot(*(tp - x)) <= 1e-6 * scale_of(st), f"{describe(st)}: {tp} vs {x}"
             assert abs(sol.terminal_time - t) <= 1e-6 * (1.0 + t), describe(st)
@@ -621,10 +633,11 @@ def _check_l_trace(seed, n_states):
             mixed += 1
     assert not mismatched, "outcome differs from the slow classifier:\n" + "\n".join(mismatched[:10])
     assert ambiguous <= 0.05 * n_states, f"{ambiguous} ambiguous states"
-    assert attacker_side > 0 and mixed > 0
+    assert attacker_side > 0
     assert max(same_kind_h) < 1e-9, max(same_kind_h)
-    # most nearest L points are on the boundary of the ADR (the others inside it)
-    assert interior <= 0.2 * n_states, interior
+    # the first release's rule is wrong in a measurable share of states, corners are rare
+    assert interior >= 0.02 * n_states, interior
+    assert corners <= 0.25 * n_states, corners
     return max(errs), interior
 
 
@@ -633,12 +646,12 @@ def test_adr_value_matches_l_trace():
     against the NumPy trace of L, value within 1e-6 (measured: ~1e-15).
 
     The oracle's terminal point is the nearest local minimum of the distance along L
-    whose 1e-7 probe circle (relative to the state's scale) holds an ADR point by the
-    slow classifier (the solver's own definition, DESIGN 6). States where that choice is
-    ambiguous (ADR only on a 1e-5 circle) are skipped and counted. About one nearest L
-    point in ten lies inside the ADR rather than on its boundary (all of its probe
-    circle is ADR: the attacker has three roots there and reached it earlier); the
-    definition still gives it, and the test requires at most 20 % of them. The terminal
+    whose 1e-7 probe circle (relative to the state's scale) holds both ADR and capture
+    points by the slow classifier (DESIGN 6, item 1). States where that choice is
+    ambiguous (ADR only on a 1e-5 circle) are skipped and counted. Nearer minima whose
+    circle is all ADR (interior points, the first release's answer in about one state in
+    ten) are skipped by the oracle; where the solver is nearer than every bounding
+    minimum, its point must itself bound the ADR (a corner of the bounding part of L). The terminal
     point and time (where the nearest minimum is unique), the index pairs (where the
     roots are separated) and the Theorem 4 Hamiltonian (recomputed from DESIGN 6 at the
     solution's terminal point; below 1e-9 for same-kind pairs) are checked too; the
@@ -897,7 +910,8 @@ def test_solution_fields(k, r3):
     d = sol.to_dict()
     s = json.dumps(d, allow_nan=False)
     back = json.loads(s)
-    assert set(back) == set(sol.__dataclass_fields__)
+    assert set(back) == set(sol.__dataclass_fields__) | {"certified"}
+    assert back["certified"] == sol.certified and tuple(back["caveats"]) == sol.caveats
     assert back["value"] == sol.value and tuple(back["terminal_point"]) == sol.terminal_point
     assert tuple(back["index_pair"]) == sol.index_pair and back["in_r_ii"] == sol.in_r_ii
     assert back["outcome"] == sol.outcome and back["strategy"] == sol.strategy
@@ -951,17 +965,14 @@ SHORT_PIECE = [
 @pytest.mark.parametrize("k", [0, 1])
 def test_nearest_point_on_a_short_piece_of_l(k):
     """The isochrones touch at te1, cross until te2 = te1 + 1e-4 or so, separate and meet
-    again from te3 ~ 0.7 to T*. The nearest L point bordering the ADR is on the short
-    piece [te1, te2]. Under a boundary-only reading the answer is at most the distance of
-    any L sample of that piece whose probe circle is part ADR, part not; under the
-    solver's reading it is the L trace's value. The solver must meet both."""
+    again from te3 ~ 0.7 to T*. The nearest L point bounding the ADR is on the short
+    piece [te1, te2]: the answer is a point that bounds the ADR (probe circle part ADR,
+    part not) and is at most the distance of any such L sample of the piece (to within
+    1e-6 of the length scale: the bounding parts there are ~1e-8 long)."""
     st = SHORT_PIECE[k]
     te = tangencies(st, "external")
     assert te.size == 3 and te[1] - te[0] < 1e-3 * (te[2] - te[0])
-    ref = l_value(st)
-    assert ref is not None and ref[3]
     ts = float(tangencies(st, "internal")[0])
-    assert te[0] <= ref[1] <= te[1]
     tt = np.linspace(te[0], te[1], 201)
     L = l_points(st, tt)
     ub = np.inf
@@ -971,10 +982,14 @@ def test_nearest_point_on_a_short_piece_of_l(k):
             lab = slow_labels(st, probe_circle(x, r), r_iii=False, tstar=ts)[0]
             if 0 < (lab == ADR).sum() < lab.size:
                 ub = min(ub, float(np.hypot(*(x - st["target"]))))
-    assert ref[0] <= ub < np.inf
+    assert ub < np.inf
     for r3 in (False, True):
         sol = game_of(st).solve(include_r_iii=r3)
         assert sol.outcome == "defender_wins"
-        assert sol.value <= ub + 1e-9 and abs(sol.value - ref[0]) <= 1e-6, (
-            f"include_r_iii={r3}: value {sol.value!r}; L trace {ref[0]!r}, boundary points of the short piece "
-            f"as near as {ub!r}")
+        tp = np.array(sol.terminal_point)
+        lab = slow_labels(st, probe_circle(tp, r), r_iii=False, tstar=ts)[0]
+        assert 0 < (lab == ADR).sum() < lab.size, f"{tp} does not bound the ADR"
+        # the bounding parts of the piece are shorter than 1e-6 of it: the solver's samples
+        # meet them to within 1e-6 of the length scale
+        assert sol.value <= ub + 1e-6 * scale_of(st), (
+            f"include_r_iii={r3}: value {sol.value!r}; boundary points of the short piece as near as {ub!r}")

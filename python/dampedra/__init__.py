@@ -8,7 +8,7 @@ core that runs in parallel over all cores (``RAYON_NUM_THREADS`` sets the thread
 
 from ._core import __version__
 from .game import PAPER_CASES, Game, Player
-from .solve import Solution, solve
+from .solve import CAVEATS, Alternative, Solution, caveat_names, solve
 from .simulate import GameState, SimulationResult, simulate
 from .montecarlo import (
     BatchResult,
@@ -38,7 +38,10 @@ from .reach import (
 __all__ = [
     "__version__",
     "PAPER_CASES",
+    "Alternative",
+    "CAVEATS",
     "Solution",
+    "caveat_names",
     "solve",
     "BatchResult",
     "BoxSampler",

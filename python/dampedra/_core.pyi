@@ -1,7 +1,7 @@
 """Type stubs of the private native module (the Rust core). Players are passed as
 ``((x, y), (vx, vy), max_accel)`` tuples; every array is float64 and C-contiguous."""
 
-from typing import Tuple
+from typing import List, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -53,4 +53,6 @@ def solve_batch(
     target: Tuple[float, float],
     include_r_iii: bool,
     threads: int,
-) -> Tuple[_U8, _U8, _F64, _F64, _F64]: ...
+) -> Tuple[_U8, _U8, _F64, _F64, _F64, _U8]: ...
+
+CAVEAT_NAMES: List[str]

@@ -23,7 +23,7 @@ import numpy as np
 
 from . import _core
 from ._validate import as_float_array, finite_scalar, vector2
-from .solve import OUTCOMES, STRATEGIES
+from .solve import CAVEATS, OUTCOMES, STRATEGIES, caveat_names
 
 __all__ = [
     "BatchResult",
@@ -82,6 +82,9 @@ class BatchResult:
         0 target, 1 ADR, 2 MRR (names in :data:`STRATEGIES`).
     value, terminal_time : ndarray of float64
     terminal_point : ndarray of float64, shape (N, 2)
+    caveats : ndarray of uint8
+        Bit mask of the certificate's caveats (bit ``i``: :data:`dampedra.CAVEATS` ``[i]``;
+        0: certified). :meth:`caveat_names` turns one entry into names.
     """
 
     outcome: np.ndarray
@@ -89,6 +92,21 @@ class BatchResult:
     value: np.ndarray
     terminal_point: np.ndarray
     terminal_time: np.ndarray
+    caveats: np.ndarray
+
+    @property
+    def certified(self) -> np.ndarray:
+        """Boolean array: the paper's theory vouches for the row (no caveat)."""
+        return self.caveats == 0
+
+    @staticmethod
+    def caveat_names(mask: int) -> tuple:
+        """The caveat names of one entry of :attr:`caveats`."""
+        return caveat_names(mask)
+
+    def caveat_counts(self) -> dict:
+        """Number of rows carrying each caveat, in the order of :data:`dampedra.CAVEATS`."""
+        return {name: int(np.count_nonzero(self.caveats >> i & 1)) for i, name in enumerate(CAVEATS)}
 
     def __len__(self) -> int:
         return int(self.value.shape[0])
@@ -129,8 +147,8 @@ def solve_batch(
     arr = _check_states(states)
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1):
         raise ValueError(f"threads must be a positive integer or None, got {threads!r}")
-    o, s, v, p, t = _solve_rows(arr, ua, ud, mu, tg, bool(include_r_iii), int(threads or 0))
-    return BatchResult(o, s, v, p, t)
+    o, s, v, p, t, c = _solve_rows(arr, ua, ud, mu, tg, bool(include_r_iii), int(threads or 0))
+    return BatchResult(o, s, v, p, t, c)
 
 
 # ------------------------------------------------------------------------------ samplers
@@ -226,8 +244,8 @@ def _draw(sampler: Callable, seed: int, start: int, stop: int) -> np.ndarray:
 def _run_chunk(sampler, seed, start, stop, ua, ud, mu, target, include_r_iii, threads):
     """One chunk of work (also what a Dask worker runs)."""
     states = _check_states(_draw(sampler, seed, start, stop), f"sampled states of rows {start}:{stop}", offset=start)
-    o, s, v, p, t = _solve_rows(states, ua, ud, mu, target, include_r_iii, threads)
-    return states, o, s, v, p, t
+    o, s, v, p, t, c = _solve_rows(states, ua, ud, mu, target, include_r_iii, threads)
+    return states, o, s, v, p, t, c
 
 
 class MonteCarloError(RuntimeError):
@@ -282,6 +300,8 @@ class MonteCarloResult(BatchResult):
             defender_win_value_quantiles=quant,
             strategy_mix=mix,
             terminal_time_mean=float(np.mean(self.terminal_time[ok])) if n else float("nan"),
+            certified_share=float(np.mean(self.caveats[ok] == 0)) if n else float("nan"),
+            caveat_counts={name: int(np.count_nonzero(self.caveats[ok] >> i & 1)) for i, name in enumerate(CAVEATS)},
             elapsed_seconds=self.elapsed,
             states_per_second=n / self.elapsed if self.elapsed > 0 else float("nan"),
         )
@@ -294,6 +314,8 @@ class MonteCarloResult(BatchResult):
             f"{s['n']:,} states in {s['elapsed_seconds']:.2f} s ({s['states_per_second']:,.0f} states/s)",
             f"attacker win rate {s['attacker_win_rate']:.4f}  ({int(s['confidence'] * 100)}% CI {lo:.4f} .. {hi:.4f})",
             "strategy mix      " + ", ".join(f"{k} {v:.2%}" for k, v in s["strategy_mix"].items()),
+            f"certified         {s['certified_share']:.2%} of the states; caveats: "
+            + (", ".join(f"{k} {v:,}" for k, v in s["caveat_counts"].items() if v) or "none"),
         ]
         if q:
             lines.append("value (defender wins): mean {:.4f}; quantiles ".format(s["defender_win_value_mean"])
@@ -304,7 +326,7 @@ class MonteCarloResult(BatchResult):
         """Writes states, results and settings to an ``.npz`` file."""
         np.savez_compressed(
             path, states=self.states, outcome=self.outcome, strategy=self.strategy, value=self.value,
-            terminal_point=self.terminal_point, terminal_time=self.terminal_time,
+            terminal_point=self.terminal_point, terminal_time=self.terminal_time, caveats=self.caveats,
             settings=np.array([self.attacker_accel, self.defender_accel, self.damping, *self.target, self.seed]),
         )
 
@@ -436,6 +458,7 @@ def monte_carlo(
     value = np.full(n, np.nan)
     tpoint = np.full((n, 2), np.nan)
     ttime = np.full(n, np.nan)
+    caveats = np.zeros(n, dtype=np.uint8)
     failed: dict = {}
     bar = None
     if progress:
@@ -445,8 +468,9 @@ def monte_carlo(
 
     def store(i: int, res) -> None:
         a, b = bounds[i]
-        st, o, s, v, p, t = res
+        st, o, s, v, p, t, c = res
         states[a:b], outcome[a:b], strategy[a:b], value[a:b], tpoint[a:b], ttime[a:b] = st, o, s, v, p, t
+        caveats[a:b] = c
         if bar is not None:
             bar.update(b - a)
 
@@ -478,7 +502,7 @@ def monte_carlo(
         if bar is not None:
             bar.close()
     elapsed = time.perf_counter() - t0
-    result = MonteCarloResult(outcome, strategy, value, tpoint, ttime, states=states, attacker_accel=ua,
+    result = MonteCarloResult(outcome, strategy, value, tpoint, ttime, caveats, states=states, attacker_accel=ua,
                               defender_accel=ud, damping=mu, target=tg, seed=int(seed), elapsed=elapsed)
     if failed:
         lines = [f"chunk {i} (rows {r[0]}:{r[1]}): {msg}" for i, (r, msg) in sorted(failed.items())]

@@ -17,12 +17,58 @@ from . import _core
 if TYPE_CHECKING:  # pragma: no cover
     from .game import Game
 
-__all__ = ["Solution", "solve", "OUTCOMES", "STRATEGIES"]
+__all__ = ["Alternative", "CAVEATS", "Solution", "caveat_names", "solve", "OUTCOMES", "STRATEGIES"]
 
 #: Outcome codes of the core (also the ``outcome`` arrays of batch results).
 OUTCOMES = ("defender_wins", "attacker_wins")
 #: Strategy codes of the core.
 STRATEGIES = ("target", "ADR", "MRR")
+#: Caveat names of the certificate, in their fixed order: bit ``i`` of a caveat mask
+#: (``solve_batch``'s ``caveats``) stands for ``CAVEATS[i]``.
+CAVEATS: tuple[str, ...] = tuple(_core.CAVEAT_NAMES)
+
+#: What each caveat means, in plain words (used by ``Solution.__str__`` and the CLI).
+CAVEAT_TEXT = {
+    "mixed_index_pair": "the Theorem 4 residual is not zero (mixed index pair): the "
+    "headings are not a saddle point of the Hamiltonian",
+    "terminal_point_in_r_ii": "the terminal point lies on R_II: the defender may capture "
+    "the attacker before the terminal time (the paper's open problem 2)",
+    "target_in_r_ii": "the target lies in R_II: the attacker's path to it is not "
+    "certified safe",
+    "tie": "another terminal point is within 1e-6 (relative) of the value: closed-loop "
+    "play may switch between them (the paper's open problem 3)",
+    "near_t_star_jump": "a pair of internal tangencies is about to appear or vanish "
+    "(within 5% of the attacker's thrust): T* and the value can jump along play",
+}
+
+
+def caveat_names(mask: int) -> tuple[str, ...]:
+    """The caveat names of a bit mask (an entry of ``solve_batch(...).caveats``)."""
+    m = int(mask)
+    if m < 0 or m >> len(CAVEATS):
+        raise ValueError(f"mask must be an integer in [0, {(1 << len(CAVEATS)) - 1}], got {mask!r}")
+    return tuple(name for i, name in enumerate(CAVEATS) if m >> i & 1)
+
+
+@dataclass(frozen=True)
+class Alternative:
+    """Another terminal point whose value is within 1e-6 (relative) of the reported one.
+
+    Attributes
+    ----------
+    terminal_point : tuple of float
+    value : float
+    terminal_time : float
+    index_pair : tuple of int
+    strategy : str
+        ``"ADR"`` or ``"MRR"``.
+    """
+
+    terminal_point: tuple[float, float]
+    value: float
+    terminal_time: float
+    index_pair: tuple[int, int]
+    strategy: str
 
 
 @dataclass(frozen=True)
@@ -60,6 +106,12 @@ class Solution:
         Theorem 4 check: H at t = 0 with the co-states guessed from the Lagrange condition
         and min-max headings. 0 to rounding for same-kind index pairs, non-zero for mixed
         ones; NaN when the attacker wins.
+    caveats : tuple of str
+        Why the paper's theory does not vouch for this answer, in the fixed order of
+        :data:`CAVEATS` (empty when certified): ``mixed_index_pair``,
+        ``terminal_point_in_r_ii``, ``target_in_r_ii``, ``tie``, ``near_t_star_jump``.
+    alternatives : tuple of Alternative
+        Other terminal points within 1e-6 (relative) of the value (a tie).
     """
 
     outcome: str
@@ -74,10 +126,37 @@ class Solution:
     index_pair: tuple[int, int]
     in_r_ii: bool
     hamiltonian: float
+    caveats: tuple[str, ...] = ()
+    alternatives: tuple[Alternative, ...] = ()
 
     @property
     def attacker_wins(self) -> bool:
         return self.outcome == "attacker_wins"
+
+    @property
+    def certified(self) -> bool:
+        """Whether the paper's theory vouches for this solution (no caveat)."""
+        return not self.caveats
+
+    def __str__(self) -> str:
+        who = "attacker wins" if self.attacker_wins else "defender wins"
+        x, y = self.terminal_point
+        lines = [
+            f"{who}: strategy {self.strategy}, value {self.value:.6f}, terminal point "
+            f"({x:.6f}, {y:.6f}) at t = {self.terminal_time:.6f}, index pair {self.index_pair}"
+        ]
+        if self.certified:
+            lines.append("certified: the paper's theory vouches for this answer")
+        else:
+            lines.append("NOT certified: the paper's theory does not vouch for this answer:")
+            lines += [f"  - {c}: {CAVEAT_TEXT[c]}" for c in self.caveats]
+        for a in self.alternatives:
+            ax, ay = a.terminal_point
+            lines.append(
+                f"tied terminal point: ({ax:.6f}, {ay:.6f}), value {a.value:.6f}, "
+                f"t = {a.terminal_time:.6f}, {a.strategy}, index pair {a.index_pair}"
+            )
+        return "\n".join(lines)
 
     def attacker_heading_angle(self) -> float:
         """Attacker's heading as an angle (radians)."""
@@ -94,6 +173,18 @@ class Solution:
             d[k] = list(d[k])
         if d["hamiltonian"] != d["hamiltonian"]:
             d["hamiltonian"] = None
+        d["caveats"] = list(self.caveats)
+        d["certified"] = self.certified
+        d["alternatives"] = [
+            {
+                "terminal_point": list(a.terminal_point),
+                "value": a.value,
+                "terminal_time": a.terminal_time,
+                "index_pair": list(a.index_pair),
+                "strategy": a.strategy,
+            }
+            for a in self.alternatives
+        ]
         return d
 
 
@@ -111,6 +202,17 @@ def _from_core(d: dict) -> Solution:
         index_pair=(int(d["index_pair"][0]), int(d["index_pair"][1])),
         in_r_ii=bool(d["in_r_ii"]),
         hamiltonian=float(d["hamiltonian"]),
+        caveats=caveat_names(d["caveats"]),
+        alternatives=tuple(
+            Alternative(
+                terminal_point=(float(p[0]), float(p[1])),
+                value=float(v),
+                terminal_time=float(t),
+                index_pair=(int(ij[0]), int(ij[1])),
+                strategy=STRATEGIES[st],
+            )
+            for (p, v, t, ij, st) in d.get("alternatives", ())
+        ),
     )
 
 
