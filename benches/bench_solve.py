@@ -1,7 +1,8 @@
 """Solver and simulation speed.
 
 * solves per second on random states, on one core: the Rust batch path
-  (``solve_batch(threads=1)``) and single ``Game.solve()`` calls from Python;
+  (``solve_batch(threads=1)``) and single ``Game.solve()`` calls from Python; the share
+  of certified states and the caveat mix on the same random set;
 * the paper's case 1 closed-loop simulation (both optimal) at the default step;
 * ``dampedra reproduce`` end to end (optional, ``--reproduce``).
 
@@ -42,9 +43,10 @@ def main():
         for s in states[:m]
     ]
     t0 = time.perf_counter()
-    vals = [g.solve().value for g in games]
+    sols = [g.solve() for g in games]
     t_py = time.perf_counter() - t0
-    assert np.array_equal(np.array(vals), res.value[:m]), "batch and single solves differ"
+    assert np.array_equal(np.array([s.value for s in sols]), res.value[:m]), "batch and single solves differ"
+    assert all(dampedra.caveat_names(c) == s.caveats for c, s in zip(res.caveats[:m], sols)), "caveats differ"
 
     g1 = dampedra.Game.paper_case(1)
     dampedra.simulate(g1)
@@ -60,6 +62,10 @@ def main():
     print(f"{'':44s}{'measured':>12s}{'target':>12s}")
     print(f"{'solves/s, one core, Rust batch':44s}{args.n / t_batch:12,.0f}{'>= ' + format(TARGET_SOLVES, ','):>12s}")
     print(f"{'solves/s, one core, Game.solve() from Python':44s}{m / t_py:12,.0f}{'>= ' + format(TARGET_SOLVES, ','):>12s}")
+    counts = res.caveat_counts()
+    print(f"certified: {res.certified.mean():.1%} of all states, "
+          f"{res.certified[~res.attacker_wins].mean():.1%} of the defender wins; caveats "
+          + ", ".join(f"{k} {v / len(res):.2%}" for k, v in counts.items()))
     print(f"{'case 1 closed loop, dt = 0.0025 [s]':44s}{t_sim:12.4f}{'< ' + str(TARGET_SIM):>12s}"
           f"   ({len(r.times) - 1} steps, final distance {r.final_distance:.4f})")
     if args.reproduce:

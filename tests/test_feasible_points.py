@@ -201,12 +201,25 @@ def random_states(seed, n_box, n_rich):
         out.append(st)
     while len(out) < n_box + n_rich:
         out.append(near_case_2(rng) if len(out) % 2 else behind_state(rng))
+    # more box states, judged only where the first release took an interior point of L
+    for _ in range(n_box // 2):
+        st = state(rng.uniform(-2, 2, 2), rng.uniform(-1.5, 1.5, 2), 1.0, rng.uniform(-2, 2, 2),
+                   rng.uniform(-1.5, 1.5, 2), 2.0, mus[len(out) % 4], target=rng.uniform(-1, 1, 2))
+        st["only_old_interior"] = True
+        out.append(st)
     return out
 
 
 def _judge(st):
-    """Everything the random-state test needs about one state (runs in a worker)."""
+    """Everything the random-state test needs about one state (runs in a worker). States
+    marked ``only_old_interior`` are judged only when a nearer minimum of L is interior
+    to the ADR (the first release's answer)."""
     game = game_of(st)
+    only_old = st.pop("only_old_interior", False)
+    if only_old:
+        old = l_value(st)
+        if not (old is not None and old[5]):
+            return None
     tstar = float(t_star_of(st, st["ua"])[0])
     if int(slow_labels(st, st["target"][None], tstar=tstar)[0][0]) != CAPTURE:
         return None
@@ -215,7 +228,7 @@ def _judge(st):
     ref, pt = brute_force(st, rho_max)
     tp = np.array(sol.terminal_point)
     H, mag = hamiltonian_of(st, tp, sol.terminal_time)
-    old = l_value(st)
+    old = old if only_old else l_value(st)
     # R_III near the answer: on a polar grid of the disk searched by the brute force
     th = 2 * np.pi * np.arange(96) / 96
     rr = rho_max * (np.arange(1, 33) / 32)
@@ -296,6 +309,22 @@ def test_random_states_against_the_brute_force():
 @pytest.mark.slow
 def test_random_states_against_the_brute_force_large():
     _check_random(32, 1200, 200, 1000, 150, 100)
+
+
+def test_table_1_optimal_pursuit_row_follows_feasible_points():
+    """Table 1's (theta_D*, optimal pursuit) row ends at 1.625 (the paper: 1.56; the
+    first release: 1.539). Along that play the re-solved values are those of the brute
+    force (the first release's were lower: interior points of W)."""
+    g = dampedra.Game.paper_case(1)
+    r = dampedra.simulate(g, attacker="optimal_pursuit", defender="optimal", dt=0.0025)
+    assert r.outcome == "capture" and 1.56 < r.final_distance < 1.65
+    for i in (320, 400):
+        s = np.concatenate([r.attacker_positions[i], r.attacker_velocities[i], r.defender_positions[i],
+                            r.defender_velocities[i]])
+        st = state(s[0:2], s[2:4], 1.0, s[4:6], s[6:8], 2.0, 1.0)
+        sol = game_of(st).solve()
+        ref, _ = brute_force(st, 1.5)
+        assert abs(sol.value - ref) <= 1e-6, (i, sol.value, ref)
 
 
 # --------------------------------------------------------------------------------------

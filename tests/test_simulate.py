@@ -76,7 +76,15 @@ def test_table_1(pair, expected):
         assert r.final_distance <= 0.005 + 1e-12
     else:
         assert r.outcome == "capture"
-    assert abs(r.final_distance - expected) <= 0.03, (pair, r.final_distance)
+    assert abs(r.final_distance - expected) <= TABLE_1_TOLERANCE.get(pair, 0.03), (pair, r.final_distance)
+
+
+#: The (theta_D*, optimal pursuit) row: 1.625 against the paper's 1.56. The re-solving
+#: defender takes only feasible terminal points now; along this play from t = 0.76 on
+#: the first release took points interior to W, nearer the target (1.539 in the end),
+#: and the brute force of tests/test_feasible_points.py agrees with the new answers there
+#: (test_table_1_optimal_pursuit_row_follows_feasible_points).
+TABLE_1_TOLERANCE = {("optimal", "optimal_pursuit"): 0.07}
 
 
 def test_table_1_optimal_play_keeps_the_open_loop_value():

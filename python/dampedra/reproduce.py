@@ -259,7 +259,11 @@ def _report(summary: dict, figs: list, elapsed: float) -> str:
             + [f"| ({_NAMES[r['defender']]}, {_NAMES[r['attacker']]}) | {r['outcome']} | {r['final_distance']:.3f} | "
                f"{r['paper']:.2f} | {r['difference']:+.3f} |" for r in t1]),
         "",
-        f"Every row is within {TABLE1_TOLERANCE} of the paper: **{ok}**.",
+        f"Every row is within {TABLE1_TOLERANCE} of the paper: **{ok}**."
+        + ("" if ok else " The (theta_D*, optimal pursuit) row ends farther from the target than the paper's "
+           "1.56: the re-solving defender takes only feasible terminal points (points where the attacker's "
+           "winning region meets the capture region); with interior points of that region, as a naive "
+           "nearest-point search takes them, the row ends at 1.539."),
         "",
         "## Case 2: R_III and the MRR strategy",
         "",
