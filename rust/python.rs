@@ -442,6 +442,7 @@ fn solution_dict<'py>(py: Python<'py>, s: &Solution) -> PyResult<Bound<'py, PyDi
     d.set_item("in_r_ii", s.in_r_ii)?;
     d.set_item("hamiltonian", s.hamiltonian)?;
     d.set_item("caveats", s.caveats)?;
+    d.set_item("safe", s.safe)?;
     Ok(d)
 }
 
@@ -454,11 +455,18 @@ fn solve_py<'py>(
     damping_: f64,
     target: [f64; 2],
     include_r_iii: bool,
+    safe: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let g = game(attacker, defender, damping_)?;
     check_range("target", &target)?;
+    let t = Vec2::new(target[0], target[1]);
     let (s, alts) = py.detach(|| {
-        Solver::new(g, Vec2::new(target[0], target[1]), include_r_iii).solve_with_alternatives()
+        if safe {
+            Solver::new_safe(g, t, include_r_iii)
+        } else {
+            Solver::new(g, t, include_r_iii)
+        }
+        .solve_with_alternatives()
     });
     let d = solution_dict(py, &s)?;
     let alternatives: Vec<_> = alts

@@ -144,9 +144,16 @@ impl Classifier {
     /// rounding margin) everywhere, or an evaluated `g <= margin` shows the path touching
     /// the disk. Not certified within the budget: not safe.
     pub fn path_safe(&self, x: &Vec2, t: f64) -> bool {
+        self.path_safe_with(x, t, self.game.attacker.max_accel, t)
+    }
+
+    /// [`Classifier::path_safe`] for the Normal path with thrust `ua` that arrives at x at
+    /// t (a thrust with `|x - c_A(t)| = ua phi2(t)`), checked on `[0, t_stop]`
+    /// (`t_stop <= t`; the end point included).
+    pub fn path_safe_with(&self, x: &Vec2, t: f64, ua: f64, t_stop: f64) -> bool {
         let gs = &self.game;
         let mu = gs.mu;
-        let (ua, ud) = (gs.attacker.max_accel, gs.defender.max_accel);
+        let ud = gs.defender.max_accel;
         let pt = phi(mu, t);
         let ca = gs.attacker.position + gs.attacker.velocity * pt.phi1;
         let d = x - ca;
@@ -172,14 +179,14 @@ impl Classifier {
             (wn - ud * p.phi2, p.decay, p.phi1, wn, dg)
         };
         let (g0, e0, _, _, _) = eval(0.0);
-        let (g1, _, p1, _, _) = eval(t);
+        let (g1, _, p1, _, _) = eval(t_stop);
         if !(g0 > margin && g1 > margin) {
             return false;
         }
         // depth-first over intervals (t0, g0, decay(t0), t1, g1, phi1(t1))
         let mut stack: [(f64, f64, f64, f64, f64, f64); 64] = [(0.0, 0.0, 0.0, 0.0, 0.0, 0.0); 64];
         let mut top = 0;
-        stack[top] = (0.0, g0, e0, t, g1, p1);
+        stack[top] = (0.0, g0, e0, t_stop, g1, p1);
         top += 1;
         let mut budget = PATH_BUDGET;
         while top > 0 {

@@ -80,6 +80,8 @@ pub struct Solution {
     pub caveats: u8,
     /// Number of other terminal points within [`TIE_TOLERANCE`] of the value.
     pub alternatives: u8,
+    /// Computed as the attacker's safe value (DESIGN 6).
+    pub safe: bool,
 }
 
 impl Solution {
@@ -115,7 +117,7 @@ enum Curve {
     /// L with full thrust, branch 0 or 1
     L(usize),
     /// the defender's B_II, branch sign +1 / -1
-    BII(f64),
+    DefenderBii(f64),
     /// where `T*(u_hat)` jumps: L with the attacker's thrust `g_m`, branch 0 or 1
     Jump(usize),
 }
@@ -124,7 +126,7 @@ enum Curve {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Side {
     Adr,
-    RIII,
+    RThree,
     Capture,
 }
 
@@ -199,6 +201,8 @@ pub struct Solver {
     pub cl: Classifier,
     pub target: Vec2,
     pub include_r_iii: bool,
+    /// The safe value (DESIGN 6): only terminal points reached along certified-safe paths.
+    pub safe: bool,
     scale: f64,
     profile: TangencyProfile,
 }
@@ -216,9 +220,26 @@ impl Solver {
             cl,
             target,
             include_r_iii,
+            safe: false,
             scale,
             profile: game.full_profile(),
         }
+    }
+
+    /// The solver of the attacker's safe value (DESIGN 6): the feasible terminal points
+    /// restricted to those it reaches along a certified-safe path.
+    pub fn new_safe(game: GameState, target: Vec2, include_r_iii: bool) -> Solver {
+        Solver {
+            safe: true,
+            ..Solver::new(game, target, include_r_iii)
+        }
+    }
+
+    /// Whether the attacker's Normal path with thrust `u` that arrives at x at t stays
+    /// strictly outside the defender's disk before t (certified; the last 1e-9 of the
+    /// time, where both paths meet at x, excluded).
+    fn safe_path(&self, x: &Vec2, t: f64, u: f64) -> bool {
+        self.cl.path_safe_with(x, t, u, t * (1.0 - 1e-9))
     }
 
     fn game(&self) -> &GameState {
@@ -320,7 +341,7 @@ impl Solver {
         if self.adr_with(ta, td, pair) {
             Side::Adr
         } else if self.include_r_iii && self.r3_with(x, ta, td, pair, false).is_some() {
-            Side::RIII
+            Side::RThree
         } else {
             Side::Capture
         }
@@ -350,7 +371,7 @@ impl Solver {
         let s2 = self.side(x, &ta, &td, pair(false));
         let kind = match (s1, s2) {
             (Side::Adr, Side::Capture) | (Side::Capture, Side::Adr) => Kind::Adr,
-            (Side::RIII, _) | (_, Side::RIII) => Kind::Mrr,
+            (Side::RThree, _) | (_, Side::RThree) => Kind::Mrr,
             _ => Kind::None,
         };
         Status {
@@ -412,7 +433,7 @@ impl Solver {
     fn point(&self, c: Curve, t: f64) -> Vec2 {
         match c {
             Curve::L(b) => self.cl.l_points(t)[b],
-            Curve::BII(sign) => self.cl.defender.boundary_point(t, sign),
+            Curve::DefenderBii(sign) => self.cl.defender.boundary_point(t, sign),
             Curve::Jump(b) => {
                 let g = self
                     .profile
@@ -428,10 +449,36 @@ impl Solver {
         if !(x.x.is_finite() && x.y.is_finite()) {
             return NO;
         }
-        match c {
+        let st = match c {
             Curve::L(_) => self.status_l(&x, t, h),
-            Curve::BII(_) => self.status_b2(&x, t, h),
+            Curve::DefenderBii(_) => self.status_b2(&x, t, h),
             Curve::Jump(_) => self.status_jump(&x, t, h),
+        };
+        if !self.safe || st.kind == Kind::None {
+            return st;
+        }
+        let safe = match st.kind {
+            // the ADR side is R_I (not only R_II): the closure of R_I
+            Kind::Adr => self.r_i_nearby(&x, t, st.adr_attacker_first),
+            _ => self.safe_path(&x, t, self.mrr_thrust(c, &x, t)),
+        };
+        if safe {
+            st
+        } else {
+            NO
+        }
+    }
+
+    /// The attacker's thrust of the MRR strategy at the point x of curve c (time t).
+    fn mrr_thrust(&self, c: Curve, x: &Vec2, t: f64) -> f64 {
+        let g = self.game();
+        match c {
+            Curve::L(_) => g.attacker.max_accel,
+            Curve::Jump(_) => self
+                .profile
+                .bump
+                .map_or(g.attacker.max_accel, |b| b.g_m(g.defender.max_accel)),
+            Curve::DefenderBii(_) => self.cl.u_hat_unclamped(x, t).min(g.attacker.max_accel),
         }
     }
 
@@ -760,7 +807,19 @@ impl Solver {
             hamiltonian: f64::NAN,
             caveats,
             alternatives: 0,
+            safe: false,
         }
+    }
+
+    /// Whether the attacker's MRR path to the target (in R_III) is certified safe.
+    fn target_r_iii_safe(&self) -> bool {
+        let x = self.target;
+        let td = self.cl.defender.times(x, &mut Hints::default().defender);
+        td.count == 3
+            && self
+                .cl
+                .u_hat(&x, td.t[1])
+                .is_some_and(|u| self.safe_path(&x, td.t[1], u))
     }
 
     /// The feasible terminal-point candidates, nearest first: every candidate within the
@@ -794,7 +853,7 @@ impl Solver {
             let (tu, tsd) = (d.cusp_time(), d.barrier_time());
             for sign in [1.0, -1.0] {
                 self.track(
-                    Curve::BII(sign),
+                    Curve::DefenderBii(sign),
                     tu.min(tsd),
                     tsd.min(ts),
                     B_SAMPLES,
@@ -859,8 +918,16 @@ impl Solver {
     /// The solution and the other terminal points tied with it (DESIGN 6).
     pub fn solve_with_alternatives(&self) -> (Solution, Vec<Alternative>) {
         let label = self.label(&self.target);
-        if label == R_I || label == R_II || (label == R_III && self.include_r_iii) {
-            return (self.attacker_wins(label), Vec::new());
+        let wins = match label {
+            R_I => true,
+            R_II => !self.safe,
+            R_III if self.include_r_iii => !self.safe || self.target_r_iii_safe(),
+            _ => false,
+        };
+        if wins {
+            let mut s = self.attacker_wins(label);
+            s.safe = self.safe;
+            return (s, Vec::new());
         }
         let cands = self.candidates();
         let Some(best) = cands.first().copied() else {
@@ -894,6 +961,7 @@ impl Solver {
             })
             .collect();
         sol.alternatives = alternatives.len().min(u8::MAX as usize) as u8;
+        sol.safe = self.safe;
         if !alternatives.is_empty() {
             sol.caveats |= CAVEAT_TIE;
         }
@@ -907,19 +975,9 @@ impl Solver {
         let t = c.time;
         let ud = g.defender.max_accel;
         let st = self.status(c.curve, t, &mut Hints::default());
-        let (strategy, ua) = match (c.kind, c.curve) {
-            (Kind::Adr, _) => (ADR, g.attacker.max_accel),
-            (_, Curve::L(_)) => (MRR, g.attacker.max_accel),
-            (_, Curve::Jump(_)) => (
-                MRR,
-                self.profile
-                    .bump
-                    .map_or(g.attacker.max_accel, |b| b.g_m(ud)),
-            ),
-            (_, Curve::BII(_)) => (
-                MRR,
-                self.cl.u_hat_unclamped(&x, t).min(g.attacker.max_accel),
-            ),
+        let (strategy, ua) = match c.kind {
+            Kind::Adr => (ADR, g.attacker.max_accel),
+            _ => (MRR, self.mrr_thrust(c.curve, &x, t)),
         };
         let in_r_ii = c.kind == Kind::Adr && !self.r_i_nearby(&x, t, st.adr_attacker_first);
         let (ea, _) = self.normal(&g.attacker, &x, t, ua);
@@ -954,6 +1012,7 @@ impl Solver {
             hamiltonian: ham,
             caveats,
             alternatives: 0,
+            safe: false,
         }
     }
 
@@ -977,6 +1036,7 @@ impl Solver {
             hamiltonian: f64::NAN,
             caveats: CAVEAT_MIXED_INDEX_PAIR,
             alternatives: 0,
+            safe: false,
         }
     }
 }

@@ -295,4 +295,87 @@ mod tests {
         assert!(g.first_internal_tangency(0.5) < ts);
         assert!(phi(1.0, ts).phi2 > 0.0);
     }
+
+    /// Dense-sampling reference of `rho = |c_A - c_D| / phi2` (no code of the profile).
+    fn rho_sampled(g: &GameState, t: f64) -> f64 {
+        let (ca, _) = g.attacker.isochrone(g.mu, t);
+        let (cd, _) = g.defender.isochrone(g.mu, t);
+        (ca - cd).norm() / phi(g.mu, t).phi2
+    }
+
+    #[test]
+    fn profile_bump_matches_dense_sampling() {
+        let mut seed: u64 = 7;
+        let mut r = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64) / ((1u64 << 53) as f64)
+        };
+        let (mut bumps, mut flat) = (0, 0);
+        for n in 0..3000 {
+            let mu = [0.0, 0.3, 1.0, 3.0][n % 4];
+            let g = GameState {
+                attacker: Player::new(
+                    [4.0 * r() - 2.0, 4.0 * r() - 2.0],
+                    [3.0 * r() - 1.5, 3.0 * r() - 1.5],
+                    1.0,
+                ),
+                defender: Player::new(
+                    [4.0 * r() - 2.0, 4.0 * r() - 2.0],
+                    [3.0 * r() - 1.5, 3.0 * r() - 1.5],
+                    2.0,
+                ),
+                mu,
+            };
+            let t_end = 6.0;
+            let prof = g.tangency_profile(t_end);
+            // local minima of rho on a fine grid of (0, t_end]
+            let m = 6000;
+            let ts: Vec<f64> = (1..=m).map(|i| t_end * i as f64 / m as f64).collect();
+            let rho: Vec<f64> = ts.iter().map(|&t| rho_sampled(&g, t)).collect();
+            let minima: Vec<usize> = (1..m - 1)
+                .filter(|&i| rho[i] < rho[i - 1] && rho[i] <= rho[i + 1])
+                .collect();
+            assert!(
+                minima.len() <= 1,
+                "more than one local minimum of rho: {g:?}"
+            );
+            match (prof.bump, minima.first()) {
+                (Some(b), Some(&i)) => {
+                    bumps += 1;
+                    assert!(
+                        (b.tau_m - ts[i]).abs() <= 2.0 * t_end / m as f64,
+                        "{g:?}: {b:?} vs {}",
+                        ts[i]
+                    );
+                    assert!(b.rho_m <= rho[i] * (1.0 + 1e-12), "{g:?}");
+                    // the sampled minimum is above the true one by at most a step's change
+                    let step = (rho[i - 1] - rho[i]).abs().max((rho[i + 1] - rho[i]).abs());
+                    assert!(rho[i] - b.rho_m <= step + 1e-12 * rho[i], "{g:?}");
+                    assert!(
+                        b.tau_big_m > b.tau_m && b.tau_r > b.tau_big_m && b.rho_big_m >= b.rho_m
+                    );
+                    assert!((rho_sampled(&g, b.tau_r) - b.rho_m).abs() <= 1e-9 * b.rho_m);
+                }
+                (None, None) => flat += 1,
+                (Some(b), None) => {
+                    // a bump the grid cannot see: shallower than one grid step
+                    assert!(
+                        b.rho_big_m - b.rho_m < 1e-6 * b.rho_m || b.tau_m < t_end / m as f64,
+                        "{g:?}: {b:?}"
+                    );
+                }
+                (None, Some(&i)) => {
+                    // missed only if the scan could not certify its absence
+                    assert!(
+                        !prof.certified,
+                        "{g:?}: sampled minimum at {} missed",
+                        ts[i]
+                    );
+                }
+            }
+        }
+        assert!(bumps > 50 && flat > 50, "{bumps} {flat}");
+    }
 }

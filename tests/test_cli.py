@@ -35,6 +35,17 @@ def test_solve_json_matches_the_api(capsys):
     assert json.loads(capsys.readouterr().out)["value"] > got["value"]
 
 
+def test_solve_says_when_the_answer_is_not_vouched_for(capsys):
+    assert main(["solve", "--case", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "certified        NO" in out and "terminal_point_in_r_ii" in out
+    assert main(["solve", "--case", "1"]) == 0
+    assert "certified        yes" in capsys.readouterr().out
+    assert main(["solve", "--case", "3", "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["certified"] is False and "terminal_point_in_r_ii" in got["caveats"]
+
+
 def test_solve_with_negative_coordinates(capsys):
     args = ["solve", "--attacker", "-0.3457,0.0517,0.0862,0.0338", "--defender", "-0.6728,-0.0455,1.6534,0.0907",
             "--ua", "1", "--ud", "2", "--mu", "1", "--json"]

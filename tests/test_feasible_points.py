@@ -86,7 +86,9 @@ def _first_hits(st, thetas, rho_max, nr, r_iii, tstar, rounds=10, sect=12, start
             f = np.argmax(w, axis=1)
             lo, hi = (np.where(anyw, np.where(f > 0, mid[r, np.maximum(f - 1, 0)], lo), mid[:, -1]),
                       np.where(anyw, mid[r, f], hi))
-        pa, pb = tgt + d * lo[:, None], tgt + d * hi[:, None]
+        # the sides of the hit, a little away from it (near-double roots resolve there)
+        off = 1e-7 * scale_of(st)
+        pa, pb = tgt + d * (lo - off)[:, None], tgt + d * (hi + off)[:, None]
         la, ta, _ = slow_labels(st, pa, r_iii=r_iii, tstar=tstar)
         lb, tb, _ = slow_labels(st, pb, r_iii=r_iii, tstar=tstar)
         na, nb = np.isfinite(ta).sum(axis=1), np.isfinite(tb).sum(axis=1)
@@ -117,6 +119,16 @@ def brute_force(st, rho_max, r_iii=True, n0=128, nr0=48, levels=10, nz=25, nrz=1
         if rho[i] < b_rho:
             b_th, b_rho = th[i], rho[i]
     return float(b_rho), st["target"] + b_rho * np.array([np.cos(b_th), np.sin(b_th)])
+
+
+def near_b_i_corner(st, x):
+    """Whether x is where L meets the attacker's MRR boundary: on a small circle around
+    it the attacker has one root at some points and three at others, and the ADR meets
+    C. The brute force cannot tell the ADR-C crossings of L there from the pocket edges
+    next to them (both within the probe radius)."""
+    lab, ta, _ = slow_labels(st, probe_circle(x, 1e-6 * scale_of(st), m=24))
+    n = np.isfinite(ta).sum(axis=1)
+    return bool((n == 1).any() and (n == 3).any() and (lab == ADR).any() and (lab == CAPTURE).any())
 
 
 def feasible_by_probe(st, x, r_iii):
@@ -236,7 +248,9 @@ def _judge(st):
     has_r3 = bool((_labels(st, grid, True, tstar) == R_III).any())
     cause = None
     if not abs(sol.value - ref) <= 1e-6 * scale_of(st):
-        if (pt is None or ref > sol.value) and feasible_by_probe(st, tp, True):
+        if near_b_i_corner(st, tp) and (pt is None or abs(ref - sol.value) <= 1e-3 * scale_of(st)):
+            cause = "b_i_corner"  # where L runs into the attacker's B_I (pocket edges meet it)
+        elif (pt is None or ref > sol.value) and feasible_by_probe(st, tp, True):
             cause = "thin"  # the solver's point is feasible; the rays stepped over it
         else:
             cause = "unexplained"
@@ -299,10 +313,10 @@ def test_random_states_against_the_brute_force():
     (near the paper's case 2, or a fast defender just behind a slow attacker): the value agrees with the brute force to 1e-6 of the length scale wherever the
     brute force resolves the state; at least 50 states are answered by R_III (MRR) and at
     least 30 are states where a nearer minimum of L is interior to the ADR (the first
-    release's answer, with index pairs (2, k) and (3, k)). Disagreements are ADR pockets
-    bounded by the attacker's B_I (which the brute force cannot tell from the ADR) or
-    features thinner than its rays (the solver's point is then shown feasible by the slow
-    labels around it); together at most 5 %."""
+    release's answer, with index pairs (2, k) and (3, k)). Disagreements are features
+    thinner than the brute force's rays (the solver's point is then shown feasible by the slow
+    labels around it), or corners where L runs into the attacker's B_I (pocket edges
+    within 1e-6 of the corner); together at most 5 %."""
     _check_random(31, 300, 110, 300, 50, 30)
 
 

@@ -43,7 +43,8 @@ def classify_grid(
 ) -> Tuple[_U8, _Bool, _Bool]: ...
 def l_points(attacker: _Player, defender: _Player, damping: float, times: _F64) -> _F64: ...
 def solve(
-    attacker: _Player, defender: _Player, damping: float, target: Tuple[float, float], include_r_iii: bool
+    attacker: _Player, defender: _Player, damping: float, target: Tuple[float, float], include_r_iii: bool,
+    safe: bool
 ) -> dict: ...
 def solve_batch(
     states: _F64,

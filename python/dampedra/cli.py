@@ -217,6 +217,17 @@ def cmd_solve(args: argparse.Namespace) -> int:
     print(f"  defender         heading {s.defender_heading_angle():+.6f} rad, thrust {s.defender_accel:.6f}")
     print(f"  index pair (j,k) {s.index_pair}   terminal point on R_II: {s.in_r_ii}")
     print(f"  Hamiltonian      {s.hamiltonian:.3e}  (Theorem 4: 0 for same-kind index pairs)")
+    if s.certified:
+        print("  certified        yes: the paper's theory vouches for this answer")
+    else:
+        from .solve import CAVEAT_TEXT
+
+        print("  certified        NO: the paper's theory does not vouch for this answer:")
+        for c in s.caveats:
+            print(f"    - {c}: {CAVEAT_TEXT[c]}")
+    for a in s.alternatives:
+        print(f"  tied point       ({a.terminal_point[0]:.9f}, {a.terminal_point[1]:.9f}), value {a.value:.9f}, "
+              f"{a.strategy}, index pair {a.index_pair}")
     return 0
 
 

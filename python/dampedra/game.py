@@ -144,15 +144,16 @@ class Game:
 
         return l_curve(self, n)
 
-    def solve(self, include_r_iii: bool = True):
+    def solve(self, include_r_iii: bool = True, safe: bool = False):
         """Solves the game state: who wins, the terminal point, the value and the strategy.
 
         See :class:`dampedra.Solution`. ``include_r_iii=False`` gives the paper's ADR-only
-        answer (the attacker's winning region without R_III).
+        answer (the attacker's winning region without R_III); ``safe=True`` the
+        attacker's safe value (terminal points reached along certified-safe paths only).
         """
         from .solve import solve
 
-        return solve(self, include_r_iii)
+        return solve(self, include_r_iii, safe)
 
     @classmethod
     def paper_case(cls, case: int) -> "Game":

@@ -11,6 +11,8 @@ with ``heading`` an angle in radians or a 2-vector):
 * ``"optimal"``: re-solve the game each step and play its answer (ADR or MRR; the
   attacker heads for the target as soon as the target is in R_I).
 * ``"adr"``: as ``"optimal"`` but ignoring R_III.
+* ``"safe"`` (attacker only): re-solve for the attacker's safe value each step and play
+  it (terminal points reached along certified-safe paths only).
 * ``"pure_pursuit"``: attacker heads straight at the target, defender at the attacker.
 * ``"optimal_pursuit"``: both head, at full thrust, toward the point where the
   isochrones first become internally tangent (at ``T*``).
@@ -29,7 +31,7 @@ from ._validate import finite_scalar
 
 __all__ = ["GameState", "SimulationResult", "simulate", "STRATEGY_NAMES", "strategy"]
 
-STRATEGY_NAMES = ("optimal", "adr", "pure_pursuit", "optimal_pursuit")
+STRATEGY_NAMES = ("optimal", "adr", "safe", "pure_pursuit", "optimal_pursuit")
 
 
 @dataclass(frozen=True)
@@ -74,11 +76,12 @@ class _Solved:
         self.key: Any = None
         self.value: Optional[dict] = None
 
-    def get(self, s: GameState, include_r_iii: bool) -> dict:
-        key = (s.t, s.attacker_position, s.attacker_velocity, s.defender_position, s.defender_velocity, include_r_iii)
+    def get(self, s: GameState, include_r_iii: bool, safe: bool = False) -> dict:
+        key = (s.t, s.attacker_position, s.attacker_velocity, s.defender_position, s.defender_velocity, include_r_iii,
+               safe)
         if key != self.key:
             a, d = s._core_players()
-            self.value = _core.solve(a, d, s.damping, s.target, include_r_iii)
+            self.value = _core.solve(a, d, s.damping, s.target, include_r_iii, safe)
             self.key = key
         assert self.value is not None
         return self.value
@@ -96,11 +99,14 @@ def strategy(name: str, role: str, cache: Optional[_Solved] = None) -> Strategy:
     if role not in ("attacker", "defender"):
         raise ValueError(f"role must be 'attacker' or 'defender', got {role!r}")
     cache = cache or _Solved()
-    if name in ("optimal", "adr"):
-        r3 = name == "optimal"
+    if name == "safe" and role != "attacker":
+        raise ValueError("the 'safe' strategy is the attacker's (its guaranteed value); the defender has none")
+    if name in ("optimal", "adr", "safe"):
+        r3 = name != "adr"
+        safe = name == "safe"
 
         def solved(s: GameState):
-            d = cache.get(s, r3)
+            d = cache.get(s, r3, safe)
             if role == "attacker":
                 return d["attacker_accel"], d["attacker_heading"]
             return d["defender_accel"], d["defender_heading"]

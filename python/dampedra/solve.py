@@ -112,6 +112,10 @@ class Solution:
         ``terminal_point_in_r_ii``, ``target_in_r_ii``, ``tie``, ``near_t_star_jump``.
     alternatives : tuple of Alternative
         Other terminal points within 1e-6 (relative) of the value (a tie).
+    safe : bool
+        Computed as the attacker's safe value (``solve(safe=True)``): the terminal point
+        is reached along a path certified to stay outside the defender's reachable disk,
+        so no defender strategy can capture the attacker before it arrives.
     """
 
     outcome: str
@@ -128,6 +132,7 @@ class Solution:
     hamiltonian: float
     caveats: tuple[str, ...] = ()
     alternatives: tuple[Alternative, ...] = ()
+    safe: bool = False
 
     @property
     def attacker_wins(self) -> bool:
@@ -203,6 +208,7 @@ def _from_core(d: dict) -> Solution:
         in_r_ii=bool(d["in_r_ii"]),
         hamiltonian=float(d["hamiltonian"]),
         caveats=caveat_names(d["caveats"]),
+        safe=bool(d.get("safe", False)),
         alternatives=tuple(
             Alternative(
                 terminal_point=(float(p[0]), float(p[1])),
@@ -216,13 +222,19 @@ def _from_core(d: dict) -> Solution:
     )
 
 
-def solve(game: "Game", include_r_iii: bool = True) -> Solution:
+def solve(game: "Game", include_r_iii: bool = True, safe: bool = False) -> Solution:
     """Solves ``game``; see :class:`Solution` and :meth:`dampedra.Game.solve`.
 
     With ``include_r_iii=False`` the attacker's winning region is the ADR alone (the
-    paper's ADR-only answer, e.g. the case 2 contrast).
+    paper's ADR-only answer, e.g. the case 2 contrast). With ``safe=True`` the answer is
+    the attacker's safe value: only terminal points reached along certified-safe paths
+    (the closure of R_I, and the R_III points whose MRR path stays outside the
+    defender's disk), a value the attacker can guarantee against any defender; never
+    below the unrestricted value.
     """
-    if not isinstance(include_r_iii, (bool, np.bool_)):
-        raise TypeError(f"include_r_iii must be a bool, got {type(include_r_iii).__name__}")
-    d = _core.solve(game.attacker._core(), game.defender._core(), game.damping, game.target, bool(include_r_iii))
+    for name, flag in (("include_r_iii", include_r_iii), ("safe", safe)):
+        if not isinstance(flag, (bool, np.bool_)):
+            raise TypeError(f"{name} must be a bool, got {type(flag).__name__}")
+    d = _core.solve(game.attacker._core(), game.defender._core(), game.damping, game.target, bool(include_r_iii),
+                    bool(safe))
     return _from_core(d)

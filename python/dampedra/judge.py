@@ -1,0 +1,361 @@
+"""The independent judge of optimality: best responses and exploitability.
+
+No grid method reaches this 8-D game, so a pair of strategies is judged by exploitation
+(the project's theory page, "the judge"): fix one player's feedback strategy, let the
+other play an open-loop plan of piecewise-constant thrust and heading, and optimise the
+plan with CMA-ES on the closed-loop simulation's final distance (the attacker minimises,
+reaching the target counts as 0; the defender maximises). Against a deterministic
+feedback opponent an open-loop plan is as good as any feedback, so the gain found is a
+lower bound on the true gain, and a positive gain is a concrete, replayable
+counterexample. A pair is an approximate saddle for a state when neither side gains more
+than the discretisation effect.
+
+CMA-ES comes from the ``cma`` package (``pip install 'dampedra[analysis]'``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Any, Callable, Optional, Sequence, Union
+
+import numpy as np
+
+from ._validate import finite_scalar
+from .simulate import GameState, SimulationResult, simulate, strategy
+
+__all__ = ["BestResponse", "Exploitability", "Plan", "best_response", "exploitability", "exploitability_many"]
+
+ROLES = ("attacker", "defender")
+
+
+def _cma():
+    try:
+        import cma  # noqa: PLC0415
+    except ImportError:
+        raise ImportError(
+            "best responses need the 'cma' package (CMA-ES); install it with pip install 'dampedra[analysis]'"
+        ) from None
+    return cma
+
+
+def _positive_int(value: Any, name: str) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """An open-loop plan: thrust and heading held over ``len(thrust)`` equal segments of
+    ``horizon``; after the horizon the last segment's control is kept.
+
+    Calling it with a :class:`GameState` gives ``(accel, heading)``, so a plan is a
+    strategy for :func:`dampedra.simulate`.
+    """
+
+    thrust: np.ndarray
+    heading: np.ndarray
+    horizon: float
+
+    @property
+    def segments(self) -> int:
+        return int(self.thrust.shape[0])
+
+    def __call__(self, s: GameState) -> tuple[float, float]:
+        k = min(int(s.t / self.horizon * self.segments), self.segments - 1)
+        return float(self.thrust[k]), float(self.heading[k])
+
+    def __repr__(self) -> str:
+        return f"Plan(segments={self.segments}, horizon={self.horizon:.4g})"
+
+
+@dataclass(frozen=True, eq=False)
+class BestResponse:
+    """The best response of ``role`` against a fixed feedback ``opponent``.
+
+    Attributes
+    ----------
+    role : str
+        The side that optimises (``"attacker"`` or ``"defender"``).
+    baseline : float
+        Final distance to the target when both players play their strategies.
+    best : float
+        Final distance when the responder plays ``plan`` (replaying the plan in
+        :func:`dampedra.simulate` with the same settings gives exactly this number).
+    gain : float
+        ``max(0, baseline - best)`` for the attacker, ``max(0, best - baseline)`` for the
+        defender: how much the responder gains, in its own favour.
+    plan : Plan
+        The responder's open-loop thrust and heading per segment.
+    baseline_simulation, simulation : SimulationResult
+    evaluations : int
+        Simulations run by the optimiser.
+    """
+
+    role: str
+    baseline: float
+    best: float
+    gain: float
+    plan: Plan
+    baseline_simulation: SimulationResult
+    simulation: SimulationResult
+    evaluations: int
+    settings: dict = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        return (f"BestResponse(role={self.role!r}, baseline={self.baseline:.6f}, best={self.best:.6f}, "
+                f"gain={self.gain:.6f}, {self.plan!r}, evaluations={self.evaluations})")
+
+
+@dataclass(frozen=True, eq=False)
+class Exploitability:
+    """Both best responses of one state, the Nash gap and the discretisation effect.
+
+    ``discretisation`` is the change of the baseline final distance when dt and the
+    capture radius are halved: a gain below it is within the simulation's own error.
+    """
+
+    attacker: BestResponse
+    defender: BestResponse
+    nash_gap: float
+    discretisation: float
+
+    def __repr__(self) -> str:
+        return (f"Exploitability(attacker_gain={self.attacker.gain:.6f}, defender_gain={self.defender.gain:.6f}, "
+                f"nash_gap={self.nash_gap:.6f}, discretisation={self.discretisation:.2e})")
+
+
+def _horizon(game) -> float:
+    """1.5 times the later of T* and the solution's terminal time: after T* the defender's
+    disk holds the attacker's, so the game is decided well before."""
+    ts = float(game.first_internal_tangency())
+    sol = game.solve()
+    return 1.5 * max(ts, sol.terminal_time if sol.terminal_time > 0 else 0.0, 1e-3)
+
+
+def _as_strategy(s: Union[str, Callable], role: str) -> Callable:
+    return s if callable(s) else strategy(s, role)
+
+
+def _plan_from_controls(sim: SimulationResult, role: str, horizon: float, segments: int, u_max: float) -> np.ndarray:
+    """The responder's own controls along ``sim``, averaged per segment, as CMA-ES
+    coordinates (thrust fraction, heading)."""
+    ctrl = sim.attacker_controls if role == "attacker" else sim.defender_controls
+    t = sim.times[:-1]
+    x = np.zeros(2 * segments)
+    last = np.array([u_max, 0.0])
+    for k in range(segments):
+        m = (t >= k * horizon / segments) & (t < (k + 1) * horizon / segments)
+        c = ctrl[m].mean(axis=0) if m.any() else last
+        last = c
+        x[2 * k] = min(1.0, math.hypot(*c) / u_max) if u_max > 0 else 0.0
+        x[2 * k + 1] = math.atan2(c[1], c[0])
+    return x
+
+
+def best_response(
+    game,
+    role: str,
+    opponent: Union[str, Callable] = "optimal",
+    *,
+    own: Union[str, Callable] = "optimal",
+    segments: int = 24,
+    evaluations: int = 2000,
+    restarts: int = 4,
+    dt: float = 0.01,
+    capture_radius: float = 0.005,
+    target_radius: Optional[float] = None,
+    seed: int = 0,
+    progress: bool = True,
+) -> BestResponse:
+    """The best open-loop response of ``role`` against the feedback ``opponent``.
+
+    Parameters
+    ----------
+    game : Game
+        The initial state.
+    role : {"attacker", "defender"}
+        The side that optimises.
+    opponent : str or callable
+        The other side's strategy, in closed loop (any name of :func:`dampedra.simulate`
+        or a callable).
+    own : str or callable
+        The responder's own strategy: the baseline, and the first start of CMA-ES.
+    segments : int
+        Equal segments of the plan over the horizon ``1.5 max(T*, t_f)``.
+    evaluations : int
+        Simulations allowed in all (split between the start from ``own`` and
+        ``restarts`` random starts).
+    dt, capture_radius, target_radius
+        Simulation settings (see :func:`dampedra.simulate`).
+    seed : int
+        Seeds CMA-ES and the random starts: the result depends on it only.
+    progress : bool
+        Show a progress bar.
+
+    Returns
+    -------
+    BestResponse
+    """
+    from .game import Game
+
+    if not isinstance(game, Game):
+        raise TypeError(f"game must be a dampedra.Game, got {type(game).__name__}")
+    if role not in ROLES:
+        raise ValueError(f"role must be 'attacker' or 'defender', got {role!r}")
+    segments = _positive_int(segments, "segments")
+    evaluations = _positive_int(evaluations, "evaluations")
+    if isinstance(restarts, (bool, np.bool_)) or not isinstance(restarts, (int, np.integer)) or restarts < 0:
+        raise ValueError(f"restarts must be a non-negative integer, got {restarts!r}")
+    dt = finite_scalar(dt, "dt", positive=True)
+    capture_radius = finite_scalar(capture_radius, "capture_radius", nonnegative=True)
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    cma = _cma()
+    other = "defender" if role == "attacker" else "attacker"
+    opp = _as_strategy(opponent, other)
+    mine = _as_strategy(own, role)
+    horizon = _horizon(game)
+    u_max = game.attacker.max_accel if role == "attacker" else game.defender.max_accel
+    sim_kw = dict(dt=dt, capture_radius=capture_radius, target_radius=target_radius, t_max=horizon)
+
+    def run(a, d) -> SimulationResult:
+        return simulate(game, attacker=a, defender=d, **sim_kw)
+
+    base = run(mine, opp) if role == "attacker" else run(opp, mine)
+    baseline = 0.0 if base.outcome == "target_reached" else base.final_distance
+    sign = 1.0 if role == "attacker" else -1.0  # CMA-ES minimises sign * distance
+
+    def plan_of(x: np.ndarray) -> Plan:
+        x = np.asarray(x, dtype=float)
+        return Plan(np.clip(x[0::2], 0.0, 1.0) * u_max, x[1::2].copy(), horizon)
+
+    def outcome(p: Plan) -> tuple[float, SimulationResult]:
+        sim = run(p, opp) if role == "attacker" else run(opp, p)
+        return (0.0 if sim.outcome == "target_reached" else sim.final_distance), sim
+
+    used = 0
+    best_x = _plan_from_controls(base, role, horizon, segments, u_max)
+    best_f, _ = outcome(plan_of(best_x))
+    used += 1
+    rng = np.random.default_rng(seed)
+    per = max(4, (evaluations - used) // (restarts + 1))
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=evaluations, desc=f"best response ({role})", unit="sim", leave=False)
+        bar.update(used)
+    try:
+        for r in range(restarts + 1):
+            if used >= evaluations:
+                break
+            if r == 0:
+                x0 = best_x.copy()
+                sigma = 0.3
+            else:
+                x0 = np.empty(2 * segments)
+                x0[0::2] = rng.uniform(0.5, 1.0, segments)
+                x0[1::2] = rng.uniform(-math.pi, math.pi) + rng.normal(0.0, 0.3, segments)
+                sigma = 0.6
+            lo = np.tile([0.0, -np.inf], segments)
+            hi = np.tile([1.0, np.inf], segments)
+            es = cma.CMAEvolutionStrategy(
+                x0, sigma,
+                {"bounds": [lo.tolist(), hi.tolist()], "seed": int(rng.integers(1, 2**31 - 1)), "verbose": -9,
+                 "maxfevals": min(per, evaluations - used), "tolfun": 1e-9, "tolx": 1e-9},
+            )
+            while not es.stop() and used < evaluations:
+                xs = es.ask()
+                fs = []
+                for x in xs:
+                    f, _ = outcome(plan_of(x))
+                    fs.append(sign * f)
+                    used += 1
+                    if sign * f < sign * best_f:
+                        best_f, best_x = f, np.asarray(x, dtype=float).copy()
+                es.tell(xs, fs)
+                if bar is not None:
+                    bar.n = min(used, evaluations)
+                    bar.refresh()
+    finally:
+        if bar is not None:
+            bar.close()
+    plan = plan_of(best_x)
+    best, sim = outcome(plan)
+    gain = max(0.0, baseline - best) if role == "attacker" else max(0.0, best - baseline)
+    if gain == 0.0:  # no improvement: the responder's own play is the best found
+        best, sim = baseline, base
+    return BestResponse(role=role, baseline=baseline, best=best, gain=gain, plan=plan, baseline_simulation=base,
+                        simulation=sim, evaluations=used,
+                        settings=dict(sim_kw, segments=segments, seed=seed, opponent=str(opponent)))
+
+
+def exploitability(game, attacker: Union[str, Callable] = "optimal", defender: Union[str, Callable] = "optimal",
+                   **kw) -> Exploitability:
+    """Both best responses for the pair (``attacker``, ``defender``), the Nash gap (the
+    larger gain) and the discretisation effect (the baseline's change when dt and the
+    capture radius are halved). Keyword arguments go to :func:`best_response`."""
+    ra = best_response(game, "attacker", defender, own=attacker, **kw)
+    rd = best_response(game, "defender", attacker, own=defender, **kw)
+    dt = kw.get("dt", 0.01)
+    cr = kw.get("capture_radius", 0.005)
+    tr = kw.get("target_radius")
+    fine = simulate(game, attacker=_as_strategy(attacker, "attacker"), defender=_as_strategy(defender, "defender"),
+                    dt=dt / 2, capture_radius=cr / 2, target_radius=None if tr is None else tr / 2,
+                    t_max=ra.settings["t_max"])
+    fine_d = 0.0 if fine.outcome == "target_reached" else fine.final_distance
+    return Exploitability(ra, rd, max(ra.gain, rd.gain), abs(fine_d - ra.baseline))
+
+
+def _exploit_one(args):
+    game, attacker, defender, kw = args
+    return exploitability(game, attacker, defender, **kw)
+
+
+def exploitability_many(games: Sequence, attacker: Union[str, Callable] = "optimal",
+                        defender: Union[str, Callable] = "optimal", *, processes: Optional[int] = None,
+                        client: Any = None, progress: bool = True, **kw) -> list:
+    """:func:`exploitability` of many states in parallel: worker processes on this machine
+    (``processes``, default all cores) or the workers of a ``dask.distributed.Client``.
+    Results come back in the order of ``games``; Ctrl-C stops the pool."""
+    games = list(games)
+    kw = dict(kw, progress=False)
+    jobs = [(g, attacker, defender, kw) for g in games]
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(jobs), desc="exploitability", unit="state", leave=False)
+    out: list = [None] * len(jobs)
+    try:
+        if client is not None:
+            from dask.distributed import as_completed
+
+            futs = {client.submit(_exploit_one, j, pure=False): i for i, j in enumerate(jobs)}
+            for f in as_completed(list(futs)):
+                out[futs[f]] = f.result()
+                if bar is not None:
+                    bar.update(1)
+        else:
+            n = processes or os.cpu_count() or 1
+            n = _positive_int(n, "processes")
+            if n == 1:
+                for i, j in enumerate(jobs):
+                    out[i] = _exploit_one(j)
+                    if bar is not None:
+                        bar.update(1)
+            else:
+                from concurrent.futures import ProcessPoolExecutor
+
+                with ProcessPoolExecutor(n) as ex:
+                    for i, r in enumerate(ex.map(_exploit_one, jobs)):
+                        out[i] = r
+                        if bar is not None:
+                            bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    return out
