@@ -20,7 +20,7 @@ use crate::error::{check_range, CoreError, MIN_ACCEL};
 use crate::kinematics::{phi, Player, Vec2};
 use crate::reach::{f_many, reaching_times_many, Reach};
 use crate::regions::{classify_many, classify_rows, with_threads, Classifier, Grid};
-use crate::solve::{solve_many, Solution, Solver, CAVEAT_NAMES};
+use crate::solve::{solve_many, solve_pairs, Solution, Solver, CAVEAT_NAMES};
 use crate::tangency::{GameState, Tangency};
 
 impl From<CoreError> for PyErr {
@@ -539,6 +539,12 @@ fn solve_batch_py<'py>(
         });
         out
     });
+    Ok(batch_arrays(py, &sols))
+}
+
+/// The batch arrays of many solutions (see `solve_batch`).
+fn batch_arrays<'py>(py: Python<'py>, sols: &[Solution]) -> Batch<'py> {
+    let n = sols.len();
     let outcome: Vec<u8> = sols.iter().map(|x| x.outcome).collect();
     let strategy: Vec<u8> = sols.iter().map(|x| x.strategy).collect();
     let value: Vec<f64> = sols.iter().map(|x| x.value).collect();
@@ -549,14 +555,57 @@ fn solve_batch_py<'py>(
         tp[[i, 0]] = x.terminal_point.x;
         tp[[i, 1]] = x.terminal_point.y;
     }
-    Ok((
+    (
         outcome.into_pyarray(py),
         strategy.into_pyarray(py),
         value.into_pyarray(py),
         tp.into_pyarray(py),
         time.into_pyarray(py),
         caveats.into_pyarray(py),
-    ))
+    )
+}
+
+/// Solves every pair of a team game: attackers `(N, 5)` and defenders `(M, 5)` rows of
+/// `(x, y, vx, vy, max_accel)`; the arrays of `solve_batch` for the `N * M` pairs, row
+/// `i * M + j` for attacker i against defender j. Every pair is validated before any work.
+#[pyfunction(name = "solve_pairs")]
+fn solve_pairs_py<'py>(
+    py: Python<'py>,
+    attackers: PyReadonlyArray2<'py, f64>,
+    defenders: PyReadonlyArray2<'py, f64>,
+    damping_: f64,
+    target: [f64; 2],
+    include_r_iii: bool,
+    threads: usize,
+) -> PyResult<Batch<'py>> {
+    if attackers.shape()[1] != 5 || defenders.shape()[1] != 5 {
+        return Err(PyValueError::new_err(
+            "attackers and defenders must have shape (n, 5) = (x, y, vx, vy, max_accel) per row",
+        ));
+    }
+    let a = attackers
+        .as_slice()
+        .map_err(|_| PyValueError::new_err("attackers must be C-contiguous"))?;
+    let d = defenders
+        .as_slice()
+        .map_err(|_| PyValueError::new_err("defenders must be C-contiguous"))?;
+    check_range("target", &target)?;
+    let row = |r: &[f64]| -> PlayerArg { ([r[0], r[1]], [r[2], r[3]], r[4]) };
+    for (i, ra) in a.chunks(5).enumerate() {
+        for (j, rd) in d.chunks(5).enumerate() {
+            game(row(ra), row(rd), damping_).map_err(|e| {
+                PyValueError::new_err(format!("attacker {i} against defender {j}: {e}"))
+            })?;
+        }
+    }
+    let n = (a.len() / 5) * (d.len() / 5);
+    let sols = py.detach(|| {
+        let mut out = vec![Solution::default(); n];
+        let t = Vec2::new(target[0], target[1]);
+        with_threads(threads, || solve_pairs(a, d, damping_, t, include_r_iii, &mut out));
+        out
+    });
+    Ok(batch_arrays(py, &sols))
 }
 
 #[pymodule]
@@ -577,6 +626,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(l_points_py, m)?)?;
     m.add_function(wrap_pyfunction!(solve_py, m)?)?;
     m.add_function(wrap_pyfunction!(solve_batch_py, m)?)?;
+    m.add_function(wrap_pyfunction!(solve_pairs_py, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("CAVEAT_NAMES", CAVEAT_NAMES.to_vec())?;
     Ok(())

@@ -1068,6 +1068,29 @@ pub fn solve_many(
     });
 }
 
+/// Solves every attacker-defender pair of a team game (DESIGN 10): `attackers` and
+/// `defenders` flat, `(x, y, vx, vy, max_accel)` per player; `out[i * M + j]` is the game
+/// of attacker i against defender j, exactly as [`solve`] would give it.
+pub fn solve_pairs(
+    attackers: &[f64],
+    defenders: &[f64],
+    mu: f64,
+    target: Vec2,
+    include_r_iii: bool,
+    out: &mut [Solution],
+) {
+    let m = defenders.len() / 5;
+    out.par_iter_mut().enumerate().for_each(|(k, o)| {
+        let (a, d) = (&attackers[5 * (k / m)..5 * (k / m) + 5], &defenders[5 * (k % m)..5 * (k % m) + 5]);
+        let game = GameState {
+            attacker: Player::new([a[0], a[1]], [a[2], a[3]], a[4]),
+            defender: Player::new([d[0], d[1]], [d[2], d[3]], d[4]),
+            mu,
+        };
+        *o = solve(game, target, include_r_iii);
+    });
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

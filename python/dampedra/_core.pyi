@@ -57,3 +57,11 @@ def solve_batch(
 ) -> Tuple[_U8, _U8, _F64, _F64, _F64, _U8]: ...
 
 CAVEAT_NAMES: List[str]
+def solve_pairs(
+    attackers: _F64,
+    defenders: _F64,
+    damping: float,
+    target: Tuple[float, float],
+    include_r_iii: bool,
+    threads: int,
+) -> Tuple[_U8, _U8, _F64, _F64, _F64, _U8]: ...

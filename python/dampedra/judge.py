@@ -28,6 +28,9 @@ from .simulate import GameState, SimulationResult, simulate, strategy
 __all__ = ["BestResponse", "Exploitability", "Plan", "best_response", "exploitability", "exploitability_many"]
 
 ROLES = ("attacker", "defender")
+#: Gains below this (relative to 1 + the baseline distance) are rounding: replaying the
+#: responder's own controls as a plan differs from its feedback play in the last digits.
+GAIN_ROUNDING = 1e-9
 
 
 def _cma():
@@ -83,7 +86,9 @@ class BestResponse:
         Final distance to the target when both players play their strategies.
     best : float
         Final distance when the responder plays ``plan`` (replaying the plan in
-        :func:`dampedra.simulate` with the same settings gives exactly this number).
+        :func:`dampedra.simulate` with the same settings gives exactly this number; where
+        nothing beats the responder's own play, the plan is its own controls averaged per
+        segment, and ``best`` may differ from ``baseline`` by their difference).
     gain : float
         ``max(0, baseline - best)`` for the attacker, ``max(0, best - baseline)`` for the
         defender: how much the responder gains, in its own favour.
@@ -186,8 +191,9 @@ def best_response(
     segments : int
         Equal segments of the plan over the horizon ``1.5 max(T*, t_f)``.
     evaluations : int
-        Simulations allowed in all (split between the start from ``own`` and
-        ``restarts`` random starts).
+        Simulations allowed in all: the responder's own play, up to 32 constant
+        full-thrust headings (Normal plans), then CMA-ES from the better of those (half of
+        what is left) and from ``restarts`` random starts (sharing the other half).
     dt, capture_radius, target_radius
         Simulation settings (see :func:`dampedra.simulate`).
     seed : int
@@ -240,8 +246,23 @@ def best_response(
     best_x = _plan_from_controls(base, role, horizon, segments, u_max)
     best_f, _ = outcome(plan_of(best_x))
     used += 1
+    # constant full-thrust headings (the Normal plans): a second structured start
+    n_const = min(32, max(0, evaluations - used) // 4)
+    const_x, const_f = None, None
+    for k in range(n_const):
+        x = np.tile([1.0, -math.pi + 2.0 * math.pi * k / n_const], segments)
+        f, _ = outcome(plan_of(x))
+        used += 1
+        if const_f is None or sign * f < sign * const_f:
+            const_x, const_f = x, f
+        if sign * f < sign * best_f:
+            best_f, best_x = f, x.copy()
     rng = np.random.default_rng(seed)
-    per = max(4, (evaluations - used) // (restarts + 1))
+    # half of what is left for the start from the better of the own play and the best
+    # Normal plan (where the exploits were found), the other half shared by the restarts
+    left = max(0, evaluations - used)
+    first = left if restarts == 0 else max(4, left // 2)
+    per = max(4, (left - first) // max(1, restarts))
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -252,30 +273,36 @@ def best_response(
         for r in range(restarts + 1):
             if used >= evaluations:
                 break
+            # wide steps: the exploits found steer the play into a jump of T*, far from
+            # small perturbations of the start (a pilot with sigma 0.5 found none in case 1)
             if r == 0:
-                x0 = best_x.copy()
-                sigma = 0.3
+                x0 = best_x.copy()  # the better of the own play and the best Normal plan
+                sigma = 1.5
             else:
                 x0 = np.empty(2 * segments)
                 x0[0::2] = rng.uniform(0.5, 1.0, segments)
                 x0[1::2] = rng.uniform(-math.pi, math.pi) + rng.normal(0.0, 0.3, segments)
-                sigma = 0.6
+                sigma = 1.5
             lo = np.tile([0.0, -np.inf], segments)
             hi = np.tile([1.0, np.inf], segments)
             es = cma.CMAEvolutionStrategy(
                 x0, sigma,
                 {"bounds": [lo.tolist(), hi.tolist()], "seed": int(rng.integers(1, 2**31 - 1)), "verbose": -9,
-                 "maxfevals": min(per, evaluations - used), "tolfun": 1e-9, "tolx": 1e-9},
+                 "maxfevals": min(first if r == 0 else per, evaluations - used), "tolfun": 1e-9, "tolx": 1e-9, "popsize": 16},
             )
             while not es.stop() and used < evaluations:
                 xs = es.ask()
                 fs = []
                 for x in xs:
+                    if used >= evaluations:
+                        break
                     f, _ = outcome(plan_of(x))
                     fs.append(sign * f)
                     used += 1
                     if sign * f < sign * best_f:
                         best_f, best_x = f, np.asarray(x, dtype=float).copy()
+                if len(fs) < len(xs):
+                    break  # the budget ends inside a generation
                 es.tell(xs, fs)
                 if bar is not None:
                     bar.n = min(used, evaluations)
@@ -286,8 +313,8 @@ def best_response(
     plan = plan_of(best_x)
     best, sim = outcome(plan)
     gain = max(0.0, baseline - best) if role == "attacker" else max(0.0, best - baseline)
-    if gain == 0.0:  # no improvement: the responder's own play is the best found
-        best, sim = baseline, base
+    if gain <= GAIN_ROUNDING * (1.0 + baseline):
+        gain = 0.0  # no improvement beyond rounding
     return BestResponse(role=role, baseline=baseline, best=best, gain=gain, plan=plan, baseline_simulation=base,
                         simulation=sim, evaluations=used,
                         settings=dict(sim_kw, segments=segments, seed=seed, opponent=str(opponent)))

@@ -1,0 +1,637 @@
+"""Teams: N attackers against M defenders (DESIGN 10).
+
+Every attacker-defender pair is one game with the common target, solved exactly by the
+core (one parallel call, GIL released); the pairs are combined by an assignment of
+defenders to attackers that maximises, in order, the number of attackers kept from the
+target (attackers whose assigned defender beats them), then the sum of their values
+(``scipy.optimize.linear_sum_assignment``; ``pip install 'dampedra[teams]'``). In closed
+loop (:func:`simulate_team`) every step each assigned pair plays its optimal strategies,
+unguarded attackers head for the target, captured attackers and their captors leave the
+game, and the assignment is recomputed with a hysteresis.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Optional, Sequence
+
+import numpy as np
+
+from . import _core
+from ._validate import finite_scalar, vector2
+from .game import Game, Player
+from .simulate import _control, _first_event, _phis, _unit
+from .solve import OUTCOMES, caveat_names
+
+__all__ = [
+    "Assignment",
+    "Pairwise",
+    "TeamBoxSampler",
+    "TeamGame",
+    "TeamMonteCarloResult",
+    "TeamSimulationResult",
+    "assign",
+    "monte_carlo_teams",
+    "simulate_team",
+]
+
+
+def _lsa():
+    try:
+        from scipy.optimize import linear_sum_assignment  # noqa: PLC0415
+    except ImportError:
+        raise ImportError(
+            "team assignments need scipy (linear_sum_assignment); install it with pip install 'dampedra[teams]'"
+        ) from None
+    return linear_sum_assignment
+
+
+def _rows(players: Sequence[Player]) -> np.ndarray:
+    return np.array([[*p.position, *p.velocity, p.max_accel] for p in players], dtype=np.float64).reshape(-1, 5)
+
+
+@dataclass(frozen=True, eq=False)
+class Pairwise:
+    """Every pair's game: ``N x M`` arrays, row i the attacker, column j the defender.
+
+    ``value`` (0 where the attacker wins), ``outcome`` (1 attacker wins, 0 defender wins;
+    names in :data:`dampedra.solve.OUTCOMES`), ``certified``, ``caveats`` (bit masks),
+    ``strategy``, ``terminal_time`` and ``terminal_point`` (``N x M x 2``).
+    """
+
+    value: np.ndarray
+    outcome: np.ndarray
+    certified: np.ndarray
+    caveats: np.ndarray
+    strategy: np.ndarray
+    terminal_time: np.ndarray
+    terminal_point: np.ndarray
+
+    @property
+    def defender_wins(self) -> np.ndarray:
+        return self.outcome == 0
+
+    def outcome_names(self) -> np.ndarray:
+        return np.array(OUTCOMES, dtype=object)[self.outcome]
+
+    def caveat_names(self, i: int, j: int) -> tuple:
+        return caveat_names(self.caveats[i, j])
+
+    def __repr__(self) -> str:
+        n, m = self.value.shape
+        return f"Pairwise({n} x {m}, defender wins {int(self.defender_wins.sum())} of {n * m} pairs)"
+
+
+@dataclass(frozen=True)
+class Assignment:
+    """Defenders assigned to attackers (at most one attacker per defender).
+
+    Attributes
+    ----------
+    defender_to_attacker : dict
+        Defender index -> attacker index, or None for an unassigned defender.
+    kept_out : tuple of int
+        Attackers whose assigned defender beats them (pairwise), ascending.
+    through : tuple of int
+        The other attackers (unguarded, or guarded by a defender they beat).
+    score : tuple
+        ``(number kept out, sum of their values)``: the lexicographic objective.
+    """
+
+    defender_to_attacker: dict
+    kept_out: tuple
+    through: tuple
+    score: tuple
+
+    @property
+    def attacker_to_defender(self) -> dict:
+        return {a: d for d, a in self.defender_to_attacker.items() if a is not None}
+
+
+def assign(value: Any, defender_wins: Any) -> Assignment:
+    """The lexicographic assignment of DESIGN 10 from pairwise ``value`` and
+    ``defender_wins`` (``N x M``): most attackers kept out, then the largest sum of their
+    values. Only pairs the defender wins are assigned (a defender whom no attacker it can
+    beat is left is unassigned). Ties are broken deterministically (lowest indices first,
+    by a tiny index-ordered perturbation far below the values' resolution)."""
+    v = np.asarray(value, dtype=np.float64)
+    w = np.asarray(defender_wins, dtype=bool)
+    if v.ndim != 2 or v.shape != w.shape:
+        raise ValueError(f"value and defender_wins must be N x M arrays of one shape, got {v.shape} and {w.shape}")
+    n, m = v.shape
+    if n == 0 or m == 0:
+        return Assignment({j: None for j in range(m)}, (), tuple(range(n)), (0, 0.0))
+    if not np.all(np.isfinite(v[w])):
+        raise ValueError("value must be finite where the defender wins")
+    # lexicographic weights: one kept attacker outweighs any sum of values
+    big = 1.0 + 2.0 * float(np.abs(v[w]).sum()) if w.any() else 1.0
+    weight = np.where(w, big + v, 0.0)
+    # deterministic tie-break: prefer low (attacker, defender) indices, far below rounding
+    # of the values (at most 1e-9 of the smallest positive gap that matters)
+    weight = weight + np.where(w, -1e-12 * big * (np.arange(n)[:, None] * m + np.arange(m)[None, :]) / (n * m), 0.0)
+    rows, cols = _lsa()(weight, maximize=True)
+    d2a: dict = {j: None for j in range(m)}
+    kept = []
+    total = 0.0
+    for i, j in zip(rows.tolist(), cols.tolist()):
+        if w[i, j]:
+            d2a[j] = i
+            kept.append(i)
+            total += float(v[i, j])
+    kept.sort()
+    through = tuple(i for i in range(n) if i not in set(kept))
+    return Assignment(d2a, tuple(kept), through, (len(kept), total))
+
+
+class TeamGame:
+    """N attackers against M defenders with the common damping and target.
+
+    Every defender must be faster (larger ``max_accel``) than every attacker; the error
+    names the first pair that is not.
+    """
+
+    def __init__(self, attackers: Sequence[Player], defenders: Sequence[Player], damping: float,
+                 target: Any = (0.0, 0.0)):
+        attackers, defenders = list(attackers), list(defenders)
+        for name, ps in (("attackers", attackers), ("defenders", defenders)):
+            if not ps:
+                raise ValueError(f"{name} must hold at least one Player")
+            for k, p in enumerate(ps):
+                if not isinstance(p, Player):
+                    raise TypeError(f"{name}[{k}] must be a dampedra.Player, got {type(p).__name__}")
+        for i, a in enumerate(attackers):
+            for j, d in enumerate(defenders):
+                if not a.max_accel < d.max_accel:
+                    raise ValueError(f"defender {j} (max_accel {d.max_accel}) must be faster than attacker {i} "
+                                     f"(max_accel {a.max_accel})")
+        self.attackers = tuple(attackers)
+        self.defenders = tuple(defenders)
+        self.damping = finite_scalar(damping, "damping", nonnegative=True)
+        self.target = vector2(target, "target")
+
+    def __repr__(self) -> str:
+        return f"TeamGame({len(self.attackers)} attackers, {len(self.defenders)} defenders, damping={self.damping})"
+
+    def game(self, i: int, j: int) -> Game:
+        """The two-player game of attacker i against defender j."""
+        return Game(self.attackers[i], self.defenders[j], self.damping, self.target)
+
+    def pairwise(self, include_r_iii: bool = True, threads: Optional[int] = None) -> Pairwise:
+        """Every pair solved in one parallel core call; entry (i, j) equals
+        ``self.game(i, j).solve()`` bitwise."""
+        return _pairwise(_rows(self.attackers), _rows(self.defenders), self.damping, self.target, include_r_iii,
+                         threads)
+
+    def assign(self, objective: str = "keep_out_then_value") -> Assignment:
+        """The defenders' assignment (see :func:`assign`)."""
+        if objective != "keep_out_then_value":
+            raise ValueError(f"objective must be 'keep_out_then_value', got {objective!r}")
+        p = self.pairwise()
+        return assign(p.value, p.defender_wins)
+
+
+def _pairwise(a_rows, d_rows, mu, target, include_r_iii=True, threads=None) -> Pairwise:
+    n, m = a_rows.shape[0], d_rows.shape[0]
+    o, s, v, p, t, c = _core.solve_pairs(np.ascontiguousarray(a_rows), np.ascontiguousarray(d_rows), mu,
+                                         tuple(target), bool(include_r_iii), int(threads or 0))
+    return Pairwise(value=v.reshape(n, m), outcome=o.reshape(n, m), certified=(c == 0).reshape(n, m),
+                    caveats=c.reshape(n, m), strategy=s.reshape(n, m), terminal_time=t.reshape(n, m),
+                    terminal_point=p.reshape(n, m, 2))
+
+
+# ------------------------------------------------------------------------------ closed loop
+
+
+@dataclass(frozen=True)
+class AttackerFate:
+    """What became of one attacker: ``status`` is ``"captured"`` (by ``captor`` at
+    ``time``, ``point``), ``"target_reached"`` or ``"timeout"`` (still out at the end)."""
+
+    status: str
+    time: float
+    point: tuple
+    captor: Optional[int] = None
+
+
+@dataclass(frozen=True, eq=False)
+class TeamSimulationResult:
+    """A simulated team game.
+
+    Attributes
+    ----------
+    times : ndarray (n,)
+    attacker_positions, attacker_velocities : ndarray (n, N, 2)
+        After an attacker leaves the game its last state is repeated.
+    defender_positions, defender_velocities : ndarray (n, M, 2)
+    fates : tuple of AttackerFate
+    assignments : list of (time, dict)
+        Every assignment in force (defender -> attacker or None), with the time it began.
+    switches : ndarray (M,)
+        How often each defender changed its attacker.
+    """
+
+    times: np.ndarray
+    attacker_positions: np.ndarray
+    attacker_velocities: np.ndarray
+    defender_positions: np.ndarray
+    defender_velocities: np.ndarray
+    fates: tuple
+    assignments: list
+    switches: np.ndarray
+    team_game: Any = None
+
+    @property
+    def kept_out(self) -> int:
+        """Attackers that did not reach the target."""
+        return sum(f.status != "target_reached" for f in self.fates)
+
+    @property
+    def through(self) -> int:
+        return sum(f.status == "target_reached" for f in self.fates)
+
+    def __repr__(self) -> str:
+        return (f"TeamSimulationResult({len(self.fates)} attackers: kept out {self.kept_out}, through {self.through}; "
+                f"{self.times.size} steps to t = {self.times[-1]:.4g})")
+
+    def plot(self, ax=None):
+        """Team trajectories with the initial assignment lines."""
+        from .plot import _plt
+
+        plt = _plt()
+        if ax is None:
+            _, ax = plt.subplots(figsize=(6.4, 6.0))
+        for i in range(self.attacker_positions.shape[1]):
+            p = self.attacker_positions[:, i]
+            ax.plot(p[:, 0], p[:, 1], "-", color="tab:red", lw=1.2, label="attackers" if i == 0 else None)
+            ax.plot(*p[0], "^", color="tab:red", ms=8)
+            f = self.fates[i]
+            ax.plot(*f.point, "*", color="k" if f.status == "captured" else "tab:green", ms=10)
+        for j in range(self.defender_positions.shape[1]):
+            p = self.defender_positions[:, j]
+            ax.plot(p[:, 0], p[:, 1], "-", color="tab:blue", lw=1.2, label="defenders" if j == 0 else None)
+            ax.plot(*p[0], "o", color="tab:blue", ms=7)
+        if self.assignments:
+            for j, i in self.assignments[0][1].items():
+                if i is not None:
+                    a, d = self.attacker_positions[0, i], self.defender_positions[0, j]
+                    ax.plot([a[0], d[0]], [a[1], d[1]], ":", color="0.4", lw=1)
+        tg = self.team_game.target if self.team_game is not None else (0.0, 0.0)
+        ax.plot(*tg, "o", color="tab:green", ms=9, label="target")
+        ax.set_xlabel("x [length]")
+        ax.set_ylabel("y [length]")
+        ax.set_aspect("equal")
+        ax.set_title(f"team game: {self.kept_out} kept out, {self.through} through")
+        ax.legend(loc="best", fontsize=8)
+        return ax
+
+
+def _step_state(x, v, u, e, p1, p2):
+    return ((x[0] + v[0] * p1 + u[0] * p2, x[1] + v[1] * p1 + u[1] * p2),
+            (v[0] * e + u[0] * p1, v[1] * e + u[1] * p1))
+
+
+def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float = 0.005, t_max: float = 20.0,
+                  target_radius: Optional[float] = None, reassign_every: int = 20,
+                  hysteresis: float = 0.05) -> TeamSimulationResult:
+    """Simulates a team game in closed loop (DESIGN 10).
+
+    Each step every assigned defender re-solves its pair and plays the defender's part,
+    every guarded attacker plays the attacker's part of its pair against its defender, an
+    unassigned defender plays its pair against the nearest attacker still in the game
+    (who then plays that pair too, unless it is guarded), and an attacker nobody plays
+    against heads straight for the target at full thrust. Integration
+    is exact (zero-order hold) and captures (any defender within ``capture_radius`` of
+    any attacker) and target arrivals are events inside the step; a captured attacker and
+    its captor leave the game. Every ``reassign_every`` steps, and at once after an
+    event, the assignment is recomputed over the players left; a defender changes its
+    attacker only when the new assignment keeps more attackers out, or the same number
+    with a sum of values larger by more than ``hysteresis`` (relative), or its pair is
+    gone.
+    """
+    if not isinstance(team_game, TeamGame):
+        raise TypeError(f"team_game must be a dampedra.TeamGame, got {type(team_game).__name__}")
+    dt = finite_scalar(dt, "dt", positive=True)
+    capture_radius = finite_scalar(capture_radius, "capture_radius", nonnegative=True)
+    t_max = finite_scalar(t_max, "t_max", positive=True)
+    target_radius = capture_radius if target_radius is None else finite_scalar(target_radius, "target_radius",
+                                                                                 nonnegative=True)
+    hysteresis = finite_scalar(hysteresis, "hysteresis", nonnegative=True)
+    if isinstance(reassign_every, bool) or not isinstance(reassign_every, (int, np.integer)) or reassign_every < 1:
+        raise ValueError(f"reassign_every must be a positive integer, got {reassign_every!r}")
+    if t_max / dt > 5e7:
+        raise ValueError(f"t_max / dt = {t_max / dt:.3g} steps is too many (at most 5e7)")
+    tg = team_game
+    mu, target = tg.damping, tg.target
+    A = [(p.position, p.velocity) for p in tg.attackers]
+    D = [(p.position, p.velocity) for p in tg.defenders]
+    ua = [p.max_accel for p in tg.attackers]
+    ud = [p.max_accel for p in tg.defenders]
+    n, m = len(A), len(D)
+    alive_a, alive_d = [True] * n, [True] * m
+    fates: list = [None] * n
+    e_dt, p1_dt, p2_dt = _phis(mu, dt)
+    sub = np.linspace(dt / 16, dt, 16)
+    _, sp1, sp2 = _core.kinematics(sub, mu)
+    grid = (sub.tolist(), sp1.tolist(), sp2.tolist())
+
+    def current_pairwise():
+        ia = [i for i in range(n) if alive_a[i]]
+        jd = [j for j in range(m) if alive_d[j]]
+        ar = np.array([[*A[i][0], *A[i][1], ua[i]] for i in ia]).reshape(-1, 5)
+        dr = np.array([[*D[j][0], *D[j][1], ud[j]] for j in jd]).reshape(-1, 5)
+        if not ia or not jd:
+            return ia, jd, None
+        return ia, jd, _pairwise(ar, dr, mu, target)
+
+    def full_assignment(ia, jd, pw) -> dict:
+        if pw is None:
+            return {j: None for j in range(m) if alive_d[j]}
+        a = assign(pw.value, pw.defender_wins)
+        return {jd[jj]: (None if ii is None else ia[ii]) for jj, ii in a.defender_to_attacker.items()}
+
+    def score_of(d2a: dict, ia, jd, pw) -> tuple:
+        if pw is None:
+            return (0, 0.0)
+        pos_a, pos_d = {i: k for k, i in enumerate(ia)}, {j: k for k, j in enumerate(jd)}
+        kept, total = 0, 0.0
+        for j, i in d2a.items():
+            if i is not None and i in pos_a and j in pos_d and pw.defender_wins[pos_a[i], pos_d[j]]:
+                kept += 1
+                total += float(pw.value[pos_a[i], pos_d[j]])
+        return (kept, total)
+
+    ia, jd, pw = current_pairwise()
+    d2a = full_assignment(ia, jd, pw)
+    assignments = [(0.0, dict(d2a))]
+    switches = np.zeros(m, dtype=np.int64)
+
+    def reassign(force: bool) -> None:
+        nonlocal d2a
+        ia, jd, pw = current_pairwise()
+        new = full_assignment(ia, jd, pw)
+        cur = {j: (i if (i is not None and alive_a[i]) else None) for j, i in d2a.items() if alive_d[j]}
+        broken = any(d2a.get(j) is not None and cur.get(j) is None for j in cur)
+        s_new, s_cur = score_of(new, ia, jd, pw), score_of(cur, ia, jd, pw)
+        better = s_new[0] > s_cur[0] or (s_new[0] == s_cur[0]
+                                         and s_new[1] > s_cur[1] + hysteresis * max(abs(s_cur[1]), 1e-12))
+        chosen = new if (better or broken or force) and s_new >= s_cur else cur
+        if chosen != d2a:
+            for j in chosen:
+                if chosen[j] != d2a.get(j):
+                    switches[j] += 1
+            d2a = chosen
+            assignments.append((t, dict(d2a)))
+
+    T = [0.0]
+    XA = [[a[0] for a in A]]
+    VA = [[a[1] for a in A]]
+    XD = [[d[0] for d in D]]
+    VD = [[d[1] for d in D]]
+    t = 0.0
+    # already over at t = 0?
+    for i in range(n):
+        for j in range(m):
+            if fates[i] is None and alive_d[j] and math.hypot(A[i][0][0] - D[j][0][0], A[i][0][1] - D[j][0][1]) <= capture_radius:
+                fates[i] = AttackerFate("captured", 0.0, A[i][0], j)
+                alive_a[i] = alive_d[j] = False
+        if fates[i] is None and math.hypot(A[i][0][0] - target[0], A[i][0][1] - target[1]) <= target_radius:
+            fates[i] = AttackerFate("target_reached", 0.0, A[i][0])
+            alive_a[i] = False
+    nsteps = int(math.ceil(t_max / dt - 1e-9))
+    step = 0
+    while any(alive_a) and step < nsteps:
+        if step > 0 and step % reassign_every == 0:
+            reassign(False)
+        solved: dict = {}
+
+        def pair(i, j):
+            if (i, j) not in solved:
+                solved[(i, j)] = _core.solve((A[i][0], A[i][1], ua[i]), (D[j][0], D[j][1], ud[j]), mu, target, True,
+                                             False)
+            return solved[(i, j)]
+
+        # who plays against whom this step: assigned pairs; a free defender chases the
+        # nearest attacker left, who then plays their pair too
+        live = [k for k in range(n) if alive_a[k]]
+        opp_d: dict = {}
+        for j in range(m):
+            if alive_d[j]:
+                i = d2a.get(j)
+                if i is None or not alive_a[i]:
+                    i = min(live, key=lambda k: (math.hypot(A[k][0][0] - D[j][0][0], A[k][0][1] - D[j][0][1]), k))
+                opp_d[j] = i
+        a2d = {i: j for j, i in d2a.items() if i is not None and alive_d[j] and alive_a[i]}
+        for j in sorted(opp_d):
+            a2d.setdefault(opp_d[j], j)
+        uA: list = [(0.0, 0.0)] * n
+        uD: list = [(0.0, 0.0)] * m
+        for i in live:
+            if i in a2d:
+                s = pair(i, a2d[i])
+                uA[i] = _control((s["attacker_accel"], s["attacker_heading"]), ua[i], "attacker")
+            else:  # nobody plays against it: straight for the target
+                uA[i] = _control((ua[i], _unit(target[0] - A[i][0][0], target[1] - A[i][0][1])), ua[i], "attacker")
+        for j, i in opp_d.items():
+            s = pair(i, j)
+            uD[j] = _control((s["defender_accel"], s["defender_heading"]), ud[j], "defender")
+        h = min(dt, t_max - t)
+        if h < dt:
+            e_h, p1_h, p2_h = _phis(mu, h)
+            g = np.linspace(h / 16, h, 16)
+            _, g1, g2 = _core.kinematics(g, mu)
+            sgrid = (g.tolist(), g1.tolist(), g2.tolist())
+        else:
+            e_h, p1_h, p2_h, sgrid = e_dt, p1_dt, p2_dt, grid
+        # the earliest event of the step: captures first on ties, as in simulate
+        ev, what = None, None
+        for i in range(n):
+            if not alive_a[i]:
+                continue
+            (xa, va), u_a = A[i], uA[i]
+            for j in range(m):
+                if not alive_d[j]:
+                    continue
+                (xd, vd), u_d = D[j], uD[j]
+                reach = math.hypot(xa[0] - xd[0], xa[1] - xd[1]) - capture_radius
+                speed = math.hypot(va[0] - vd[0], va[1] - vd[1]) + (ua[i] + ud[j]) * h
+                if reach > 2.0 * speed * h:
+                    continue  # cannot meet within this step
+                rel = ((xa[0] - xd[0], xa[1] - xd[1]), (va[0] - vd[0], va[1] - vd[1]), (u_a[0] - u_d[0], u_a[1] - u_d[1]))
+                tc = _first_event(*rel, capture_radius, mu, h, sgrid)
+                if tc is not None and (ev is None or tc < ev or (tc == ev and what[0] != "capture")):
+                    ev, what = tc, ("capture", i, j)
+            tgv = _first_event((xa[0] - target[0], xa[1] - target[1]), va, u_a, target_radius, mu, h, sgrid)
+            if tgv is not None and (ev is None or tgv < ev):
+                ev, what = tgv, ("target", i, None)
+        if ev is not None:
+            e_h, p1_h, p2_h = _phis(mu, ev)
+            h = ev
+        for i in range(n):
+            if alive_a[i]:
+                A[i] = _step_state(A[i][0], A[i][1], uA[i], e_h, p1_h, p2_h)
+        for j in range(m):
+            if alive_d[j]:
+                D[j] = _step_state(D[j][0], D[j][1], uD[j], e_h, p1_h, p2_h)
+        step += 1
+        t = step * dt if ev is None and h == dt else t + h
+        if what is not None:
+            kind, i, j = what
+            if kind == "capture":
+                fates[i] = AttackerFate("captured", t, A[i][0], j)
+                alive_a[i] = alive_d[j] = False
+            else:
+                fates[i] = AttackerFate("target_reached", t, A[i][0])
+                alive_a[i] = False
+            if any(alive_a):
+                reassign(True)
+        T.append(t)
+        XA.append([a[0] for a in A])
+        VA.append([a[1] for a in A])
+        XD.append([d[0] for d in D])
+        VD.append([d[1] for d in D])
+    for i in range(n):
+        if fates[i] is None:
+            fates[i] = AttackerFate("timeout", t, A[i][0])
+    return TeamSimulationResult(times=np.array(T), attacker_positions=np.array(XA), attacker_velocities=np.array(VA),
+                                defender_positions=np.array(XD), defender_velocities=np.array(VD),
+                                fates=tuple(fates), assignments=assignments, switches=switches, team_game=tg)
+
+
+# ------------------------------------------------------------------------------ Monte Carlo
+
+#: Configurations per independently seeded block of samples.
+TEAM_BLOCK = 1 << 10
+
+
+@dataclass(frozen=True)
+class TeamBoxSampler:
+    """Uniform team configurations: every player's position in ``position`` (a box
+    ``((xmin, xmax), (ymin, ymax))``) and velocity in ``velocity``. Called as
+    ``(rng, n, n_attackers, n_defenders) -> (attackers (n, N, 4), defenders (n, M, 4))``."""
+
+    position: tuple = ((-2.0, 2.0), (-2.0, 2.0))
+    velocity: tuple = ((-1.0, 1.0), (-1.0, 1.0))
+
+    def __call__(self, rng: np.random.Generator, n: int, n_attackers: int, n_defenders: int):
+        def draw(k):
+            out = np.empty((n, k, 4))
+            for c, box in ((0, self.position[0]), (1, self.position[1]), (2, self.velocity[0]), (3, self.velocity[1])):
+                out[:, :, c] = rng.uniform(box[0], box[1], (n, k))
+            return out
+
+        return draw(n_attackers), draw(n_defenders)
+
+
+@dataclass(frozen=True, eq=False)
+class TeamMonteCarloResult:
+    """Per configuration: attackers kept out and through (pairwise assignment), and the
+    sum of the kept attackers' values; the sampled states and the run's settings."""
+
+    kept_out: np.ndarray
+    through: np.ndarray
+    value_sum: np.ndarray
+    attackers: np.ndarray
+    defenders: np.ndarray
+    settings: dict = field(default_factory=dict)
+    elapsed: float = 0.0
+
+    def summary(self) -> dict:
+        n_att = self.attackers.shape[1]
+        counts = np.bincount(self.through, minlength=n_att + 1)
+        return dict(n=int(self.through.size), mean_through=float(self.through.mean()),
+                    all_kept_out=float(np.mean(self.through == 0)),
+                    through_distribution={k: int(c) for k, c in enumerate(counts)})
+
+    def format_summary(self) -> str:
+        s = self.summary()
+        return (f"{s['n']:,} configurations: mean attackers through {s['mean_through']:.3f}; every attacker kept "
+                f"out in {s['all_kept_out']:.1%}; distribution of attackers through {s['through_distribution']}")
+
+
+def _team_chunk(sampler, seed, start, stop, na, nd, ua, ud, mu, target):
+    b0, b1 = start // TEAM_BLOCK, (stop - 1) // TEAM_BLOCK
+    As, Ds = [], []
+    for b in range(b0, b1 + 1):
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(b,)))
+        a, d = sampler(rng, TEAM_BLOCK, na, nd)
+        lo, hi = max(start, b * TEAM_BLOCK) - b * TEAM_BLOCK, min(stop, (b + 1) * TEAM_BLOCK) - b * TEAM_BLOCK
+        As.append(np.asarray(a, float)[lo:hi])
+        Ds.append(np.asarray(d, float)[lo:hi])
+    a, d = np.concatenate(As), np.concatenate(Ds)
+    k = a.shape[0]
+    states = np.concatenate([np.repeat(a, nd, axis=1), np.tile(d, (1, na, 1))], axis=2).reshape(-1, 8)
+    if not np.all(np.isfinite(states)):
+        raise ValueError("the sampler returned NaN or infinite values")
+    o, _, v, _, _, _ = _core.solve_batch(np.ascontiguousarray(states), ua, ud, mu, tuple(target), True, 0)
+    o, v = o.reshape(k, na, nd), v.reshape(k, na, nd)
+    kept = np.empty(k, dtype=np.int64)
+    vs = np.empty(k)
+    for c in range(k):
+        r = assign(v[c], o[c] == 0)
+        kept[c], vs[c] = r.score
+    return a, d, kept, vs
+
+
+def monte_carlo_teams(n: int, n_attackers: int, n_defenders: int, sampler: Optional[Callable] = None,
+                      attacker_accel: float = 1.0, defender_accel: float = 2.0, damping: float = 1.0,
+                      target: Any = (0.0, 0.0), seed: int = 0, chunk_size: int = 4 * TEAM_BLOCK, client: Any = None,
+                      progress: bool = True) -> TeamMonteCarloResult:
+    """How many attackers get through, over ``n`` random team configurations (pairwise
+    games and the assignment, no simulation), locally or on a Dask ``client``.
+
+    Reproducible like :func:`dampedra.monte_carlo`: configurations are drawn in blocks of
+    :data:`TEAM_BLOCK`, block ``b`` from ``SeedSequence(seed, spawn_key=(b,))``, so the
+    result depends on the seed only, never on ``chunk_size`` or the workers.
+    """
+    for name, val in (("n", n), ("n_attackers", n_attackers), ("n_defenders", n_defenders),
+                      ("chunk_size", chunk_size)):
+        if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < 1:
+            raise ValueError(f"{name} must be a positive integer, got {val!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    ua = finite_scalar(attacker_accel, "attacker_accel", positive=True)
+    ud = finite_scalar(defender_accel, "defender_accel", positive=True)
+    if not ua < ud:
+        raise ValueError(f"attacker_accel must be below defender_accel (got u_A = {ua}, u_D = {ud})")
+    mu = finite_scalar(damping, "damping", nonnegative=True)
+    tgt = vector2(target, "target")
+    sampler = sampler or TeamBoxSampler()
+    _lsa()
+    bounds = [(s, min(n, s + chunk_size)) for s in range(0, n, chunk_size)]
+    args = (n_attackers, n_defenders, ua, ud, mu, tgt)
+    parts: list = [None] * len(bounds)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=n, unit="config", unit_scale=True, desc="team monte carlo", leave=False)
+    t0 = time.perf_counter()
+    try:
+        if client is None:
+            for k, (a, b) in enumerate(bounds):
+                parts[k] = _team_chunk(sampler, int(seed), a, b, *args)
+                if bar is not None:
+                    bar.update(b - a)
+        else:
+            from dask.distributed import as_completed
+
+            futs = {client.submit(_team_chunk, sampler, int(seed), a, b, *args, pure=False): k
+                    for k, (a, b) in enumerate(bounds)}
+            for f in as_completed(list(futs)):
+                k = futs[f]
+                parts[k] = f.result()
+                if bar is not None:
+                    bar.update(bounds[k][1] - bounds[k][0])
+    finally:
+        if bar is not None:
+            bar.close()
+    a = np.concatenate([p[0] for p in parts])
+    d = np.concatenate([p[1] for p in parts])
+    kept = np.concatenate([p[2] for p in parts])
+    vs = np.concatenate([p[3] for p in parts])
+    return TeamMonteCarloResult(kept_out=kept, through=n_attackers - kept, value_sum=vs, attackers=a, defenders=d,
+                                settings=dict(n_attackers=n_attackers, n_defenders=n_defenders, attacker_accel=ua,
+                                              defender_accel=ud, damping=mu, target=tgt, seed=int(seed)),
+                                elapsed=time.perf_counter() - t0)

@@ -1,0 +1,140 @@
+"""The attacker's safe value (DESIGN 6) and the best-response judge (DESIGN 6b)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import dampedra
+from dampedra.judge import Plan, best_response, exploitability
+
+from test_solve import centre, game_of, state
+
+
+def _box_states(seed, n):
+    rng = np.random.default_rng(seed)
+    mus = (0.0, 0.3, 1.0, 3.0)
+    return [state(rng.uniform(-2, 2, 2), rng.uniform(-1.5, 1.5, 2), 1.0, rng.uniform(-2, 2, 2),
+                  rng.uniform(-1.5, 1.5, 2), 2.0, mus[i % 4], target=rng.uniform(-1, 1, 2)) for i in range(n)]
+
+
+def _path_clear(st, sol, n=4000):
+    """Smallest clearance (distance minus the defender's reach) along the attacker's
+    Normal path of ``sol`` on (0, 0.999 t_f], by dense sampling: positive means no
+    defender strategy can be at the attacker's position then (the defender's reachable
+    set at tau is its isochrone disk, Lemma 1)."""
+    mu, tf = st["mu"], sol.terminal_time
+    tau = tf * np.linspace(1e-3, 0.999, n)
+    e = np.exp(-mu * tau)
+    p1 = tau if mu == 0 else (1 - e) / mu
+    p2 = tau * tau / 2 if mu == 0 else (tau - p1) / mu
+    u = np.array(sol.attacker_heading) * sol.attacker_accel
+    xa = st["xa"] + st["va"] * p1[:, None] + u * p2[:, None]
+    cd = centre(st["xd"], st["vd"], mu, tau)
+    return float(np.min(np.hypot(*(xa - cd).T) - st["ud"] * p2))
+
+
+def test_safe_value_is_never_below_the_value_and_is_safe():
+    """300 random states: ``solve(safe=True).value >= solve().value``, equal where the
+    terminal point is in the closure of R_I (ADR, not on R_II); every safe terminal point
+    is reached along a path that stays outside the defender's reachable disk (dense
+    sampling, independent of the certified check)."""
+    equal = larger = 0
+    for st in _box_states(41, 300):
+        g = game_of(st)
+        s, safe = g.solve(), g.solve(safe=True)
+        assert safe.safe and not s.safe
+        assert safe.value >= s.value - 1e-12, (s, safe)
+        if s.outcome == "defender_wins" and s.strategy == "ADR" and not s.in_r_ii:
+            assert safe.value == s.value
+            equal += 1
+        elif safe.value > s.value:
+            larger += 1
+        if safe.outcome == "defender_wins" and safe.terminal_time > 0:
+            assert _path_clear(st, safe) > 0.0, (st, safe)
+        if safe.outcome == "attacker_wins":
+            assert safe.strategy in ("target", "MRR")
+    assert equal > 100 and larger > 0, (equal, larger)
+
+
+def test_case_3_safe_value_is_larger():
+    """Case 3's terminal point is on R_II (the defender may capture earlier): the safe
+    value is strictly larger than 4.314913 and its path is clear of the defender's disk."""
+    g = dampedra.Game.paper_case(3)
+    s, safe = g.solve(), g.solve(safe=True)
+    assert s.in_r_ii and abs(s.value - 4.314913) < 1e-6
+    assert safe.value > 4.314913 + 1e-3 and not safe.in_r_ii
+    st = state((0.0, -5.0), (0.0, 0.0), 1.0, (-0.5, -4.9), (2.0, 0.0), 2.0, 1.0)
+    assert _path_clear(st, safe) > 0.0
+    assert _path_clear(st, s) < 0.0  # the unrestricted path enters the disk
+
+
+def test_safe_strategy_in_simulate():
+    g = dampedra.Game.paper_case(3)
+    r = dampedra.simulate(g, attacker="safe", defender="optimal", dt=0.01)
+    assert r.outcome in ("capture", "target_reached")
+    with pytest.raises(ValueError, match="attacker"):
+        dampedra.simulate(g, attacker="optimal", defender="safe")
+
+
+# --------------------------------------------------------------------------------------
+# the judge
+# --------------------------------------------------------------------------------------
+
+
+def test_best_response_replays_exactly():
+    g = dampedra.Game.paper_case(1)
+    br = best_response(g, "attacker", "optimal", evaluations=60, restarts=1, progress=False)
+    kw = {k: br.settings[k] for k in ("dt", "capture_radius", "target_radius", "t_max")}
+    r = dampedra.simulate(g, attacker=br.plan, defender="optimal", **kw)
+    assert (0.0 if r.outcome == "target_reached" else r.final_distance) == br.best
+    assert br.gain >= 0.0 and br.evaluations <= 60
+    assert isinstance(br.plan, Plan) and br.plan.segments == 24
+    assert "BestResponse(" in repr(br) and len(repr(br)) < 300
+
+
+def test_pure_pursuit_attacker_is_exploitable_by_its_best_response():
+    """Table 1 row 2: the attacker's pure pursuit against the optimal defender ends at
+    0.853; its best response (started from its own pure-pursuit controls) gains at least
+    0.05 (constant headings alone reach the optimal pair's 0.785)."""
+    g = dampedra.Game.paper_case(1)
+    br = best_response(g, "attacker", "optimal", own="pure_pursuit", evaluations=400, restarts=0, dt=0.0025,
+                       progress=False)
+    assert abs(br.baseline - 0.853) < 0.01
+    assert br.gain >= 0.05, br
+
+
+def test_gains_are_zero_where_nobody_can_change_the_outcome():
+    """The attacker starts next to the target, the defender far away: the attacker
+    reaches the target whatever anyone does, so both gains are exactly 0."""
+    A = dampedra.Player((0.05, 0.0), (0.0, 0.0), 1.0)
+    D = dampedra.Player((8.0, 8.0), (0.0, 0.0), 2.0)
+    ex = exploitability(dampedra.Game(A, D, 1.0), evaluations=40, restarts=1, progress=False)
+    assert ex.attacker.gain == 0.0 and ex.defender.gain == 0.0 and ex.nash_gap == 0.0
+    assert ex.attacker.baseline == 0.0 and ex.discretisation == 0.0
+
+
+def test_bad_arguments():
+    g = dampedra.Game.paper_case(1)
+    for kw, match in ((dict(role="both"), "role"), (dict(role="attacker", segments=0), "segments"),
+                      (dict(role="attacker", evaluations=2.5), "evaluations"),
+                      (dict(role="attacker", restarts=-1), "restarts"), (dict(role="attacker", seed=-3), "seed")):
+        with pytest.raises(ValueError, match=match):
+            best_response(g, progress=False, **kw)
+    with pytest.raises(TypeError, match="game"):
+        best_response("case 1", "attacker")
+
+
+def test_missing_cma_says_how_to_install(monkeypatch):
+    import builtins
+
+    real = builtins.__import__
+
+    def fake(name, *a, **k):
+        if name == "cma":
+            raise ImportError("no cma")
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", fake)
+    with pytest.raises(ImportError, match=r"dampedra\[analysis\]"):
+        best_response(dampedra.Game.paper_case(1), "attacker", progress=False)
