@@ -602,7 +602,9 @@ fn solve_pairs_py<'py>(
     let sols = py.detach(|| {
         let mut out = vec![Solution::default(); n];
         let t = Vec2::new(target[0], target[1]);
-        with_threads(threads, || solve_pairs(a, d, damping_, t, include_r_iii, &mut out));
+        with_threads(threads, || {
+            solve_pairs(a, d, damping_, t, include_r_iii, &mut out)
+        });
         out
     });
     Ok(batch_arrays(py, &sols))

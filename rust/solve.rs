@@ -1081,7 +1081,10 @@ pub fn solve_pairs(
 ) {
     let m = defenders.len() / 5;
     out.par_iter_mut().enumerate().for_each(|(k, o)| {
-        let (a, d) = (&attackers[5 * (k / m)..5 * (k / m) + 5], &defenders[5 * (k % m)..5 * (k % m) + 5]);
+        let (a, d) = (
+            &attackers[5 * (k / m)..5 * (k / m) + 5],
+            &defenders[5 * (k % m)..5 * (k % m) + 5],
+        );
         let game = GameState {
             attacker: Player::new([a[0], a[1]], [a[2], a[3]], a[4]),
             defender: Player::new([d[0], d[1]], [d[2], d[3]], d[4]),

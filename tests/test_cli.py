@@ -46,6 +46,34 @@ def test_solve_says_when_the_answer_is_not_vouched_for(capsys):
     assert got["certified"] is False and "terminal_point_in_r_ii" in got["caveats"]
 
 
+def test_team_prints_the_assignment_and_the_closed_loop(tmp_path, capsys):
+    a = tmp_path / "a.csv"
+    a.write_text("x,y,vx,vy,max_accel\n1.0,-0.1,0,0,1\n-1.5,0.5,0,0,1\n")
+    d = tmp_path / "d.json"
+    d.write_text(json.dumps([{"x": 1.2, "y": 0.1, "vx": -0.5, "vy": -1.0, "max_accel": 2.0},
+                             {"position": [-1.0, 0.0], "velocity": [0.0, 0.0], "max_accel": 2.0}]))
+    assert main(["team", "--attackers", str(a), "--defenders", str(d), "--simulate", "--dt", "0.01", "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    tg = dampedra.TeamGame([dampedra.Player((1.0, -0.1), (0, 0), 1.0), dampedra.Player((-1.5, 0.5), (0, 0), 1.0)],
+                           [dampedra.Player((1.2, 0.1), (-0.5, -1.0), 2.0), dampedra.Player((-1.0, 0.0), (0, 0), 2.0)],
+                           1.0)
+    want = tg.assign()
+    assert got["kept_out"] == list(want.kept_out) and got["score"] == list(want.score)
+    sim = dampedra.simulate_team(tg, dt=0.01)
+    assert got["simulation"]["kept_out"] == sim.kept_out
+    assert main(["team", "--attackers", str(a), "--defenders", str(d)]) == 0
+    assert "kept out pairwise" in capsys.readouterr().out
+    bad = tmp_path / "bad.csv"
+    bad.write_text("x,y\n1,2\n")
+    with pytest.raises(SystemExit) as ei:
+        main(["team", "--attackers", str(bad), "--defenders", str(d)])
+    assert ei.value.code == 2
+    assert "--attackers" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as ei:
+        main(["team", "--attackers", str(tmp_path / "missing.csv"), "--defenders", str(d)])
+    assert ei.value.code == 2
+
+
 def test_solve_with_negative_coordinates(capsys):
     args = ["solve", "--attacker", "-0.3457,0.0517,0.0862,0.0338", "--defender", "-0.6728,-0.0455,1.6534,0.0907",
             "--ua", "1", "--ud", "2", "--mu", "1", "--json"]

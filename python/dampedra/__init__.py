@@ -19,6 +19,17 @@ from .montecarlo import (
     monte_carlo,
     solve_batch,
 )
+from .teams import (
+    Assignment,
+    Pairwise,
+    TeamBoxSampler,
+    TeamGame,
+    TeamMonteCarloResult,
+    TeamSimulationResult,
+    monte_carlo_teams,
+    simulate_team,
+)
+from .judge import BestResponse, Exploitability, Plan, best_response, exploitability, exploitability_many
 from .regions import LCurve, RegionLabel, RegionMap, classify, l_curve, load_region_map, region_map
 from .reach import (
     MRRBoundary,
@@ -37,6 +48,20 @@ from .reach import (
 
 __all__ = [
     "__version__",
+    "Assignment",
+    "BestResponse",
+    "Exploitability",
+    "Pairwise",
+    "Plan",
+    "TeamBoxSampler",
+    "TeamGame",
+    "TeamMonteCarloResult",
+    "TeamSimulationResult",
+    "best_response",
+    "exploitability",
+    "exploitability_many",
+    "monte_carlo_teams",
+    "simulate_team",
     "PAPER_CASES",
     "Alternative",
     "CAVEATS",

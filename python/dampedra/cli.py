@@ -4,6 +4,7 @@ Subcommands::
 
     dampedra reproduce --out DIR       the paper's simulations, Table 1 and figures
     dampedra solve ...                 who wins one game state, where and how (--json)
+    dampedra team --attackers F --defenders F   N attackers against M defenders
     dampedra simulate ...              the closed-loop game of one state
     dampedra map ...                   a region map (PNG and/or NPZ) for one game state
     dampedra montecarlo ...            many random initial states, locally or on Dask
@@ -231,6 +232,94 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _read_players(path: str, flag: str) -> list:
+    """Players from a CSV (header with x, y, vx, vy, max_accel) or a JSON list of objects
+    with those keys (or of ``{"position": [x, y], "velocity": [vx, vy], "max_accel": u}``)."""
+    import csv
+    import json
+    import os
+
+    from .game import Player
+
+    if not os.path.isfile(path):
+        raise CliError(f"{flag}: no such file: {path}")
+    rows: list = []
+    try:
+        if path.lower().endswith(".json"):
+            with open(path) as f:
+                data = json.load(f)
+            if not isinstance(data, list):
+                raise CliError(f"{flag}: {path} must hold a JSON list of players")
+            for d in data:
+                if "position" in d:
+                    rows.append((*d["position"], *d["velocity"], d["max_accel"]))
+                else:
+                    rows.append((d["x"], d["y"], d["vx"], d["vy"], d["max_accel"]))
+        else:
+            with open(path, newline="") as f:
+                for d in csv.DictReader(f):
+                    rows.append((d["x"], d["y"], d["vx"], d["vy"], d["max_accel"]))
+        players = [Player((float(r[0]), float(r[1])), (float(r[2]), float(r[3])), float(r[4])) for r in rows]
+    except CliError:
+        raise
+    except (KeyError, TypeError, ValueError) as exc:
+        raise CliError(f"{flag}: {path}: each player needs x, y, vx, vy and max_accel ({type(exc).__name__}: {exc})") \
+            from None
+    if not players:
+        raise CliError(f"{flag}: {path} holds no player")
+    return players
+
+
+def cmd_team(args: argparse.Namespace) -> int:
+    import json
+
+    from .teams import TeamGame, simulate_team
+
+    att = _read_players(args.attackers, "--attackers")
+    dfn = _read_players(args.defenders, "--defenders")
+    try:
+        tg = TeamGame(att, dfn, 1.0 if args.mu is None else args.mu, (0.0, 0.0) if args.target is None else args.target)
+    except (TypeError, ValueError) as exc:
+        raise CliError(str(exc)) from None
+    try:
+        pw = tg.pairwise()
+        from .teams import assign
+
+        a = assign(pw.value, pw.defender_wins)
+    except ImportError as exc:
+        raise CliError(str(exc)) from None
+    info: dict = dict(
+        assignment={str(j): i for j, i in a.defender_to_attacker.items()}, kept_out=list(a.kept_out),
+        through=list(a.through), score=list(a.score),
+        pairwise_value=pw.value.tolist(), pairwise_outcome=pw.outcome_names().tolist(),
+        pairwise_certified=pw.certified.tolist())
+    if args.simulate:
+        r = simulate_team(tg, dt=args.dt, capture_radius=args.capture_radius, t_max=args.t_max)
+        info["simulation"] = dict(kept_out=r.kept_out, through=r.through, end_time=float(r.times[-1]),
+                                  fates=[dict(status=f.status, time=f.time, point=list(f.point), captor=f.captor)
+                                         for f in r.fates], switches=r.switches.tolist())
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    print(f"{len(att)} attackers, {len(dfn)} defenders: {len(a.kept_out)} kept out pairwise, "
+          f"{len(a.through)} through (value sum of the kept {a.score[1]:.6f})")
+    for j, i in a.defender_to_attacker.items():
+        if i is None:
+            print(f"  defender {j}: unassigned")
+        else:
+            cert = "" if pw.certified[i, j] else "  (not certified: " + ", ".join(pw.caveat_names(i, j)) + ")"
+            print(f"  defender {j} -> attacker {i}: value {pw.value[i, j]:.6f}{cert}")
+    for i in a.through:
+        print(f"  attacker {i}: through")
+    if args.simulate:
+        sim = info["simulation"]
+        print(f"closed loop: {sim['kept_out']} kept out, {sim['through']} through, ended at t = {sim['end_time']:.4f}")
+        for i, f in enumerate(sim["fates"]):
+            by = f" by defender {f['captor']}" if f["captor"] is not None else ""
+            print(f"  attacker {i}: {f['status']}{by} at t = {f['time']:.4f}, ({f['point'][0]:.4f}, {f['point'][1]:.4f})")
+    return 0
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     import json
 
@@ -383,7 +472,8 @@ def build_parser() -> argparse.ArgumentParser:
                                     "the step.")
     add_game_options(si)
     names = ("optimal", "adr", "pure_pursuit", "optimal_pursuit")
-    si.add_argument("--attacker-strategy", choices=names, default="optimal", help="attacker's strategy (default optimal)")
+    si.add_argument("--attacker-strategy", choices=names + ("safe",), default="optimal",
+                    help="attacker's strategy (default optimal; safe: its guaranteed value)")
     si.add_argument("--defender-strategy", choices=names, default="optimal", help="defender's strategy (default optimal)")
     si.add_argument("--dt", type=float, default=0.0025, help="step (default 0.0025)")
     si.add_argument("--capture-radius", type=float, default=0.005, help="capture radius (default 0.005)")
@@ -424,6 +514,25 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--figures", default=None, metavar="DIR", help="write the value histogram and win map here")
     mc.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
     mc.set_defaults(func=cmd_montecarlo)
+
+    te = sub.add_parser(
+        "team",
+        help="N attackers against M defenders: pairwise games, assignment, closed loop",
+        description="Team game: every attacker-defender pair solved exactly, defenders assigned to attackers "
+                    "to keep the most attackers from the target (then the largest sum of their values), and with "
+                    "--simulate the closed-loop game. Player files are CSV with the header x,y,vx,vy,max_accel, "
+                    "or JSON lists of objects with those keys.",
+    )
+    te.add_argument("--attackers", required=True, metavar="FILE", help="attackers (CSV or JSON)")
+    te.add_argument("--defenders", required=True, metavar="FILE", help="defenders (CSV or JSON)")
+    te.add_argument("--mu", type=float, default=None, help="damping (default 1)")
+    te.add_argument("--target", type=_point, default=None, metavar="X,Y", help="target (default 0,0)")
+    te.add_argument("--simulate", action="store_true", help="also simulate the closed-loop team game")
+    te.add_argument("--dt", type=float, default=0.0025, help="simulation step (default 0.0025)")
+    te.add_argument("--capture-radius", type=float, default=0.005, help="capture radius (default 0.005)")
+    te.add_argument("--t-max", type=float, default=20.0, help="give up at this time (default 20)")
+    te.add_argument("--json", action="store_true", help="print the result as JSON")
+    te.set_defaults(func=cmd_team)
 
     d = sub.add_parser("demo", help="print reaching and tangency times of the paper's cases",
                        description=cmd_demo.__doc__)

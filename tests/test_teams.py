@@ -1,0 +1,190 @@
+"""Teams (DESIGN 10): pairwise games, the lexicographic assignment, closed loop, Monte Carlo."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+import dampedra
+from dampedra.teams import TeamGame, assign, monte_carlo_teams, simulate_team
+
+
+def brute_force_assignment(value, wins):
+    """Best (kept, value sum) over every injective map of defenders to attackers or None."""
+    n, m = value.shape
+    best = (0, 0.0)
+    for k in range(0, min(n, m) + 1):
+        for ds in itertools.combinations(range(m), k):
+            for att in itertools.permutations(range(n), k):
+                kept = [(i, j) for i, j in zip(att, ds) if wins[i, j]]
+                sc = (len(kept), sum(value[i, j] for i, j in kept))
+                if sc[0] > best[0] or (sc[0] == best[0] and sc[1] > best[1] + 1e-12):
+                    best = sc
+    return best
+
+
+def test_assignment_is_optimal_against_brute_force():
+    rng = np.random.default_rng(5)
+    for case in range(220):
+        n, m = rng.integers(1, 7, size=2)
+        value = rng.uniform(0.0, 3.0, (n, m))
+        if case % 3 == 0:
+            value = np.round(value, 1)  # ties
+        wins = rng.uniform(size=(n, m)) < rng.uniform(0.2, 0.9)
+        a = assign(value, wins)
+        kept, total = brute_force_assignment(value, wins)
+        assert a.score[0] == kept and abs(a.score[1] - total) <= 1e-9, (case, a.score, (kept, total))
+        # consistency of the fields
+        assigned = [i for i in a.defender_to_attacker.values() if i is not None]
+        assert len(set(assigned)) == len(assigned) == len(a.kept_out)
+        assert set(a.kept_out) | set(a.through) == set(range(n)) and not set(a.kept_out) & set(a.through)
+        for j, i in a.defender_to_attacker.items():
+            assert i is None or wins[i, j]
+        assert a == assign(value, wins)  # deterministic
+
+
+def _team(rng, n, m, mu=1.0, box=2.0):
+    att = [dampedra.Player(rng.uniform(-box, box, 2), rng.uniform(-1, 1, 2), 1.0) for _ in range(n)]
+    dfn = [dampedra.Player(rng.uniform(-box, box, 2), rng.uniform(-1, 1, 2), 2.0) for _ in range(m)]
+    return TeamGame(att, dfn, mu, target=rng.uniform(-0.5, 0.5, 2))
+
+
+def test_pairwise_equals_two_player_solves_bitwise():
+    rng = np.random.default_rng(6)
+    tg = _team(rng, 5, 4, mu=0.3)
+    p = tg.pairwise()
+    assert p.value.shape == (5, 4) and p.terminal_point.shape == (5, 4, 2)
+    for i in range(5):
+        for j in range(4):
+            s = tg.game(i, j).solve()
+            assert p.value[i, j] == s.value and tuple(p.terminal_point[i, j]) == s.terminal_point
+            assert p.outcome_names()[i, j] == s.outcome and bool(p.certified[i, j]) == s.certified
+            assert p.caveat_names(i, j) == s.caveats and p.terminal_time[i, j] == s.terminal_time
+
+
+def test_one_by_one_equals_the_two_player_game():
+    for case in (1, 2, 3):
+        g = dampedra.Game.paper_case(case)
+        tg = TeamGame([g.attacker], [g.defender], g.damping, g.target)
+        s = g.solve()
+        a = tg.assign()
+        assert (a.kept_out == (0,)) == (s.outcome == "defender_wins")
+        if s.outcome == "defender_wins":
+            assert a.score == (1, s.value)
+        r = simulate_team(tg, dt=0.005)
+        r2 = dampedra.simulate(g, dt=0.005)
+        assert np.array_equal(r.times, r2.times)
+        assert np.array_equal(r.attacker_positions[:, 0], r2.attacker_positions)
+        assert np.array_equal(r.defender_positions[:, 0], r2.defender_positions)
+        status = {"capture": "captured", "target_reached": "target_reached", "timeout": "timeout"}[r2.outcome]
+        assert r.fates[0].status == status
+
+
+def test_faster_defenders_are_required():
+    A = dampedra.Player((0, 0), (0, 0), 1.0)
+    with pytest.raises(ValueError, match="defender 1 .* attacker 0"):
+        TeamGame([A], [dampedra.Player((1, 1), (0, 0), 2.0), dampedra.Player((1, 1), (0, 0), 1.0)], 1.0)
+    with pytest.raises(ValueError, match="at least one"):
+        TeamGame([], [dampedra.Player((1, 1), (0, 0), 2.0)], 1.0)
+    with pytest.raises(TypeError, match=r"attackers\[0\]"):
+        TeamGame([(0, 0)], [dampedra.Player((1, 1), (0, 0), 2.0)], 1.0)
+
+
+def test_hysteresis_limits_switches_on_near_ties(monkeypatch):
+    """Pairwise values that swap their order at every reassignment, by 1 %: with a 5 %
+    hysteresis the defender keeps its attacker; without it, it switches every time."""
+    import dampedra.teams as teams
+
+    real = teams._pairwise
+    calls = {"n": 0}
+
+    def flipping(*args, **kw):
+        p = real(*args, **kw)
+        calls["n"] += 1
+        if p.value.shape == (2, 1):
+            v = np.array([[1.0], [1.01]]) if calls["n"] % 2 else np.array([[1.01], [1.0]])
+            p = teams.Pairwise(v, np.zeros((2, 1), np.uint8), p.certified, p.caveats, p.strategy, p.terminal_time,
+                               p.terminal_point)
+        return p
+
+    monkeypatch.setattr(teams, "_pairwise", flipping)
+    att = [dampedra.Player((3.0, 2.0), (0.0, 0.0), 1.0), dampedra.Player((3.0, -2.0), (0.0, 0.0), 1.0)]
+    dfn = [dampedra.Player((3.5, 0.0), (0.0, 0.0), 2.0)]
+    tg = TeamGame(att, dfn, 1.0)
+    r = simulate_team(tg, dt=0.01, t_max=0.5, reassign_every=5, hysteresis=0.05)
+    assert r.switches[0] == 0 and len(r.assignments) == 1
+    calls["n"] = 0
+    r0 = simulate_team(tg, dt=0.01, t_max=0.5, reassign_every=5, hysteresis=0.0)
+    assert r0.switches[0] >= 8, r0.switches  # 9 reassignments in 0.5 s
+
+
+def test_captured_attackers_stay_captured():
+    rng = np.random.default_rng(8)
+    tg = _team(rng, 3, 3)
+    r = simulate_team(tg, dt=0.01)
+    for i, f in enumerate(r.fates):
+        if f.status == "captured":
+            k = int(np.searchsorted(r.times, f.time))
+            assert np.all(r.attacker_positions[k:, i] == r.attacker_positions[k, i])
+            assert np.all(r.defender_positions[k:, f.captor] == r.defender_positions[k, f.captor])
+
+
+def _closed_loop(seed, n_states):
+    rng = np.random.default_rng(seed)
+    done = held = 0
+    causes: dict = {}
+    while done < n_states:
+        tg = _team(rng, 3, 3, mu=1.0, box=2.0)
+        p = tg.pairwise()
+        a = assign(p.value, p.defender_wins)
+        if a.score[0] != 3:
+            continue
+        done += 1
+        r = simulate_team(tg, dt=0.01)
+        if r.through == 0:
+            held += 1
+            continue
+        # an attacker got through although the pairwise analysis kept it out: name why
+        i = next(k for k, f in enumerate(r.fates) if f.status == "target_reached")
+        j = a.attacker_to_defender[i]
+        if not p.certified[i, j]:
+            causes.setdefault("uncertified pair", []).append(i)
+        elif any(f.status == "captured" and f.captor != a.attacker_to_defender.get(k) for k, f in enumerate(r.fates)):
+            causes.setdefault("a defender captured another attacker on its way", []).append(i)
+        else:
+            causes.setdefault("interaction", []).append(i)
+    return held, done, causes
+
+
+def test_pairwise_keep_out_holds_in_closed_loop():
+    """100 random 3 x 3 states whose assignment keeps every attacker out pairwise: the
+    closed loop keeps them out in at least 90 %; each exception is counted by cause."""
+    held, done, causes = _closed_loop(9, 100)
+    counts = {k: len(v) for k, v in causes.items()}
+    print(f"\nheld {held} of {done}; exceptions {counts}")
+    assert held >= 0.9 * done, (held, done, {k: len(v) for k, v in causes.items()})
+
+
+def test_monte_carlo_teams_is_reproducible_and_matches_assignments():
+    mc = monte_carlo_teams(3000, 3, 2, seed=4, chunk_size=700, progress=False)
+    mc2 = monte_carlo_teams(3000, 3, 2, seed=4, chunk_size=3000, progress=False)
+    assert np.array_equal(mc.through, mc2.through) and np.array_equal(mc.attackers, mc2.attackers)
+    assert np.array_equal(mc.value_sum, mc2.value_sum)
+    for c in (0, 17, 2999):
+        att = [dampedra.Player(r[:2], r[2:], 1.0) for r in mc.attackers[c]]
+        dfn = [dampedra.Player(r[:2], r[2:], 2.0) for r in mc.defenders[c]]
+        a = TeamGame(att, dfn, 1.0).assign()
+        assert a.score == (mc.kept_out[c], mc.value_sum[c])
+    s = mc.summary()
+    assert s["n"] == 3000 and 0 <= s["mean_through"] <= 3 and "configurations" in mc.format_summary()
+
+
+def test_monte_carlo_teams_on_dask_is_bitwise_equal():
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as c, \
+            distributed.Client(c) as client:
+        mc = monte_carlo_teams(1500, 2, 2, seed=2, chunk_size=500, client=client, progress=False)
+    ref = monte_carlo_teams(1500, 2, 2, seed=2, progress=False)
+    assert np.array_equal(mc.through, ref.through) and np.array_equal(mc.value_sum, ref.value_sum)
