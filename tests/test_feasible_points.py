@@ -86,9 +86,9 @@ def _first_hits(st, thetas, rho_max, nr, r_iii, tstar, rounds=10, sect=12, start
             f = np.argmax(w, axis=1)
             lo, hi = (np.where(anyw, np.where(f > 0, mid[r, np.maximum(f - 1, 0)], lo), mid[:, -1]),
                       np.where(anyw, mid[r, f], hi))
-        # the sides of the hit, a little away from it (near-double roots resolve there)
-        off = 1e-7 * scale_of(st)
-        pa, pb = tgt + d * (lo - off)[:, None], tgt + d * (hi + off)[:, None]
+        # the two sides of the hit (next to a corner of L and the attacker's B_I the
+        # near-double roots may not resolve there: see near_b_i_corner)
+        pa, pb = tgt + d * lo[:, None], tgt + d * hi[:, None]
         la, ta, _ = slow_labels(st, pa, r_iii=r_iii, tstar=tstar)
         lb, tb, _ = slow_labels(st, pb, r_iii=r_iii, tstar=tstar)
         na, nb = np.isfinite(ta).sum(axis=1), np.isfinite(tb).sum(axis=1)

@@ -225,7 +225,7 @@ def best_response(
     mine = _as_strategy(own, role)
     horizon = _horizon(game)
     u_max = game.attacker.max_accel if role == "attacker" else game.defender.max_accel
-    sim_kw = dict(dt=dt, capture_radius=capture_radius, target_radius=target_radius, t_max=horizon)
+    sim_kw: dict = dict(dt=dt, capture_radius=capture_radius, target_radius=target_radius, t_max=horizon)
 
     def run(a, d) -> SimulationResult:
         return simulate(game, attacker=a, defender=d, **sim_kw)

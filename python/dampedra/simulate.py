@@ -215,6 +215,15 @@ def _phis(mu: float, t: float) -> tuple[float, float, float]:
     return float(e[0]), float(p1[0]), float(p2[0])
 
 
+def _step_kinematics(mu: float, h: float) -> tuple:
+    """``(exp(-mu h), phi1(h), phi2(h), grid)`` of one zero-order-hold step of length h,
+    with the step's event sub-grid of 16 pieces ``(taus, phi1s, phi2s)``."""
+    e, p1, p2 = _phis(mu, h)
+    sub = np.linspace(h / 16, h, 16)
+    _, sp1, sp2 = _core.kinematics(sub, mu)
+    return e, p1, p2, (sub.tolist(), sp1.tolist(), sp2.tolist())
+
+
 def _first_event(a: tuple, b: tuple, c: tuple, radius: float, mu: float, dt: float, grid: tuple) -> Optional[float]:
     """First tau in (0, dt] with |a + b phi1(tau) + c phi2(tau)| <= radius, or None.
 
@@ -329,10 +338,7 @@ def simulate(
     target = game.target
     xa, va = game.attacker.position, game.attacker.velocity
     xd, vd = game.defender.position, game.defender.velocity
-    e_dt, p1_dt, p2_dt = _phis(mu, dt)
-    sub = np.linspace(dt / 16, dt, 16)
-    _, sp1, sp2 = _core.kinematics(sub, mu)
-    grid = (sub.tolist(), sp1.tolist(), sp2.tolist())
+    e_dt, p1_dt, p2_dt, grid = _step_kinematics(mu, dt)
 
     T, XA, VA, XD, VD, CA, CD = [0.0], [xa], [va], [xd], [vd], [], []
     outcome = "timeout"
@@ -349,13 +355,7 @@ def simulate(
         uA = _control(fa(s), ua, "attacker")
         uD = _control(fd(s), ud, "defender")
         h = min(dt, t_max - t)
-        if h < dt:
-            e_h, p1_h, p2_h = _phis(mu, h)
-            g = np.linspace(h / 16, h, 16)
-            _, g1, g2 = _core.kinematics(g, mu)
-            sgrid = (g.tolist(), g1.tolist(), g2.tolist())
-        else:
-            e_h, p1_h, p2_h, sgrid = e_dt, p1_dt, p2_dt, grid
+        e_h, p1_h, p2_h, sgrid = _step_kinematics(mu, h) if h < dt else (e_dt, p1_dt, p2_dt, grid)
         # events inside the step: capture (relative position) and target arrival
         rel = ((xa[0] - xd[0], xa[1] - xd[1]), (va[0] - vd[0], va[1] - vd[1]), (uA[0] - uD[0], uA[1] - uD[1]))
         tc = _first_event(*rel, capture_radius, mu, h, sgrid)

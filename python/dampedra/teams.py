@@ -22,7 +22,7 @@ import numpy as np
 from . import _core
 from ._validate import finite_scalar, vector2
 from .game import Game, Player
-from .simulate import _control, _first_event, _phis, _unit
+from .simulate import _control, _first_event, _phis, _unit, _step_kinematics
 from .solve import OUTCOMES, caveat_names
 
 __all__ = [
@@ -331,10 +331,7 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
     n, m = len(A), len(D)
     alive_a, alive_d = [True] * n, [True] * m
     fates: list = [None] * n
-    e_dt, p1_dt, p2_dt = _phis(mu, dt)
-    sub = np.linspace(dt / 16, dt, 16)
-    _, sp1, sp2 = _core.kinematics(sub, mu)
-    grid = (sub.tolist(), sp1.tolist(), sp2.tolist())
+    e_dt, p1_dt, p2_dt, grid = _step_kinematics(mu, dt)
 
     def current_pairwise():
         ia = [i for i in range(n) if alive_a[i]]
@@ -418,10 +415,10 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
         opp_d: dict = {}
         for j in range(m):
             if alive_d[j]:
-                i = d2a.get(j)
-                if i is None or not alive_a[i]:
-                    i = min(live, key=lambda k: (math.hypot(A[k][0][0] - D[j][0][0], A[k][0][1] - D[j][0][1]), k))
-                opp_d[j] = i
+                mine = d2a.get(j)
+                if mine is None or not alive_a[mine]:
+                    mine = min(live, key=lambda k: (math.hypot(A[k][0][0] - D[j][0][0], A[k][0][1] - D[j][0][1]), k))
+                opp_d[j] = mine
         a2d = {i: j for j, i in d2a.items() if i is not None and alive_d[j] and alive_a[i]}
         for j in sorted(opp_d):
             a2d.setdefault(opp_d[j], j)
@@ -437,15 +434,10 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
             s = pair(i, j)
             uD[j] = _control((s["defender_accel"], s["defender_heading"]), ud[j], "defender")
         h = min(dt, t_max - t)
-        if h < dt:
-            e_h, p1_h, p2_h = _phis(mu, h)
-            g = np.linspace(h / 16, h, 16)
-            _, g1, g2 = _core.kinematics(g, mu)
-            sgrid = (g.tolist(), g1.tolist(), g2.tolist())
-        else:
-            e_h, p1_h, p2_h, sgrid = e_dt, p1_dt, p2_dt, grid
+        e_h, p1_h, p2_h, sgrid = _step_kinematics(mu, h) if h < dt else (e_dt, p1_dt, p2_dt, grid)
         # the earliest event of the step: captures first on ties, as in simulate
-        ev, what = None, None
+        ev: Optional[float] = None
+        what: Optional[tuple] = None
         for i in range(n):
             if not alive_a[i]:
                 continue
@@ -460,7 +452,7 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
                     continue  # cannot meet within this step
                 rel = ((xa[0] - xd[0], xa[1] - xd[1]), (va[0] - vd[0], va[1] - vd[1]), (u_a[0] - u_d[0], u_a[1] - u_d[1]))
                 tc = _first_event(*rel, capture_radius, mu, h, sgrid)
-                if tc is not None and (ev is None or tc < ev or (tc == ev and what[0] != "capture")):
+                if tc is not None and (ev is None or tc < ev or (tc == ev and what is not None and what[0] != "capture")):
                     ev, what = tc, ("capture", i, j)
             tgv = _first_event((xa[0] - target[0], xa[1] - target[1]), va, u_a, target_radius, mu, h, sgrid)
             if tgv is not None and (ev is None or tgv < ev):
@@ -627,11 +619,11 @@ def monte_carlo_teams(n: int, n_attackers: int, n_defenders: int, sampler: Optio
     finally:
         if bar is not None:
             bar.close()
-    a = np.concatenate([p[0] for p in parts])
-    d = np.concatenate([p[1] for p in parts])
+    att = np.concatenate([p[0] for p in parts])
+    dfn = np.concatenate([p[1] for p in parts])
     kept = np.concatenate([p[2] for p in parts])
     vs = np.concatenate([p[3] for p in parts])
-    return TeamMonteCarloResult(kept_out=kept, through=n_attackers - kept, value_sum=vs, attackers=a, defenders=d,
+    return TeamMonteCarloResult(kept_out=kept, through=n_attackers - kept, value_sum=vs, attackers=att, defenders=dfn,
                                 settings=dict(n_attackers=n_attackers, n_defenders=n_defenders, attacker_accel=ua,
                                               defender_accel=ud, damping=mu, target=tgt, seed=int(seed)),
                                 elapsed=time.perf_counter() - t0)
