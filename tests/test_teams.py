@@ -188,3 +188,25 @@ def test_monte_carlo_teams_on_dask_is_bitwise_equal():
         mc = monte_carlo_teams(1500, 2, 2, seed=2, chunk_size=500, client=client, progress=False)
     ref = monte_carlo_teams(1500, 2, 2, seed=2, progress=False)
     assert np.array_equal(mc.through, ref.through) and np.array_equal(mc.value_sum, ref.value_sum)
+
+
+def test_team_figures_and_animation(tmp_path):
+    pytest.importorskip("matplotlib")
+    from PIL import Image
+
+    rng = np.random.default_rng(12)
+    tg = _team(rng, 2, 2)
+    r = simulate_team(tg, dt=0.01)
+    fig = r.plot_pairs(resolution=48)
+    panels = [ax for ax in fig.axes if ax.get_visible()]
+    assert len(panels) == 2 and all(ax.images for ax in panels)
+    assert all(ax.get_xlabel() and ax.get_ylabel() for ax in panels)
+    ax = r.plot()
+    assert ax.get_title().startswith("team game")
+    out = r.animate(tmp_path / "team.gif", fps=10, duration=1.0)
+    with Image.open(out) as im:
+        assert im.n_frames >= 5
+    with pytest.raises(ValueError, match="gif"):
+        r.animate(tmp_path / "team.avi")
+    with pytest.raises(ValueError, match="cannot write"):
+        r.animate(tmp_path / "missing" / "team.gif")
