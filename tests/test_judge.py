@@ -138,3 +138,58 @@ def test_missing_cma_says_how_to_install(monkeypatch):
     monkeypatch.setattr(builtins, "__import__", fake)
     with pytest.raises(ImportError, match=r"dampedra\[analysis\]"):
         best_response(dampedra.Game.paper_case(1), "attacker", progress=False)
+
+
+def _resolved_values(sim):
+    S = np.concatenate([sim.attacker_positions, sim.attacker_velocities, sim.defender_positions,
+                        sim.defender_velocities], axis=1)
+    g = sim.game
+    return dampedra.solve_batch(S, g.attacker.max_accel, g.defender.max_accel, g.damping, g.target)
+
+
+def test_case_1_pilot_the_attacker_exploits_a_jump_of_t_star():
+    """The pilot finding: in case 1 the attacker's best response against the re-solving
+    optimal defender gains at least 0.03 at the default budget; replaying its plan at
+    dt/4 keeps at least half of the gain (not a step-size artefact); along the play the
+    re-solved value drops in one step where the first internal tangency jumps ahead, and
+    the certificate flagged near_t_star_jump just before."""
+    g = dampedra.Game.paper_case(1)
+    br = best_response(g, "attacker", "optimal", progress=False)
+    assert br.gain >= 0.03, br
+    kw = br.settings
+    r4 = dampedra.simulate(g, attacker=br.plan, defender="optimal", dt=kw["dt"] / 4,
+                           capture_radius=kw["capture_radius"], t_max=kw["t_max"])
+    assert br.baseline - (0.0 if r4.outcome == "target_reached" else r4.final_distance) >= 0.5 * br.gain
+    b = _resolved_values(br.simulation)
+    dv = np.diff(b.value)
+    k = int(np.argmin(dv))
+    assert dv[k] < -0.05, dv[k]
+    sim = br.simulation
+    ts = [dampedra.Game(dampedra.Player(sim.attacker_positions[i], sim.attacker_velocities[i], 1.0),
+                        dampedra.Player(sim.defender_positions[i], sim.defender_velocities[i], 2.0),
+                        1.0).first_internal_tangency() for i in (k, k + 1)]
+    assert ts[1] > ts[0] + 0.2, ts  # T* ahead jumps
+    assert "near_t_star_jump" in dampedra.caveat_names(b.caveats[k])
+
+
+def test_robust_defender_holds_where_the_paper_defender_is_exploited():
+    """Against the robust defender the same best response gains at most 0.02 in case 1
+    (the paper's defender: at least 0.03, above), and the optimal attacker against it
+    ends within 0.01 of the optimal pair."""
+    g = dampedra.Game.paper_case(1)
+    br = best_response(g, "attacker", "robust", progress=False)
+    assert br.gain <= 0.02, br
+    pair = dampedra.simulate(g, attacker="optimal", defender="robust")
+    ref = dampedra.simulate(g, attacker="optimal", defender="optimal")
+    assert pair.outcome == "capture" and abs(pair.final_distance - ref.final_distance) < 0.01
+    with pytest.raises(ValueError, match="defender"):
+        dampedra.simulate(g, attacker="robust")
+
+
+def test_exploitability_many_in_processes():
+    games = [dampedra.Game.paper_case(1), dampedra.Game(dampedra.Player((0.05, 0.0), (0, 0), 1.0),
+                                                        dampedra.Player((8.0, 8.0), (0, 0), 2.0), 1.0)]
+    out = dampedra.exploitability_many(games, processes=2, evaluations=40, restarts=0, progress=False)
+    assert len(out) == 2 and out[1].nash_gap == 0.0
+    one = exploitability(games[0], evaluations=40, restarts=0, progress=False)
+    assert out[0].attacker.best == one.attacker.best and out[0].defender.best == one.defender.best

@@ -31,6 +31,8 @@ ROLES = ("attacker", "defender")
 #: Gains below this (relative to 1 + the baseline distance) are rounding: replaying the
 #: responder's own controls as a plan differs from its feedback play in the last digits.
 GAIN_ROUNDING = 1e-9
+#: Segments of the coarse stage of the optimiser (see best_response).
+COARSE_SEGMENTS = 8
 
 
 def _cma():
@@ -192,8 +194,9 @@ def best_response(
         Equal segments of the plan over the horizon ``1.5 max(T*, t_f)``.
     evaluations : int
         Simulations allowed in all: the responder's own play, up to 32 constant
-        full-thrust headings (Normal plans), then CMA-ES from the better of those (half of
-        what is left) and from ``restarts`` random starts (sharing the other half).
+        full-thrust headings (Normal plans), then CMA-ES coarse to fine: half of what is
+        left over 8 long segments from the better of those, a quarter refining at
+        ``segments``, the rest shared by ``restarts`` random coarse starts.
     dt, capture_radius, target_radius
         Simulation settings (see :func:`dampedra.simulate`).
     seed : int
@@ -258,11 +261,36 @@ def best_response(
         if sign * f < sign * best_f:
             best_f, best_x = f, x.copy()
     rng = np.random.default_rng(seed)
-    # half of what is left for the start from the better of the own play and the best
-    # Normal plan (where the exploits were found), the other half shared by the restarts
+    # Coarse to fine. The exploits found steer the play into a jump of T*: a coordinated
+    # manoeuvre that CMA-ES finds far more reliably over a few long segments (in case 1,
+    # 8 segments and 600 simulations gain 0.04-0.08 from three seeds; 24 segments and
+    # 2000 simulations found nothing). Stages: half of what is left on COARSE segments
+    # from the better of the own play and the best Normal plan, with wide steps; a
+    # quarter refining the best at full resolution; the rest shared by `restarts` random
+    # coarse starts.
+    coarse = min(COARSE_SEGMENTS, segments)
+    owner = np.minimum(np.arange(segments) * coarse // segments, coarse - 1)  # full -> coarse segment
+
+    def up(xc: np.ndarray) -> np.ndarray:
+        x = np.empty(2 * segments)
+        x[0::2], x[1::2] = xc[0::2][owner], xc[1::2][owner]
+        return x
+
+    def down(x: np.ndarray) -> np.ndarray:
+        first_of = np.searchsorted(owner, np.arange(coarse))
+        xc = np.empty(2 * coarse)
+        xc[0::2], xc[1::2] = x[0::2][first_of], x[1::2][first_of]
+        return xc
+
     left = max(0, evaluations - used)
-    first = left if restarts == 0 else max(4, left // 2)
-    per = max(4, (left - first) // max(1, restarts))
+    stages = [("coarse", down(best_x), 1.5, left // 2 if restarts or segments > coarse else left)]
+    if segments > coarse:
+        stages.append(("fine", None, 0.5, left // 4 if restarts else left - left // 2))
+    for _ in range(restarts):
+        x0 = np.empty(2 * coarse)
+        x0[0::2] = rng.uniform(0.5, 1.0, coarse)
+        x0[1::2] = rng.uniform(-math.pi, math.pi) + rng.normal(0.0, 0.3, coarse)
+        stages.append(("coarse", x0, 1.5, max(4, (left - sum(st[3] for st in stages)) // restarts)))
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -270,37 +298,32 @@ def best_response(
         bar = tqdm(total=evaluations, desc=f"best response ({role})", unit="sim", leave=False)
         bar.update(used)
     try:
-        for r in range(restarts + 1):
-            if used >= evaluations:
-                break
-            # wide steps: the exploits found steer the play into a jump of T*, far from
-            # small perturbations of the start (a pilot with sigma 0.5 found none in case 1)
-            if r == 0:
-                x0 = best_x.copy()  # the better of the own play and the best Normal plan
-                sigma = 1.5
-            else:
-                x0 = np.empty(2 * segments)
-                x0[0::2] = rng.uniform(0.5, 1.0, segments)
-                x0[1::2] = rng.uniform(-math.pi, math.pi) + rng.normal(0.0, 0.3, segments)
-                sigma = 1.5
-            lo = np.tile([0.0, -np.inf], segments)
-            hi = np.tile([1.0, np.inf], segments)
+        for kind, x0, sigma, budget in stages:
+            if used >= evaluations or budget < 2:
+                continue
+            dim_seg = coarse if kind == "coarse" else segments
+            lift = up if kind == "coarse" else (lambda x: x)
+            start = best_x.copy() if x0 is None else x0
             es = cma.CMAEvolutionStrategy(
-                x0, sigma,
-                {"bounds": [lo.tolist(), hi.tolist()], "seed": int(rng.integers(1, 2**31 - 1)), "verbose": -9,
-                 "maxfevals": min(first if r == 0 else per, evaluations - used), "tolfun": 1e-9, "tolx": 1e-9, "popsize": 16},
+                start, sigma,
+                {"bounds": [np.tile([0.0, -np.inf], dim_seg).tolist(), np.tile([1.0, np.inf], dim_seg).tolist()],
+                 "seed": int(rng.integers(1, 2**31 - 1)), "verbose": -9, "maxfevals": min(budget, evaluations - used),
+                 "tolfun": 1e-9, "tolx": 1e-9, "popsize": 12},
             )
-            while not es.stop() and used < evaluations:
+            spent = 0
+            while not es.stop() and used < evaluations and spent < budget:
                 xs = es.ask()
                 fs = []
                 for x in xs:
-                    if used >= evaluations:
+                    if used >= evaluations or spent >= budget:
                         break
-                    f, _ = outcome(plan_of(x))
+                    xf = lift(np.asarray(x, dtype=float))
+                    f, _ = outcome(plan_of(xf))
                     fs.append(sign * f)
                     used += 1
+                    spent += 1
                     if sign * f < sign * best_f:
-                        best_f, best_x = f, np.asarray(x, dtype=float).copy()
+                        best_f, best_x = f, xf.copy()
                 if len(fs) < len(xs):
                     break  # the budget ends inside a generation
                 es.tell(xs, fs)

@@ -13,6 +13,16 @@ with ``heading`` an angle in radians or a 2-vector):
 * ``"adr"``: as ``"optimal"`` but ignoring R_III.
 * ``"safe"`` (attacker only): re-solve for the attacker's safe value each step and play
   it (terminal points reached along certified-safe paths only).
+* ``"intercept"`` (defender only): the paper's case 3 defender, who captures as early as
+  possible: it predicts the attacker's path under the attacker's current open-loop plan
+  (the solution's heading and thrust) and heads at full thrust for the earliest point of
+  that path inside its own isochrone disk; where there is none before the terminal time,
+  it plays ``"optimal"``.
+* ``"robust"`` (defender only): ``"optimal"``, except while a brief internal tangency
+  (three internal tangency times with full thrust) is ahead: then it
+  heads for the touching point at T*, where the attacker's disk lies inside its own, and
+  turns that tangency into a capture before a jump of T* can take it away (the exploit
+  the best-response judge finds against ``"optimal"``).
 * ``"pure_pursuit"``: attacker heads straight at the target, defender at the attacker.
 * ``"optimal_pursuit"``: both head, at full thrust, toward the point where the
   isochrones first become internally tangent (at ``T*``).
@@ -31,7 +41,7 @@ from ._validate import finite_scalar
 
 __all__ = ["GameState", "SimulationResult", "simulate", "STRATEGY_NAMES", "strategy"]
 
-STRATEGY_NAMES = ("optimal", "adr", "safe", "pure_pursuit", "optimal_pursuit")
+STRATEGY_NAMES = ("optimal", "adr", "safe", "intercept", "robust", "pure_pursuit", "optimal_pursuit")
 
 
 @dataclass(frozen=True)
@@ -113,6 +123,42 @@ def strategy(name: str, role: str, cache: Optional[_Solved] = None) -> Strategy:
 
         solved.__name__ = f"{name}_{role}"
         return solved
+    if name == "robust":
+        if role != "defender":
+            raise ValueError("the 'robust' strategy is the defender's")
+        pursue = strategy("optimal_pursuit", "defender", cache)
+
+        def robust(s: GameState):
+            d = cache.get(s, True)
+            a, dp = s._core_players()
+            tt = _core.tangency_times(a, dp, s.damping, "internal", s.attacker_accel)
+            if d["outcome"] == 0 and np.isfinite(tt).sum() == 3:
+                # a brief internal tangency comes first: the attacker's disk lies inside the
+                # defender's at T* and leaves it again; capture there instead of heading
+                # for the far terminal point, which a jump of T* would take away
+                return pursue(s)
+            return d["defender_accel"], d["defender_heading"]
+
+        return robust
+    if name == "intercept":
+        if role != "defender":
+            raise ValueError("the 'intercept' strategy is the defender's")
+
+        def intercept(s: GameState):
+            d = cache.get(s, True)
+            tf = float(d["terminal_time"])
+            ea = d["attacker_heading"]
+            ua_ = float(d["attacker_accel"])
+            t_hit = _first_inside(s, (ua_ * ea[0], ua_ * ea[1]), tf) if tf > 0 else None
+            if t_hit is None:
+                return d["defender_accel"], d["defender_heading"]
+            _, p1, p2 = _phis(s.damping, t_hit)
+            xa = (s.attacker_position[0] + s.attacker_velocity[0] * p1 + ua_ * ea[0] * p2,
+                  s.attacker_position[1] + s.attacker_velocity[1] * p1 + ua_ * ea[1] * p2)
+            cd = (s.defender_position[0] + s.defender_velocity[0] * p1, s.defender_position[1] + s.defender_velocity[1] * p1)
+            return s.defender_accel, _unit(xa[0] - cd[0], xa[1] - cd[1], d["defender_heading"])
+
+        return intercept
     if name == "pure_pursuit":
         if role == "attacker":
             def pure_a(s: GameState):
@@ -179,6 +225,36 @@ class SimulationResult:
         from .plot import trajectories
 
         return trajectories(self, ax=ax, **kwargs)
+
+
+def _first_inside(s: GameState, ua_vec: tuple, t_end: float, n: int = 256) -> Optional[float]:
+    """The first time in (0, t_end) at which the attacker's path under the constant thrust
+    vector ``ua_vec`` is inside the defender's isochrone disk (the first entering root of
+    ``|x_A(t) - c_D(t)| = u_D phi2(t)``), or None: samples of ``g = |x_A - c_D| - u_D
+    phi2`` on a grid denser near 0, the first sign change refined by bisection."""
+    ts = t_end * (np.arange(1, n + 1) / n) ** 2
+    e, p1, p2 = _core.kinematics(ts, s.damping)
+    ax, ay = s.attacker_position[0] - s.defender_position[0], s.attacker_position[1] - s.defender_position[1]
+    bx, by = s.attacker_velocity[0] - s.defender_velocity[0], s.attacker_velocity[1] - s.defender_velocity[1]
+
+    def g(p1v, p2v):
+        return np.hypot(ax + bx * p1v + ua_vec[0] * p2v, ay + by * p1v + ua_vec[1] * p2v) - s.defender_accel * p2v
+
+    gs = g(p1, p2)
+    # the last 1 % of the plan is where both arrive at the terminal point anyway
+    inside = np.nonzero((gs <= 0.0) & (ts < 0.99 * t_end))[0]
+    if inside.size == 0:
+        return None
+    k = int(inside[0])
+    lo, hi = (ts[k - 1] if k > 0 else 0.0), ts[k]
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        _, m1, m2 = _phis(s.damping, mid)
+        if g(m1, m2) <= 0.0:
+            hi = mid
+        else:
+            lo = mid
+    return float(hi)
 
 
 def _control(out: Any, u_max: float, who: str) -> tuple[float, float]:
