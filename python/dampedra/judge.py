@@ -283,7 +283,7 @@ def best_response(
         return xc
 
     left = max(0, evaluations - used)
-    stages = [("coarse", down(best_x), 1.5, left // 2 if restarts or segments > coarse else left)]
+    stages: list = [("coarse", down(best_x), 1.5, left // 2 if restarts or segments > coarse else left)]
     if segments > coarse:
         stages.append(("fine", None, 0.5, left // 4 if restarts else left - left // 2))
     for _ in range(restarts):
