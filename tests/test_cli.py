@@ -74,6 +74,21 @@ def test_team_prints_the_assignment_and_the_closed_loop(tmp_path, capsys):
     assert ei.value.code == 2
 
 
+def test_exploit_prints_both_gains(capsys):
+    args = ["exploit", "--case", "1", "--evaluations", "40", "--restarts", "0", "--json"]
+    assert main(args) == 0
+    got = json.loads(capsys.readouterr().out)
+    ex = dampedra.exploitability(dampedra.Game.paper_case(1), evaluations=40, restarts=0, progress=False)
+    assert got["attacker_gain"] == ex.attacker.gain and got["defender_gain"] == ex.defender.gain
+    assert got["discretisation"] == ex.discretisation and "certified" in got["solution"]
+    assert main(["exploit", "--case", "3", "--evaluations", "30", "--restarts", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "Nash gap" in out and "NOT certified" in out
+    with pytest.raises(SystemExit) as ei:
+        main(["exploit", "--case", "1", "--evaluations", "0"])
+    assert ei.value.code == 2
+
+
 def test_solve_with_negative_coordinates(capsys):
     args = ["solve", "--attacker", "-0.3457,0.0517,0.0862,0.0338", "--defender", "-0.6728,-0.0455,1.6534,0.0907",
             "--ua", "1", "--ud", "2", "--mu", "1", "--json"]

@@ -5,6 +5,7 @@ Subcommands::
     dampedra reproduce --out DIR       the paper's simulations, Table 1 and figures
     dampedra solve ...                 who wins one game state, where and how (--json)
     dampedra team --attackers F --defenders F   N attackers against M defenders
+    dampedra exploit --case 1          best responses against a strategy pair (the judge)
     dampedra simulate ...              the closed-loop game of one state
     dampedra map ...                   a region map (PNG and/or NPZ) for one game state
     dampedra montecarlo ...            many random initial states, locally or on Dask
@@ -320,6 +321,46 @@ def cmd_team(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_exploit(args: argparse.Namespace) -> int:
+    import json
+
+    from .judge import exploitability
+
+    game = game_from_args(args)
+    try:
+        ex = exploitability(game, attacker=args.attacker_strategy, defender=args.defender_strategy,
+                            segments=args.segments, evaluations=args.evaluations, restarts=args.restarts,
+                            dt=args.dt, seed=args.seed, progress=not args.json)
+    except ImportError as exc:
+        raise CliError(str(exc)) from None
+    except (TypeError, ValueError) as exc:
+        raise CliError(str(exc)) from None
+    sol = game.solve()
+    info = dict(
+        attacker_gain=ex.attacker.gain, defender_gain=ex.defender.gain, nash_gap=ex.nash_gap,
+        discretisation=ex.discretisation, baseline=ex.attacker.baseline,
+        attacker_best=ex.attacker.best, defender_best=ex.defender.best,
+        attacker_plan=dict(thrust=ex.attacker.plan.thrust.tolist(), heading=ex.attacker.plan.heading.tolist(),
+                           horizon=ex.attacker.plan.horizon),
+        defender_plan=dict(thrust=ex.defender.plan.thrust.tolist(), heading=ex.defender.plan.heading.tolist(),
+                           horizon=ex.defender.plan.horizon),
+        solution=sol.to_dict())
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    print(f"pair ({args.attacker_strategy} attacker, {args.defender_strategy} defender): final distance "
+          f"{ex.attacker.baseline:.6f} (dt {args.dt})")
+    print(f"  attacker's best response  {ex.attacker.best:.6f}   gain {ex.attacker.gain:.6f}")
+    print(f"  defender's best response  {ex.defender.best:.6f}   gain {ex.defender.gain:.6f}")
+    print(f"  Nash gap {ex.nash_gap:.6f}; discretisation effect (dt and capture radius halved) "
+          f"{ex.discretisation:.6f}")
+    verdict = "within the discretisation effect" if ex.nash_gap <= ex.discretisation else "EXPLOITABLE"
+    print(f"  verdict: {verdict}")
+    print("  certificate of the solution at t = 0: " + ("certified" if sol.certified else
+                                                        "NOT certified (" + ", ".join(sol.caveats) + ")"))
+    return 0
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     import json
 
@@ -474,7 +515,8 @@ def build_parser() -> argparse.ArgumentParser:
     names = ("optimal", "adr", "pure_pursuit", "optimal_pursuit")
     si.add_argument("--attacker-strategy", choices=names + ("safe",), default="optimal",
                     help="attacker's strategy (default optimal; safe: its guaranteed value)")
-    si.add_argument("--defender-strategy", choices=names, default="optimal", help="defender's strategy (default optimal)")
+    si.add_argument("--defender-strategy", choices=names + ("robust", "intercept"), default="optimal",
+                    help="defender's strategy (default optimal)")
     si.add_argument("--dt", type=float, default=0.0025, help="step (default 0.0025)")
     si.add_argument("--capture-radius", type=float, default=0.005, help="capture radius (default 0.005)")
     si.add_argument("--t-max", type=float, default=20.0, help="give up at this time (default 20)")
@@ -533,6 +575,28 @@ def build_parser() -> argparse.ArgumentParser:
     te.add_argument("--t-max", type=float, default=20.0, help="give up at this time (default 20)")
     te.add_argument("--json", action="store_true", help="print the result as JSON")
     te.set_defaults(func=cmd_team)
+
+    ex = sub.add_parser(
+        "exploit",
+        help="judge a strategy pair by best responses (CMA-ES; needs dampedra[analysis])",
+        description="Both players' best open-loop responses against the other's feedback strategy, optimised "
+                    "by CMA-ES on the closed-loop final distance: the gains are lower bounds on how much each "
+                    "side can gain by deviating, compared with the discretisation effect (dt and the capture "
+                    "radius halved). Prints the certificate of the solution at t = 0 beside them.",
+    )
+    add_game_options(ex)
+    ex.add_argument("--attacker-strategy", choices=("optimal", "adr", "safe", "pure_pursuit", "optimal_pursuit"),
+                    default="optimal", help="the attacker's strategy (default optimal)")
+    ex.add_argument("--defender-strategy",
+                    choices=("optimal", "adr", "robust", "intercept", "pure_pursuit", "optimal_pursuit"),
+                    default="optimal", help="the defender's strategy (default optimal)")
+    ex.add_argument("--evaluations", type=_positive_int, default=2000, help="simulations per best response (2000)")
+    ex.add_argument("--segments", type=_positive_int, default=24, help="plan segments (default 24)")
+    ex.add_argument("--restarts", type=int, default=4, help="random restarts of CMA-ES (default 4)")
+    ex.add_argument("--dt", type=float, default=0.01, help="simulation step (default 0.01)")
+    ex.add_argument("--seed", type=int, default=0, help="seed of the optimiser (default 0)")
+    ex.add_argument("--json", action="store_true", help="print the result as JSON")
+    ex.set_defaults(func=cmd_exploit)
 
     d = sub.add_parser("demo", help="print reaching and tangency times of the paper's cases",
                        description=cmd_demo.__doc__)
