@@ -177,8 +177,18 @@ fn refine_known(
     (mut hi, mut f_hi): (f64, f64),
     s_lo: f64,
     guess: f64,
-    early: bool,
+    mut early: bool,
 ) -> f64 {
+    // A stop is accepted only when it is certified (DESIGN 3): a bracket of verified
+    // signs at the rounding width, or a Newton result whose neighbours a few ulps away
+    // show the sign change (two evaluations). A Newton result that fails the check
+    // sends the iteration on, without the early stop.
+    let left = |v: f64| (v > 0.0) == (s_lo > 0.0);
+    let mut verified = |x: f64, f: &mut dyn FnMut(f64) -> (f64, f64)| -> bool {
+        let d = 4.0 * EPS * x.abs().max(f64::MIN_POSITIVE);
+        let (a, b) = (f(x - d).0, f(x + d).0);
+        (a == 0.0 || left(a)) && (b == 0.0 || !left(b))
+    };
     let mut t = if guess >= lo && guess <= hi {
         guess
     } else {
@@ -190,21 +200,24 @@ fn refine_known(
         if v == 0.0 {
             return t;
         }
-        if (v > 0.0) == (s_lo > 0.0) {
+        if left(v) {
             lo = t;
             f_lo = v;
         } else {
             hi = t;
             f_hi = v;
         }
+        if hi - lo <= 4.0 * EPS * hi.abs() {
+            return t; // an end of a bracket of verified signs at the rounding width
+        }
         let newton = t - v / dv;
         if (newton - t).abs() <= 2.0 * EPS * t.abs() {
             // the Newton correction is below rounding: t is the root to full precision
-            return if newton >= lo && newton <= hi {
-                newton
-            } else {
-                t
-            };
+            let x = if newton >= lo && newton <= hi { newton } else { t };
+            if verified(x, &mut f) {
+                return x;
+            }
+            early = false;
         }
         let (next, is_newton) = if iter >= 6 && iter % 3 == 0 {
             (0.5 * (lo + hi), false)
@@ -226,15 +239,21 @@ fn refine_known(
             )
         };
         let d = (next - t).abs();
-        if d <= 4.0 * EPS * next.abs() || hi - lo <= 4.0 * EPS * hi.abs() {
-            return next;
+        if is_newton && d <= 4.0 * EPS * next.abs() {
+            if verified(next, &mut f) {
+                return next;
+            }
+            early = false;
         }
         if early && is_newton {
             if d_old.is_finite()
                 && d < 1e-3 * d_old
                 && d * d * d <= 0.25 * EPS * next.abs() * d_old * d_old
             {
-                return next;
+                if verified(next, &mut f) {
+                    return next;
+                }
+                early = false;
             }
             d_old = d;
         } else {
@@ -242,7 +261,7 @@ fn refine_known(
         }
         t = next;
     }
-    t
+    0.5 * (lo + hi)
 }
 
 impl Shape {
@@ -627,7 +646,14 @@ mod tests {
             prop_assume!(near > 1e-6); // outside the near-double band
             prop_assert_eq!(r.count as usize, sampled.len(), "{:?} vs {:?}", r, sampled);
             for (x, y) in r.as_slice().iter().zip(&sampled) {
-                prop_assert!((x - y).abs() <= 1e-12 * y.max(1e-300) + 1e-300, "{} vs {}", x, y);
+                // relative 1e-12, widened by the float64 conditioning of the root: the
+                // rounding of g = k phi2 - |a + b phi1| over its slope, relative to t
+                let p = phi(s.mu, *y);
+                let d = (a + s.b * p.phi1).norm();
+                let (_, dg) = s.g(&a, *y);
+                let kappa = (s.k * p.phi2 + d) / (dg.abs() * y).max(1e-300);
+                let tol = y * (1e-12 + 64.0 * f64::EPSILON * kappa);
+                prop_assert!((x - y).abs() <= tol + 1e-300, "{} vs {} (condition {})", x, y, kappa);
             }
         }
 
