@@ -37,8 +37,8 @@ def _path_clear(st, sol, n=4000):
 def test_safe_value_is_never_below_the_value_and_is_safe():
     """300 random states: ``solve(safe=True).value >= solve().value``, equal where the
     terminal point is in the closure of R_I (ADR, not on R_II); every safe terminal point
-    is reached along a path that stays outside the defender's reachable disk (dense
-    sampling, independent of the certified check)."""
+    is reached along a path that never enters the defender's reachable disk (dense
+    sampling, independent of the certified check; at the infimum it may touch it)."""
     equal = larger = 0
     for st in _box_states(41, 300):
         g = game_of(st)
@@ -51,7 +51,9 @@ def test_safe_value_is_never_below_the_value_and_is_safe():
         elif safe.value > s.value:
             larger += 1
         if safe.outcome == "defender_wins" and safe.terminal_time > 0:
-            assert _path_clear(st, safe) > 0.0, (st, safe)
+            # the safe value is an infimum: its path may touch the disk (clearance 0, to
+            # the rounding of the reported heading), never enter it
+            assert _path_clear(st, safe) > -1e-7, (st, safe)
         if safe.outcome == "attacker_wins":
             assert safe.strategy in ("target", "MRR")
     assert equal > 100 and larger > 0, (equal, larger)
@@ -65,8 +67,8 @@ def test_case_3_safe_value_is_larger():
     assert s.in_r_ii and abs(s.value - 4.314913) < 1e-6
     assert safe.value > 4.314913 + 1e-3 and not safe.in_r_ii
     st = state((0.0, -5.0), (0.0, 0.0), 1.0, (-0.5, -4.9), (2.0, 0.0), 2.0, 1.0)
-    assert _path_clear(st, safe) > 0.0
-    assert _path_clear(st, s) < 0.0  # the unrestricted path enters the disk
+    assert _path_clear(st, safe, n=20000) > -1e-7  # it touches the disk at most (an infimum)
+    assert _path_clear(st, s) < -1e-3  # the unrestricted path enters the disk
 
 
 def test_safe_strategy_in_simulate():
