@@ -184,7 +184,7 @@ fn refine_known(
     // show the sign change (two evaluations). A Newton result that fails the check
     // sends the iteration on, without the early stop.
     let left = |v: f64| (v > 0.0) == (s_lo > 0.0);
-    let mut verified = |x: f64, f: &mut dyn FnMut(f64) -> (f64, f64)| -> bool {
+    let verified = |x: f64, f: &mut dyn FnMut(f64) -> (f64, f64)| -> bool {
         let d = 4.0 * EPS * x.abs().max(f64::MIN_POSITIVE);
         let (a, b) = (f(x - d).0, f(x + d).0);
         (a == 0.0 || left(a)) && (b == 0.0 || !left(b))
@@ -213,7 +213,11 @@ fn refine_known(
         let newton = t - v / dv;
         if (newton - t).abs() <= 2.0 * EPS * t.abs() {
             // the Newton correction is below rounding: t is the root to full precision
-            let x = if newton >= lo && newton <= hi { newton } else { t };
+            let x = if newton >= lo && newton <= hi {
+                newton
+            } else {
+                t
+            };
             if verified(x, &mut f) {
                 return x;
             }

@@ -15,11 +15,15 @@
 //!   attacker's isochrones with thrust `g_m` and the defender's, for `tD2` on the flat part
 //!   `[tau_m, tau_r]` of `G`; a point of the closure of R_III when the other conditions hold.
 //!
-//! Each curve is sampled; the test is evaluated at every sample; runs of feasible samples
-//! give candidates at their refined local minima of the distance (golden section) and at
-//! their ends (bisection on the test to the rounding width of t: the corners where another
-//! boundary curve meets this one). The nearest candidate is the terminal point; others
-//! within 1e-6 (relative) are reported as alternatives (ties).
+//! Each curve is sampled; the intervals between samples are examined in the order of a
+//! lower bound of their distance to the target, the test evaluated at their ends (so the
+//! roots are computed only where the answer can lie). A feasible interval gives its
+//! refined minimum of the distance (Brent); one where the test changes gives the refined
+//! end of the feasible part (bisection on the test until the points are within 1e-11 of
+//! the length scale: the corners where another boundary curve meets this one) and the
+//! minimum over that part. The nearest candidate is the terminal point; others within
+//! 1e-6 (relative) are reported as alternatives (ties). With `safe`, only points reached
+//! along certified-safe paths count (DESIGN 6, the safe value).
 
 use rayon::prelude::*;
 
@@ -493,7 +497,7 @@ impl Solver {
     /// Minimum of `f` on [a, b] by Brent's method (golden section with parabolic steps, as
     /// in `fminbound`), to 1e-9 relative in t: at an interior minimum the value is then
     /// exact to rounding. The end points themselves are kept by the caller when lower.
-    fn golden(f: impl Fn(f64) -> f64, a: f64, b: f64) -> (f64, f64) {
+    fn brent(f: impl Fn(f64) -> f64, a: f64, b: f64) -> (f64, f64) {
         const C: f64 = 0.381_966_011_250_105_1; // (3 - sqrt 5) / 2
         let (mut a, mut b) = (a, b);
         let mut x = a + C * (b - a);
@@ -625,7 +629,7 @@ impl Solver {
                 } else {
                     (t_end, t_in)
                 };
-                let (tg, dg) = Self::golden(dist, lo, hi);
+                let (tg, dg) = Self::brent(dist, lo, hi);
                 let t =
                     if dg < dist(t_in).min(dist(t_end)) && self.status(curve, tg, h).kind == kind {
                         tg

@@ -89,6 +89,17 @@ def test_exploit_prints_both_gains(capsys):
     assert ei.value.code == 2
 
 
+def test_version_and_module_entry_point(capsys):
+    import subprocess
+    import sys
+
+    with pytest.raises(SystemExit) as ei:
+        main(["--version"])
+    assert ei.value.code == 0 and capsys.readouterr().out.strip() == f"dampedra {dampedra.__version__}"
+    r = subprocess.run([sys.executable, "-m", "dampedra", "--version"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and r.stdout.strip() == f"dampedra {dampedra.__version__}"
+
+
 def test_solve_with_negative_coordinates(capsys):
     args = ["solve", "--attacker", "-0.3457,0.0517,0.0862,0.0338", "--defender", "-0.6728,-0.0455,1.6534,0.0907",
             "--ua", "1", "--ud", "2", "--mu", "1", "--json"]

@@ -482,6 +482,9 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="Run 'dampedra <command> --help' for the options of a command.",
     )
+    from . import __version__
+
+    p.add_argument("--version", action="version", version=f"dampedra {__version__}")
     sub = p.add_subparsers(dest="command", metavar="<command>")
 
     r = sub.add_parser(
