@@ -162,3 +162,14 @@ def test_bad_values_exit_2_with_a_message(args, text, capsys):
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert text in err and "Traceback" not in err
+
+
+def test_reproduce_is_deterministic(tmp_path):
+    """Two runs give byte-identical report.md, table1.csv and table1.md (no wall time in
+    them); the report names the package version."""
+    outs = [tmp_path / "a", tmp_path / "b"]
+    for out in outs:
+        assert main(["reproduce", "--out", str(out), "--resolution", "64", "-q"]) == 0
+    for name in ("report.md", "table1.csv", "table1.md"):
+        assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
+    assert f"dampedra {dampedra.__version__}" in (outs[0] / "report.md").read_text()
