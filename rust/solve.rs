@@ -385,6 +385,19 @@ impl Solver {
         }
     }
 
+    /// The status of a point of the closure of R_III (MRR strategy, index pair `(j, 2)`),
+    /// or NO (see [`Solver::r3_with`]).
+    fn r3_status(&self, x: &Vec2, ta: &Roots, td: &Roots, jump_curve: bool) -> Status {
+        match self.r3_with(x, ta, td, None, jump_curve) {
+            Some(j) => Status {
+                kind: Kind::Mrr,
+                index_pair: (j, 2),
+                adr_attacker_first: false,
+            },
+            None => NO,
+        }
+    }
+
     /// A point of the defender's B_II formed at t (`tD2 = tD3 = t`): in the closure of
     /// R_III when the R_III conditions hold in the limit from inside M_D.
     fn status_b2(&self, x: &Vec2, t: f64, h: &mut Hints) -> Status {
@@ -402,14 +415,7 @@ impl Solver {
             t: [d1, t, t],
             count: 3,
         };
-        match self.r3_with(x, &ta, &td, None, false) {
-            Some(j) => Status {
-                kind: Kind::Mrr,
-                index_pair: (j, 2),
-                adr_attacker_first: false,
-            },
-            None => NO,
-        }
+        self.r3_status(x, &ta, &td, false)
     }
 
     /// A point where `T*(u_hat)` jumps, with `tD2 = t`: in the closure of R_III when the
@@ -424,14 +430,7 @@ impl Solver {
             t: [td.t[0], t, td.t[2]],
             count: 3,
         };
-        match self.r3_with(x, &ta, &td, None, true) {
-            Some(j) => Status {
-                kind: Kind::Mrr,
-                index_pair: (j, 2),
-                adr_attacker_first: false,
-            },
-            None => NO,
-        }
+        self.r3_status(x, &ta, &td, true)
     }
 
     fn point(&self, c: Curve, t: f64) -> Vec2 {
