@@ -1,7 +1,7 @@
 """Reaching times on a 2048 x 2048 grid: the Rust core against a NumPy baseline.
 
 The baseline is what one would write without the structure argument: F sampled on a
-fine time grid (2,000 steps up to the closed-form horizon of DESIGN 3.4), every sign
+fine time grid (2,000 steps up to the closed-form horizon of docs/theory: Horizon), every sign
 change refined by vectorised bisection + Newton to 1e-12, on a random subset of the
 same points (its cost per point does not depend on the grid size).  Also timed: one
 evaluation of F per point (at that point's first reaching time) in the same build, the

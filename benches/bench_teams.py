@@ -1,4 +1,4 @@
-"""Team game speed (DESIGN 10).
+"""Team game speed (docs/theory: Teams).
 
 * 100 x 100 pairwise solve (one parallel core call) plus the assignment, against the same
   10,000 pairs solved one by one through ``Game.solve()`` (the baseline, timed on a

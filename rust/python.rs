@@ -446,7 +446,7 @@ fn solution_dict<'py>(py: Python<'py>, s: &Solution) -> PyResult<Bound<'py, PyDi
     Ok(d)
 }
 
-/// Solves one game state (DESIGN 6); returns a dict of the solution's fields.
+/// Solves one game state (docs/theory: Feasible terminal points); returns a dict of the solution's fields.
 #[pyfunction(name = "solve")]
 fn solve_py<'py>(
     py: Python<'py>,

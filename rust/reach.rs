@@ -53,7 +53,7 @@ impl Reach {
         self.shape.f(&(self.player.position - x), t)
     }
 
-    /// The cusp time `t_u` of the MRR boundary: the zero of `H_ss` of this family (DESIGN 4).
+    /// The cusp time `t_u` of the MRR boundary: the zero of `H_ss` of this family (docs/theory: The multiple reachable region and the barrier time).
     pub fn cusp_time(&self) -> f64 {
         self.shape.t2
     }

@@ -1,4 +1,4 @@
-//! The attacker's dominance regions of one game state (DESIGN 5): per-point labels
+//! The attacker's dominance regions of one game state (docs/theory: Dominance regions): per-point labels
 //! CAPTURE / R_I / R_II / R_III and the two MRR masks, on point sets and on grids.
 //!
 //! * ADR: some attacker root `t < T*` with the point strictly outside the defender's

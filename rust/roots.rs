@@ -1,5 +1,5 @@
 //! Certified isolation of the roots of the one root family the paper needs
-//! (DESIGN section 3):
+//! (docs/theory: How the roots are isolated):
 //!
 //! ```text
 //! F(t) = |a + b phi1(t)|^2 - (k phi2(t))^2,    t >= 0
@@ -179,7 +179,7 @@ fn refine_known(
     guess: f64,
     mut early: bool,
 ) -> f64 {
-    // A stop is accepted only when it is certified (DESIGN 3): a bracket of verified
+    // A stop is accepted only when it is certified (docs/theory: Certified stops): a bracket of verified
     // signs at the rounding width, or a Newton result whose neighbours a few ulps away
     // show the sign change (two evaluations). A Newton result that fails the check
     // sends the iteration on, without the early stop.
@@ -319,7 +319,7 @@ impl Shape {
     /// A time after which H > 0 for good: the certificate `k phi2 - |b| phi1 - |a| > 0`
     /// (once positive it stays positive: its derivative `k phi1 - |b| e^{-mu t}` increases).
     /// Starts from the exact undamped bound and doubles, never beyond the closed form
-    /// `(mu/k)(|a| + |b|/mu) + 2/mu` (DESIGN 3.4).
+    /// `(mu/k)(|a| + |b|/mu) + 2/mu` (docs/theory: Horizon).
     fn horizon(&self, an: f64) -> f64 {
         let k = self.k;
         let t0 = (self.bn + (self.bb + 2.0 * k * an).sqrt()) / k;

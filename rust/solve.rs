@@ -1,4 +1,4 @@
-//! Solving one game state (DESIGN 6): who wins, the terminal point, the value, the
+//! Solving one game state (docs/theory: Feasible terminal points): who wins, the terminal point, the value, the
 //! strategy kind, both headings and thrusts, the paper's index pair, the Theorem 4
 //! Hamiltonian check and the certificate.
 //!
@@ -23,7 +23,7 @@
 //! the length scale: the corners where another boundary curve meets this one) and the
 //! minimum over that part. The nearest candidate is the terminal point; others within
 //! 1e-6 (relative) are reported as alternatives (ties). With `safe`, only points reached
-//! along certified-safe paths count (DESIGN 6, the safe value).
+//! along certified-safe paths count (docs/theory: The safe value).
 
 use rayon::prelude::*;
 
@@ -39,7 +39,7 @@ pub const TARGET: u8 = 0;
 pub const ADR: u8 = 1;
 pub const MRR: u8 = 2;
 
-/// Caveats of the certificate (DESIGN 6), one bit each, in this fixed order.
+/// Caveats of the certificate (docs/theory: The certificate and its caveats), one bit each, in this fixed order.
 pub const CAVEAT_MIXED_INDEX_PAIR: u8 = 1 << 0;
 pub const CAVEAT_TERMINAL_POINT_IN_R_II: u8 = 1 << 1;
 pub const CAVEAT_TARGET_IN_R_II: u8 = 1 << 2;
@@ -60,7 +60,7 @@ const JUMP_SAMPLES: usize = 32;
 /// Offsets (relative to the local length scale) at which R_I labels are looked for.
 const PROBE: f64 = 1e-7;
 const PROBE_DIRECTIONS: usize = 8;
-/// Relative gap within which another terminal point counts as a tie (DESIGN 6).
+/// Relative gap within which another terminal point counts as a tie (docs/theory: Feasible terminal points).
 pub const TIE_TOLERANCE: f64 = 1e-6;
 /// Relative size of the Theorem 4 residual that counts as zero (rounding).
 const HAMILTONIAN_TOLERANCE: f64 = 1e-9;
@@ -84,7 +84,7 @@ pub struct Solution {
     pub caveats: u8,
     /// Number of other terminal points within [`TIE_TOLERANCE`] of the value.
     pub alternatives: u8,
-    /// Computed as the attacker's safe value (DESIGN 6).
+    /// Computed as the attacker's safe value (docs/theory: The safe value).
     pub safe: bool,
 }
 
@@ -205,7 +205,7 @@ pub struct Solver {
     pub cl: Classifier,
     pub target: Vec2,
     pub include_r_iii: bool,
-    /// The safe value (DESIGN 6): only terminal points reached along certified-safe paths.
+    /// The safe value (docs/theory: The safe value): only terminal points reached along certified-safe paths.
     pub safe: bool,
     scale: f64,
     profile: TangencyProfile,
@@ -230,7 +230,7 @@ impl Solver {
         }
     }
 
-    /// The solver of the attacker's safe value (DESIGN 6): the feasible terminal points
+    /// The solver of the attacker's safe value (docs/theory: The safe value): the feasible terminal points
     /// restricted to those it reaches along a certified-safe path.
     pub fn new_safe(game: GameState, target: Vec2, include_r_iii: bool) -> Solver {
         Solver {
@@ -294,7 +294,7 @@ impl Solver {
         }
     }
 
-    /// The ADR predicate (DESIGN 5) from the roots: some attacker root before T* at which
+    /// The ADR predicate (docs/theory: Dominance regions) from the roots: some attacker root before T* at which
     /// the point is outside the defender's disk (an even number of defender roots before).
     fn adr_with(&self, ta: &Roots, td: &Roots, pair: Option<Pair>) -> bool {
         (0..ta.count as usize).any(|i| {
@@ -307,7 +307,7 @@ impl Solver {
         })
     }
 
-    /// The R_III predicate (DESIGN 5) from the roots. `jump_curve`: on the curve where
+    /// The R_III predicate (docs/theory: Dominance regions) from the roots. `jump_curve`: on the curve where
     /// `T*(u_hat)` jumps the T* condition holds on one side by construction and is skipped.
     /// Returns the attacker's index of the latest entering root in `(tD1, tD2)`.
     fn r3_with(
@@ -358,7 +358,7 @@ impl Solver {
             .unwrap_or(0)
     }
 
-    /// A point of L at time t: the crossing test of DESIGN 6, item 1.
+    /// A point of L at time t: the crossing test of docs/theory: Feasible terminal points, item 1.
     fn status_l(&self, x: &Vec2, t: f64, h: &mut Hints) -> Status {
         let ta = self.cl.attacker.times(*x, &mut h.attacker);
         let td = self.cl.defender.times(*x, &mut h.defender);
@@ -701,7 +701,7 @@ impl Solver {
         (e, p.velocity * ph.decay + e * (u * ph.phi1))
     }
 
-    /// Theorem 4 check (DESIGN 6): H at t = 0 with the co-states guessed from the
+    /// Theorem 4 check (docs/theory: The Theorem 4 check): H at t = 0 with the co-states guessed from the
     /// Lagrange condition at the terminal point, attacker minimising, defender maximising.
     /// Returns H and the magnitude of its terms (the rounding scale of H).
     fn hamiltonian(&self, x: &Vec2, t: f64, ua: f64) -> (f64, f64) {
@@ -918,7 +918,7 @@ impl Solver {
         self.solve_with_alternatives().0
     }
 
-    /// The solution and the other terminal points tied with it (DESIGN 6).
+    /// The solution and the other terminal points tied with it (docs/theory: Feasible terminal points).
     pub fn solve_with_alternatives(&self) -> (Solution, Vec<Alternative>) {
         let label = self.label(&self.target);
         let wins = match label {
@@ -1071,7 +1071,7 @@ pub fn solve_many(
     });
 }
 
-/// Solves every attacker-defender pair of a team game (DESIGN 10): `attackers` and
+/// Solves every attacker-defender pair of a team game (docs/theory: Teams): `attackers` and
 /// `defenders` flat, `(x, y, vx, vy, max_accel)` per player; `out[i * M + j]` is the game
 /// of attacker i against defender j, exactly as [`solve`] would give it.
 pub fn solve_pairs(

@@ -78,12 +78,12 @@ const PROFILE_BUDGET: usize = 4000;
 pub const NEAR_JUMP_MARGIN: f64 = 0.05;
 
 /// The profile of `T*(u)` over the attacker's thrust `u`, in the form the R_III boundary
-/// needs (DESIGN 5, curves (c) and (d)).
+/// needs (docs/theory: Dominance regions, curves (c) and (d)).
 ///
 /// With `rho(tau) = |c_A(tau) - c_D(tau)| / phi2(tau)`, the `u`-isochrone of the attacker
 /// lies inside the defender's at `tau` exactly when `rho(tau) <= u_D - u`, so
 /// `t < T*(u)` if and only if `u > G(t) = u_D - min_{tau <= t} rho(tau)`. Because every
-/// level of `rho` is crossed at most three times (the tangency family of DESIGN 3), `rho`
+/// level of `rho` is crossed at most three times (the tangency family of docs/theory: Reaching times and the root family), `rho`
 /// falls from `+inf` to 0 with at most one bump: a local minimum at `tau_m` and a local
 /// maximum after it. `G` is then `u_D - rho` except on `[tau_m, tau_r]`, where it is flat
 /// at `g_m = u_D - rho(tau_m)` (`tau_r > tau_m` the later time with `rho = rho(tau_m)`):

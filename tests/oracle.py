@@ -1,7 +1,7 @@
 """Slow, independent reference for the tests.
 
 Nothing here imports ``dampedra``: the kinematics, the root family and the MRR
-geometry are re-derived from the paper and DESIGN.md sections 2-4 with a different
+geometry are re-derived from the paper and docs/theory.md (up to the multiple reachable region) with a different
 algorithm from the package's.
 
 Root family.  Every time the package computes is a root in t > 0 of
@@ -10,13 +10,13 @@ Root family.  Every time the package computes is a root in t > 0 of
 
 (reaching times: a = x0 - x, b = v0, k = u; tangency: a = xA0 - xD0, b = vA0 - vD0,
 k = uA + uD or uD - uA).  The package isolates the roots with the s = phi1(t)
-convexity argument of DESIGN 3.  This module does not use that argument.  It samples
+convexity argument of docs/theory: How the roots are isolated.  This module does not use that argument.  It samples
 densely instead and walks down the derivatives:
 
 1. The horizon is the unique root T of the convex function
    g(t) = k phi2(t) - |b| phi1(t) - |a| (g(0) <= 0, g'(0) <= 0, g'' >= 0).  For
    t > T, k phi2 > |a| + |b| phi1 >= |a + b phi1|, so every root of F is <= T.
-   (The closed-form horizon of DESIGN 3.4 is only an upper bound of T, and
+   (The closed-form horizon of docs/theory: Horizon is only an upper bound of T, and
    tests/test_tangency.py checks that.)
 2. F'' is sampled in float64 on a grid of about 1,700 points in [0, T] (geometric near
    0, uniform elsewhere).  Each sign change is refined in x87 extended precision

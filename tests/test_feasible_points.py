@@ -1,12 +1,12 @@
-"""Feasible terminal points and the certificate (DESIGN 6), against an independent brute
+"""Feasible terminal points and the certificate (docs/theory: Feasible terminal points), against an independent brute
 force.
 
 The brute force never calls the solver: it marches rays from the target through the slow
-NumPy classifier of ``test_solve`` (DESIGN 5 written out again, with its own root
+NumPy classifier of ``test_solve`` (docs/theory: Dominance regions, written out again, with its own root
 finder), multisects the first point of the attacker's winning region W along each ray,
 and zooms in angle around the best ray. From a target in the capture region C, the first
 point of W along a ray is a point where C meets the ADR or a point of the closure of
-R_III: exactly the feasible terminal points of DESIGN 6 (interior points of W, where L
+R_III: exactly the feasible terminal points of docs/theory: Feasible terminal points (interior points of W, where L
 crosses the ADR, are never first), except the edges of the ADR pockets bounded by the
 attacker's B_I, which the attacker passes through but cannot stay in. Every disagreement
 is explained by a named, measured cause.
@@ -51,7 +51,7 @@ def _labels(st, pts, r_iii, tstar):
 def _first_hits(st, thetas, rho_max, nr, r_iii, tstar, rounds=10, sect=12, start=None):
     """First radius of W along each ray after ``start`` (marched at nr steps, multisected),
     inf if none; a hit where the ADR meets C across the attacker's MRR boundary (the
-    attacker's root count changes: the edge of a pocket, DESIGN 6) is stepped over and the
+    attacker's root count changes: the edge of a pocket, docs/theory: Feasible terminal points) is stepped over and the
     march goes on behind it."""
     tgt = st["target"]
     m = thetas.size
@@ -291,7 +291,7 @@ def _check_random(seed, n_box, n_rich, min_states, min_rich, min_old):
         assert r["capture_near"] or r["r3_against_adr"], f"{describe(r['st'])}: no capture point near the terminal point"
     # certified answers: Theorem 4 holds (residual 0 to rounding, same-kind index pair)
     for r in res:
-        # the package's residual is the one recomputed from DESIGN 6 by the test
+        # the package's residual is the one recomputed from docs/theory: The Theorem 4 check by the test
         assert abs(r["hamiltonian"] - r["H_oracle"]) <= 1e-9 * (1 + r["mag"]), describe(r["st"])
         if r["certified"]:
             assert r["H"] <= 1e-9 and not r["mixed_kind"], describe(r["st"])

@@ -1,4 +1,4 @@
-"""One player's geometry (paper section 3.2, DESIGN 2-4) against computations written here.
+"""One player's geometry (paper section 3.2, docs/theory: Dynamics and isochrones to The multiple reachable region and the barrier time) against computations written here.
 
 Every expected value is computed in this file, independently of the package: exact
 zero-order-hold integration and RK4 in NumPy, closed forms and finite differences in
@@ -6,7 +6,7 @@ mpmath.  Nothing is a hard-coded expected output.
 
 - Lemma 1: the end point of any admissible control lies in the disk of
   ``dampedra.isochrone``; full-thrust constant-heading controls land on its circle.
-- Lemma t-crit and DESIGN 3: sign of ``v_f . e`` at every reaching time, ``dF/dt`` at the
+- Lemma t-crit and docs/theory: Reaching times and the root family: sign of ``v_f . e`` at every reaching time, ``dF/dt`` at the
   roots by finite differences, the critical points of F and the inflection of H(s) at t_u.
 - eq. dtdx: ``reaching_time_gradient`` against central differences of ``reaching_times``.
 - Barrier time: isochrone disks nested after t_s, not before.
@@ -84,7 +84,7 @@ def mp_phi(t, mu):
 
 
 def mp_F(a, b, k, mu, t):
-    """F(t) = |a + b phi1|^2 - (k phi2)^2 (DESIGN 3), a, b lists of mpf."""
+    """F(t) = |a + b phi1|^2 - (k phi2)^2 (docs/theory: Reaching times and the root family), a, b lists of mpf."""
     _, p1, p2 = mp_phi(t, mu)
     return (a[0] + b[0] * p1) ** 2 + (a[1] + b[1] * p1) ** 2 - (k * p2) ** 2
 
@@ -336,7 +336,7 @@ def test_isochrone_and_normal_trajectory_against_mpmath(mu_kind):
 
 
 # --------------------------------------------------------------------------------------
-# Lemma t-crit, DESIGN 3 structure (finite differences)
+# Lemma t-crit, docs/theory: How the roots are isolated (finite differences)
 # --------------------------------------------------------------------------------------
 
 
@@ -366,7 +366,7 @@ def test_root_cases_mix():
 def test_lemma_tcrit_signs_and_dFdt():
     """At every reaching time, v_f . e > 0 for j in {0, 1, 3} and < 0 for j = 2 (Lemma
     t-crit), and dF/dt by central differences equals -2 r (v_f . e): F goes + to - at an
-    entering root and - to + at the leaving root t2 (DESIGN sign convention)."""
+    entering root and - to + at the leaving root t2 (the sign convention of docs/theory: Reaching times and the root family)."""
     checked = {0: 0, 1: 0, 2: 0, 3: 0}
     with mp.workdps(DPS):
         for x0, v0, u, mu, p, pts, times, count in root_cases():
@@ -451,7 +451,7 @@ def _critical_points(a, b, k, mu, T, n=20001):
 
 
 def test_design3_critical_points_of_F():
-    """DESIGN 3: at most two critical points of F; with three roots, a minimum c1 in
+    """docs/theory: How the roots are isolated: at most two critical points of F; with three roots, a minimum c1 in
     (t1, t2) and a maximum c2 in (t2, t3) with c1 < t_u < c2; with a.b >= 0 (a = x0 - x)
     exactly one, a maximum after t_u and before the root."""
     n_three = n_ab = 0
@@ -493,7 +493,7 @@ def test_design3_critical_points_of_F():
 
 
 def test_design3_cusp_time_is_inflection_of_H_in_s():
-    """DESIGN 4: d^2 H / ds^2 (s = phi1(t), H = -F) is negative before t_u = cusp_time and
+    """docs/theory: The multiple reachable region and the barrier time: d^2 H / ds^2 (s = phi1(t), H = -F) is negative before t_u = cusp_time and
     positive after it, for any point (a = x0 - x drops out).  Second central differences
     in s, in mpmath."""
     rng = np.random.default_rng(606)
@@ -856,7 +856,7 @@ def test_phi_against_mpmath():
 
 def test_phi_identities_vectorised():
     """phi2' = phi1, phi1' = exp(-mu t) (central differences, float64) and the
-    monotonicity of both (what the root structure of DESIGN 3 relies on)."""
+    monotonicity of both (what the root structure of docs/theory: How the roots are isolated relies on)."""
     for mu in (0.0, 1e-12, 0.4, 5.0):
         t = np.linspace(0.01, 4.0, 400)
         h = 1e-5

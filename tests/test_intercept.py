@@ -1,4 +1,4 @@
-"""The intercept defender (DESIGN 7) and the paper's case 3."""
+"""The intercept defender (docs/theory: Strategies) and the paper's case 3."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The attacker's safe value (DESIGN 6) and the best-response judge (DESIGN 6b)."""
+"""The attacker's safe value (docs/theory: The safe value) and the best-response judge (docs/theory: The best-response judge)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Reaching times (paper Def. 4, DESIGN 3-4) against the independent oracle.
+"""Reaching times (paper Definition 3, docs/theory: Reaching times and the root family) against the independent oracle.
 
 12,000 cases: 120 random players (mu = 0, tiny, moderate and large damping; speeds up to
 30 u tau; length scales 1e-3 to 1e3, plus two players at 1e-7 and 1e7) with 100 points

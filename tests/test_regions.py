@@ -1,6 +1,6 @@
-"""Region labels (DESIGN 5), region maps, the curve L and the figures.
+"""Region labels (docs/theory: Dominance regions), region maps, the curve L and the figures.
 
-The reference is a slow classifier written here from DESIGN sections 2-5 with plain
+The reference is a slow classifier written here from docs/theory.md (up to Dominance regions) with plain
 NumPy and dense sampling; it never calls the package:
 
 * reaching times of both players: F(t) = |x0 - x + v0 phi1(t)|^2 - (u phi2(t))^2 sampled
@@ -11,7 +11,7 @@ NumPy and dense sampling; it never calls the package:
 * the R_I path check: |x_A(tau) - c_D(tau)| - r_D(tau) at 2048 samples of [0, t) along
   the attacker's full-thrust Normal path to x arriving at the root t (the smallest
   sample then refined by golden section between its neighbours);
-* R_III exactly as DESIGN 5, with u_hat = |x - c_A(tD2)| / phi2(tD2).
+* R_III exactly as docs/theory: Dominance regions, with u_hat = |x - c_A(tD2)| / phi2(tD2).
 
 Kinematics (phi1, phi2) come from tests/oracle.py (independent of the package).
 """
@@ -512,7 +512,7 @@ def test_r_iii_points_are_in_defender_mrr():
         assert (lab2 == R_III).all() and md2.all()
         ref = O.reaching_times(st["xd"], st["vd"], st["ud"], st["mu"], P)
         assert (ref.count == 3).all(), f"{_describe_state(st)}: oracle root counts {ref.count.tolist()} at {P.tolist()}"
-        # the rest of DESIGN 5's R_III conditions with the mpmath oracle: an entering attacker
+        # the rest of the R_III conditions with the mpmath oracle: an entering attacker
         # root in (tD1, tD2), u_hat <= u_A, tD2 < T*(u_hat)
         ra = O.reaching_times(st["xa"], st["va"], st["ua"], st["mu"], P)
         enter = np.where(ra.count[:, None] == 1, [True, False, False], [True, False, True])
@@ -600,7 +600,7 @@ def _mrr_box(x0, v0, u, mu, pad=0.2):
 
 
 def test_paper_case_1_r_iii():
-    """Case 1: the issue asked for an empty R_III, but by DESIGN 5 (checked here with the
+    """Case 1: the issue asked for an empty R_III, but by docs/theory: Dominance regions (checked here with the
     slow classifier, and with the mpmath oracle in the report) case 1 has a thin R_III
     sliver just beyond L, where t_D1 < t_A < t_D2 with t_D2 - t_A ~ 0.01, u_hat ~ 0.96 and
     t_D2 ~ 0.43 far below T*(u_hat) ~ 1.2.  So this checks the sliver instead: it is tiny,

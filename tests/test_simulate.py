@@ -1,4 +1,4 @@
-"""Closed-loop simulation (DESIGN 7).
+"""Closed-loop simulation (docs/theory: Closed-loop simulation).
 
 References are independent of the package: the paper's Table 1, closed-form kinematics
 in mpmath (tests/oracle.py), event times from dense sampling + mpmath bisection, and the
@@ -196,7 +196,7 @@ def test_nash_in_simulation():
     alone to pure pursuit or optimal pursuit. Measured: 96 of 100 states. Every violation
     comes with a jump of the paper's value between two steps (at least 0.01 and half the
     gain) along the baseline or the deviating trajectory, confirmed by the independent
-    oracles on both sides of the jump: the value of DESIGN 6 is discontinuous where T*
+    oracles on both sides of the jump: the value of docs/theory: Feasible terminal points is discontinuous where T*
     jumps (a pair of internal tangencies appears or vanishes), so the strategies are no
     saddle there and the rate threshold is 0.9."""
     _check_nash(0, 100, 0.01, 0.9)

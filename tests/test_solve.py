@@ -1,7 +1,7 @@
-"""Solving a game state (DESIGN 6) against independent oracles.
+"""Solving a game state (docs/theory: Feasible terminal points) against independent oracles.
 
 Nothing below asks the package for the answer it is tested on. The references are
-written here from DESIGN sections 2-6 with NumPy (own phi1/phi2: expm1 and a series):
+written here from docs/theory.md (its sections up to the certificate) with NumPy (own phi1/phi2: expm1 and a series):
 
 * ``family_roots``: every root in t > 0 of F(t) = |a + b phi1|^2 - (k phi2)^2, found by
   sampling dF/dt on a dense grid (geometric near 0, uniform up to a horizon found by
@@ -9,7 +9,7 @@ written here from DESIGN sections 2-6 with NumPy (own phi1/phi2: expm1 and a ser
   every monotone piece whose ends have opposite signs. A pair of roots closer together
   than the grid step (near an MRR boundary) is therefore not missed: it shows as an
   extremum of F with the other sign. + to - is an entering root, - to + a leaving one.
-* ``slow_labels``: the labels of DESIGN 5 from those roots (ADR = R_I or R_II, and
+* ``slow_labels``: the labels of docs/theory: Dominance regions from those roots (ADR = R_I or R_II, and
   R_III); R_I by a dense path check (``earliest_safe_root``) where needed.
 * ``l_candidates``: the curve L traced in closed form as circle-circle intersections of the two
   full-thrust isochrones, dense in t (3,000 samples per piece) on each piece where the
@@ -161,7 +161,7 @@ def family_roots(a, b, k, mu, nt=NT, chunk=2048):
 
 
 # --------------------------------------------------------------------------------------
-# game states and the slow classifier (DESIGN 5)
+# game states and the slow classifier (docs/theory: Dominance regions)
 # --------------------------------------------------------------------------------------
 
 
@@ -223,7 +223,7 @@ def path_margin(st, x, t, n=20001):
 
 
 def slow_labels(st, pts, r_iii=True, tstar=None):
-    """Slow labels (CAPTURE, ADR, R_III) of points (..., 2) per DESIGN 5.
+    """Slow labels (CAPTURE, ADR, R_III) of points (..., 2) per docs/theory: Dominance regions.
 
     Also returns the attacker's and the defender's roots (for the callers' checks)."""
     pts = np.asarray(pts, dtype=np.float64)
@@ -366,7 +366,7 @@ def probe_circle(x, r, m=16):
 
 def l_value(st, probe=1e-7):
     """Oracle (a): the nearest local minimum of the distance along L that bounds the ADR
-    against the capture region (DESIGN 6, item 1): its probe circle (radius ``probe``
+    against the capture region (docs/theory: Feasible terminal points, item 1): its probe circle (radius ``probe``
     times the state's scale, 16 points) holds both ADR and capture points by the slow
     classifier. Minima whose circle is all ADR are interior to the ADR (the attacker
     reached the point earlier, at another root) and are skipped; a minimum with no ADR
@@ -480,7 +480,7 @@ def grid_value(st, rho_max, n0=144, nr0=64, levels=6, nz=33, nrz=24):
 
 
 # --------------------------------------------------------------------------------------
-# Theorem 4 check, recomputed from DESIGN 6
+# Theorem 4 check, recomputed from docs/theory: The Theorem 4 check
 # --------------------------------------------------------------------------------------
 
 
@@ -624,7 +624,7 @@ def _check_l_trace(seed, n_states):
         jd, gd = root_index(td[0], t)
         if min(ga, gd) > 1e-6:
             assert sol.index_pair == (ja, jd), f"{describe(st)}: index pair {sol.index_pair}, expected {(ja, jd)}"
-        # Theorem 4 check recomputed from DESIGN 6 at the solution's own terminal point
+        # Theorem 4 check recomputed from docs/theory: The Theorem 4 check at the solution's own terminal point
         H, mag = hamiltonian_of(st, tp, sol.terminal_time)
         assert abs(sol.hamiltonian - H) <= 1e-9 * (1.0 + mag), f"{describe(st)}: H {sol.hamiltonian!r}, expected {H!r}"
         if (ja == 2) == (jd == 2):
@@ -647,13 +647,13 @@ def test_adr_value_matches_l_trace():
 
     The oracle's terminal point is the nearest local minimum of the distance along L
     whose 1e-7 probe circle (relative to the state's scale) holds both ADR and capture
-    points by the slow classifier (DESIGN 6, item 1). States where that choice is
+    points by the slow classifier (docs/theory: Feasible terminal points, item 1). States where that choice is
     ambiguous (ADR only on a 1e-5 circle) are skipped and counted. Nearer minima whose
     circle is all ADR (interior points, the first release's answer in about one state in
     ten) are skipped by the oracle; where the solver is nearer than every bounding
     minimum, its point must itself bound the ADR (a corner of the bounding part of L). The terminal
     point and time (where the nearest minimum is unique), the index pairs (where the
-    roots are separated) and the Theorem 4 Hamiltonian (recomputed from DESIGN 6 at the
+    roots are separated) and the Theorem 4 Hamiltonian (recomputed from docs/theory: The Theorem 4 check at the
     solution's terminal point; below 1e-9 for same-kind pairs) are checked too; the
     states met on the way whose target is in the ADR must be attacker wins."""
     assert _check_l_trace(11, 200)[0] <= 1e-6

@@ -1,4 +1,4 @@
-"""Isochrone tangency times (paper Theorem 1, DESIGN 3) against the oracle.
+"""Isochrone tangency times (paper Theorem 1, docs/theory: Reaching times and the root family) against the oracle.
 
 2,400 cases (game, kind, attacker thrust): half random game states, half built so that
 the tangency equation has, or nearly has, three roots (the relative state (a, b) is a
@@ -149,7 +149,7 @@ def test_first_internal_tangency():
 
 
 def test_horizon_bound_of_design():
-    """DESIGN 3.4's closed-form horizon bounds every root (checked on the oracle's T)."""
+    """The closed-form horizon of docs/theory: Horizon bounds every root (checked on the oracle's T)."""
     for kind in ("external", "internal"):
         sub, ref, _ = cases()[kind]
         for i, row in enumerate(sub):

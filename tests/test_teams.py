@@ -1,4 +1,4 @@
-"""Teams (DESIGN 10): pairwise games, the lexicographic assignment, closed loop, Monte Carlo."""
+"""Teams (docs/theory: Teams): pairwise games, the lexicographic assignment, closed loop, Monte Carlo."""
 
 from __future__ import annotations
 

@@ -490,7 +490,7 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser(
         "reproduce",
         help="reproduce the paper: Table 1, cases 2 and 3, figures and a report",
-        description="Runs the paper's three cases (DESIGN 8): Table 1 of case 1 (five strategy pairs, simulated "
+        description="Runs the paper's three cases (docs/theory: The paper's cases; the paper, section 4): Table 1 of case 1 (five strategy pairs, simulated "
                     "final distances beside the paper's), case 2 (the value with and without R_III, the moving "
                     "terminal point, MRR versus ADR), case 3 (the attacker aiming at a point of R_II is captured "
                     "earlier), region maps, the reaching-time surfaces and R_III versus u_A. Writes CSV, "
@@ -502,7 +502,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_reproduce)
 
     so = sub.add_parser("solve", help="solve one game state: outcome, terminal point, value, strategy",
-                        description="Solves one game state (DESIGN 6): who wins, the terminal point nearest to the "
+                        description="Solves one game state (docs/theory: Feasible terminal points): who wins, the terminal point nearest to the "
                                     "target, the value, the strategy (target / ADR / MRR), headings, thrusts, the "
                                     "index pair and the Theorem 4 Hamiltonian check.")
     add_game_options(so)

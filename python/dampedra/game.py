@@ -165,7 +165,7 @@ class Game:
         return cls(Player(xa, va, 1.0), Player(xd, vd, 2.0), 1.0)
 
 
-#: Initial states ``(x_A0, v_A0, x_D0, v_D0)`` of the paper's three cases (DESIGN 8).
+#: Initial states ``(x_A0, v_A0, x_D0, v_D0)`` of the paper's three cases (docs/theory: The paper's cases).
 PAPER_CASES = {
     1: ((1.0, -0.1), (0.0, 0.0), (1.2, 0.1), (-0.5, -1.0)),
     2: ((-0.3457, 0.0517), (0.0862, 0.0338), (-0.6728, -0.0455), (1.6534, 0.0907)),

@@ -1,7 +1,7 @@
 """The attacker's dominance regions of one game state: per-point labels, high-resolution
 region maps, and the closed-form curve L of isochrone intersections.
 
-Labels (DESIGN section 5, :class:`RegionLabel`):
+Labels (docs/theory: Dominance regions; :class:`RegionLabel`):
 
 * ``R_I``: the attacker reaches the point before ``T*`` while it is outside the defender's
   disk, along a full-thrust Normal path that never enters the defender's reachable disk:

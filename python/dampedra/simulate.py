@@ -1,4 +1,4 @@
-"""Closed-loop simulation of the game under state-feedback strategies (DESIGN 7).
+"""Closed-loop simulation of the game under state-feedback strategies (docs/theory: Closed-loop simulation).
 
 Every step each player's strategy maps the current state to a thrust and a heading,
 held constant over the step (zero-order hold). The step is integrated exactly with the

@@ -1,4 +1,4 @@
-"""Solving a game state (DESIGN 6): who wins, where, how, and the Theorem 4 check.
+"""Solving a game state (docs/theory: Feasible terminal points): who wins, where, how, and the Theorem 4 check.
 
 The heavy geometry (tracing L and the defender's B_II in closed form, refining the
 nearest points, the region labels around them) runs in the Rust core; this module

@@ -1,4 +1,4 @@
-"""Teams: N attackers against M defenders (DESIGN 10).
+"""Teams: N attackers against M defenders (docs/theory: Teams).
 
 Every attacker-defender pair is one game with the common target, solved exactly by the
 core (one parallel call, GIL released); the pairs are combined by an assignment of
@@ -111,7 +111,7 @@ class Assignment:
 
 
 def assign(value: Any, defender_wins: Any) -> Assignment:
-    """The lexicographic assignment of DESIGN 10 from pairwise ``value`` and
+    """The lexicographic assignment of docs/theory: Teams, from pairwise ``value`` and
     ``defender_wins`` (``N x M``): most attackers kept out, then the largest sum of their
     values. Only pairs the defender wins are assigned (a defender whom no attacker it can
     beat is left is unassigned). Ties are broken deterministically (lowest indices first,
@@ -429,7 +429,7 @@ def _step_state(x, v, u, e, p1, p2):
 def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float = 0.005, t_max: float = 20.0,
                   target_radius: Optional[float] = None, reassign_every: int = 20,
                   hysteresis: float = 0.05) -> TeamSimulationResult:
-    """Simulates a team game in closed loop (DESIGN 10).
+    """Simulates a team game in closed loop (docs/theory: Teams).
 
     Each step every assigned defender re-solves its pair and plays the defender's part,
     every guarded attacker plays the attacker's part of its pair against its defender, an
