@@ -24,7 +24,7 @@ from dampedra.cli import build_parser
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 NEEDED = ("sphinx", "myst_parser", "sphinxarg")
 MISSING = [m for m in NEEDED if importlib.util.find_spec(m) is None]
-pytestmark = pytest.mark.skipif(
+needs_sphinx = pytest.mark.skipif(
     bool(MISSING), reason=f"documentation tools not installed ({', '.join(MISSING)}): pip install 'dampedra[docs]'"
 )
 
@@ -50,11 +50,13 @@ def html(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+@needs_sphinx
 def test_html_builds_without_warnings(html: Path) -> None:
     for page in ("index", "installation", "theory", "cli", "api", "tutorials/index"):
         assert (html / f"{page}.html").is_file(), page
 
 
+@needs_sphinx
 def test_every_example_runs_and_its_output_matches(tmp_path: Path) -> None:
     res = _sphinx("doctest", tmp_path)
     report = (tmp_path / "output.txt").read_text() if (tmp_path / "output.txt").exists() else ""
@@ -81,6 +83,7 @@ def test_python_examples_are_all_doctests() -> None:
         assert ">>>" not in outside, f"{page.name}: a >>> example outside a doctest block"
 
 
+@needs_sphinx
 def test_cli_reference_covers_every_command_and_option(html: Path) -> None:
     page = (html / "cli.html").read_text()
     parser = build_parser()
@@ -95,19 +98,34 @@ def test_cli_reference_covers_every_command_and_option(html: Path) -> None:
                     assert opt in page, f"{name} {opt}"
 
 
+@needs_sphinx
 def test_api_reference_covers_all(html: Path) -> None:
     page = (html / "api.html").read_text()
     missing = [n for n in dampedra.__all__ if f'id="dampedra.{n}"' not in page]
     assert not missing, missing
 
 
-def test_theory_page_has_the_cited_sections(html: Path) -> None:
-    """The code cites these sections of the theory page by title."""
-    text = (DOCS / "theory.md").read_text()
-    titles = set(re.findall(r"^#+ (.+)$", text, re.M))
-    for title in ("Dynamics and isochrones", "Reaching times and the root family", "How the roots are isolated",
-                  "Horizon", "Certified stops", "The multiple reachable region and the barrier time",
-                  "Dominance regions", "The curve L", "Feasible terminal points", "Strategies",
-                  "The Theorem 4 check", "The certificate and its caveats", "The safe value",
-                  "The best-response judge", "Closed-loop simulation", "The paper's cases", "Teams"):
-        assert title in titles, title
+def _sources() -> list[Path]:
+    root = DOCS.parent
+    files = [root / "README.md"]
+    for folder, pattern in (("python", "*.py"), ("rust", "*.rs"), ("benches", "*.py"), ("tests", "*.py")):
+        files += sorted((root / folder).rglob(pattern))
+    return files
+
+
+def test_code_citations_name_sections_of_the_theory_page() -> None:
+    """Comments, docstrings and help texts cite the theory page as docs/theory, a colon and
+    a section title; every such title is a heading of ``docs/theory.md``, and no citation points
+    to a design document outside the repository."""
+    titles = re.findall(r"^#+ (.+)$", (DOCS / "theory.md").read_text(), re.M)
+    cited = 0
+    outside = "DES" + "IGN"
+    for path in _sources():
+        if path == Path(__file__).resolve():
+            continue
+        text = path.read_text(errors="replace")
+        assert outside not in text, f"{path}: cites {outside}, a document outside the repository"
+        for m in re.finditer(r"docs/theory" + r": (.+)", text):
+            cited += 1
+            assert any(m.group(1).startswith(t) for t in titles), f"{path}: no section {m.group(1)!r}"
+    assert cited >= 40
