@@ -628,6 +628,10 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
     m.set_defaults(func=cmd_map)
 
+    from .explore import add_explore_parser
+
+    add_explore_parser(sub)
+
     return p
 
 

@@ -1,0 +1,710 @@
+"""The explorer page: a Bokeh document per browser tab, and the server that serves it.
+
+Imported only by ``dampedra explore`` (and by :class:`ExplorerServer` users); needs the
+optional ``[explore]`` extra (Bokeh).
+
+Every edit on the page (a drag of a player or of a velocity arrow's tip, a slider)
+redraws at once at :data:`~dampedra.explore.DRAG_RESOLUTION` (while a drag is under
+way too: the page sends the markers' positions during the drag, at most every 60 ms),
+and once the state has stopped changing for a moment, again at
+:data:`~dampedra.explore.FINE_RESOLUTION`. A state the library rejects, or a player
+dropped onto the target, shows a message and keeps the last valid picture.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import html
+import json
+import math
+import os
+import socket
+import threading
+import traceback
+from typing import Any, Callable, Optional
+
+import numpy as np
+
+try:
+    from bokeh.application import Application
+    from bokeh.application.handlers.function import FunctionHandler
+    from bokeh.document import Document
+    from bokeh.events import Pan
+    from bokeh.layouts import column, row
+    from bokeh.models import (
+        Arrow,
+        Button,
+        Checkbox,
+        ColumnDataSource,
+        CustomJS,
+        Div,
+        PointDrawTool,
+        Select,
+        Slider,
+        VeeHead,
+    )
+    from bokeh.plotting import figure
+    from bokeh.server.server import Server
+except ImportError as exc:  # pragma: no cover - exercised only without the extra
+    raise ImportError("dampedra explore needs bokeh: pip install 'dampedra[explore]'") from exc
+
+from ..game import Game
+from ..plot import COLORS
+from ..reach import isochrone
+from ..simulate import simulate
+from ..solve import CAVEAT_TEXT, Solution
+from . import (
+    DRAG_RESOLUTION,
+    FINE_RESOLUTION,
+    Frame,
+    checked_game,
+    compute_frame,
+    default_extent,
+    state_to_json,
+)
+
+__all__ = ["Explorer", "ExplorerServer", "ATTACKER_STRATEGIES", "DEFENDER_STRATEGIES"]
+
+#: Strategies offered in the play drop-downs (see :mod:`dampedra.simulate`).
+ATTACKER_STRATEGIES = ("optimal", "adr", "safe", "pure_pursuit", "optimal_pursuit")
+DEFENDER_STRATEGIES = ("optimal", "adr", "intercept", "robust", "pure_pursuit", "optimal_pursuit")
+
+#: The velocity arrow of a player ends at ``position + VELOCITY_SCALE * velocity`` (as in
+#: :func:`dampedra.plot.region_map`).
+VELOCITY_SCALE = 0.25
+#: Milliseconds without a change before the fine map is drawn.
+FINE_DELAY_MS = 300
+#: Animation frames of a play, and milliseconds per frame.
+PLAY_FRAMES = 120
+PLAY_PERIOD_MS = 50
+
+ATTACKER_COLOR = "#d62728"  # matplotlib's tab:red, the attacker in dampedra.plot
+DEFENDER_COLOR = "#1f77b4"  # tab:blue, the defender
+TARGET_COLOR = "#2ca02c"  # the paper's green target dot
+CIRCLE = np.linspace(0.0, 2.0 * math.pi, 241)
+
+STRATEGY_TEXT = {
+    "target": "the target is in R_I: the attacker heads for it along its earliest safe Normal path, "
+              "safe against any defender",
+    "ADR": "both players at full thrust with constant headings to the terminal point, arriving together",
+    "MRR": "the terminal point is in R_III: the defender at full thrust arrives when its disk leaves the "
+           "point (t_D2), the attacker with reduced thrust u_hat at the same time",
+}
+
+
+def _hex(rgba: tuple) -> str:
+    return "#%02x%02x%02x" % tuple(int(round(255 * c)) for c in rgba[:3])
+
+
+def _circle(c: np.ndarray, r: float) -> tuple[list, list]:
+    return list(c[0] + r * np.cos(CIRCLE)), list(c[1] + r * np.sin(CIRCLE))
+
+
+def _finite_lines(pts: np.ndarray) -> tuple[list, list]:
+    """Polylines of an ``(n, 2)`` array, NaN rows kept (Bokeh breaks lines at NaN)."""
+    return list(pts[:, 0]), list(pts[:, 1])
+
+
+def solution_html(sol: Solution, frame: Optional[Frame] = None) -> str:
+    """The solution panel: outcome, strategy, value, terminal time, index pair,
+    certificate and caveats in plain words, tied alternatives."""
+    e = html.escape
+    who = "Attacker wins" if sol.attacker_wins else "Defender wins"
+    x, y = sol.terminal_point
+    out = [f"<h3 style='margin:0 0 6px 0'>{who}</h3>", "<table style='font-size:13px'>"]
+
+    def rowh(k: str, v: str) -> None:
+        out.append(f"<tr><td style='padding-right:8px;vertical-align:top'><b>{e(k)}</b></td><td>{v}</td></tr>")
+
+    rowh("strategy", f"{e(sol.strategy)}: {e(STRATEGY_TEXT.get(sol.strategy, ''))}")
+    rowh("value", f"{sol.value:.6f} (distance from the terminal point to the target)")
+    rowh("terminal point", f"({x:.6f}, {y:.6f})")
+    rowh("terminal time", f"{sol.terminal_time:.6f}")
+    rowh("index pair", f"{sol.index_pair} (attacker's, defender's reaching-time index)")
+    rowh("thrusts", f"attacker {sol.attacker_accel:.6g}, defender {sol.defender_accel:.6g}")
+    if frame is not None:
+        rowh("tangencies", f"first external {frame.t_external:.6f}, T* {frame.t_star:.6f}")
+    out.append("</table>")
+    if sol.certified:
+        out.append("<p style='color:#1a7f37;margin:6px 0'><b>Certified</b>: the paper's theory vouches for this "
+                   "answer.</p>")
+    else:
+        out.append("<p style='color:#b35900;margin:6px 0'><b>Not certified</b>: the paper's theory does not "
+                   "vouch for this answer:</p><ul style='margin:0'>")
+        out += [f"<li>{e(CAVEAT_TEXT.get(c, c))}</li>" for c in sol.caveats]
+        out.append("</ul>")
+    for a in sol.alternatives:
+        ax, ay = a.terminal_point
+        out.append(f"<p style='margin:4px 0'>tied terminal point ({ax:.6f}, {ay:.6f}), value {a.value:.6f}, "
+                   f"t = {a.terminal_time:.6f}, {e(a.strategy)}, index pair {a.index_pair}</p>")
+    if frame is not None:
+        out += [f"<p style='color:#666'>{e(n)}</p>" for n in frame.notes]
+    return "\n".join(out)
+
+
+class Explorer:
+    """The explorer of one browser tab, built into the Bokeh document ``doc``.
+
+    Parameters
+    ----------
+    doc : bokeh.document.Document
+    game : Game
+        The initial state.
+    export_dir : str
+        Where "export" writes ``dampedra-state.json``, ``dampedra-solution.json`` and
+        ``dampedra-map.png``.
+    """
+
+    def __init__(self, doc: Document, game: Game, export_dir: str = ".") -> None:
+        self.doc = doc
+        self.game = game
+        self.export_dir = export_dir
+        self.extent = default_extent(game)
+        self.frame: Optional[Frame] = None
+        self.resolution = 0
+        self.updates = 0
+        self._writing = False
+        self._fine_cb: Any = None
+        self._play_cb: Any = None
+        self._play: Optional[dict] = None
+        self._build()
+        self.update(fine=True)
+
+    # ------------------------------------------------------------------ layout
+
+    def _build(self) -> None:
+        g = self.game
+        x0, x1, y0, y1 = self.extent
+        side = 620
+        w = x1 - x0
+        h = y1 - y0
+        p = figure(
+            x_range=(x0, x1), y_range=(y0, y1), frame_width=side if w >= h else int(side * w / h),
+            frame_height=side if h >= w else int(side * h / w), tools="pan,wheel_zoom,reset,save",
+            name="map", title="dominance regions", match_aspect=True,
+        )
+        p.xaxis.axis_label = "x"
+        p.yaxis.axis_label = "y"
+        self.fig = p
+        self.img_src = ColumnDataSource(dict(image=[], x=[], y=[], dw=[], dh=[]), name="image_source")
+        p.image_rgba(image="image", x="x", y="y", dw="dw", dh="dh", source=self.img_src, name="regions")
+        self.bi_src = ColumnDataSource(dict(xs=[], ys=[], color=[]))
+        self.bii_src = ColumnDataSource(dict(xs=[], ys=[], color=[]))
+        p.multi_line("xs", "ys", color="color", line_width=1.5, source=self.bi_src, legend_label="MRR boundary B_I")
+        p.multi_line("xs", "ys", color="color", line_width=1.5, line_dash="dashed", source=self.bii_src,
+                     legend_label="MRR boundary B_II")
+        self.l_src = ColumnDataSource(dict(xs=[], ys=[]))
+        p.multi_line("xs", "ys", color="black", line_width=2, source=self.l_src, legend_label="curve L")
+        self.iso_src = ColumnDataSource(dict(xs=[], ys=[], color=[]))
+        p.multi_line("xs", "ys", color="color", line_width=1.2, line_alpha=0.9, source=self.iso_src,
+                     legend_label="isochrones")
+        # play: trails, isochrones of the current state, moving players and terminal point
+        self.trail_src = ColumnDataSource(dict(xs=[], ys=[], color=[]))
+        p.multi_line("xs", "ys", color="color", line_width=2, source=self.trail_src)
+        self.play_iso_src = ColumnDataSource(dict(xs=[], ys=[], color=[]))
+        p.multi_line("xs", "ys", color="color", line_width=1, line_dash="dotted", source=self.play_iso_src)
+        self.play_src = ColumnDataSource(dict(x=[], y=[], marker=[], color=[]))
+        p.scatter("x", "y", marker="marker", color="color", size=12, alpha=0.8, source=self.play_src)
+        self.arrow_src = {k: ColumnDataSource(dict(x_start=[], y_start=[], x_end=[], y_end=[]))
+                          for k in ("attacker", "defender")}
+        for k, col in (("attacker", ATTACKER_COLOR), ("defender", DEFENDER_COLOR)):
+            p.add_layout(Arrow(end=VeeHead(size=10, fill_color=col, line_color=col), line_color=col, line_width=2,
+                               source=self.arrow_src[k], x_start="x_start", y_start="y_start", x_end="x_end",
+                               y_end="y_end"))
+        self.target_src = ColumnDataSource(dict(x=[g.target[0]], y=[g.target[1]]))
+        p.scatter("x", "y", marker="circle", size=12, color=TARGET_COLOR, source=self.target_src,
+                  legend_label="target")
+        self.term_src = ColumnDataSource(dict(x=[], y=[]))
+        p.scatter("x", "y", marker="star", size=20, fill_color="black", line_color="white", source=self.term_src,
+                  legend_label="terminal point")
+        self.alt_src = ColumnDataSource(dict(x=[], y=[]))
+        p.scatter("x", "y", marker="star", size=18, fill_color=None, line_color="black", line_width=2,
+                  source=self.alt_src, legend_label="tied terminal point")
+        # draggable markers, one source (a drag sends it once, when it ends): rows 0 and 1
+        # the attacker and the defender, rows 2 and 3 the tips of their velocity arrows
+        self.handles = ColumnDataSource(dict(
+            x=[0.0] * 4, y=[0.0] * 4, marker=["triangle", "circle", "circle", "circle"],
+            fill=[ATTACKER_COLOR, DEFENDER_COLOR, "white", "white"], line=["black", "black", ATTACKER_COLOR,
+                                                                          DEFENDER_COLOR],
+            size=[17, 16, 10, 10], role=["attacker", "defender", "attacker velocity", "defender velocity"],
+        ), name="handles")
+        self._written: list = []
+        self._write_handles(g)
+        hr = p.scatter("x", "y", marker="marker", fill_color="fill", line_color="line", size="size", line_width=2,
+                       source=self.handles, name="handle_markers")
+        draw = PointDrawTool(renderers=[hr], add=False, drag=True, description="drag players and arrow tips")
+        p.add_tools(draw)
+        p.toolbar.active_drag = draw
+        p.legend.location = "top_left"
+        p.legend.label_text_font_size = "9pt"
+        p.legend.background_fill_alpha = 0.7
+        p.legend.click_policy = "hide"
+        # positions during a drag (the tool sends its source only when the drag ends)
+        self.live = ColumnDataSource(dict(x=[], y=[]), name="live")
+        p.js_on_event(Pan, CustomJS(args=dict(handles=self.handles, live=self.live), code="""
+            const now = Date.now();
+            if (window._dampedra_live != null && now - window._dampedra_live < 60) { return; }
+            window._dampedra_live = now;
+            live.data = {x: Array.from(handles.data.x), y: Array.from(handles.data.y)};
+        """))
+        self.handles.on_change("data", self._on(lambda: self._on_markers()))
+        self.live.on_change("data", self._on(lambda: self._on_live()))
+
+        def slider(title: str, start: float, end: float, value: float, step: float, name: str) -> Slider:
+            s = Slider(title=title, start=start, end=end, value=value, step=step, name=name, width=300)
+            s.on_change("value", self._on(lambda: self._on_slider()))
+            return s
+
+        self.ua = slider("u_A (attacker's thrust bound)", 0.05, 5.0, g.attacker.max_accel, 0.01, "ua")
+        self.ud = slider("u_D (defender's thrust bound)", 0.05, 5.0, g.defender.max_accel, 0.01, "ud")
+        self.mu = slider("mu (damping)", 0.0, 5.0, g.damping, 0.01, "mu")
+        self.tx = slider("target x", min(x0, g.target[0]), max(x1, g.target[0]), g.target[0], 0.01, "target_x")
+        self.ty = slider("target y", min(y0, g.target[1]), max(y1, g.target[1]), g.target[1], 0.01, "target_y")
+        self.time = Slider(title="isochrone time t", start=0.0, end=1.0, value=0.5, step=0.001, name="time",
+                           width=300)
+        self.time.on_change("value", self._on(lambda: self._on_time()))
+        self.follow = Checkbox(label="isochrones at the terminal time", active=True, name="follow")
+        self.follow.on_change("active", self._on(lambda: self._on_time(follow_toggled=True)))
+        self.solution = Div(text="", width=430, name="solution")
+        self.message = Div(text="", width=430, name="message")
+        self.status = Div(text="", width=430, name="status")
+        self.attacker_strategy = Select(title="attacker's strategy", value="optimal",
+                                        options=list(ATTACKER_STRATEGIES), name="attacker_strategy", width=150)
+        self.defender_strategy = Select(title="defender's strategy", value="optimal",
+                                        options=list(DEFENDER_STRATEGIES), name="defender_strategy", width=150)
+        self.play_button = Button(label="play", button_type="success", name="play", width=90)
+        self.play_button.on_click(self._guard(lambda: self.toggle_play()))
+        self.export_button = Button(label="export", name="export", width=90)
+        self.export_button.on_click(self._guard(lambda: self.export()))
+        controls = column(
+            self.solution, self.message,
+            row(self.attacker_strategy, self.defender_strategy),
+            row(self.play_button, self.export_button), self.status,
+            self.ua, self.ud, self.mu, self.tx, self.ty, self.time, self.follow,
+        )
+        self.doc.add_root(row(p, controls, name="explorer"))
+        self.doc.title = "dampedra explore"
+
+    # ------------------------------------------------------------------ helpers
+
+    def _guard(self, f: Callable[[], Any]) -> Callable[[], None]:
+        """Wraps a callback: a programmatic write does not re-enter, and any error shows on
+        the page instead of reaching the server."""
+
+        def wrapped() -> None:
+            if self._writing:
+                return
+            try:
+                f()
+            except Exception as exc:  # the server never dies on bad input
+                traceback.print_exc()
+                self.show_error(f"internal error: {type(exc).__name__}: {exc}")
+
+        return wrapped
+
+    def _on(self, f: Callable[[], Any]) -> Callable[[str, Any, Any], None]:
+        """:meth:`_guard` with the ``(attr, old, new)`` signature of ``on_change``."""
+        g = self._guard(f)
+
+        def changed(attr: str, old: Any, new: Any) -> None:
+            g()
+
+        return changed
+
+    def _write(self, f: Callable[[], None]) -> None:
+        self._writing = True
+        try:
+            f()
+        finally:
+            self._writing = False
+
+    def _write_handles(self, g: Game) -> None:
+        a, d = g.attacker, g.defender
+        xs = [a.position[0], d.position[0], a.position[0] + VELOCITY_SCALE * a.velocity[0],
+              d.position[0] + VELOCITY_SCALE * d.velocity[0]]
+        ys = [a.position[1], d.position[1], a.position[1] + VELOCITY_SCALE * a.velocity[1],
+              d.position[1] + VELOCITY_SCALE * d.velocity[1]]
+        data = dict(self.handles.data)
+        data["x"], data["y"] = xs, ys
+        self.handles.data = data
+        self._written = list(zip(xs, ys))
+
+    def show_error(self, text: str) -> None:
+        """Shows ``text`` as the page's error message (the picture stays as it is)."""
+        self.message.text = f"<div style='color:#b00020;font-weight:bold'>&#9888; {html.escape(text)}</div>"
+
+    def show_info(self, text: str) -> None:
+        self.message.text = f"<div style='color:#1a5e20'>{html.escape(text)}</div>"
+
+    # ------------------------------------------------------------------ state from the page
+
+    def _page_game(self, xs: list, ys: list) -> Game:
+        """The state shown on the page: the four markers (players, then their arrow tips)
+        and the sliders; a ``ValueError`` in words when it is not a valid state. A player
+        whose tip was not moved keeps its velocity (the tip follows the player)."""
+        old = self.game
+        players = []
+        for i, p in enumerate((old.attacker, old.defender)):
+            pos = (float(xs[i]), float(ys[i]))
+            tip = (float(xs[2 + i]), float(ys[2 + i]))
+            if tip == self._written[2 + i]:
+                vel = p.velocity
+            else:
+                vel = ((tip[0] - pos[0]) / VELOCITY_SCALE, (tip[1] - pos[1]) / VELOCITY_SCALE)
+            players.append((pos, vel))
+        ua, ud = float(self.ua.value), float(self.ud.value)
+        return checked_game(
+            (players[0][0], players[0][1], ua), (players[1][0], players[1][1], ud), float(self.mu.value),
+            (float(self.tx.value), float(self.ty.value)), self.extent,
+        )
+
+    def _apply(self, xs: list, ys: list) -> bool:
+        self.stop_play(clear=True)
+        if len(xs) != 4 or len(ys) != 4:
+            return False
+        try:
+            game = self._page_game(xs, ys)
+        except ValueError as exc:
+            self.show_error(str(exc))
+            return False
+        self.game = game
+        self.update(fine=False)
+        self._schedule_fine()
+        return True
+
+    def _on_markers(self) -> None:
+        """A drag ended (the tool sent the markers): redraw, and put the tips at the ends
+        of the velocity arrows."""
+        d = self.handles.data
+        if self._apply(list(d["x"]), list(d["y"])):
+            self._write(lambda: self._write_handles(self.game))
+
+    def _on_live(self) -> None:
+        d = self.live.data
+        self._apply(list(d["x"]), list(d["y"]))
+
+    def _on_slider(self) -> None:
+        d = self.handles.data
+        self._apply(list(d["x"]), list(d["y"]))
+
+    def _on_time(self, follow_toggled: bool = False) -> None:
+        if not follow_toggled:
+            self._write(lambda: setattr(self.follow, "active", False))
+        self._draw_isochrones()
+
+    def _schedule_fine(self) -> None:
+        if self._fine_cb is not None:
+            try:
+                self.doc.remove_timeout_callback(self._fine_cb)
+            except ValueError:
+                pass
+        self._fine_cb = self.doc.add_timeout_callback(self._guard(self._fine), FINE_DELAY_MS)
+
+    def _fine(self) -> None:
+        self._fine_cb = None
+        if self.resolution != FINE_RESOLUTION:
+            self.update(fine=True)
+
+    # ------------------------------------------------------------------ drawing
+
+    def update(self, fine: bool = False) -> Frame:
+        """Recomputes and redraws the page for :attr:`game` (map, solution, curves)."""
+        res = FINE_RESOLUTION if fine else DRAG_RESOLUTION
+        iso_time = None if self.follow.active else float(self.time.value)
+        frame = compute_frame(self.game, self.extent, res, iso_time)
+        self.frame, self.resolution = frame, res
+        self.updates += 1
+        self._write(lambda: self._draw(frame))
+        return frame
+
+    def _draw(self, f: Frame) -> None:
+        x0, x1, y0, y1 = f.map.extent
+        self.img_src.data = dict(image=[f.image], x=[x0], y=[y0], dw=[x1 - x0], dh=[y1 - y0])
+        bi: dict = dict(xs=[], ys=[], color=[])
+        bii: dict = dict(xs=[], ys=[], color=[])
+        for who, col in (("attacker", ATTACKER_COLOR), ("defender", DEFENDER_COLOR)):
+            b = f.mrr[who]
+            if b is None:
+                continue
+            for k in range(2):
+                for src, arr in ((bi, b.b_i[k]), (bii, b.b_ii[k])):
+                    xs, ys = _finite_lines(arr)
+                    src["xs"].append(xs)
+                    src["ys"].append(ys)
+                    src["color"].append(col)
+        self.bi_src.data, self.bii_src.data = bi, bii
+        if f.l_curve is not None:
+            self.l_src.data = dict(xs=[list(f.l_curve.points[k, :, 0]) for k in range(2)],
+                                   ys=[list(f.l_curve.points[k, :, 1]) for k in range(2)])
+        else:
+            self.l_src.data = dict(xs=[], ys=[])
+        s = f.solution
+        self.term_src.data = dict(x=[s.terminal_point[0]], y=[s.terminal_point[1]])
+        self.alt_src.data = dict(x=[a.terminal_point[0] for a in s.alternatives],
+                                 y=[a.terminal_point[1] for a in s.alternatives])
+        self.target_src.data = dict(x=[f.game.target[0]], y=[f.game.target[1]])
+        for who, p in (("attacker", f.game.attacker), ("defender", f.game.defender)):
+            self.arrow_src[who].data = dict(
+                x_start=[p.position[0]], y_start=[p.position[1]],
+                x_end=[p.position[0] + VELOCITY_SCALE * p.velocity[0]],
+                y_end=[p.position[1] + VELOCITY_SCALE * p.velocity[1]],
+            )
+        self.time.end = max(1.5 * f.t_star, f.iso_time, 1e-3)
+        self.time.value = f.iso_time
+        self._set_iso(f.iso_centers, f.iso_radii)
+        self.solution.text = solution_html(s, f)
+        self.message.text = ""
+        self.fig.title.text = (f"dominance regions ({f.map.shape[1]} x {f.map.shape[0]} cells; yellow R_I/R_II, "
+                               "pink R_III, orange ADR in MRR)")
+
+    def _set_iso(self, centers: np.ndarray, radii: np.ndarray) -> None:
+        xs, ys = [], []
+        for c, r in zip(centers, radii):
+            x, y = _circle(c, float(r))
+            xs.append(x)
+            ys.append(y)
+        self.iso_src.data = dict(xs=xs, ys=ys, color=[ATTACKER_COLOR, DEFENDER_COLOR])
+
+    def _draw_isochrones(self) -> None:
+        g = self.game
+        if self.follow.active and self.frame is not None:
+            sol = self.frame.solution
+            t = sol.terminal_time if sol.terminal_time > 0 else self.frame.t_star
+            self._write(lambda: setattr(self.time, "value", t))
+        else:
+            t = float(self.time.value)
+        centers = np.empty((2, 2))
+        radii = np.empty(2)
+        for i, p in enumerate((g.attacker, g.defender)):
+            c, r = isochrone(p, g.damping, max(0.0, t))
+            centers[i], radii[i] = c, r
+        self._write(lambda: self._set_iso(centers, radii))
+
+    # ------------------------------------------------------------------ play
+
+    def prepare_play(self) -> dict:
+        """Simulates the current state with the chosen strategies and the animation frames:
+        both players, and each frame's re-solved terminal point with the isochrones of
+        that frame's state at its terminal time (the paper's moving terminal point)."""
+        g = self.game
+        ts = g.first_internal_tangency()
+        t_max = min(20.0, 2.0 * ts + 1.0)
+        sim = simulate(g, self.attacker_strategy.value, self.defender_strategy.value, t_max=t_max)
+        n = len(sim.times)
+        idx = np.unique(np.linspace(0, n - 1, min(n, PLAY_FRAMES)).round().astype(int))
+        frames = []
+        from ..game import Player
+
+        for i in idx:
+            a = Player(tuple(sim.attacker_positions[i]), tuple(sim.attacker_velocities[i]), g.attacker.max_accel)
+            d = Player(tuple(sim.defender_positions[i]), tuple(sim.defender_velocities[i]), g.defender.max_accel)
+            term, iso = None, None
+            if i < n - 1 and math.dist(a.position, d.position) > 0 and math.dist(a.position, g.target) > 0:
+                try:
+                    gi = Game(a, d, g.damping, g.target)
+                    sol = gi.solve()
+                    term = sol.terminal_point
+                    tt = sol.terminal_time if sol.terminal_time > 0 else gi.first_internal_tangency()
+                    iso = [(isochrone(p, g.damping, tt)) for p in (a, d)]
+                except ValueError:
+                    pass
+            frames.append(dict(i=int(i), t=float(sim.times[i]), term=term, iso=iso))
+        return dict(sim=sim, frames=frames, k=0)
+
+    def toggle_play(self) -> None:
+        """"play" starts the animation (or stops a running one)."""
+        if self._play_cb is not None:
+            self.stop_play(clear=False)
+            return
+        try:
+            self._play = self.prepare_play()
+        except (ValueError, TypeError) as exc:
+            self.show_error(f"play: {exc}")
+            return
+        self.play_button.label = "stop"
+        self._play_step()
+        self._play_cb = self.doc.add_periodic_callback(self._guard(self._play_step), PLAY_PERIOD_MS)
+
+    def stop_play(self, clear: bool) -> None:
+        if self._play_cb is not None:
+            try:
+                self.doc.remove_periodic_callback(self._play_cb)
+            except ValueError:
+                pass
+            self._play_cb = None
+        self.play_button.label = "play"
+        if clear and self._play is not None:
+            self._play = None
+            for src in (self.trail_src, self.play_iso_src):
+                src.data = dict(xs=[], ys=[], color=[])
+            self.play_src.data = dict(x=[], y=[], marker=[], color=[])
+            self.status.text = ""
+
+    def _play_step(self) -> None:
+        pl = self._play
+        if pl is None:
+            return
+        sim, frames = pl["sim"], pl["frames"]
+        k = pl["k"]
+        fr = frames[k]
+        i = fr["i"]
+        xa, xd = sim.attacker_positions[: i + 1], sim.defender_positions[: i + 1]
+        self.trail_src.data = dict(xs=[list(xa[:, 0]), list(xd[:, 0])], ys=[list(xa[:, 1]), list(xd[:, 1])],
+                                   color=[ATTACKER_COLOR, DEFENDER_COLOR])
+        pts = dict(x=[xa[-1, 0], xd[-1, 0]], y=[xa[-1, 1], xd[-1, 1]], marker=["triangle", "circle"],
+                   color=[ATTACKER_COLOR, DEFENDER_COLOR])
+        xs, ys, cs = [], [], []
+        if fr["iso"] is not None:
+            for (c, r), col in zip(fr["iso"], (ATTACKER_COLOR, DEFENDER_COLOR)):
+                x, y = _circle(np.asarray(c), float(r))
+                xs.append(x)
+                ys.append(y)
+                cs.append(col)
+        if fr["term"] is not None:
+            pts["x"].append(fr["term"][0])
+            pts["y"].append(fr["term"][1])
+            pts["marker"].append("star")
+            pts["color"].append("#555555")
+        self.play_iso_src.data = dict(xs=xs, ys=ys, color=cs)
+        self.play_src.data = pts
+        last = k == len(frames) - 1
+        end = f"; {sim.outcome.replace('_', ' ')} at t = {sim.end_time:.4f}" if last else ""
+        self.status.text = (f"play ({html.escape(self.attacker_strategy.value)} vs "
+                            f"{html.escape(self.defender_strategy.value)}): t = {fr['t']:.4f}, "
+                            f"frame {k + 1} of {len(frames)}{end}")
+        if last:
+            self.stop_play(clear=False)
+        else:
+            pl["k"] = k + 1
+
+    # ------------------------------------------------------------------ export
+
+    def export(self) -> list[str]:
+        """Writes the state (JSON state format), the solution (JSON, with its state under
+        ``"game"``) and the figure (PNG, at the fine resolution) to :attr:`export_dir`.
+        Returns the paths written."""
+        g = self.game
+        sol = g.solve()
+        paths = []
+        p_state = os.path.join(self.export_dir, "dampedra-state.json")
+        with open(p_state, "w", encoding="utf-8") as f:
+            json.dump(state_to_json(g), f, indent=2)
+        paths.append(p_state)
+        p_sol = os.path.join(self.export_dir, "dampedra-solution.json")
+        with open(p_sol, "w", encoding="utf-8") as f:
+            json.dump({"game": state_to_json(g), "solution": sol.to_dict()}, f, indent=2)
+        paths.append(p_sol)
+        note = ""
+        try:
+            from ..plot import _plt
+
+            plt = _plt()
+            from ..regions import region_map
+
+            from . import grid_shape
+
+            m = region_map(g, self.extent, grid_shape(self.extent, FINE_RESOLUTION), progress=False)
+            ax = m.plot(title=str(sol).splitlines()[0])
+            p_png = os.path.join(self.export_dir, "dampedra-map.png")
+            ax.figure.savefig(p_png, dpi=150, bbox_inches="tight")
+            plt.close(ax.figure)
+            paths.append(p_png)
+        except ImportError as exc:
+            note = f" (no PNG: {exc})"
+        self.show_info("exported " + ", ".join(paths) + note)
+        return paths
+
+
+class ExplorerServer:
+    """A Bokeh server with the explorer at ``/`` (one :class:`Explorer` per tab).
+
+    Parameters
+    ----------
+    game : Game
+        The initial state of every new tab.
+    port : int
+        0 picks a free port.
+    host : str
+        Listening address (default 127.0.0.1: this machine only).
+    export_dir : str
+    io_loop : tornado.ioloop.IOLoop, optional
+        The loop to run on (default: the current thread's).
+    """
+
+    def __init__(self, game: Game, port: int = 5006, host: str = "127.0.0.1", export_dir: str = ".",
+                 io_loop: Any = None) -> None:
+        self.game = game
+        self.export_dir = export_dir
+        self.host = host
+        if port == 0:
+            with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as s:
+                s.bind((host, 0))
+                port = s.getsockname()[1]
+        origins = [f"{host}:{port}"]
+        if host in ("127.0.0.1", "localhost", "::1"):
+            origins += [f"localhost:{port}", f"127.0.0.1:{port}"]
+        self.explorers: list[Explorer] = []
+        app = Application(FunctionHandler(self._make_doc))
+        self.server = Server({"/": app}, port=port, address=host, allow_websocket_origin=sorted(set(origins)),
+                             io_loop=io_loop)
+        self.port = int(self.server.port or port)
+
+    @property
+    def url(self) -> str:
+        h = f"[{self.host}]" if ":" in self.host else self.host
+        return f"http://{h}:{self.port}/"
+
+    def _make_doc(self, doc: Document) -> None:
+        self.explorers.append(Explorer(doc, self.game, self.export_dir))
+
+    def run(self, open_browser: bool = True) -> None:
+        """Serves until Ctrl-C (or :meth:`stop` from another thread)."""
+        self.server.start()
+        if open_browser:
+            self.server.io_loop.add_callback(self.server.show, "/")
+        try:
+            self.server.io_loop.start()
+        except KeyboardInterrupt:
+            print("\nstopped", flush=True)
+        finally:
+            self.server.stop()
+
+    def stop(self) -> None:
+        """Stops a server running in another thread (see :meth:`start_in_thread`)."""
+        loop = self.server.io_loop
+        loop.add_callback(loop.stop)
+
+    @classmethod
+    def start_in_thread(cls, game: Game, **kwargs: Any) -> "ExplorerServer":
+        """Starts a server on its own event loop in a daemon thread and returns it once it
+        listens (for tests and notebooks); :meth:`stop` ends it."""
+        ready = threading.Event()
+        box: dict = {}
+
+        def main() -> None:
+            asyncio.set_event_loop(asyncio.new_event_loop())
+            try:
+                srv = cls(game, **kwargs)
+                srv.server.start()
+            except BaseException as exc:  # reported to the caller
+                box["error"] = exc
+                ready.set()
+                return
+            box["server"] = srv
+            ready.set()
+            try:
+                srv.server.io_loop.start()
+            finally:
+                srv.server.stop()
+                srv.server.io_loop.close()
+
+        th = threading.Thread(target=main, name="dampedra-explore", daemon=True)
+        th.start()
+        ready.wait(60)
+        if "error" in box:
+            raise box["error"]
+        if "server" not in box:
+            raise RuntimeError("the explorer server did not start within 60 s")
+        srv = box["server"]
+        srv.thread = th
+        return srv
