@@ -29,7 +29,7 @@ try:
     from bokeh.application import Application
     from bokeh.application.handlers.function import FunctionHandler
     from bokeh.document import Document
-    from bokeh.events import Pan
+    from bokeh.events import Pan, RangesUpdate
     from bokeh.layouts import column, row
     from bokeh.models import (
         Arrow,
@@ -181,7 +181,7 @@ class Explorer:
         p = figure(
             x_range=(x0, x1), y_range=(y0, y1), frame_width=side if w >= h else int(side * w / h),
             frame_height=side if h >= w else int(side * h / w), tools="pan,wheel_zoom,reset,save",
-            name="map", title="dominance regions", match_aspect=True,
+            name="map", title="dominance regions",
         )
         p.xaxis.axis_label = "x"
         p.yaxis.axis_label = "y"
@@ -248,6 +248,7 @@ class Explorer:
             live.data = {x: Array.from(handles.data.x), y: Array.from(handles.data.y)};
         """))
         self.handles.on_change("data", self._on(lambda: self._on_markers()))
+        p.on_event(RangesUpdate, lambda ev: self._guard(lambda: self._on_ranges(ev))())
         self.live.on_change("data", self._on(lambda: self._on_live()))
 
         def slider(title: str, start: float, end: float, value: float, step: float, name: str) -> Slider:
@@ -391,6 +392,20 @@ class Explorer:
         if not follow_toggled:
             self._write(lambda: setattr(self.follow, "active", False))
         self._draw_isochrones()
+
+    def _on_ranges(self, ev: Any) -> None:
+        """Zoom or pan of the view: the map follows it (at the fine resolution)."""
+        try:
+            ext = (float(ev.x0), float(ev.x1), float(ev.y0), float(ev.y1))
+        except (TypeError, ValueError):
+            return
+        if not all(math.isfinite(v) for v in ext) or not (ext[0] < ext[1] and ext[2] < ext[3]):
+            return
+        if np.allclose(ext, self.extent, rtol=0.0, atol=1e-9 * max(ext[1] - ext[0], ext[3] - ext[2])):
+            return
+        self.extent = ext
+        self.resolution = 0
+        self._schedule_fine()
 
     def _schedule_fine(self) -> None:
         if self._fine_cb is not None:
