@@ -21,7 +21,7 @@ import os
 import socket
 import threading
 import traceback
-from typing import Any, Callable, Optional
+from typing import Any, Callable, Optional, cast
 
 import numpy as np
 
@@ -31,18 +31,10 @@ try:
     from bokeh.document import Document
     from bokeh.events import Pan, RangesUpdate
     from bokeh.layouts import column, row
-    from bokeh.models import (
-        Arrow,
-        Button,
-        Checkbox,
-        ColumnDataSource,
-        CustomJS,
-        Div,
-        PointDrawTool,
-        Select,
-        Slider,
-        VeeHead,
-    )
+    from bokeh.models import ColumnDataSource, CustomJS, PointDrawTool, Range1d
+    from bokeh.models.annotations import Arrow
+    from bokeh.models.annotations.arrows import VeeHead
+    from bokeh.models.widgets import Button, Checkbox, Div, Select, Slider
     from bokeh.plotting import figure
     from bokeh.server.server import Server
 except ImportError as exc:  # pragma: no cover - exercised only without the extra
@@ -179,7 +171,7 @@ class Explorer:
         w = x1 - x0
         h = y1 - y0
         p = figure(
-            x_range=(x0, x1), y_range=(y0, y1), frame_width=side if w >= h else int(side * w / h),
+            x_range=Range1d(start=x0, end=x1), y_range=Range1d(start=y0, end=y1), frame_width=side if w >= h else int(side * w / h),
             frame_height=side if h >= w else int(side * h / w), tools="pan,wheel_zoom,reset,save",
             name="map", title="dominance regions",
         )
@@ -208,9 +200,9 @@ class Explorer:
         self.arrow_src = {k: ColumnDataSource(dict(x_start=[], y_start=[], x_end=[], y_end=[]))
                           for k in ("attacker", "defender")}
         for k, col in (("attacker", ATTACKER_COLOR), ("defender", DEFENDER_COLOR)):
-            p.add_layout(Arrow(end=VeeHead(size=10, fill_color=col, line_color=col), line_color=col, line_width=2,
-                               source=self.arrow_src[k], x_start="x_start", y_start="y_start", x_end="x_end",
-                               y_end="y_end"))
+            body: dict[str, Any] = {"line_color": col, "line_width": 2}  # the arrow's body line
+            p.add_layout(Arrow(end=VeeHead(size=10, fill_color=col, line_color=col), source=self.arrow_src[k],
+                               x_start="x_start", y_start="y_start", x_end="x_end", y_end="y_end", **body))
         self.target_src = ColumnDataSource(dict(x=[g.target[0]], y=[g.target[1]]))
         p.scatter("x", "y", marker="circle", size=12, color=TARGET_COLOR, source=self.target_src,
                   legend_label="target")
@@ -232,7 +224,8 @@ class Explorer:
         self._write_handles(g)
         hr = p.scatter("x", "y", marker="marker", fill_color="fill", line_color="line", size="size", line_width=2,
                        source=self.handles, name="handle_markers")
-        draw = PointDrawTool(renderers=[hr], add=False, drag=True, description="drag players and arrow tips")
+        draw = PointDrawTool(renderers=[hr], add=False,  # type: ignore[list-item]
+                             drag=True, description="drag players and arrow tips")
         p.add_tools(draw)
         p.toolbar.active_drag = draw
         p.legend.location = "top_left"
@@ -270,9 +263,9 @@ class Explorer:
         self.message = Div(text="", width=430, name="message")
         self.status = Div(text="", width=430, name="status")
         self.attacker_strategy = Select(title="attacker's strategy", value="optimal",
-                                        options=list(ATTACKER_STRATEGIES), name="attacker_strategy", width=150)
+                                        options=cast(Any, list(ATTACKER_STRATEGIES)), name="attacker_strategy", width=150)
         self.defender_strategy = Select(title="defender's strategy", value="optimal",
-                                        options=list(DEFENDER_STRATEGIES), name="defender_strategy", width=150)
+                                        options=cast(Any, list(DEFENDER_STRATEGIES)), name="defender_strategy", width=150)
         self.play_button = Button(label="play", button_type="success", name="play", width=90)
         self.play_button.on_click(self._guard(lambda: self.toggle_play()))
         self.export_button = Button(label="export", name="export", width=90)
@@ -469,7 +462,7 @@ class Explorer:
         self._set_iso(f.iso_centers, f.iso_radii)
         self.solution.text = solution_html(s, f)
         self.message.text = ""
-        self.fig.title.text = (f"dominance regions ({f.map.shape[1]} x {f.map.shape[0]} cells; yellow R_I/R_II, "
+        cast(Any, self.fig.title).text = (f"dominance regions ({f.map.shape[1]} x {f.map.shape[0]} cells; yellow R_I/R_II, "
                                "pink R_III, orange ADR in MRR)")
 
     def _set_iso(self, centers: np.ndarray, radii: np.ndarray) -> None:
