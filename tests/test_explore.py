@@ -126,18 +126,18 @@ def test_page_drag_slider_error_and_recovery(tmp_path):
     g0 = ex.game
     assert ex.solution.text == solution_html(g0.solve(), ex.frame)
     # drag the attacker: the panel shows the library's solution of the moved state
-    d = {k: list(v) for k, v in ex.handles.data.items()}
+    d = {k: list(v) for k, v in ex.players.data.items()}
     d["x"][0], d["y"][0] = 0.6, 0.2
-    ex.handles.data = d
+    ex.players.data = d
     g1 = Game(Player((0.6, 0.2), g0.attacker.velocity, 1.0), g0.defender, 1.0)
     assert ex.game == g1
     assert ex.frame.solution == g1.solve() and ex.frame.solution != g0.solve()
     assert "%.6f" % g1.solve().value in ex.solution.text
-    assert ex.handles.data["x"][2] == 0.6 + VELOCITY_SCALE * g0.attacker.velocity[0]  # the tip followed
+    assert ex.tips.data["x"][0] == 0.6 + VELOCITY_SCALE * g0.attacker.velocity[0]  # the tip followed
     # drag the defender's velocity tip: its velocity changes by the drag / scale
-    d = {k: list(v) for k, v in ex.handles.data.items()}
-    d["x"][3] += 0.1
-    ex.handles.data = d
+    d = {k: list(v) for k, v in ex.tips.data.items()}
+    d["x"][1] += 0.1
+    ex.tips.data = d
     assert ex.game.defender.velocity[0] == pytest.approx(g0.defender.velocity[0] + 0.1 / VELOCITY_SCALE, abs=1e-12)
     assert ex.game.defender.position == g0.defender.position
     good_text, good_image, good_game = ex.solution.text, ex.img_src.data["image"][0], ex.game
@@ -148,9 +148,9 @@ def test_page_drag_slider_error_and_recovery(tmp_path):
     # a player dropped onto the target: the same
     ex.ua.value = 1.0
     assert ex.message.text == ""
-    d = {k: list(v) for k, v in ex.handles.data.items()}
+    d = {k: list(v) for k, v in ex.players.data.items()}
     d["x"][0], d["y"][0] = 0.0, 0.0
-    ex.handles.data = d
+    ex.players.data = d
     assert "on the target" in ex.message.text and ex.game == good_game
     # the fine map after the drag ends
     ex.ua.value = 1.1
@@ -300,10 +300,19 @@ def _screen_xy(drv, x, y):
     """, x, y)
 
 
-def test_browser_drag_of_the_attacker_changes_panel_and_map(browser):
+def _real_drag(drv, sx, sy, dx, dy, steps=8):
     from selenium.webdriver.common.actions.action_builder import ActionBuilder
     from selenium.webdriver.common.actions.mouse_button import MouseButton
 
+    ab = ActionBuilder(drv)
+    ab.pointer_action.move_to_location(int(sx), int(sy)).pointer_down(MouseButton.LEFT)
+    for k in range(1, steps + 1):
+        ab.pointer_action.move_to_location(int(sx + dx * k / steps), int(sy + dy * k / steps))
+    ab.pointer_action.pointer_up(MouseButton.LEFT)
+    ab.perform()
+
+
+def test_browser_drag_of_the_attacker_changes_panel_and_map(browser, capsys):
     from dampedra.explore.app import solution_html
 
     drv, srv = browser
@@ -312,18 +321,14 @@ def test_browser_drag_of_the_attacker_changes_panel_and_map(browser):
     before_text, before_labels = _model_text(drv, "solution"), ex.frame.map.labels.copy()
     x0, y0 = ex.game.attacker.position
     sx, sy = _screen_xy(drv, x0, y0)
-    ab = ActionBuilder(drv)
-    ab.pointer_action.move_to_location(int(sx), int(sy)).pointer_down(MouseButton.LEFT)
-    for k in range(1, 9):
-        ab.pointer_action.move_to_location(int(sx) - 12 * k, int(sy) - 6 * k)
-    ab.pointer_action.pointer_up(MouseButton.LEFT)
-    ab.perform()
+    _real_drag(drv, sx, sy, -96, -48)
     t0 = time.perf_counter()
     assert _wait(lambda: _model_text(drv, "solution") != before_text, 30), "the panel did not change"
     t_panel = time.perf_counter() - t0
-    print(f"\ndrag released -> solution panel updated: {1000 * t_panel:.0f} ms")
+    with capsys.disabled():
+        print(f"\n[explore] drag released -> solution panel updated in {1000 * t_panel:.0f} ms")
     hx = _wait(lambda: (lambda d: d if d[0] != x0 else None)(drv.execute_script(
-        "const d = Bokeh.documents[0].get_model_by_name('handles').data; return [d.x[0], d.y[0]]")), 30)
+        "const d = Bokeh.documents[0].get_model_by_name('players').data; return [d.x[0], d.y[0]]")), 30)
     assert hx is not None and hx[0] < x0 and hx[1] > y0
     assert _idle(srv)
     game = ex.game
@@ -333,6 +338,38 @@ def test_browser_drag_of_the_attacker_changes_panel_and_map(browser):
     assert _wait(lambda: _model_text(drv, "solution") == solution_html(sol, ex.frame), 30)
     assert "%.6f" % sol.value in _shown_text(drv, "solution")
     assert not np.array_equal(ex.frame.map.labels, before_labels)
+
+
+def test_browser_drag_of_a_velocity_tip_sets_the_velocity(browser):
+    from dampedra.explore.app import VELOCITY_SCALE
+
+    drv, srv = browser
+    ex = srv.explorers[0]
+    assert _idle(srv)
+    g = ex.game
+    assert g.attacker.velocity == (0.0, 0.0)  # case 1: the tip lies under the attacker
+    drv.execute_script("""
+        const fig = Bokeh.documents[0].get_model_by_name('map');
+        fig.toolbar.active_drag = fig.toolbar.tools.find(
+            t => t.description != null && t.description.startsWith('drag the tips'));
+    """)
+    try:
+        sx, sy = _screen_xy(drv, *g.attacker.position)
+        _real_drag(drv, sx, sy, 60, 0)
+        tip = _wait(lambda: (lambda d: d if d[0] != g.attacker.position[0] else None)(drv.execute_script(
+            "const d = Bokeh.documents[0].get_model_by_name('tips').data; return [d.x[0], d.y[0]]")), 30)
+        assert tip is not None and tip[0] > g.attacker.position[0]
+        assert _wait(lambda: ex.game.attacker.velocity != (0.0, 0.0), 30)
+        assert ex.game.attacker.position == g.attacker.position
+        want = ((tip[0] - g.attacker.position[0]) / VELOCITY_SCALE, (tip[1] - g.attacker.position[1]) / VELOCITY_SCALE)
+        assert ex.game.attacker.velocity == pytest.approx(want, abs=1e-9)
+        assert ex.game.attacker.velocity[0] > 0.5
+    finally:
+        drv.execute_script("""
+            const fig = Bokeh.documents[0].get_model_by_name('map');
+            fig.toolbar.active_drag = fig.toolbar.tools.find(
+                t => t.description != null && t.description.startsWith('drag the players'));
+        """)
 
 
 def test_browser_ua_above_ud_shows_the_message_and_keeps_the_picture(browser):

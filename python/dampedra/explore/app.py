@@ -212,35 +212,39 @@ class Explorer:
         self.alt_src = ColumnDataSource(dict(x=[], y=[]))
         p.scatter("x", "y", marker="star", size=18, fill_color=None, line_color="black", line_width=2,
                   source=self.alt_src, legend_label="tied terminal point")
-        # draggable markers, one source (a drag sends it once, when it ends): rows 0 and 1
-        # the attacker and the defender, rows 2 and 3 the tips of their velocity arrows
-        self.handles = ColumnDataSource(dict(
-            x=[0.0] * 4, y=[0.0] * 4, marker=["triangle", "circle", "circle", "circle"],
-            fill=[ATTACKER_COLOR, DEFENDER_COLOR, "white", "white"], line=["black", "black", ATTACKER_COLOR,
-                                                                          DEFENDER_COLOR],
-            size=[17, 16, 10, 10], role=["attacker", "defender", "attacker velocity", "defender velocity"],
-        ), name="handles")
+        # draggable markers: the players, and the tips of their velocity arrows, each with
+        # its own tool (a tip of a player at rest lies under the player's marker)
+        self.players = ColumnDataSource(dict(
+            x=[0.0, 0.0], y=[0.0, 0.0], marker=["triangle", "circle"], color=[ATTACKER_COLOR, DEFENDER_COLOR],
+            role=["attacker", "defender"]), name="players")
+        self.tips = ColumnDataSource(dict(x=[0.0, 0.0], y=[0.0, 0.0], color=[ATTACKER_COLOR, DEFENDER_COLOR],
+                                          role=["attacker velocity", "defender velocity"]), name="tips")
         self._written: list = []
         self._write_handles(g)
-        hr = p.scatter("x", "y", marker="marker", fill_color="fill", line_color="line", size="size", line_width=2,
-                       source=self.handles, name="handle_markers")
-        draw = PointDrawTool(renderers=[hr], add=False,  # type: ignore[list-item]
-                             drag=True, description="drag players and arrow tips")
-        p.add_tools(draw)
+        tr = p.scatter("x", "y", marker="circle", fill_color="white", line_color="color", size=11, line_width=2,
+                       source=self.tips, name="tip_markers")
+        pr = p.scatter("x", "y", marker="marker", fill_color="color", line_color="black", size=17, line_width=1.5,
+                       source=self.players, name="player_markers")
+        draw = PointDrawTool(renderers=[pr], add=False,  # type: ignore[list-item]
+                             drag=True, description="drag the players (velocities stay)")
+        draw_tips = PointDrawTool(renderers=[tr], add=False,  # type: ignore[list-item]
+                                  drag=True, description="drag the tips of the velocity arrows")
+        p.add_tools(draw, draw_tips)
         p.toolbar.active_drag = draw
         p.legend.location = "top_left"
         p.legend.label_text_font_size = "9pt"
         p.legend.background_fill_alpha = 0.7
         p.legend.click_policy = "hide"
-        # positions during a drag (the tool sends its source only when the drag ends)
+        # positions during a drag (a tool sends its source only when the drag ends)
         self.live = ColumnDataSource(dict(x=[], y=[]), name="live")
-        p.js_on_event(Pan, CustomJS(args=dict(handles=self.handles, live=self.live), code="""
+        p.js_on_event(Pan, CustomJS(args=dict(players=self.players, tips=self.tips, live=self.live), code="""
             const now = Date.now();
             if (window._dampedra_live != null && now - window._dampedra_live < 60) { return; }
             window._dampedra_live = now;
-            live.data = {x: Array.from(handles.data.x), y: Array.from(handles.data.y)};
+            live.data = {x: [...players.data.x, ...tips.data.x], y: [...players.data.y, ...tips.data.y]};
         """))
-        self.handles.on_change("data", self._on(lambda: self._on_markers()))
+        self.players.on_change("data", self._on(lambda: self._on_markers()))
+        self.tips.on_change("data", self._on(lambda: self._on_markers()))
         p.on_event(RangesUpdate, lambda ev: self._guard(lambda: self._on_ranges(ev))())
         self.live.on_change("data", self._on(lambda: self._on_live()))
 
@@ -318,10 +322,16 @@ class Explorer:
               d.position[0] + VELOCITY_SCALE * d.velocity[0]]
         ys = [a.position[1], d.position[1], a.position[1] + VELOCITY_SCALE * a.velocity[1],
               d.position[1] + VELOCITY_SCALE * d.velocity[1]]
-        data = dict(self.handles.data)
-        data["x"], data["y"] = xs, ys
-        self.handles.data = data
+        for src, i in ((self.players, 0), (self.tips, 2)):
+            data = dict(src.data)
+            data["x"], data["y"] = xs[i:i + 2], ys[i:i + 2]
+            src.data = data
         self._written = list(zip(xs, ys))
+
+    def _markers(self) -> tuple[list, list]:
+        """x and y of the four markers: attacker, defender, then their arrow tips."""
+        p, t = self.players.data, self.tips.data
+        return [*p["x"], *t["x"]], [*p["y"], *t["y"]]
 
     def show_error(self, text: str) -> None:
         """Shows ``text`` as the page's error message (the picture stays as it is)."""
@@ -369,8 +379,7 @@ class Explorer:
     def _on_markers(self) -> None:
         """A drag ended (the tool sent the markers): redraw, and put the tips at the ends
         of the velocity arrows."""
-        d = self.handles.data
-        if self._apply(list(d["x"]), list(d["y"])):
+        if self._apply(*self._markers()):
             self._write(lambda: self._write_handles(self.game))
 
     def _on_live(self) -> None:
@@ -378,8 +387,7 @@ class Explorer:
         self._apply(list(d["x"]), list(d["y"]))
 
     def _on_slider(self) -> None:
-        d = self.handles.data
-        self._apply(list(d["x"]), list(d["y"]))
+        self._apply(*self._markers())
 
     def _on_time(self, follow_toggled: bool = False) -> None:
         if not follow_toggled:
