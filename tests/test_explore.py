@@ -198,6 +198,50 @@ def test_cli_errors_are_one_line(tmp_path):
         assert msg in r.stderr and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
+def test_cli_without_bokeh_names_the_extra():
+    code = ("import sys; sys.modules['bokeh'] = None; from dampedra.cli import main; "
+            "sys.exit(main(['explore', '--no-browser', '--port', '0']))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "pip install 'dampedra[explore]'" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_cli_port_in_use_is_one_line():
+    import socket
+
+    pytest.importorskip("bokeh")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen(1)
+        port = s.getsockname()[1]
+        r = subprocess.run([sys.executable, "-m", "dampedra", "explore", "--no-browser", "--port", str(port)],
+                           capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and f"cannot listen on 127.0.0.1:{port}" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to a child process")
+def test_cli_serves_on_loopback_and_stops_on_ctrl_c():
+    import signal
+    import urllib.request
+
+    pytest.importorskip("bokeh")
+    p = subprocess.Popen([sys.executable, "-m", "dampedra", "explore", "--no-browser", "--port", "0", "--case", "3"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = p.stdout.readline()
+        assert line.startswith("dampedra explore: serving http://127.0.0.1:"), line + p.stderr.read()
+        url = line.split("serving ")[1].split(" ")[0]
+        with urllib.request.urlopen(url, timeout=60) as r:
+            assert r.status == 200 and b"bokeh" in r.read().lower()
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=30)
+        assert p.returncode == 0 and "stopped" in out and "Traceback" not in err
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+
+
 # ----------------------------------------------------------------------------- the browser
 
 

@@ -171,7 +171,8 @@ class Explorer:
         w = x1 - x0
         h = y1 - y0
         p = figure(
-            x_range=Range1d(start=x0, end=x1), y_range=Range1d(start=y0, end=y1), frame_width=side if w >= h else int(side * w / h),
+            x_range=Range1d(start=x0, end=x1), y_range=Range1d(start=y0, end=y1),
+            frame_width=side if w >= h else int(side * w / h),
             frame_height=side if h >= w else int(side * h / w), tools="pan,wheel_zoom,reset,save",
             name="map", title="dominance regions",
         )
@@ -267,9 +268,11 @@ class Explorer:
         self.message = Div(text="", width=430, name="message")
         self.status = Div(text="", width=430, name="status")
         self.attacker_strategy = Select(title="attacker's strategy", value="optimal",
-                                        options=cast(Any, list(ATTACKER_STRATEGIES)), name="attacker_strategy", width=150)
+                                        options=cast(Any, list(ATTACKER_STRATEGIES)), name="attacker_strategy",
+                                        width=150)
         self.defender_strategy = Select(title="defender's strategy", value="optimal",
-                                        options=cast(Any, list(DEFENDER_STRATEGIES)), name="defender_strategy", width=150)
+                                        options=cast(Any, list(DEFENDER_STRATEGIES)), name="defender_strategy",
+                                        width=150)
         self.play_button = Button(label="play", button_type="success", name="play", width=90)
         self.play_button.on_click(self._guard(lambda: self.toggle_play()))
         self.export_button = Button(label="export", name="export", width=90)
@@ -470,8 +473,8 @@ class Explorer:
         self._set_iso(f.iso_centers, f.iso_radii)
         self.solution.text = solution_html(s, f)
         self.message.text = ""
-        cast(Any, self.fig.title).text = (f"dominance regions ({f.map.shape[1]} x {f.map.shape[0]} cells; yellow R_I/R_II, "
-                               "pink R_III, orange ADR in MRR)")
+        cast(Any, self.fig.title).text = (f"dominance regions ({f.map.shape[1]} x {f.map.shape[0]} cells; "
+                                          "yellow R_I/R_II, pink R_III, orange ADR in MRR)")
 
     def _set_iso(self, centers: np.ndarray, radii: np.ndarray) -> None:
         xs, ys = [], []
