@@ -309,6 +309,17 @@ def _shown_text(drv, name):
         "return v == null ? null : (v.shadow_el || v.el).textContent;")
 
 
+def _image_digest(drv):
+    """Length and a checksum of the region image the page holds."""
+    return drv.execute_script("""
+        const im = Bokeh.documents[0].get_model_by_name('image_source').data.image[0];
+        const a = im.array !== undefined ? im.array : im;
+        let h = 0;
+        for (let i = 0; i < a.length; i++) { h = (Math.imul(h, 31) + a[i]) | 0; }
+        return [a.length, h];
+    """)
+
+
 def _idle(srv):
     ex = srv.explorers[0]
     return _wait(lambda: ex.resolution == dampedra.explore.FINE_RESOLUTION, 30)
@@ -363,6 +374,7 @@ def test_browser_drag_of_the_attacker_changes_panel_and_map(browser, capsys):
     ex = srv.explorers[0]
     assert _idle(srv)
     before_text, before_labels = _model_text(drv, "solution"), ex.frame.map.labels.copy()
+    before_image = _image_digest(drv)
     x0, y0 = ex.game.attacker.position
     sx, sy = _screen_xy(drv, x0, y0)
     _real_drag(drv, sx, sy, -96, -48)
@@ -382,6 +394,13 @@ def test_browser_drag_of_the_attacker_changes_panel_and_map(browser, capsys):
     assert _wait(lambda: _model_text(drv, "solution") == solution_html(sol, ex.frame), 30)
     assert "%.6f" % sol.value in _shown_text(drv, "solution")
     assert not np.array_equal(ex.frame.map.labels, before_labels)
+    assert _wait(lambda: _image_digest(drv) != before_image, 30), "the map on the page did not change"
+    want = ex.frame.image.reshape(-1).astype(np.int64)
+    h = 0
+    for v in want:  # the page's image is the server's fine frame
+        h = (h * 31 + int(v)) & 0xFFFFFFFF
+    h = h - (1 << 32) if h >= 1 << 31 else h
+    assert _wait(lambda: _image_digest(drv) == [len(want), h], 30)
 
 
 def test_browser_drag_of_a_velocity_tip_sets_the_velocity(browser):
@@ -421,11 +440,13 @@ def test_browser_ua_above_ud_shows_the_message_and_keeps_the_picture(browser):
     ex = srv.explorers[0]
     assert _idle(srv)
     text, image, game = _model_text(drv, "solution"), ex.img_src.data["image"][0], ex.game
+    shown = _image_digest(drv)
     drv.execute_script("Bokeh.documents[0].get_model_by_name('ua').value = 2.6")
     assert _wait(lambda: "must be below u_D" in (_shown_text(drv, "message") or ""), 30)
     time.sleep(0.5)
     assert _model_text(drv, "solution") == text
     assert ex.img_src.data["image"][0] is image and ex.game == game
+    assert _image_digest(drv) == shown
     drv.execute_script("Bokeh.documents[0].get_model_by_name('ua').value = 1.0")
     assert _wait(lambda: _model_text(drv, "message") == "", 30)
 
@@ -451,3 +472,5 @@ def test_browser_play_advances_the_animation(browser):
     played = _wait(lambda: drv.execute_script(
         "return Bokeh.documents[0].get_model_by_name('play').label") == "play", 60)
     assert played and "at t = " in _shown_text(drv, "status")
+    severe = [e for e in drv.get_log("browser") if e["level"] in ("SEVERE", "ERROR")]
+    assert severe == []
