@@ -198,6 +198,19 @@ def test_cli_errors_are_one_line(tmp_path):
         assert msg in r.stderr and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
+def test_server_listens_on_loopback_unless_told():
+    pytest.importorskip("bokeh")
+    from dampedra.explore.app import ExplorerServer
+
+    srv = ExplorerServer(Game.paper_case(1), port=0)
+    try:
+        bound = [so.getsockname()[0] for so in srv.server._http._sockets.values()]
+        assert bound == ["127.0.0.1"] and srv.url == f"http://127.0.0.1:{srv.port}/"
+        assert all(o.split(":")[0] in ("127.0.0.1", "localhost") for o in srv.origins)
+    finally:
+        srv.server.stop()
+
+
 def test_cli_without_bokeh_names_the_extra():
     code = ("import sys; sys.modules['bokeh'] = None; from dampedra.cli import main; "
             "sys.exit(main(['explore', '--no-browser', '--port', '0']))")
@@ -320,9 +333,18 @@ def _image_digest(drv):
     """)
 
 
-def _idle(srv):
+def _idle(srv, quiet=1.0):
+    """Waits until the page shows the fine map and no update came for ``quiet`` seconds."""
     ex = srv.explorers[0]
-    return _wait(lambda: ex.resolution == dampedra.explore.FINE_RESOLUTION, 30)
+    end = time.monotonic() + 60
+    last, since = ex.updates, time.monotonic()
+    while time.monotonic() < end:
+        if ex.updates != last:
+            last, since = ex.updates, time.monotonic()
+        elif ex.resolution == dampedra.explore.FINE_RESOLUTION and time.monotonic() - since >= quiet:
+            return True
+        time.sleep(0.05)
+    return False
 
 
 def test_browser_loads_without_errors_and_shows_the_regions(browser):

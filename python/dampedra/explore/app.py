@@ -374,6 +374,9 @@ class Explorer:
         except ValueError as exc:
             self.show_error(str(exc))
             return False
+        if game == self.game and self.frame is not None and self.frame.game == game:
+            self.message.text = ""  # nothing changed (e.g. the end of a drag already drawn)
+            return True
         self.game = game
         self.update(fine=False)
         self._schedule_fine()
@@ -662,9 +665,12 @@ class ExplorerServer:
         origins = [f"{host}:{port}"]
         if host in ("127.0.0.1", "localhost", "::1"):
             origins += [f"localhost:{port}", f"127.0.0.1:{port}"]
+        elif host in ("0.0.0.0", "::", ""):  # every interface, asked for explicitly
+            origins = [f"*:{port}"]
+        self.origins = sorted(set(origins))
         self.explorers: list[Explorer] = []
         app = Application(FunctionHandler(self._make_doc))
-        self.server = Server({"/": app}, port=port, address=host, allow_websocket_origin=sorted(set(origins)),
+        self.server = Server({"/": app}, port=port, address=host, allow_websocket_origin=self.origins,
                              io_loop=io_loop)
         self.port = int(self.server.port or port)
 
