@@ -399,16 +399,31 @@ def test_browser_drag_of_the_attacker_changes_panel_and_map(browser, capsys):
     before_image = _image_digest(drv)
     x0, y0 = ex.game.attacker.position
     sx, sy = _screen_xy(drv, x0, y0)
+    # the page's clock: pointer down and up, and every change of the panel's text
+    drv.execute_script("""
+        window._dd = {changes: [], moves: [], down: null, up: null};
+        const m = Bokeh.documents[0].get_model_by_name('solution');
+        m.connect(m.properties.text.change, () => window._dd.changes.push(performance.now()));
+        document.addEventListener('pointerdown', () => { window._dd.down = performance.now(); }, true);
+        document.addEventListener('pointerup', () => { window._dd.up = performance.now(); }, true);
+        document.addEventListener('pointermove', () => { window._dd.moves.push(performance.now()); }, true);
+    """)
     _real_drag(drv, sx, sy, -96, -48)
-    t0 = time.perf_counter()
     assert _wait(lambda: _model_text(drv, "solution") != before_text, 30), "the panel did not change"
-    t_panel = time.perf_counter() - t0
-    with capsys.disabled():
-        print(f"\n[explore] drag released -> solution panel updated in {1000 * t_panel:.0f} ms")
     hx = _wait(lambda: (lambda d: d if d[0] != x0 else None)(drv.execute_script(
         "const d = Bokeh.documents[0].get_model_by_name('players').data; return [d.x[0], d.y[0]]")), 30)
     assert hx is not None and hx[0] < x0 and hx[1] > y0
     assert _idle(srv)
+    dd = drv.execute_script("return window._dd")
+    assert dd["down"] is not None and dd["up"] is not None and dd["changes"]
+    # latency of each panel update behind the pointer event that preceded it
+    events = sorted([dd["down"], *dd["moves"], dd["up"]])
+    lat = [c - max(e for e in events if e <= c) for c in dd["changes"] if c >= events[0]]
+    assert lat
+    with capsys.disabled():
+        print(f"\n[explore] drag to updated solution panel: median {np.median(lat):.0f} ms, worst {max(lat):.0f} ms "
+              f"({len(lat)} panel updates during a {dd['up'] - dd['down']:.0f} ms drag; last one "
+              f"{dd['changes'][-1] - dd['up']:.0f} ms after the release)")
     game = ex.game
     assert game.attacker.position == pytest.approx(tuple(hx), abs=1e-12)
     assert game.attacker.velocity == Game.paper_case(1).attacker.velocity
