@@ -88,13 +88,14 @@ def _hex(rgba: tuple) -> str:
     return "#%02x%02x%02x" % tuple(int(round(255 * c)) for c in rgba[:3])
 
 
-def _circle(c: np.ndarray, r: float) -> tuple[list, list]:
-    return list(c[0] + r * np.cos(CIRCLE)), list(c[1] + r * np.sin(CIRCLE))
+def _circle(c: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
+    return c[0] + r * np.cos(CIRCLE), c[1] + r * np.sin(CIRCLE)
 
 
-def _finite_lines(pts: np.ndarray) -> tuple[list, list]:
-    """Polylines of an ``(n, 2)`` array, NaN rows kept (Bokeh breaks lines at NaN)."""
-    return list(pts[:, 0]), list(pts[:, 1])
+def _finite_lines(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The x and y columns of an ``(n, 2)`` polyline as contiguous arrays (sent to the page
+    as binary buffers; NaN rows kept: Bokeh breaks lines at NaN)."""
+    return np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1])
 
 
 def solution_html(sol: Solution, frame: Optional[Frame] = None) -> str:
@@ -456,8 +457,8 @@ class Explorer:
                     src["color"].append(col)
         self.bi_src.data, self.bii_src.data = bi, bii
         if f.l_curve is not None:
-            self.l_src.data = dict(xs=[list(f.l_curve.points[k, :, 0]) for k in range(2)],
-                                   ys=[list(f.l_curve.points[k, :, 1]) for k in range(2)])
+            lines = [_finite_lines(f.l_curve.points[k]) for k in range(2)]
+            self.l_src.data = dict(xs=[x for x, _ in lines], ys=[y for _, y in lines])
         else:
             self.l_src.data = dict(xs=[], ys=[])
         s = f.solution
@@ -571,7 +572,8 @@ class Explorer:
         fr = frames[k]
         i = fr["i"]
         xa, xd = sim.attacker_positions[: i + 1], sim.defender_positions[: i + 1]
-        self.trail_src.data = dict(xs=[list(xa[:, 0]), list(xd[:, 0])], ys=[list(xa[:, 1]), list(xd[:, 1])],
+        (ax_, ay_), (dx_, dy_) = _finite_lines(xa), _finite_lines(xd)
+        self.trail_src.data = dict(xs=[ax_, dx_], ys=[ay_, dy_],
                                    color=[ATTACKER_COLOR, DEFENDER_COLOR])
         pts = dict(x=[xa[-1, 0], xd[-1, 0]], y=[xa[-1, 1], xd[-1, 1]], marker=["triangle", "circle"],
                    color=[ATTACKER_COLOR, DEFENDER_COLOR])
