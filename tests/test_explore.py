@@ -159,6 +159,17 @@ def test_page_drag_slider_error_and_recovery(tmp_path):
     assert ex.frame.map.shape == (dampedra.explore.FINE_RESOLUTION,) * 2
 
 
+def test_page_takes_states_beyond_the_slider_defaults(tmp_path):
+    from dampedra.explore.app import solution_html
+
+    g = Game(Player((0.4, 2.5), (0.3, 0.0), 0.01), Player((-3.0, 0.2), (0.0, 1.0), 12.0), 0.0, (0.1, 0.1))
+    ex = _explorer(tmp_path, g)
+    assert ex.ua.value == 0.01 and ex.ud.value == 12.0 and ex.mu.value == 0.0
+    assert ex.solution.text == solution_html(g.solve(), ex.frame)
+    x0, x1, y0, y1 = ex.extent
+    assert x0 < -3.0 < 0.4 < x1 and y0 < 0.1 < 2.5 < y1  # both players and the target in view
+
+
 def test_page_play_follows_simulate_and_export_round_trips(tmp_path):
     ex = _explorer(tmp_path)
     ex.defender_strategy.value = "intercept"

@@ -255,9 +255,10 @@ class Explorer:
             s.on_change("value", self._on(lambda: self._on_slider()))
             return s
 
-        self.ua = slider("u_A (attacker's thrust bound)", 0.05, 5.0, g.attacker.max_accel, 0.01, "ua")
-        self.ud = slider("u_D (defender's thrust bound)", 0.05, 5.0, g.defender.max_accel, 0.01, "ud")
-        self.mu = slider("mu (damping)", 0.0, 5.0, g.damping, 0.01, "mu")
+        top = max(5.0, 2.0 * g.defender.max_accel)
+        self.ua = slider("u_A (attacker's thrust bound)", min(0.05, g.attacker.max_accel), top, g.attacker.max_accel, 0.01, "ua")
+        self.ud = slider("u_D (defender's thrust bound)", 0.05, top, g.defender.max_accel, 0.01, "ud")
+        self.mu = slider("mu (damping)", 0.0, max(5.0, 2.0 * g.damping), g.damping, 0.01, "mu")
         self.tx = slider("target x", min(x0, g.target[0]), max(x1, g.target[0]), g.target[0], 0.01, "target_x")
         self.ty = slider("target y", min(y0, g.target[1]), max(y1, g.target[1]), g.target[1], 0.01, "target_y")
         self.time = Slider(title="isochrone time t", start=0.0, end=1.0, value=0.5, step=0.001, name="time",
