@@ -175,6 +175,9 @@ def test_page_play_follows_simulate_and_export_round_trips(tmp_path):
     ex.defender_strategy.value = "intercept"
     ex.toggle_play()
     assert "frame 1 of" in ex.status.text and ex.play_button.label == "stop"
+    xs, ys = ex._markers()
+    ex.live.data = dict(x=xs, y=ys)  # a pan of the view: the state did not change
+    assert ex._play is not None and ex.play_button.label == "stop"
     n = len(ex._play["frames"])
     for _ in range(n + 2):
         ex._play_step()

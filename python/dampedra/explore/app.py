@@ -157,6 +157,7 @@ class Explorer:
         self.resolution = 0
         self.updates = 0
         self._writing = False
+        self._error_shown = False
         self._fine_cb: Any = None
         self._play_cb: Any = None
         self._play: Optional[dict] = None
@@ -341,9 +342,12 @@ class Explorer:
     def show_error(self, text: str) -> None:
         """Shows ``text`` as the page's error message (the picture stays as it is)."""
         self.message.text = f"<div style='color:#b00020;font-weight:bold'>&#9888; {html.escape(text)}</div>"
+        self._error_shown = True
 
     def show_info(self, text: str) -> None:
+        """Shows ``text`` as a note (e.g. the files written by export)."""
         self.message.text = f"<div style='color:#1a5e20'>{html.escape(text)}</div>"
+        self._error_shown = False
 
     # ------------------------------------------------------------------ state from the page
 
@@ -368,17 +372,23 @@ class Explorer:
         )
 
     def _apply(self, xs: list, ys: list) -> bool:
-        self.stop_play(clear=True)
+        """Takes the page's state: redraws (coarse now, fine later) when it changed, shows
+        the message and keeps the picture when it is invalid. A running play stops when
+        the state changes."""
         if len(xs) != 4 or len(ys) != 4:
             return False
         try:
             game = self._page_game(xs, ys)
         except ValueError as exc:
+            self.stop_play(clear=True)
             self.show_error(str(exc))
             return False
         if game == self.game and self.frame is not None and self.frame.game == game:
-            self.message.text = ""  # nothing changed (e.g. the end of a drag already drawn)
-            return True
+            if self._error_shown:  # back to the state on the picture
+                self.message.text = ""
+                self._error_shown = False
+            return True  # nothing changed (e.g. the end of a drag already drawn, a pan of the view)
+        self.stop_play(clear=True)
         self.game = game
         self.update(fine=False)
         self._schedule_fine()
@@ -478,6 +488,7 @@ class Explorer:
         self._set_iso(f.iso_centers, f.iso_radii)
         self.solution.text = solution_html(s, f)
         self.message.text = ""
+        self._error_shown = False
         cast(Any, self.fig.title).text = (f"dominance regions ({f.map.shape[1]} x {f.map.shape[0]} cells; "
                                           "yellow R_I/R_II, pink R_III, orange ADR in MRR)")
 
