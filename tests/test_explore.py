@@ -159,6 +159,25 @@ def test_page_drag_slider_error_and_recovery(tmp_path):
     assert ex.frame.map.shape == (dampedra.explore.FINE_RESOLUTION,) * 2
 
 
+def test_page_survives_an_internal_error(tmp_path, monkeypatch, capsys):
+    import dampedra.explore.app as app
+
+    ex = _explorer(tmp_path)
+    text, game = ex.solution.text, ex.game
+
+    def broken(*a, **k):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(app, "compute_frame", broken)
+    ex.mu.value = 0.5  # the callback raises inside: the page says so, the picture stays
+    assert "internal error: RuntimeError: boom" in ex.message.text
+    assert ex.solution.text == text and ex.frame.game == game and ex.game == game
+    assert "RuntimeError: boom" in capsys.readouterr().err  # logged on the server
+    monkeypatch.undo()
+    ex.mu.value = 0.6
+    assert ex.message.text == "" and ex.game.damping == 0.6 and ex.frame.game == ex.game
+
+
 def test_page_takes_states_beyond_the_slider_defaults(tmp_path):
     from dampedra.explore.app import solution_html
 

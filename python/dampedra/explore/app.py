@@ -389,8 +389,7 @@ class Explorer:
                 self._error_shown = False
             return True  # nothing changed (e.g. the end of a drag already drawn, a pan of the view)
         self.stop_play(clear=True)
-        self.game = game
-        self.update(fine=False)
+        self.update(fine=False, game=game)
         self._schedule_fine()
         return True
 
@@ -441,12 +440,14 @@ class Explorer:
 
     # ------------------------------------------------------------------ drawing
 
-    def update(self, fine: bool = False) -> Frame:
-        """Recomputes and redraws the page for :attr:`game` (map, solution, curves)."""
+    def update(self, fine: bool = False, game: Optional[Game] = None) -> Frame:
+        """Recomputes and redraws the page (map, solution, curves) for ``game``, which
+        becomes :attr:`game` once it is drawn (default: the current :attr:`game`)."""
+        g = self.game if game is None else game
         res = FINE_RESOLUTION if fine else DRAG_RESOLUTION
         iso_time = None if self.follow.active else float(self.time.value)
-        frame = compute_frame(self.game, self.extent, res, iso_time)
-        self.frame, self.resolution = frame, res
+        frame = compute_frame(g, self.extent, res, iso_time)
+        self.game, self.frame, self.resolution = g, frame, res
         self.updates += 1
         self._write(lambda: self._draw(frame))
         return frame
