@@ -257,7 +257,8 @@ class Explorer:
             return s
 
         top = max(5.0, 2.0 * g.defender.max_accel)
-        self.ua = slider("u_A (attacker's thrust bound)", min(0.05, g.attacker.max_accel), top, g.attacker.max_accel, 0.01, "ua")
+        self.ua = slider("u_A (attacker's thrust bound)", min(0.05, g.attacker.max_accel), top, g.attacker.max_accel,
+                         0.01, "ua")
         self.ud = slider("u_D (defender's thrust bound)", 0.05, top, g.defender.max_accel, 0.01, "ud")
         self.mu = slider("mu (damping)", 0.0, max(5.0, 2.0 * g.damping), g.damping, 0.01, "mu")
         self.tx = slider("target x", min(x0, g.target[0]), max(x1, g.target[0]), g.target[0], 0.01, "target_x")
