@@ -642,7 +642,10 @@ class Explorer:
             from . import grid_shape
 
             m = region_map(g, self.extent, grid_shape(self.extent, FINE_RESOLUTION), progress=False)
-            ax = m.plot(title=str(sol).splitlines()[0])
+            who = "attacker wins" if sol.attacker_wins else "defender wins"
+            iso = [self.frame.iso_time] if self.frame is not None and self.frame.game == g else None
+            ax = m.plot(title=f"{who}: {sol.strategy}, value {sol.value:.6f}, t = {sol.terminal_time:.6f}",
+                        isochrone_times=iso)
             p_png = os.path.join(self.export_dir, "dampedra-map.png")
             ax.figure.savefig(p_png, dpi=150, bbox_inches="tight")
             plt.close(ax.figure)
