@@ -22,7 +22,7 @@ import json
 import math
 import os
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Optional, Union
+from typing import Any, Optional, Union
 
 import numpy as np
 
@@ -30,9 +30,6 @@ from ..game import Game, Player
 from ..reach import MRRBoundary, isochrone, mrr_boundary
 from ..regions import LCurve, RegionMap, region_map
 from ..solve import Solution
-
-if TYPE_CHECKING:  # pragma: no cover
-    pass
 
 __all__ = [
     "DRAG_RESOLUTION",
@@ -175,7 +172,7 @@ def checked_game(
 ) -> Game:
     """The game state edited on the page, or a ``ValueError`` in plain words.
 
-    Besides the checks of :class:`~dataclasses.Game` (``u_A < u_D``, finite values,
+    Besides the checks of :class:`~dampedra.Game` (``u_A < u_D``, finite values,
     ``mu >= 0``), a player dropped onto the target or onto the other player (closer than
     :data:`ON_TARGET_SHARE` of the view's larger side) is rejected.
 

@@ -699,7 +699,14 @@ class ExplorerServer:
         return f"http://{h}:{self.port}/"
 
     def _make_doc(self, doc: Document) -> None:
-        self.explorers.append(Explorer(doc, self.game, self.export_dir))
+        ex = Explorer(doc, self.game, self.export_dir)
+        self.explorers.append(ex)
+
+        def closed(context: Any) -> None:  # a tab closed: forget its explorer
+            if ex in self.explorers:
+                self.explorers.remove(ex)
+
+        doc.on_session_destroyed(closed)
 
     def run(self, open_browser: bool = True) -> None:
         """Serves until Ctrl-C (or :meth:`stop` from another thread)."""
