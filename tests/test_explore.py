@@ -178,6 +178,23 @@ def test_page_survives_an_internal_error(tmp_path, monkeypatch, capsys):
     assert ex.message.text == "" and ex.game.damping == 0.6 and ex.frame.game == ex.game
 
 
+def test_page_map_follows_zoom_and_pan(tmp_path):
+    from types import SimpleNamespace
+
+    ex = _explorer(tmp_path)
+    ex._on_ranges(SimpleNamespace(x0=0.5, x1=1.5, y0=-0.5, y1=0.5))
+    assert ex.extent == (0.5, 1.5, -0.5, 0.5)
+    ex._fine()
+    m = ex.frame.map
+    assert m.extent == (0.5, 1.5, -0.5, 0.5) and m.shape == (dampedra.explore.FINE_RESOLUTION,) * 2
+    ref = dampedra.region_map(ex.game, m.extent, dampedra.explore.FINE_RESOLUTION, progress=False)
+    assert np.array_equal(m.labels, ref.labels)
+    updates = ex.updates
+    ex._on_ranges(SimpleNamespace(x0=float("nan"), x1=1.5, y0=-0.5, y1=0.5))  # ignored
+    ex._on_ranges(SimpleNamespace(x0=0.5, x1=1.5, y0=-0.5, y1=0.5))  # unchanged
+    assert ex.extent == (0.5, 1.5, -0.5, 0.5) and ex.updates == updates
+
+
 def test_page_takes_states_beyond_the_slider_defaults(tmp_path):
     from dampedra.explore.app import solution_html
 
