@@ -206,6 +206,12 @@ class SimulationResult:
     final_distance : float
         Attacker to target at the end.
     end_time : float
+    terminal_points : ndarray (n - 1, 2), optional
+        The terminal point of the game solved at each step by a re-solving strategy
+        (``"optimal"``, ``"adr"``, ``"safe"``, ``"intercept"``, ``"robust"``; the last solve
+        of the step where both players re-solve), NaN at steps where no strategy solved.
+    terminal_times : ndarray (n - 1,), optional
+        The remaining time to that terminal point, NaN likewise.
     """
 
     times: np.ndarray
@@ -219,12 +225,23 @@ class SimulationResult:
     final_distance: float
     end_time: float
     game: Any = None
+    terminal_points: Optional[np.ndarray] = None
+    terminal_times: Optional[np.ndarray] = None
 
     def plot(self, ax=None, **kwargs):
         """Both trajectories; see :func:`dampedra.plot.trajectories`."""
         from .plot import trajectories
 
         return trajectories(self, ax=ax, **kwargs)
+
+    def animate(self, path, fps: int = 30, duration: Optional[float] = None, **kwargs) -> str:
+        """Writes an animation (GIF through Pillow; MP4 with ffmpeg on the PATH) of both
+        players, their isochrones at the current terminal time, the current ADR and its
+        boundary and the current terminal point; returns the path. See
+        :func:`dampedra.plot.animate_simulation`."""
+        from .plot import animate_simulation
+
+        return animate_simulation(self, path, fps, duration, **kwargs)
 
 
 def _first_inside(s: GameState, ua_vec: tuple, t_end: float, n: int = 256) -> Optional[float]:
@@ -255,6 +272,16 @@ def _first_inside(s: GameState, ua_vec: tuple, t_end: float, n: int = 256) -> Op
         else:
             lo = mid
     return float(hi)
+
+
+def _planned(cache: _Solved, t: float) -> tuple[float, float, float]:
+    """``(x, y, time to go)`` of the terminal point solved for the state at time ``t``, or
+    NaNs where no strategy solved that state."""
+    v = cache.value
+    if v is None or cache.key is None or cache.key[0] != t:
+        return (math.nan, math.nan, math.nan)
+    tp = v["terminal_point"]
+    return (float(tp[0]), float(tp[1]), float(v["terminal_time"]))
 
 
 def _control(out: Any, u_max: float, who: str) -> tuple[float, float]:
@@ -417,6 +444,7 @@ def simulate(
     e_dt, p1_dt, p2_dt, grid = _step_kinematics(mu, dt)
 
     T, XA, VA, XD, VD, CA, CD = [0.0], [xa], [va], [xd], [vd], [], []
+    TP: list = []
     outcome = "timeout"
     t = 0.0
     # already over at t = 0?
@@ -430,6 +458,7 @@ def simulate(
         s = GameState(t, xa, va, xd, vd, ua, ud, mu, target)
         uA = _control(fa(s), ua, "attacker")
         uD = _control(fd(s), ud, "defender")
+        TP.append(_planned(cache, t))
         h = min(dt, t_max - t)
         e_h, p1_h, p2_h, sgrid = _step_kinematics(mu, h) if h < dt else (e_dt, p1_dt, p2_dt, grid)
         # events inside the step: capture (relative position) and target arrival
@@ -473,4 +502,6 @@ def simulate(
         final_distance=float(math.hypot(xa[0] - target[0], xa[1] - target[1])),
         end_time=float(t),
         game=game,
+        terminal_points=np.array([p[:2] for p in TP], dtype=float).reshape(-1, 2),
+        terminal_times=np.array([p[2] for p in TP], dtype=float),
     )

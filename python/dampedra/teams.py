@@ -353,28 +353,13 @@ def _animate(result: "TeamSimulationResult", path, fps: int = 30, duration: Opti
     """Writes an animation of the team game: both teams' positions and trails, the
     assignment in force (dotted lines) and the fates as they happen; GIF through Pillow,
     MP4 where the path ends in .mp4 and ffmpeg is on the PATH."""
-    import os
-    import shutil
-
-    from .plot import _plt
+    from .plot import _animation_target, _frame_count, _plt, _write_animation
 
     plt = _plt()
-    from matplotlib import animation
-
-    path = os.fspath(path)
-    ext = os.path.splitext(path)[1].lower()
-    if ext not in (".gif", ".mp4"):
-        raise ValueError(f"path must end in .gif or .mp4, got {path!r}")
-    if ext == ".mp4" and shutil.which("ffmpeg") is None:
-        raise ValueError("writing .mp4 needs ffmpeg on the PATH; write a .gif instead")
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder) or not os.access(folder, os.W_OK):
-        raise ValueError(f"cannot write into {folder!r}")
-    if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or fps < 1:
-        raise ValueError(f"fps must be a positive integer, got {fps!r}")
+    path, kind = _animation_target(path, fps)
     T = result.times
     span = float(T[-1] - T[0]) or 1.0
-    n_frames = int(max(2, min(fps * (duration or min(span, 10.0)), 600)))
+    n_frames = _frame_count(span, fps, duration, 600)
     frame_t = np.linspace(T[0], T[-1], n_frames)
     idx = np.minimum(np.searchsorted(T, frame_t), T.size - 1)
     XA, XD = result.attacker_positions, result.defender_positions
@@ -414,11 +399,7 @@ def _animate(result: "TeamSimulationResult", path, fps: int = 30, duration: Opti
         title.set_text(f"t = {T[k]:.3f}")
         return ta + td + [pa, pd, title] + links
 
-    anim = animation.FuncAnimation(fig, draw, frames=n_frames, blit=False)
-    writer = animation.PillowWriter(fps=fps) if ext == ".gif" else animation.FFMpegWriter(fps=fps)
-    anim.save(path, writer=writer)
-    plt.close(fig)
-    return path
+    return _write_animation(fig, draw, n_frames, path, kind, fps)
 
 
 def _step_state(x, v, u, e, p1, p2):
