@@ -139,10 +139,19 @@ def test_reproduce_writes_table_report_and_figures(tmp_path):
         tol = 0.07 if float(row["paper"]) == 1.56 else 0.03
         assert abs(float(row["final_distance"]) - float(row["paper"])) <= tol
     for name in ("table1.md", "report.md", "case2.json", "case3.json", "example4.png", "example4s.png",
-                 "example5.png", "reaching_time.png", "changeR3.png"):
+                 "example5.png", "reaching_time.png", "changeR3.png", "case1.gif", "case2.gif", "case3.gif"):
         assert (out / name).stat().st_size > 0, name
     c2 = json.loads((out / "case2.json").read_text())
     assert c2["r_iii_better"] and c2["with_r_iii"]["strategy"] == "MRR"
+    # case 3: the intercept defender captures early, far from the terminal point
+    c3 = json.loads((out / "case3.json").read_text())
+    early = c3["optimal_vs_intercept"]
+    assert c3["captured_earlier"] and early["end_time"] < 0.5 and early["distance_to_terminal_point"] > 0.5
+    assert early["final_distance"] > c3["solution"]["value"]
+    # every figure and animation is explained in the report
+    report = (out / "report.md").read_text()
+    for name in ("example4.png", "example5.png", "changeR3.png", "reaching_time.png", "table1.png", "case1.gif"):
+        assert f"### {name}" in report and "the reader should see" in report.split(f"### {name}")[1].split("###")[0]
 
 
 @pytest.mark.parametrize("args, text", [

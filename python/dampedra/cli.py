@@ -367,6 +367,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from .simulate import simulate
 
     game = game_from_args(args)
+    if args.animate:
+        from .plot import _animation_target
+
+        try:
+            _animation_target(args.animate, 30)
+        except ValueError as exc:
+            raise CliError(f"--animate: {exc}") from None
     try:
         r = simulate(game, attacker=args.attacker_strategy, defender=args.defender_strategy, dt=args.dt,
                      capture_radius=args.capture_radius, t_max=args.t_max)
@@ -396,6 +403,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                             attacker_velocities=r.attacker_velocities, defender_positions=r.defender_positions,
                             defender_velocities=r.defender_velocities, attacker_controls=r.attacker_controls,
                             defender_controls=r.defender_controls)
+    if args.animate:
+        r.animate(args.animate)
     return 0
 
 
@@ -525,6 +534,8 @@ def build_parser() -> argparse.ArgumentParser:
     si.add_argument("--t-max", type=float, default=20.0, help="give up at this time (default 20)")
     si.add_argument("-o", "--output", default=None, metavar="PNG", help="write a trajectory figure here")
     si.add_argument("--npz", default=None, metavar="NPZ", help="write the trajectories here")
+    si.add_argument("--animate", default=None, metavar="GIF",
+                    help="write an animation here (.gif through Pillow, or .mp4 with ffmpeg on the PATH)")
     si.add_argument("--json", action="store_true", help="print the result as JSON")
     si.set_defaults(func=cmd_simulate)
 

@@ -14,8 +14,6 @@ origin) and the view in which to look at it.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
-
 from .game import Game, Player
 
 __all__ = ["Example", "example", "EXAMPLES"]
@@ -43,8 +41,9 @@ class Example:
     description: str
 
 
-def _game(xa: Sequence[float], va: Sequence[float], xd: Sequence[float], vd: Sequence[float]) -> Game:
-    return Game(Player(tuple(xa), tuple(va), 1.0), Player(tuple(xd), tuple(vd), 2.0), 1.0)
+def _game(xa: tuple[float, float], va: tuple[float, float], xd: tuple[float, float],
+          vd: tuple[float, float]) -> Game:
+    return Game(Player(xa, va, 1.0), Player(xd, vd, 2.0), 1.0)
 
 
 #: The named examples.

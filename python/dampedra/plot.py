@@ -139,7 +139,7 @@ def _in_view(ax, h) -> bool:
     x, y = (np.asarray(v, dtype=float).ravel() for v in h.get_data())
     if x.size == 0:
         return False
-    (x0, x1), (y0, y1) = sorted(ax.get_xlim()), sorted(ax.get_ylim())
+    (x0, x1), (y0, y1) = sorted(ax.get_xlim()), sorted(ax.get_ylim())  # type: ignore[union-attr]
     return bool(np.any((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)))
 
 
@@ -320,7 +320,8 @@ def region_map(
         _, ax = plt.subplots(figsize=(8.8, 6.0))
     g = m.game
     ax.imshow(_rgba(m), origin="lower", extent=m.extent, interpolation="nearest", aspect="equal")
-    times = default_isochrone_times(g, n_isochrones) if isochrone_times is None else list(isochrone_times)
+    times = [float(t) for t in (default_isochrone_times(g, n_isochrones) if isochrone_times is None
+                                else isochrone_times)]
     _isochrones(ax, g, times)
     _curves(ax, g, show_l=show_l, show_mrr=show_mrr)
     _mark(ax, g.attacker.position, g.defender.position, g.target)
@@ -497,7 +498,7 @@ def moving_terminal_point(
     extra.append(Line2D([0], [0], color="0.6", lw=1.0, label="ADR boundary at earlier times (grey to black)"))
     fig.suptitle(title if title is not None else
                  "both players re-solve every step: the optimal terminal point moves")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.97))
     _figure_legend(fig, ax, [*_region_handles(m0), *extra], ncol=4)
     return fig
 
@@ -558,7 +559,7 @@ def early_capture(
     fig.suptitle(title if title is not None else
                  f"the attacker aims at a point on $\\mathcal{{R}}_{{II}}$ and ends by {result.outcome.replace('_', ' ')} "
                  f"at $t = {t_end:.3f}$ {TIME_UNIT}")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.95))
     _figure_legend(fig, list(axes), [*region_handles, *extra], ncol=4)
     return fig
 
@@ -761,7 +762,7 @@ def reaching_time_surfaces(game: "Game", extent=(-1.0, 1.0, -1.0, 1.0), n: int =
         handles.append(Patch(color=SHEET_COLORS[j], label=name))
         # name the sheet on itself, at its median point
         ok = np.nonzero(np.isfinite(Z))
-        mid = len(ok[0]) // 2
+        mid = (len(ok[0]) * (1 + 2 * j)) // 8
         r, c = ok[0][mid], ok[1][mid]
         ax.text(X[r, c], Y[r, c], Z[r, c], rf"$t_{{{sub}{j}}}$", color="k", fontsize=9, zorder=10)
     th = np.linspace(0.0, 2 * np.pi, 721)
@@ -923,7 +924,7 @@ def animate_simulation(result, path: Any, fps: int = 30, duration: Optional[floa
     n_frames = int(steps.size)
     g = result.game
     XA, XD = result.attacker_positions, result.defender_positions
-    plans = []
+    plans: list[tuple[Any, Optional[np.ndarray], Optional[float]]] = []
     for i in steps:
         gi = _state_game(result, min(int(i), T.size - 1))
         if i >= T.size - 1:
@@ -937,7 +938,7 @@ def animate_simulation(result, path: Any, fps: int = 30, duration: Optional[floa
             s = gi.solve(include_r_iii=include_r_iii)
             plans.append((gi, np.asarray(s.terminal_point), float(s.terminal_time)))
     if extent is None:
-        pts = [XA, XD, np.asarray(g.target)[None]] + [p[1][None] for p in plans if p[1] is not None]
+        pts = [XA, XD, np.asarray(g.target)[None]] + [np.asarray(p[1])[None] for p in plans if p[1] is not None]
         extent = _square_extent(np.concatenate(pts), 0.1)
     ext = tuple(float(v) for v in extent)
     fig, ax = plt.subplots(figsize=(7.4, 6.0))

@@ -7,10 +7,12 @@ Writes into one folder:
 * ``case2.json`` and figures: the solver's value with and without R_III, the simulation
   where both ignore R_III (the optimal terminal point moves over time), and the MRR
   versus ADR simulations;
-* ``case3.json`` and a figure: the attacker aims at a terminal point on R_II and is
-  captured earlier;
-* region maps of all three cases, the reaching-time surfaces and R_III versus u_A;
-* ``report.md`` tying them together.
+* ``case3.json`` and a figure: the attacker aims at a terminal point on R_II and the
+  ``intercept`` defender captures it early;
+* region maps of all three cases, the reaching-time surfaces and R_III versus u_A (the
+  named state :data:`dampedra.examples.EXAMPLES` ``"split_r_iii"``);
+* one animation per case (``case1.gif``, ``case2.gif``, ``case3.gif``);
+* ``report.md`` tying them together, a sentence per figure.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ TABLE1 = [
 TABLE1_TOLERANCE = 0.03
 
 _NAMES = {"optimal": "theta*", "pure_pursuit": "pure pursuit", "optimal_pursuit": "optimal pursuit"}
+_MATH = {"optimal": r"$\theta^*$", "pure_pursuit": "pure pursuit", "optimal_pursuit": "optimal pursuit"}
 
 
 def _open_loop(heading, accel: float) -> Callable:
@@ -49,8 +52,22 @@ def _open_loop(heading, accel: float) -> Callable:
 
 
 def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: float = 0.005,
-              resolution: int = 1024, progress: bool = True) -> dict:
-    """Runs everything and writes it to ``out``; returns a summary dict."""
+              resolution: int = 1024, progress: bool = True, animations: bool = True) -> dict:
+    """Runs everything and writes it to ``out``; returns a summary dict.
+
+    Parameters
+    ----------
+    out : path
+        Output folder (created if missing).
+    dt, capture_radius : float
+        Simulation step and capture radius.
+    resolution : int
+        Cells per side of the large region maps (the multi-panel figures use at most 320).
+    progress : bool
+        Show a progress bar.
+    animations : bool
+        Write one GIF per case.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -63,7 +80,8 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
-    steps = 11
+    steps = 11 + (3 if animations else 0)
+    small = max(48, min(resolution, 320))
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -113,23 +131,34 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
 
         fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
         m1 = g1.region_map((-0.5, 2.0, -1.0, 1.0), resolution, progress=False)
-        plot.region_map(m1, axes[0], title="case 1: regions (ADR yellow)")
-        axes[0].plot(*s1.terminal_point, "D", color="k", ms=5)
-        plot.trajectories(sims1[("optimal", "optimal")], axes[1], title="case 1: (theta_D*, theta_A*)")
-        save(fig, "case1.png", "Case 1: region map with the open-loop terminal point, and the closed-loop game of Table 1's first row.")
+        plot.region_map(m1, axes[0], title="case 1: regions (ADR yellow)", legend=False)
+        axes[0].plot(*s1.terminal_point, "*", color="tab:green", ms=13, mec="k", mew=0.5, zorder=8,
+                     label="open-loop terminal point")
+        plot._legend(axes[0], plot._region_handles(m1))
+        plot.trajectories(sims1[("optimal", "optimal")], axes[1], title=r"case 1: $(\theta_D^*, \theta_A^*)$")
+        fig.tight_layout()
+        save(fig, "case1.png", "Case 1 (paper Fig. example1): the reader should see the open-loop terminal point "
+             "(green star) where the isochrone families meet on L at the edge of the yellow ADR, and the "
+             "closed-loop game of Table 1's first row ending near it, as in the paper.")
         tick("case 1 figure")
 
-        fig, ax = plt.subplots(figsize=(7, 6))
+        fig, ax = plt.subplots(figsize=(9.5, 6))
         for (dname, aname), sim in sims1.items():
             ax.plot(sim.attacker_positions[:, 0], sim.attacker_positions[:, 1], lw=1.2,
-                    label=f"A, ({_NAMES[dname]}, {_NAMES[aname]}): {sim.final_distance:.2f}")
-            ax.plot(sim.defender_positions[:, 0], sim.defender_positions[:, 1], lw=0.8, ls="--",
-                    color=ax.lines[-1].get_color())
-        ax.plot(0, 0, "*", color="k", ms=11)
+                    label=f"({_MATH[dname]}, {_MATH[aname]}): final distance {sim.final_distance:.2f} length")
+            col = ax.lines[-1].get_color()
+            ax.plot(sim.defender_positions[:, 0], sim.defender_positions[:, 1], lw=0.8, ls="--", color=col)
+            ax.plot(*sim.attacker_positions[-1], "*", color=col, ms=10, mec="k", mew=0.4, zorder=6)
+        plot._mark(ax, g1.attacker.position, g1.defender.position, g1.target)
         ax.set_aspect("equal", adjustable="datalim")
-        ax.legend(fontsize=7)
-        ax.set_title("Table 1: attacker (solid) and defender (dashed) paths")
-        save(fig, "table1.png", "The five strategy pairs of Table 1.")
+        ax.set_xlabel(plot.X_LABEL)
+        ax.set_ylabel(plot.Y_LABEL)
+        plot._legend(ax)
+        ax.set_title("Table 1: attacker (solid) and defender (dashed) paths; stars: the attacker's end")
+        save(fig, "table1.png", "Table 1's five (defender, attacker) strategy pairs in case 1: the legend gives "
+             "each pair's final distance of the attacker to the target; the reader should see the "
+             "pure-pursuit defender let the attacker reach the target (distance 0) and the other pairs "
+             "end near the paper's 0.79, 0.86, 1.56 and 0.72.")
         tick("table 1 figure")
 
         # ---------------------------------------------------------------- case 2
@@ -162,18 +191,36 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
         )
         (outdir / "case2.json").write_text(json.dumps(summary["case2"], indent=2))
 
-        fig, ax = plt.subplots(figsize=(7, 6.5))
+        fig, ax = plt.subplots(figsize=(9.5, 6.5))
         m2 = g2.region_map((-1.0, 1.0, -1.0, 1.0), resolution, progress=False)
-        plot.region_map(m2, ax, title="case 2: R_I, R_II, R_III and the MRRs")
-        ax.plot(*s2.terminal_point, "D", color="m", ms=6, label="MRR terminal point")
-        ax.plot(*s2a.terminal_point, "s", color="k", ms=5, label="ADR-only terminal point")
-        save(fig, "case2_regions.png", "Case 2: regions; the MRR terminal point (magenta) is nearer the target than the ADR-only one (black).")
+        plot.region_map(m2, ax, title=r"case 2: $\mathcal{R}_{I}$, $\mathcal{R}_{II}$, $\mathcal{R}_{III}$ and the MRRs",
+                        legend=False)
+        ax.plot(*s2.terminal_point, "*", color="m", ms=13, mec="k", mew=0.5, zorder=8,
+                label=r"terminal point with $\mathcal{R}_{III}$ (MRR)")
+        ax.plot(*s2a.terminal_point, "*", color="0.4", ms=11, mec="k", mew=0.5, zorder=8,
+                label=r"terminal point without $\mathcal{R}_{III}$ (ADR only)")
+        plot._legend(ax, plot._region_handles(m2))
+        save(fig, "case2_regions.png", "Case 2 (paper Fig. ADR): the reader should see the small pink R_III "
+             "(magnified in the inset, about 0.1 % of the view) beside the yellow ADR, and its terminal point "
+             "(magenta star) nearer the target than the ADR-only one (grey star), as the paper's case 2 shows.")
         tick("case 2 map")
 
-        fig, ax = plt.subplots(figsize=(7, 6))
-        plot.trajectories(r_adr, ax, every=max(1, len(r_adr.times) // 40),
-                          title="case 2, both ignore R_III: the optimal terminal point moves")
-        save(fig, "example4.png", "Case 2 when both players ignore R_III: re-solving each step, the ADR terminal point (green) moves over time.")
+        t4 = (0.045, 0.1075)
+        fig = plot.moving_terminal_point(r_adr, t4, resolution=small, include_r_iii=False)
+        tps4 = [plot._terminal_point(r_adr, plot._index_at(r_adr, t), False) for t in (0.0,) + t4]
+        tp_adr = np.asarray(r_adr.terminal_points, dtype=float)
+        jumps = int(np.count_nonzero(np.hypot(*np.diff(tp_adr, axis=0).T) > 0.05))
+        summary["example4"] = dict(times=list(t4), terminal_points=[[round(float(v), 4) for v in p] for p in tps4],
+                                   jumps_over_0_05=jumps, steps=len(tp_adr))
+        save(fig, "example4.png", "Case 2 when both players ignore R_III (paper Fig. example4): (a) the initial "
+             "states, (b) the optimal point at t = 0, (c) and (d) the re-solved states at the paper's t = 0.045 s "
+             "and 0.1075 s with the previous optimal point (grey star), the new one (green star) and the ADR "
+             "boundaries since the previous panel, grey to black: the reader should see the ADR boundary "
+             "move with the players and the optimal point move with it. The paper shows the point jumping "
+             "at those two times; here the re-solved ADR-only problem has two almost equally near minima "
+             f"and the optimal point alternates between them ({jumps} jumps of more than 0.05 in "
+             f"{len(tp_adr)} steps), so panels (c) and (d) show the point at those times, "
+             "not a single jump.")
         tick("example4")
 
         fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
@@ -181,7 +228,11 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
         plot.trajectories(r_mix, axes[1], title=f"(b) attacker MRR, defender ADR: {r_mix.final_distance:.4f}")
         for ax in axes:
             ax.plot(*s2.terminal_point, "D", color="m", ms=6)
-        save(fig, "example4s.png", "Case 2 (paper Fig. example4s): the attacker plays the MRR strategy toward the R_III terminal point (magenta); (a) the defender heads for the same point at full thrust and both arrive together, (b) the defender keeps playing ADR and the final distance is smaller.")
+        fig.tight_layout()
+        save(fig, "example4s.png", "Case 2 (paper Fig. example4s): the attacker plays the MRR strategy toward the "
+             "R_III terminal point (magenta diamond); the reader should see (a) the defender heading for the same "
+             "point at full thrust and both arriving together, and (b) a defender who keeps playing ADR letting "
+             "the attacker end nearer the target, as the paper shows.")
         tick("example4s")
 
         # ---------------------------------------------------------------- case 3
@@ -190,38 +241,69 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
         aim = _open_loop(s3.attacker_heading, s3.attacker_accel)
         r3 = simulate(g3, attacker=aim, defender="pure_pursuit", dt=dt, capture_radius=capture_radius)
         r3o = simulate(g3, attacker=aim, defender="optimal", dt=dt, capture_radius=capture_radius)
+        r3i = simulate(g3, attacker="optimal", defender="intercept", dt=dt, capture_radius=capture_radius)
+        far = float(np.hypot(*(r3i.attacker_positions[-1] - np.asarray(s3.terminal_point))))
         summary["case3"] = dict(
             solution=s3.to_dict(),
             aim_at_r_ii_vs_pure_pursuit=dict(outcome=r3.outcome, end_time=r3.end_time, final_distance=r3.final_distance),
             aim_at_r_ii_vs_optimal=dict(outcome=r3o.outcome, end_time=r3o.end_time, final_distance=r3o.final_distance),
-            captured_earlier=min(r3.end_time, r3o.end_time) < s3.terminal_time and "capture" in (r3.outcome, r3o.outcome),
+            optimal_vs_intercept=dict(outcome=r3i.outcome, end_time=r3i.end_time, final_distance=r3i.final_distance,
+                                      capture_point=[float(v) for v in r3i.attacker_positions[-1]],
+                                      distance_to_terminal_point=far),
+            captured_earlier=r3i.outcome == "capture" and r3i.end_time < s3.terminal_time,
         )
         (outdir / "case3.json").write_text(json.dumps(summary["case3"], indent=2))
         tick("case 3 simulations")
-        fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
+        fig = plot.early_capture(r3i, resolution=small, n_boundaries=6)
+        save(fig, "example5.png", "Case 3 (paper Fig. example5): the terminal point (green star) lies on R_II; the "
+             "attacker plays theta_A* toward it and the intercept defender, who captures as early as possible, "
+             f"captures it at t = {r3i.end_time:.3f} s (black star), {far:.2f} from the terminal point, long "
+             f"before the terminal time {s3.terminal_time:.3f} s. With the ADR boundaries of the re-solved states "
+             "drawn grey to black over time, the reader should see the capture happen on the way, as the paper "
+             "shows.")
         m3 = g3.region_map((-3.0, 3.0, -6.0, 1.0), resolution, progress=False)
-        plot.region_map(m3, axes[0], title="case 3: regions")
-        axes[0].plot(*s3.terminal_point, "D", color="k", ms=6)
-        best = r3 if r3.end_time <= r3o.end_time else r3o
-        plot.trajectories(best, axes[1], title=f"attacker aims at the R_II point: {best.outcome} at t = {best.end_time:.3f} "
-                                               f"< {s3.terminal_time:.3f}")
-        axes[1].plot(*s3.terminal_point, "D", color="k", ms=6)
-        save(fig, "example5.png", "Case 3: the terminal point lies on R_II; aiming at it, the attacker is captured before the terminal time.")
+        fig, ax = plt.subplots(figsize=(9.5, 6.5))
+        plot.region_map(m3, ax, title="case 3: regions", legend=False)
+        ax.plot(*s3.terminal_point, "*", color="tab:green", ms=13, mec="k", mew=0.5, zorder=8,
+                label=r"terminal point (on $\mathcal{R}_{II}$)")
+        plot._legend(ax, plot._region_handles(m3))
+        save(fig, "case3_regions.png", "Case 3: the reader should see the terminal point on the darker yellow "
+             "R_II, where the attacker's path to it passes through the defender's reachable disk.")
         tick("example5")
 
         # ---------------------------------------------------------------- general figures
-        fig = plt.figure(figsize=(8, 6.5))
+        fig = plt.figure(figsize=(10, 6.5))
         ax = fig.add_subplot(projection="3d")
-        plot.reaching_time_surfaces(g2, (-1.0, 0.6, -0.6, 0.6), n=90, ax=ax, t_max=2.0)
-        ax.set_title("case 2: reaching-time surfaces (three sheets inside the MRR)")
-        save(fig, "reaching_time.png", "Reaching-time surfaces of both players in case 2.")
+        plot.reaching_time_surfaces(g2, (-0.9, 0.3, -0.45, 0.45), n=90, ax=ax, t_max=1.2, player="defender")
+        ax.set_title("case 2: the defender's reaching times $t_{Dj}(\\mathbf{x})$")
+        save(fig, "reaching_time.png", "The defender's reaching-time surfaces in case 2 (paper Fig. reaching-time): "
+             "each sheet is named by its reaching time (t_D0 outside the MRR; t_D1 < t_D2 < t_D3 inside); the "
+             "reader should see the surface fold into three sheets over the MRR, with the isochrones as black "
+             "circles at their time on the surfaces and, grey, projected on the x-y plane with the MRR "
+             "boundary, as in the paper.")
         tick("reaching-time surfaces")
 
-        fig, ax = plt.subplots(figsize=(7, 6.5))
-        plot.r_iii_versus_accel(g2, (0.6, 0.8, 1.0, 1.2), (-0.6, 0.0, -0.3, 0.3), resolution=max(200, resolution // 3), ax=ax)
-        ax.set_title("case 2: R_III for several u_A")
-        save(fig, "changeR3.png", "R_III of case 2 as the attacker's thrust bound changes.")
+        from .examples import example
+
+        ex = example("split_r_iii")
+        fig, ax = plt.subplots(figsize=(10, 6.5))
+        plot.r_iii_versus_accel(ex.game, ex.accels, ex.extent, resolution=max(200, min(resolution, 500)), ax=ax)
+        save(fig, "changeR3.png", "R_III of the named state split_r_iii (dampedra.examples) as the attacker's "
+             "thrust bound u_A decreases (paper Fig. changeR3): the reader should see R_III split into two "
+             "parts at u_A = 0.9, the smaller part P1 vanish by u_A = 0.7 while P2 contracts (arrows), and L "
+             "of each u_A (colour curves) bounding them; the legend gives each R_III area in length^2. The "
+             "paper's figure shows the same split with its own (unpublished) state.")
         tick("R_III vs u_A")
+
+        if animations:
+            for name, sim, r3flag in (("case1.gif", sims1[("optimal", "optimal")], True), ("case2.gif", r_adr, False),
+                                      ("case3.gif", r3i, True)):
+                sim.animate(outdir / name, fps=15, max_frames=30, resolution=48, include_r_iii=r3flag)
+                figs.append((name, f"Animation of {name[:5]} ({sim.outcome.replace('_', ' ')} at t = "
+                             f"{sim.end_time:.3f} s): the reader should see both players, their isochrones at the "
+                             "re-solved terminal time meeting at the current terminal point (green star), and "
+                             "the current ADR (yellow) with its boundary, moving with the game."))
+                tick(name)
     finally:
         if bar is not None:
             bar.close()
@@ -295,6 +377,11 @@ def _report(summary: dict, figs: list) -> str:
         f"t = {c3['aim_at_r_ii_vs_pure_pursuit']['end_time']:.3f}.",
         f"- Against the optimal defender: {c3['aim_at_r_ii_vs_optimal']['outcome']} at "
         f"t = {c3['aim_at_r_ii_vs_optimal']['end_time']:.3f}.",
+        f"- The paper's case 3 defender (`intercept`, capturing as early as possible) against theta_A*: "
+        f"{c3['optimal_vs_intercept']['outcome']} at t = {c3['optimal_vs_intercept']['end_time']:.3f}, at "
+        f"({c3['optimal_vs_intercept']['capture_point'][0]:.3f}, {c3['optimal_vs_intercept']['capture_point'][1]:.3f}), "
+        f"{c3['optimal_vs_intercept']['distance_to_terminal_point']:.3f} from the terminal point; final distance "
+        f"{c3['optimal_vs_intercept']['final_distance']:.3f} against the value {c3['solution']['value']:.6f}.",
         f"- Captured before the terminal time {c3['solution']['terminal_time']:.3f}: **{c3['captured_earlier']}**.",
         "",
         "## Figures",

@@ -1,0 +1,299 @@
+"""The paper's figures and the animations (issue 11): the figure functions return
+matplotlib objects whose artists are checked against independent computations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import dampedra
+
+pytest.importorskip("matplotlib")
+
+
+@pytest.fixture(scope="module")
+def plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    yield plt
+    plt.close("all")
+
+
+@pytest.fixture(scope="module")
+def case2_adr():
+    return dampedra.simulate(dampedra.Game.paper_case(2), attacker="adr", defender="adr")
+
+
+def _state(r, i):
+    g = r.game
+    return dampedra.Game(dampedra.Player(tuple(r.attacker_positions[i]), tuple(r.attacker_velocities[i]), 1.0),
+                         dampedra.Player(tuple(r.defender_positions[i]), tuple(r.defender_velocities[i]), 2.0),
+                         g.damping, g.target)
+
+
+def _image_colors(fig) -> set:
+    """Every RGBA colour (rounded) that some image of the figure shows."""
+    from matplotlib.image import AxesImage
+
+    out: set = set()
+    for ax in fig.axes:
+        for im in ax.get_children():
+            if isinstance(im, AxesImage):
+                a = np.asarray(im.get_array())
+                if a.ndim == 3:
+                    out |= {tuple(np.round(c, 3)) for c in a.reshape(-1, a.shape[-1])}
+    return out
+
+
+def _in_view(a) -> bool:
+    from matplotlib.lines import Line2D
+
+    if not isinstance(a, Line2D):
+        return True
+    x, y = (np.asarray(v, dtype=float) for v in a.get_data())
+    (x0, x1), (y0, y1) = sorted(a.axes.get_xlim()), sorted(a.axes.get_ylim())
+    return bool(np.any((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)))
+
+
+def _check_legends(fig) -> None:
+    """Every legend entry names something drawn: a labelled line or collection of some
+    axes with data in its view, or a region patch whose colour an image of the figure
+    shows (or a proxy for contour lines that the figure holds)."""
+    from matplotlib.collections import Collection
+    from matplotlib.contour import ContourSet
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    legends = [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None] + list(fig.legends)
+    assert legends, "no legend"
+    drawn = {}
+    for ax in fig.axes:
+        for a in ax.get_children():
+            lab = a.get_label()
+            if isinstance(a, (Line2D, Collection)) and lab and not lab.startswith("_"):
+                drawn.setdefault(lab, []).append(a)
+    colors = _image_colors(fig)
+    for ax in fig.axes:  # and the fills of filled contours
+        for a in ax.get_children():
+            if isinstance(a, ContourSet) and a.filled:
+                colors |= {tuple(np.round(c, 3)) for c in a.get_facecolor()}
+    n_contours = sum(isinstance(a, ContourSet) for ax in fig.axes for a in ax.get_children())
+    for leg in legends:
+        for h, t in zip(leg.legend_handles, leg.get_texts()):
+            text = t.get_text()
+            if text in drawn:
+                assert any(_in_view(a) for a in drawn[text]), f"{text!r} is out of view"
+                continue
+            if isinstance(h, Patch) and text.startswith(("$\\mathcal{R}", "MRR", "ADR")):
+                assert tuple(np.round(h.get_facecolor(), 3)) in colors, f"{text!r} is not shown"
+                continue
+            if "boundary" in text:
+                assert n_contours > 0, text
+                continue
+            raise AssertionError(f"legend entry {text!r} names nothing drawn")
+
+
+def _check_axes_labels(fig) -> None:
+    for ax in fig.axes + [c for a in fig.axes for c in a.child_axes]:
+        assert "[" in ax.get_xlabel() and "[" in ax.get_ylabel(), (ax.get_xlabel(), ax.get_ylabel())
+        if hasattr(ax, "get_zlabel"):
+            assert "[" in ax.get_zlabel()
+
+
+def test_example4_four_panels_with_the_adr_boundaries_at_the_paper_times(plt, case2_adr):
+    from matplotlib.contour import ContourSet
+
+    import dampedra.plot as P
+
+    r = case2_adr
+    fig = P.moving_terminal_point(r, (0.045, 0.1075), resolution=64, n_boundaries=4)
+    axes = fig.axes
+    assert len(axes) == 4
+    _check_axes_labels(fig)
+    _check_legends(fig)
+    assert fig._suptitle is not None and all(ax.get_title() for ax in axes)
+    for panel, (t0, t1) in zip(axes[2:], ((0.0, 0.045), (0.045, 0.1075))):
+        sets = [a for a in panel.get_children() if isinstance(a, ContourSet) and (a.get_gid() or "").startswith("adr")]
+        times = [float(a.get_gid().split("=")[1]) for a in sets]
+        assert times[0] == pytest.approx(t0, abs=1e-9) and times[-1] == pytest.approx(t1, abs=1e-9)
+        assert times == sorted(times)
+        # grey to black
+        greys = [float(np.mean(a.get_edgecolor()[0][:3])) for a in sets]
+        assert greys == sorted(greys, reverse=True) and greys[-1] == 0.0
+        # the last boundary is the ADR boundary of the simulated state at t1: its vertices
+        # lie between cells of different ADR label (labels from classify, not the map)
+        i = int(np.argmin(np.abs(r.times - t1)))
+        assert r.times[i] == pytest.approx(t1, abs=1e-12)
+        g = _state(r, i)
+        x0, x1 = panel.get_xlim()
+        h = (x1 - x0) / 64
+        verts = np.concatenate([p.vertices for p in sets[-1].get_paths()])
+        sides = []
+        for dx, dy in ((-h, 0), (h, 0), (0, -h), (0, h)):
+            lab = g.classify(verts + np.array([dx, dy]))
+            sides.append((lab == 1) | (lab == 2))
+        sides = np.array(sides)
+        mixed = sides.any(axis=0) & ~sides.all(axis=0)
+        assert mixed.mean() > 0.95
+        # the green star is the re-solved ADR-only terminal point of that state
+        stars = [ln for ln in panel.get_lines() if ln.get_marker() == "*" and ln.get_label() == "optimal point"]
+        assert len(stars) == 1
+        want = g.solve(include_r_iii=False).terminal_point
+        np.testing.assert_allclose(np.ravel(stars[0].get_data()), want, atol=1e-12)
+
+
+def test_recorded_terminal_points_are_the_re_solved_ones(case2_adr):
+    r = case2_adr
+    assert r.terminal_points.shape == (len(r.times) - 1, 2)
+    for i in (0, 18, 43, len(r.times) - 2):
+        s = _state(r, i).solve(include_r_iii=False)
+        np.testing.assert_allclose(r.terminal_points[i], s.terminal_point, atol=1e-12)
+        assert r.terminal_times[i] == pytest.approx(s.terminal_time, abs=1e-12)
+    # a strategy that does not solve records nothing
+    rp = dampedra.simulate(dampedra.Game.paper_case(1), attacker="pure_pursuit", defender="pure_pursuit", t_max=0.05)
+    assert np.isnan(rp.terminal_points).all()
+
+
+def test_example5_early_capture(plt):
+    import dampedra.plot as P
+
+    g = dampedra.Game.paper_case(3)
+    r = dampedra.simulate(g, attacker="optimal", defender="intercept")
+    fig = P.early_capture(r, resolution=48, n_boundaries=3)
+    assert len(fig.axes) == 2
+    _check_axes_labels(fig)
+    _check_legends(fig)
+    ax = fig.axes[0]
+    planned = [ln for ln in ax.get_lines() if ln.get_label() == "planned terminal point"][0]
+    np.testing.assert_allclose(np.ravel(planned.get_data()), g.solve().terminal_point, atol=1e-12)
+    end = [ln for ln in ax.get_lines() if ln.get_label().startswith("capture at")][0]
+    np.testing.assert_allclose(np.ravel(end.get_data()), r.attacker_positions[-1])
+    assert r.outcome == "capture" and r.end_time < 0.5
+
+
+def _components_scipy(mask, min_cells):
+    from scipy import ndimage
+
+    lab, n = ndimage.label(mask)
+    sizes = ndimage.sum(mask, lab, range(1, n + 1)) if n else []
+    return sum(1 for s in sizes if s >= min_cells)
+
+
+@pytest.mark.parametrize("resolution", [300, 500])
+def test_split_r_iii_example_has_two_parts_at_0_9_and_one_at_0_7(resolution):
+    pytest.importorskip("scipy")
+    from dampedra.examples import example
+    from dampedra.plot import components
+
+    ex = example("split_r_iii")
+    counts = {}
+    for u in (0.9, 0.7):
+        g = dampedra.Game(ex.game.attacker.with_accel(u), ex.game.defender, ex.game.damping, ex.game.target)
+        r3 = g.region_map(ex.extent, resolution, progress=False, masks=False).labels == dampedra.RegionLabel.R_III
+        # no cell of R_III at the view's edge: the parts are whole in the view
+        assert not (r3[0].any() or r3[-1].any() or r3[:, 0].any() or r3[:, -1].any())
+        counts[u] = _components_scipy(r3, 1)
+        assert components(r3)[1] == counts[u]
+    assert counts == {0.9: 2, 0.7: 1}
+
+
+def test_change_r3_figure_legend_areas(plt):
+    from dampedra.examples import example
+    import dampedra.plot as P
+
+    ex = example("split_r_iii")
+    ax = P.r_iii_versus_accel(ex.game, ex.accels, ex.extent, resolution=120)
+    fig = ax.figure
+    _check_axes_labels(fig)
+    _check_legends(fig)
+    texts = [t.get_text() for t in ax.get_legend().get_texts()]
+    for u in ex.accels:
+        g = dampedra.Game(ex.game.attacker.with_accel(u), ex.game.defender, ex.game.damping, ex.game.target)
+        lab = g.region_map(ex.extent, 120, progress=False, masks=False).labels
+        area = np.count_nonzero(lab == 3) * (ex.extent[1] - ex.extent[0]) * (ex.extent[3] - ex.extent[2]) / lab.size
+        entry = [t for t in texts if t.startswith(f"$u_A = {u:g}$")]
+        assert len(entry) == 1 and f"{area:.3g} length$^2$" in entry[0]
+    # contraction arrows, clipped to the axes
+    from matplotlib.patches import FancyArrowPatch
+
+    arrows = [p for p in ax.patches if isinstance(p, FancyArrowPatch)]
+    assert arrows and all(a.get_clip_on() for a in arrows)
+
+
+def test_region_map_conventions_isochrone_families_and_inset(plt):
+    import dampedra.plot as P
+
+    g = dampedra.Game.paper_case(2)
+    m = g.region_map((-1.0, 1.0, -1.0, 1.0), 200, progress=False)
+    assert 0 < m.fractions()["R_III"] < 0.01
+    ax = P.region_map(m)
+    fig = ax.figure
+    assert ax.get_title()
+    _check_axes_labels(fig)
+    _check_legends(fig)
+    assert len(ax.child_axes) == 1  # the R_III inset
+    ins = ax.child_axes[0]
+    x0, x1 = ins.get_xlim()
+    assert (x1 - x0) < 0.2
+    # isochrone families: both players at the default times up to T*
+    ts = g.first_internal_tangency()
+    np.testing.assert_allclose(P.default_isochrone_times(g, 4), ts * np.arange(1, 5) / 4)
+    c, r = dampedra.isochrone(g.defender, g.damping, np.array([ts]))
+    th = np.linspace(0.0, 2 * np.pi, 721)
+    want = np.stack([c[0, 0] + r[0] * np.cos(th), c[0, 1] + r[0] * np.sin(th)], axis=1)
+    assert any(ln.get_xydata().shape == want.shape and np.allclose(ln.get_xydata(), want) for ln in ax.get_lines())
+    marks = {ln.get_label(): ln for ln in ax.get_lines()}
+    assert marks["target"].get_marker() == "o" and marks["attacker"].get_marker() == "^"
+    assert marks["defender"].get_marker() == "o"
+
+
+def test_reaching_time_sheets_named_with_isochrones(plt):
+    import dampedra.plot as P
+
+    ax = P.reaching_time_surfaces(dampedra.Game.paper_case(2), (-0.9, 0.3, -0.45, 0.45), n=30, t_max=1.2)
+    _check_axes_labels(ax.figure)
+    texts = [t.get_text() for t in ax.get_legend().get_texts()]
+    for j in range(4):
+        assert any(t.startswith(f"$t_{{D{j}}}$") for t in texts)
+    assert any("isochrones" in t for t in texts) and any("projection" in t for t in texts)
+    with pytest.raises(ValueError, match="player"):
+        P.reaching_time_surfaces(dampedra.Game.paper_case(2), n=5, player="both")
+
+
+def test_animation_gif_frames(tmp_path, plt):
+    from PIL import Image
+
+    r = dampedra.simulate(dampedra.Game.paper_case(3), attacker="optimal", defender="intercept")
+    out = r.animate(tmp_path / "case3.gif", fps=10, max_frames=12, resolution=24)
+    with Image.open(out) as im:
+        assert im.format == "GIF"
+        # at least 2 s of video at 10 fps, capped at 12 frames
+        assert im.n_frames == 12
+    out2 = r.animate(tmp_path / "short.gif", fps=2, resolution=16)
+    with Image.open(out2) as im:
+        assert im.n_frames == 4  # 2 fps times the 2 s floor
+    with pytest.raises(ValueError, match=".gif or .mp4"):
+        r.animate(tmp_path / "x.avi")
+    with pytest.raises(ValueError, match="fps"):
+        r.animate(tmp_path / "x.gif", fps=0)
+    with pytest.raises(ValueError, match="cannot write"):
+        r.animate(tmp_path / "missing" / "x.gif")
+
+
+def test_cli_simulate_animate(tmp_path, capsys):
+    from PIL import Image
+
+    from dampedra.cli import main
+
+    out = tmp_path / "a.gif"
+    assert main(["simulate", "--case", "3", "--defender-strategy", "intercept", "--t-max", "0.05",
+                 "--animate", str(out)]) == 0
+    with Image.open(out) as im:
+        assert im.format == "GIF" and im.n_frames >= 2
+    with pytest.raises(SystemExit) as e:
+        main(["simulate", "--case", "3", "--animate", str(tmp_path / "a.avi")])
+    assert e.value.code == 2
+    assert "--animate" in capsys.readouterr().err
