@@ -260,6 +260,7 @@ def _r_iii_inset(ax, m: RegionMap, threshold: float = 0.01, resolution: int = 20
     ins.set_xlim(ext[0], ext[1])
     ins.set_ylim(ext[2], ext[3])
     ins.tick_params(labelsize=6)
+    ins.locator_params(nbins=4)
     ins.set_xlabel(X_LABEL, fontsize=6)
     ins.set_ylabel(Y_LABEL, fontsize=6)
     ins.set_title(rf"$\mathcal{{R}}_{{III}}$ magnified ({100 * frac:.2g}% of the view)", fontsize=7)

@@ -330,7 +330,7 @@ def _plot_pairs(result: "TeamSimulationResult", resolution: int = 256, extent: O
     ext = extent or _extent_of(allpts)
     for ax, (i, j) in zip(axes.flat, pairs):
         m = tg.game(i, j).region_map(ext, resolution, progress=False)
-        draw_map(m, ax=ax, legend=False, show_mrr=False,
+        draw_map(m, ax=ax, legend=False, show_mrr=False, inset=False,
                  title=f"attacker {i} vs defender {j}" + ("" if a2d.get(i) == j else " (unguarded)"))
         for k in range(n):
             p = result.attacker_positions[:, k]
