@@ -216,6 +216,19 @@ def test_change_r3_figure_legend_areas(plt):
         area = np.count_nonzero(lab == 3) * (ex.extent[1] - ex.extent[0]) * (ex.extent[3] - ex.extent[2]) / lab.size
         entry = [t for t in texts if t.startswith(f"$u_A = {u:g}$")]
         assert len(entry) == 1 and f"{area:.3g} length$^2$" in entry[0]
+    # the thick parts of L bound R_III: next to R_III cells of an independent fine map, and
+    # on L itself (the closed-form isochrone intersections)
+    g9 = dampedra.Game(ex.game.attacker.with_accel(0.9), ex.game.defender, ex.game.damping, ex.game.target)
+    L = g9.l_curve(1600)
+    edge = P.bounding_part(g9, L.points[0], dampedra.RegionLabel.R_III, 1e-5)
+    pts = edge[np.all(np.isfinite(edge), axis=1)]
+    assert len(pts) > 20
+    fine = g9.region_map(ex.extent, 400, progress=False, masks=False)
+    X, Y = np.meshgrid(fine.x, fine.y)
+    cells = np.stack([X[fine.labels == 3], Y[fine.labels == 3]], axis=1)
+    h = (ex.extent[1] - ex.extent[0]) / 400
+    d = np.min(np.hypot(pts[:, None, 0] - cells[None, :, 0], pts[:, None, 1] - cells[None, :, 1]), axis=1)
+    assert np.all(d < 3 * h)
     # contraction arrows, clipped to the axes
     from matplotlib.patches import FancyArrowPatch
 

@@ -29,7 +29,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .game import Game
 
 __all__ = ["region_map", "reaching_time_surfaces", "r_iii_versus_accel", "trajectories", "moving_terminal_point",
-           "early_capture", "adr_boundary", "animate_simulation", "components", "default_isochrone_times", "COLORS"]
+           "early_capture", "adr_boundary", "animate_simulation", "components", "bounding_part", "default_isochrone_times", "COLORS"]
 
 #: Fill colours of the figures (RGBA).
 COLORS = {
@@ -606,10 +606,13 @@ def r_iii_versus_accel(
     """R_III for several attacker thrust bounds (paper Fig. "changeR3").
 
     The ADR at the largest ``u_A`` is yellow; the R_III of every ``u_A`` is pink (nested
-    fills, darker where several overlap) with its outline in that ``u_A``'s colour; the
-    exact curves over it are L of every ``u_A`` (colour curves: the part of the R_III
-    boundary where the attacker arrives exactly when the defender's disk leaves, DESIGN 5
-    curve (a)) and the defender's B_II (black dashed, curve (b)). Arrows show how each
+    fills, darker for smaller ``u_A``) with its outline (the contour of the exact labels)
+    in that ``u_A``'s colour; the exact curves over it are L of every ``u_A`` (colour
+    curves, thick where L bounds R_III: DESIGN 5 curve (a), where the attacker arrives
+    exactly when the defender's disk leaves, found by classifying both sides of L) and
+    the defender's B_II (black dashed, curve (b)). The core gives no closed form for
+    curves (c) and (d) (where ``T*(u_hat)`` bounds R_III or jumps); those parts of the
+    outline are the label contour. Arrows show how each
     part of R_III contracts as ``u_A`` decreases; the legend gives every ``u_A``'s R_III
     area (cell count times cell area) in length² and its number of parts.
 
@@ -643,11 +646,16 @@ def r_iii_versus_accel(
             any_r3 = True
             ax.contourf(m.x, m.y, r3.astype(float), levels=[0.5, 1.5], colors=[pink], zorder=2)
             ax.contour(m.x, m.y, r3.astype(float), levels=[0.5], colors=[col], linewidths=0.8, zorder=3)
-        L = g.l_curve(800)
+        L = g.l_curve(1600)
         lab = (rf"$u_A = {u:g}$: $\mathcal{{L}}$; $\mathcal{{R}}_{{III}}$ area {m.area(RegionLabel.R_III):.3g} "
                f"{AREA_UNIT} ({parts} part{'s' if parts != 1 else ''} in view)")
+        eps = 1e-4 * max(extent[1] - extent[0], extent[3] - extent[2])
         for k in range(2):
-            ax.plot(L.points[k, :, 0], L.points[k, :, 1], color=col, lw=1.6, zorder=4, label=lab if k == 0 else None)
+            ax.plot(L.points[k, :, 0], L.points[k, :, 1], color=col, lw=1.0, alpha=0.7, zorder=4,
+                    label=lab if k == 0 else None)
+            edge = bounding_part(g, L.points[k], RegionLabel.R_III, eps)
+            ax.plot(edge[:, 0], edge[:, 1], color=col, lw=2.6, zorder=5,
+                    label=r"thick: where $\mathcal{L}$ bounds $\mathcal{R}_{III}$ (exact)" if k == 0 else None)
     if any_r3:
         handles.append(Patch(color=COLORS["R_III"], label=r"$\mathcal{R}_{III}$ (lighter: larger $u_A$)"))
     d = game.defender
@@ -667,6 +675,29 @@ def r_iii_versus_accel(
     ax.set_title(title if title is not None else r"$\mathcal{R}_{III}$ contracts as $u_A$ decreases")
     _legend(ax, handles)
     return ax
+
+
+def bounding_part(game: "Game", curve: np.ndarray, label: int, eps: float) -> np.ndarray:
+    """The part of a polyline ``curve`` (shape ``(n, 2)``, NaN gaps allowed) on the boundary
+    of the region ``label``: the points where exactly one of the two points ``eps`` off
+    the curve along its normal has that label (classified exactly); NaN elsewhere."""
+    c = np.asarray(curve, dtype=float)
+    out = np.full(c.shape, np.nan)
+    if c.shape[0] < 3:
+        return out
+    t = np.gradient(c, axis=0)
+    n = np.stack([-t[:, 1], t[:, 0]], axis=1)
+    norm = np.hypot(n[:, 0], n[:, 1])
+    ok = np.isfinite(norm) & (norm > 0) & np.all(np.isfinite(c), axis=1)
+    if not ok.any():
+        return out
+    n = n[ok] / norm[ok, None]
+    a = game.classify(c[ok] + eps * n) == label
+    b = game.classify(c[ok] - eps * n) == label
+    on = a != b
+    sel = np.nonzero(ok)[0][on]
+    out[sel] = c[sel]
+    return out
 
 
 def _contraction_arrows(ax, masks: list, m: RegionMap) -> None:
