@@ -973,7 +973,7 @@ def animate_simulation(result, path: Any, fps: int = 30, duration: Optional[floa
         pts = [XA, XD, np.asarray(g.target)[None]] + [np.asarray(p[1])[None] for p in plans if p[1] is not None]
         extent = _square_extent(np.concatenate(pts), 0.1)
     ext = tuple(float(v) for v in extent)
-    fig, ax = plt.subplots(figsize=(7.4, 6.0))
+    fig, ax = plt.subplots(figsize=(8.4, 5.6))
     ax.set_xlim(ext[0], ext[1])
     ax.set_ylim(ext[2], ext[3])
     ax.set_aspect("equal")
@@ -995,8 +995,13 @@ def animate_simulation(result, path: Any, fps: int = 30, duration: Optional[floa
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    _legend(ax, [Patch(color=COLORS["R_I"], label="current ADR"),
-                 Line2D([0], [0], color="k", lw=1.0, label="current ADR boundary")])
+    # every artist is listed (they fill in frame by frame); the legend sits in the
+    # figure's right margin, beside the axes
+    target_mark = [ln for ln in ax.get_lines() if ln.get_label() == "target"]
+    ax.legend(handles=[*target_mark, pa, pd, ta, td, ia, idf, star, Patch(color=COLORS["R_I"], label="current ADR"),
+                       Line2D([0], [0], color="k", lw=1.0, label="current ADR boundary")],
+              loc="upper left", bbox_to_anchor=(1.03, 1.0), borderaxespad=0.0, fontsize=7, framealpha=0.9)
+    fig.subplots_adjust(left=0.1, right=0.64, bottom=0.1, top=0.92)
     title = ax.set_title("")
     th = np.linspace(0.0, 2 * np.pi, 361)
     xs = ext[0] + (ext[1] - ext[0]) * (np.arange(resolution) + 0.5) / resolution
