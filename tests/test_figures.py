@@ -186,7 +186,7 @@ def _components_scipy(mask, min_cells):
 def test_split_r_iii_example_has_two_parts_at_0_9_and_one_at_0_7(resolution):
     pytest.importorskip("scipy")
     from dampedra.examples import example
-    from dampedra.plot import components
+    from dampedra.plot import _flood_components, components
 
     ex = example("split_r_iii")
     counts = {}
@@ -197,6 +197,7 @@ def test_split_r_iii_example_has_two_parts_at_0_9_and_one_at_0_7(resolution):
         assert not (r3[0].any() or r3[-1].any() or r3[:, 0].any() or r3[:, -1].any())
         counts[u] = _components_scipy(r3, 1)
         assert components(r3)[1] == counts[u]
+        assert _flood_components(r3)[1] == counts[u]  # the fallback without scipy
     assert counts == {0.9: 2, 0.7: 1}
 
 

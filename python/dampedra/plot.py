@@ -569,6 +569,25 @@ def components(mask: np.ndarray, min_cells: int = 1) -> tuple[np.ndarray, int]:
     """Connected components (4-neighbour) of a boolean raster: ``(labels, count)`` with
     labels 1..count (0 outside), components smaller than ``min_cells`` dropped."""
     mask = np.asarray(mask, dtype=bool)
+    try:
+        from scipy import ndimage
+    except ImportError:  # pragma: no cover - the flood fill below
+        ndimage = None
+    if ndimage is not None:
+        lab, n = ndimage.label(mask)
+        if min_cells > 1 and n:
+            sizes = np.bincount(lab.ravel(), minlength=n + 1)
+            keep = np.nonzero(sizes >= min_cells)[0]
+            keep = keep[keep > 0]
+            remap = np.zeros(n + 1, dtype=np.int32)
+            remap[keep] = np.arange(1, keep.size + 1)
+            lab, n = remap[lab], int(keep.size)
+        return lab.astype(np.int32), int(n)
+    return _flood_components(mask, min_cells)
+
+
+def _flood_components(mask: np.ndarray, min_cells: int = 1) -> tuple[np.ndarray, int]:
+    """:func:`components` by a flood fill (without scipy)."""
     lab = np.zeros(mask.shape, dtype=np.int32)
     count = 0
     ny, nx = mask.shape
@@ -915,7 +934,7 @@ def _write_animation(fig, draw: Any, n_frames: int, path: str, ext: str, fps: in
 
 def animate_simulation(result, path: Any, fps: int = 30, duration: Optional[float] = None, *,
                        max_frames: int = 120, resolution: int = 64, include_r_iii: bool = True,
-                       extent: Optional[Sequence[float]] = None) -> str:
+                       extent: Optional[Sequence[float]] = None, dpi: float = 80.0) -> str:
     """Writes an animation of a simulated game: both players (attacker triangle, defender
     circle) and their paths so far, the target (green dot), the current ADR (yellow,
     black boundary), each player's isochrone from the current state at the re-solved
@@ -939,6 +958,8 @@ def animate_simulation(result, path: Any, fps: int = 30, duration: Optional[floa
         Re-solve with R_III where the simulation did not record its terminal points.
     extent : (xmin, xmax, ymin, ymax), optional
         The view (default: the paths, the terminal points and the target).
+    dpi : float
+        Pixels per inch of the frames (the figure is 8.4 x 5.6 inches).
 
     Returns
     -------
@@ -1037,4 +1058,4 @@ def animate_simulation(result, path: Any, fps: int = 30, duration: Optional[floa
         title.set_text(f"$t = {T[i]:.3f}$ {TIME_UNIT}{end}")
         return [img, ta, td, pa, pd, ia, idf, star, title]
 
-    return _write_animation(fig, draw, n_frames, path, kind, fps)
+    return _write_animation(fig, draw, n_frames, path, kind, fps, dpi)

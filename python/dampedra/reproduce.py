@@ -97,7 +97,7 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
     figs: list[tuple[str, str]] = []
 
     def save(fig, name: str, caption: str) -> None:
-        fig.savefig(outdir / name, dpi=130, bbox_inches="tight")
+        fig.savefig(outdir / name, dpi=110, bbox_inches="tight")
         plt.close(fig)
         figs.append((name, caption))
 
@@ -298,7 +298,7 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
         if animations:
             for name, sim, r3flag in (("case1.gif", sims1[("optimal", "optimal")], True), ("case2.gif", r_adr, False),
                                       ("case3.gif", r3i, True)):
-                sim.animate(outdir / name, fps=15, max_frames=30, resolution=64, include_r_iii=r3flag)
+                sim.animate(outdir / name, fps=10, max_frames=20, resolution=64, include_r_iii=r3flag, dpi=64)
                 figs.append((name, f"Animation of {name[:5]} ({sim.outcome.replace('_', ' ')} at t = "
                              f"{sim.end_time:.3f} s): the reader should see both players, their isochrones at the "
                              "re-solved terminal time meeting at the current terminal point (green star), and "
