@@ -10,6 +10,7 @@ pub mod kinematics;
 pub mod reach;
 pub mod regions;
 pub mod roots;
+pub mod sim;
 pub mod solve;
 pub mod tangency;
 

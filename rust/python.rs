@@ -23,6 +23,8 @@ use crate::regions::{classify_many, classify_rows, with_threads, Classifier, Gri
 use crate::solve::{solve_many, solve_pairs, Solution, Solver, CAVEAT_NAMES};
 use crate::tangency::{GameState, Tangency};
 
+mod sim;
+
 impl From<CoreError> for PyErr {
     fn from(e: CoreError) -> PyErr {
         PyValueError::new_err(e.to_string())
@@ -631,5 +633,6 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve_pairs_py, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("CAVEAT_NAMES", CAVEAT_NAMES.to_vec())?;
+    sim::register(m)?;
     Ok(())
 }

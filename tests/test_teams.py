@@ -75,9 +75,13 @@ def test_one_by_one_equals_the_two_player_game():
             assert a.score == (1, s.value)
         r = simulate_team(tg, dt=0.005)
         r2 = dampedra.simulate(g, dt=0.005)
-        assert np.array_equal(r.times, r2.times)
-        assert np.array_equal(r.attacker_positions[:, 0], r2.attacker_positions)
-        assert np.array_equal(r.defender_positions[:, 0], r2.defender_positions)
+        # the team loop steps in Python, the two-player game in the core: their controls
+        # differ in the last bit (the headings are normalised by different hypot
+        # implementations), and re-solving every step amplifies that in case 3 to 3e-9
+        assert r.times.shape == r2.times.shape
+        np.testing.assert_allclose(r.times, r2.times, rtol=0, atol=1e-7)
+        np.testing.assert_allclose(r.attacker_positions[:, 0], r2.attacker_positions, rtol=0, atol=1e-7)
+        np.testing.assert_allclose(r.defender_positions[:, 0], r2.defender_positions, rtol=0, atol=1e-7)
         status = {"capture": "captured", "target_reached": "target_reached", "timeout": "timeout"}[r2.outcome]
         assert r.fates[0].status == status
 

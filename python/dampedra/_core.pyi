@@ -1,7 +1,7 @@
 """Type stubs of the private native module (the Rust core). Players are passed as
 ``((x, y), (vx, vy), max_accel)`` tuples; every array is float64 and C-contiguous."""
 
-from typing import List, Tuple
+from typing import List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -65,3 +65,50 @@ def solve_pairs(
     include_r_iii: bool,
     threads: int,
 ) -> Tuple[_U8, _U8, _F64, _F64, _F64, _U8]: ...
+
+STRATEGY_NAMES: List[str]
+_Vec = Tuple[float, float]
+_Spec = Union[str, Tuple[Sequence[float], Sequence[float], float]]
+def first_event(a: _Vec, b: _Vec, c: _Vec, radius: float, damping: float, h: float) -> Optional[float]: ...
+def advance(
+    attacker: _Player,
+    defender: _Player,
+    damping: float,
+    target: _Vec,
+    attacker_control: _Vec,
+    defender_control: _Vec,
+    h: float,
+    capture_radius: float,
+    target_radius: float,
+) -> Tuple[Tuple[_Vec, _Vec], Tuple[_Vec, _Vec], float, Optional[int]]: ...
+def strategy_control(
+    name: str, role: str, attacker: _Player, defender: _Player, damping: float, target: _Vec, t: float
+) -> _Vec: ...
+def simulate(
+    attacker: _Player,
+    defender: _Player,
+    damping: float,
+    target: _Vec,
+    attacker_strategy: _Spec,
+    defender_strategy: _Spec,
+    dt: float,
+    capture_radius: float,
+    target_radius: float,
+    t_max: float,
+) -> Tuple[_F64, _F64, _F64, _F64, int, float, float]: ...
+def simulate_plans(
+    attacker: _Player,
+    defender: _Player,
+    damping: float,
+    target: _Vec,
+    role: str,
+    opponent: str,
+    thrust: _F64,
+    heading: _F64,
+    horizon: float,
+    dt: float,
+    capture_radius: float,
+    target_radius: float,
+    t_max: float,
+    threads: int,
+) -> _F64: ...

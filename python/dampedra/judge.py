@@ -23,7 +23,8 @@ from typing import Any, Callable, Optional, Sequence, Union
 import numpy as np
 
 from ._validate import finite_scalar
-from .simulate import GameState, SimulationResult, simulate, strategy
+from . import _core
+from .simulate import GameState, SimulationResult, _spec, simulate, strategy
 
 __all__ = ["BestResponse", "Exploitability", "Plan", "best_response", "exploitability", "exploitability_many"]
 
@@ -71,6 +72,10 @@ class Plan:
     def __call__(self, s: GameState) -> tuple[float, float]:
         k = min(int(s.t / self.horizon * self.segments), self.segments - 1)
         return float(self.thrust[k]), float(self.heading[k])
+
+    def _core_plan(self) -> tuple:
+        """The plan as the core's simulation takes it (the whole game then runs there)."""
+        return (self.thrust.tolist(), self.heading.tolist(), float(self.horizon))
 
     def __repr__(self) -> str:
         return f"Plan(segments={self.segments}, horizon={self.horizon:.4g})"
@@ -245,19 +250,34 @@ def best_response(
         sim = run(p, opp) if role == "attacker" else run(opp, p)
         return (0.0 if sim.outcome == "target_reached" else sim.final_distance), sim
 
+    opp_name = _spec(opp, other)
+    tr = capture_radius if target_radius is None else finite_scalar(target_radius, "target_radius", nonnegative=True)
+    a0 = (game.attacker.position, game.attacker.velocity, game.attacker.max_accel)
+    d0 = (game.defender.position, game.defender.velocity, game.defender.max_accel)
+
+    def evaluate(xs: Sequence[np.ndarray]) -> list:
+        """The objective of many plans: in parallel in the core against a named opponent,
+        one simulation at a time against a Python callable."""
+        if not xs:
+            return []
+        plans = [plan_of(x) for x in xs]
+        if opp_name is None:
+            return [outcome(p)[0] for p in plans]
+        th = np.ascontiguousarray([p.thrust for p in plans], dtype=float)
+        he = np.ascontiguousarray([p.heading for p in plans], dtype=float)
+        out = _core.simulate_plans(a0, d0, game.damping, game.target, role, opp_name, th, he, horizon, dt,
+                                   capture_radius, tr, horizon, 0)
+        return [float(v) for v in out]
+
     used = 0
     best_x = _plan_from_controls(base, role, horizon, segments, u_max)
-    best_f, _ = outcome(plan_of(best_x))
+    best_f = evaluate([best_x])[0]
     used += 1
     # constant full-thrust headings (the Normal plans): a second structured start
     n_const = min(32, max(0, evaluations - used) // 4)
-    const_x, const_f = None, None
-    for k in range(n_const):
-        x = np.tile([1.0, -math.pi + 2.0 * math.pi * k / n_const], segments)
-        f, _ = outcome(plan_of(x))
+    const_xs = [np.tile([1.0, -math.pi + 2.0 * math.pi * k / n_const], segments) for k in range(n_const)]
+    for x, f in zip(const_xs, evaluate(const_xs)):
         used += 1
-        if const_f is None or sign * f < sign * const_f:
-            const_x, const_f = x, f
         if sign * f < sign * best_f:
             best_f, best_x = f, x.copy()
     rng = np.random.default_rng(seed)
@@ -313,12 +333,10 @@ def best_response(
             spent = 0
             while not es.stop() and used < evaluations and spent < budget:
                 xs = es.ask()
+                allowed = min(len(xs), evaluations - used, budget - spent)
+                xfs = [lift(np.asarray(x, dtype=float)) for x in xs[:allowed]]
                 fs = []
-                for x in xs:
-                    if used >= evaluations or spent >= budget:
-                        break
-                    xf = lift(np.asarray(x, dtype=float))
-                    f, _ = outcome(plan_of(xf))
+                for xf, f in zip(xfs, evaluate(xfs)):
                     fs.append(sign * f)
                     used += 1
                     spent += 1
@@ -398,9 +416,12 @@ def exploitability_many(games: Sequence, attacker: Union[str, Callable] = "optim
                     if bar is not None:
                         bar.update(1)
             else:
+                import multiprocessing
                 from concurrent.futures import ProcessPoolExecutor
 
-                with ProcessPoolExecutor(n) as ex:
+                # spawned, not forked: a forked child inherits the core's thread pool
+                # without its threads and would wait for them forever
+                with ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn")) as ex:
                     for i, r in enumerate(ex.map(_exploit_one, jobs)):
                         out[i] = r
                         if bar is not None:

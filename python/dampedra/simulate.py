@@ -42,6 +42,8 @@ from ._validate import finite_scalar
 __all__ = ["GameState", "SimulationResult", "simulate", "STRATEGY_NAMES", "strategy"]
 
 STRATEGY_NAMES = ("optimal", "adr", "safe", "intercept", "robust", "pure_pursuit", "optimal_pursuit")
+#: Endings of a simulated game, by the core's code.
+ENDINGS = ("capture", "target_reached", "timeout")
 
 
 @dataclass(frozen=True)
@@ -79,24 +81,6 @@ class GameState:
 Strategy = Callable[[GameState], tuple]
 
 
-class _Solved:
-    """One core solve per state and flag, shared by both players' strategies."""
-
-    def __init__(self) -> None:
-        self.key: Any = None
-        self.value: Optional[dict] = None
-
-    def get(self, s: GameState, include_r_iii: bool, safe: bool = False) -> dict:
-        key = (s.t, s.attacker_position, s.attacker_velocity, s.defender_position, s.defender_velocity, include_r_iii,
-               safe)
-        if key != self.key:
-            a, d = s._core_players()
-            self.value = _core.solve(a, d, s.damping, s.target, include_r_iii, safe)
-            self.key = key
-        assert self.value is not None
-        return self.value
-
-
 def _unit(dx: float, dy: float, fallback: tuple[float, float] = (1.0, 0.0)) -> tuple[float, float]:
     n = math.hypot(dx, dy)
     if n > 0.0 and math.isfinite(n):
@@ -104,90 +88,32 @@ def _unit(dx: float, dy: float, fallback: tuple[float, float] = (1.0, 0.0)) -> t
     return fallback
 
 
-def strategy(name: str, role: str, cache: Optional[_Solved] = None) -> Strategy:
-    """The named strategy for ``role`` (``"attacker"`` or ``"defender"``) as a callable."""
+def strategy(name: str, role: str, cache: Any = None) -> Strategy:
+    """The named strategy for ``role`` (``"attacker"`` or ``"defender"``) as a callable
+    ``(GameState) -> (accel, heading)``.
+
+    The strategies live in the Rust core (one implementation for both paths of
+    :func:`simulate`); the callable evaluates the core's control for the state it is
+    given. :func:`simulate` recognises these callables and runs the whole game in the
+    core. ``cache`` is accepted for compatibility and unused.
+    """
     if role not in ("attacker", "defender"):
         raise ValueError(f"role must be 'attacker' or 'defender', got {role!r}")
-    cache = cache or _Solved()
+    if not isinstance(name, str) or name not in STRATEGY_NAMES:
+        raise ValueError(f"unknown strategy {name!r}; expected one of {STRATEGY_NAMES} or a callable")
     if name == "safe" and role != "attacker":
         raise ValueError("the 'safe' strategy is the attacker's (its guaranteed value); the defender has none")
-    if name in ("optimal", "adr", "safe"):
-        r3 = name != "adr"
-        safe = name == "safe"
+    if name in ("robust", "intercept") and role != "defender":
+        raise ValueError(f"the {name!r} strategy is the defender's")
 
-        def solved(s: GameState):
-            d = cache.get(s, r3, safe)
-            if role == "attacker":
-                return d["attacker_accel"], d["attacker_heading"]
-            return d["defender_accel"], d["defender_heading"]
+    def named(s: GameState):
+        a, d = s._core_players()
+        ux, uy = _core.strategy_control(name, role, a, d, s.damping, s.target, s.t)
+        return math.hypot(ux, uy), (ux, uy)
 
-        solved.__name__ = f"{name}_{role}"
-        return solved
-    if name == "robust":
-        if role != "defender":
-            raise ValueError("the 'robust' strategy is the defender's")
-        pursue = strategy("optimal_pursuit", "defender", cache)
-
-        def robust(s: GameState):
-            d = cache.get(s, True)
-            a, dp = s._core_players()
-            tt = _core.tangency_times(a, dp, s.damping, "internal", s.attacker_accel)
-            if d["outcome"] == 0 and np.isfinite(tt).sum() == 3:
-                # a brief internal tangency comes first: the attacker's disk lies inside the
-                # defender's at T* and leaves it again; capture there instead of heading
-                # for the far terminal point, which a jump of T* would take away
-                return pursue(s)
-            return d["defender_accel"], d["defender_heading"]
-
-        return robust
-    if name == "intercept":
-        if role != "defender":
-            raise ValueError("the 'intercept' strategy is the defender's")
-
-        def intercept(s: GameState):
-            d = cache.get(s, True)
-            tf = float(d["terminal_time"])
-            ea = d["attacker_heading"]
-            ua_ = float(d["attacker_accel"])
-            t_hit = _first_inside(s, (ua_ * ea[0], ua_ * ea[1]), tf) if tf > 0 else None
-            if t_hit is None:
-                return d["defender_accel"], d["defender_heading"]
-            _, p1, p2 = _phis(s.damping, t_hit)
-            xa = (s.attacker_position[0] + s.attacker_velocity[0] * p1 + ua_ * ea[0] * p2,
-                  s.attacker_position[1] + s.attacker_velocity[1] * p1 + ua_ * ea[1] * p2)
-            cd = (s.defender_position[0] + s.defender_velocity[0] * p1, s.defender_position[1] + s.defender_velocity[1] * p1)
-            return s.defender_accel, _unit(xa[0] - cd[0], xa[1] - cd[1], d["defender_heading"])
-
-        return intercept
-    if name == "pure_pursuit":
-        if role == "attacker":
-            def pure_a(s: GameState):
-                return s.attacker_accel, _unit(s.target[0] - s.attacker_position[0], s.target[1] - s.attacker_position[1])
-
-            return pure_a
-
-        def pure_d(s: GameState):
-            return s.defender_accel, _unit(
-                s.attacker_position[0] - s.defender_position[0], s.attacker_position[1] - s.defender_position[1]
-            )
-
-        return pure_d
-    if name == "optimal_pursuit":
-
-        def pursuit(s: GameState):
-            a, d = s._core_players()
-            tt = _core.tangency_times(a, d, s.damping, "internal", s.attacker_accel)[0]
-            e, p1, _ = _core.kinematics(np.array([tt]), s.damping)
-            ca = (s.attacker_position[0] + s.attacker_velocity[0] * p1[0], s.attacker_position[1] + s.attacker_velocity[1] * p1[0])
-            cd = (s.defender_position[0] + s.defender_velocity[0] * p1[0], s.defender_position[1] + s.defender_velocity[1] * p1[0])
-            # at the internal tangency the touching point lies on the ray from c_D through
-            # c_A: both Normal headings toward it are this unit vector
-            u = _unit(ca[0] - cd[0], ca[1] - cd[1], _unit(s.attacker_position[0] - s.defender_position[0],
-                                                            s.attacker_position[1] - s.defender_position[1]))
-            return (s.attacker_accel if role == "attacker" else s.defender_accel), u
-
-        return pursuit
-    raise ValueError(f"unknown strategy {name!r}; expected one of {STRATEGY_NAMES} or a callable")
+    named.__name__ = f"{name}_{role}"
+    named._dampedra_name = name  # type: ignore[attr-defined]
+    return named
 
 
 @dataclass(frozen=True, eq=False)
@@ -206,6 +132,15 @@ class SimulationResult:
     final_distance : float
         Attacker to target at the end.
     end_time : float
+    game : Game
+        The initial state.
+    terminal_points : ndarray (n - 1, 2)
+        The terminal point of the game solved at each step by a re-solving strategy
+        (``"optimal"``, ``"adr"``, ``"safe"``, ``"intercept"``, ``"robust"``; the last solve
+        of the step where the players solve with different settings), NaN at steps where
+        no strategy solved, and throughout for games played by Python callables.
+    terminal_times : ndarray (n - 1,)
+        The remaining time to that terminal point, NaN likewise.
     """
 
     times: np.ndarray
@@ -219,42 +154,14 @@ class SimulationResult:
     final_distance: float
     end_time: float
     game: Any = None
+    terminal_points: Optional[np.ndarray] = None
+    terminal_times: Optional[np.ndarray] = None
 
     def plot(self, ax=None, **kwargs):
         """Both trajectories; see :func:`dampedra.plot.trajectories`."""
         from .plot import trajectories
 
         return trajectories(self, ax=ax, **kwargs)
-
-
-def _first_inside(s: GameState, ua_vec: tuple, t_end: float, n: int = 256) -> Optional[float]:
-    """The first time in (0, t_end) at which the attacker's path under the constant thrust
-    vector ``ua_vec`` is inside the defender's isochrone disk (the first entering root of
-    ``|x_A(t) - c_D(t)| = u_D phi2(t)``), or None: samples of ``g = |x_A - c_D| - u_D
-    phi2`` on a grid denser near 0, the first sign change refined by bisection."""
-    ts = t_end * (np.arange(1, n + 1) / n) ** 2
-    e, p1, p2 = _core.kinematics(ts, s.damping)
-    ax, ay = s.attacker_position[0] - s.defender_position[0], s.attacker_position[1] - s.defender_position[1]
-    bx, by = s.attacker_velocity[0] - s.defender_velocity[0], s.attacker_velocity[1] - s.defender_velocity[1]
-
-    def g(p1v, p2v):
-        return np.hypot(ax + bx * p1v + ua_vec[0] * p2v, ay + by * p1v + ua_vec[1] * p2v) - s.defender_accel * p2v
-
-    gs = g(p1, p2)
-    # the last 1 % of the plan is where both arrive at the terminal point anyway
-    inside = np.nonzero((gs <= 0.0) & (ts < 0.99 * t_end))[0]
-    if inside.size == 0:
-        return None
-    k = int(inside[0])
-    lo, hi = (ts[k - 1] if k > 0 else 0.0), ts[k]
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        _, m1, m2 = _phis(s.damping, mid)
-        if g(m1, m2) <= 0.0:
-            hi = mid
-        else:
-            lo = mid
-    return float(hi)
 
 
 def _control(out: Any, u_max: float, who: str) -> tuple[float, float]:
@@ -291,81 +198,20 @@ def _phis(mu: float, t: float) -> tuple[float, float, float]:
     return float(e[0]), float(p1[0]), float(p2[0])
 
 
-def _step_kinematics(mu: float, h: float) -> tuple:
-    """``(exp(-mu h), phi1(h), phi2(h), grid)`` of one zero-order-hold step of length h,
-    with the step's event sub-grid of 16 pieces ``(taus, phi1s, phi2s)``."""
-    e, p1, p2 = _phis(mu, h)
-    sub = np.linspace(h / 16, h, 16)
-    _, sp1, sp2 = _core.kinematics(sub, mu)
-    return e, p1, p2, (sub.tolist(), sp1.tolist(), sp2.tolist())
-
-
-def _first_event(a: tuple, b: tuple, c: tuple, radius: float, mu: float, dt: float, grid: tuple) -> Optional[float]:
-    """First tau in (0, dt] with |a + b phi1(tau) + c phi2(tau)| <= radius, or None.
-
-    The relative position under constant controls is exactly this curve. ``q = |r|^2 -
-    radius^2`` is sampled on the step's sub-grid (16 pieces); a sample with ``q <= 0``
-    brackets the crossing, and so does a local minimum of the samples whose refined
-    minimum (golden section inside its two neighbouring pieces) has ``q <= 0``: a brief
-    pass through the disk between two samples is not missed. The crossing is then
-    refined by bisection to rounding.
-    """
-
-    def q(p1: float, p2: float) -> float:
-        x = a[0] + b[0] * p1 + c[0] * p2
-        y = a[1] + b[1] * p1 + c[1] * p2
-        return x * x + y * y - radius * radius
-
-    def q_at(tau: float) -> float:
-        _, m1, m2 = _phis(mu, tau)
-        return q(m1, m2)
-
-    def bisect(lo: float, hi: float) -> float:
-        for _ in range(80):
-            mid = 0.5 * (lo + hi)
-            if not (lo < mid < hi):
-                break
-            if q_at(mid) <= 0.0:
-                hi = mid
-            else:
-                lo = mid
-        return hi
-
-    taus, p1s, p2s = grid
-    ts = [0.0] + list(taus)
-    qs = [q(0.0, 0.0)] + [q(p1, p2) for p1, p2 in zip(p1s, p2s)]
-    for i in range(1, len(ts)):
-        if qs[i] <= 0.0:
-            return bisect(ts[i - 1], ts[i])
-        if 1 <= i < len(ts) - 1 and qs[i] <= qs[i - 1] and qs[i] <= qs[i + 1]:
-            j = _dip(q_at, ts, qs, i)
-            if j is not None:
-                return bisect(ts[i - 1], j)
-    return None
-
-
-def _dip(q_at: Callable[[float], float], ts: list, qs: list, i: int) -> Optional[float]:
-    """A time in (ts[i-1], ts[i+1]) where q <= 0, from a golden-section search for the
-    minimum of q there, or None."""
-    lo, hi = ts[i - 1], ts[min(i + 1, len(ts) - 1)]
-    g = 0.6180339887498949
-    c, d = hi - g * (hi - lo), lo + g * (hi - lo)
-    fc, fd = q_at(c), q_at(d)
-    for _ in range(60):
-        if fc <= 0.0:
-            return c
-        if fd <= 0.0:
-            return d
-        if hi - lo <= 1e-15 * max(1.0, hi):
-            break
-        if fc < fd:
-            hi, d, fd = d, c, fc
-            c = hi - g * (hi - lo)
-            fc = q_at(c)
-        else:
-            lo, c, fc = c, d, fd
-            d = lo + g * (hi - lo)
-            fd = q_at(d)
+def _spec(s: Any, role: str) -> Any:
+    """What the core's simulation takes for a strategy: its name, a plan ``(thrust,
+    heading, horizon)``, or None for a Python callable (simulated step by step)."""
+    if isinstance(s, str):
+        strategy(s, role)  # validates the name and the role
+        return s
+    name = getattr(s, "_dampedra_name", None)
+    if isinstance(name, str):
+        return name
+    plan = getattr(s, "_core_plan", None)
+    if plan is not None:
+        return plan()
+    if not callable(s):
+        raise TypeError(f"the {role} strategy must be a name or a callable, got {type(s).__name__}")
     return None
 
 
@@ -406,16 +252,26 @@ def simulate(
     target_radius = capture_radius if target_radius is None else finite_scalar(target_radius, "target_radius", nonnegative=True)
     if t_max / dt > 5e7:
         raise ValueError(f"t_max / dt = {t_max / dt:.3g} steps is too many (at most 5e7)")
-    cache = _Solved()
-    fa = attacker if callable(attacker) else strategy(attacker, "attacker", cache)
-    fd = defender if callable(defender) else strategy(defender, "defender", cache)
-    mu = game.damping
+    sa, sd = _spec(attacker, "attacker"), _spec(defender, "defender")
+    a0 = (game.attacker.position, game.attacker.velocity, game.attacker.max_accel)
+    d0 = (game.defender.position, game.defender.velocity, game.defender.max_accel)
+    mu, target = game.damping, game.target
+    if sa is not None and sd is not None:
+        # the whole game in the core, the GIL released
+        T_, S, C, TP, ending, final, end = _core.simulate(a0, d0, mu, target, sa, sd, dt, capture_radius,
+                                                           target_radius, t_max)
+        return SimulationResult(
+            times=T_, attacker_positions=S[:, 0:2], attacker_velocities=S[:, 2:4],
+            defender_positions=S[:, 4:6], defender_velocities=S[:, 6:8],
+            attacker_controls=C[:, 0:2], defender_controls=C[:, 2:4], outcome=ENDINGS[ending],
+            final_distance=float(final), end_time=float(end), game=game, terminal_points=TP[:, 0:2],
+            terminal_times=TP[:, 2],
+        )
+    fa: Strategy = attacker if sa is None else strategy(sa, "attacker")  # type: ignore[assignment]
+    fd: Strategy = defender if sd is None else strategy(sd, "defender")  # type: ignore[assignment]
     ua, ud = game.attacker.max_accel, game.defender.max_accel
-    target = game.target
     xa, va = game.attacker.position, game.attacker.velocity
     xd, vd = game.defender.position, game.defender.velocity
-    e_dt, p1_dt, p2_dt, grid = _step_kinematics(mu, dt)
-
     T, XA, VA, XD, VD, CA, CD = [0.0], [xa], [va], [xd], [vd], [], []
     outcome = "timeout"
     t = 0.0
@@ -431,27 +287,11 @@ def simulate(
         uA = _control(fa(s), ua, "attacker")
         uD = _control(fd(s), ud, "defender")
         h = min(dt, t_max - t)
-        e_h, p1_h, p2_h, sgrid = _step_kinematics(mu, h) if h < dt else (e_dt, p1_dt, p2_dt, grid)
-        # events inside the step: capture (relative position) and target arrival
-        rel = ((xa[0] - xd[0], xa[1] - xd[1]), (va[0] - vd[0], va[1] - vd[1]), (uA[0] - uD[0], uA[1] - uD[1]))
-        tc = _first_event(*rel, capture_radius, mu, h, sgrid)
-        tg = _first_event((xa[0] - target[0], xa[1] - target[1]), va, uA, target_radius, mu, h, sgrid)
-        ev = None
-        if tc is not None and (tg is None or tc <= tg):
-            ev, outcome = tc, "capture"
-        elif tg is not None:
-            ev, outcome = tg, "target_reached"
+        # the step and its events (capture, target arrival) in the core
+        (xa, va), (xd, vd), h, ev = _core.advance((xa, va, ua), (xd, vd, ud), mu, target, uA, uD, h,
+                                                  capture_radius, target_radius)
         if ev is not None:
-            e_h, p1_h, p2_h = _phis(mu, ev)
-            h = ev
-        xa, va = (
-            (xa[0] + va[0] * p1_h + uA[0] * p2_h, xa[1] + va[1] * p1_h + uA[1] * p2_h),
-            (va[0] * e_h + uA[0] * p1_h, va[1] * e_h + uA[1] * p1_h),
-        )
-        xd, vd = (
-            (xd[0] + vd[0] * p1_h + uD[0] * p2_h, xd[1] + vd[1] * p1_h + uD[1] * p2_h),
-            (vd[0] * e_h + uD[0] * p1_h, vd[1] * e_h + uD[1] * p1_h),
-        )
+            outcome = ENDINGS[ev]
         step += 1
         t = step * dt if ev is None and h == dt else t + h
         T.append(t)
@@ -473,4 +313,6 @@ def simulate(
         final_distance=float(math.hypot(xa[0] - target[0], xa[1] - target[1])),
         end_time=float(t),
         game=game,
+        terminal_points=np.full((len(CA), 2), np.nan),
+        terminal_times=np.full(len(CA), np.nan),
     )

@@ -22,7 +22,7 @@ import numpy as np
 from . import _core
 from ._validate import finite_scalar, vector2
 from .game import Game, Player
-from .simulate import _control, _first_event, _phis, _unit, _step_kinematics
+from .simulate import _control, _phis, _unit
 from .solve import OUTCOMES, caveat_names
 
 __all__ = [
@@ -465,7 +465,7 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
     n, m = len(A), len(D)
     alive_a, alive_d = [True] * n, [True] * m
     fates: list = [None] * n
-    e_dt, p1_dt, p2_dt, grid = _step_kinematics(mu, dt)
+    e_dt, p1_dt, p2_dt = _phis(mu, dt)
 
     def current_pairwise():
         ia = [i for i in range(n) if alive_a[i]]
@@ -568,7 +568,7 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
             s = pair(i, j)
             uD[j] = _control((s["defender_accel"], s["defender_heading"]), ud[j], "defender")
         h = min(dt, t_max - t)
-        e_h, p1_h, p2_h, sgrid = _step_kinematics(mu, h) if h < dt else (e_dt, p1_dt, p2_dt, grid)
+        e_h, p1_h, p2_h = _phis(mu, h) if h < dt else (e_dt, p1_dt, p2_dt)
         # the earliest event of the step: captures first on ties, as in simulate
         ev: Optional[float] = None
         what: Optional[tuple] = None
@@ -585,10 +585,10 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
                 if reach > 2.0 * speed * h:
                     continue  # cannot meet within this step
                 rel = ((xa[0] - xd[0], xa[1] - xd[1]), (va[0] - vd[0], va[1] - vd[1]), (u_a[0] - u_d[0], u_a[1] - u_d[1]))
-                tc = _first_event(*rel, capture_radius, mu, h, sgrid)
+                tc = _core.first_event(*rel, capture_radius, mu, h)
                 if tc is not None and (ev is None or tc < ev or (tc == ev and what is not None and what[0] != "capture")):
                     ev, what = tc, ("capture", i, j)
-            tgv = _first_event((xa[0] - target[0], xa[1] - target[1]), va, u_a, target_radius, mu, h, sgrid)
+            tgv = _core.first_event((xa[0] - target[0], xa[1] - target[1]), va, u_a, target_radius, mu, h)
             if tgv is not None and (ev is None or tgv < ev):
                 ev, what = tgv, ("target", i, None)
         if ev is not None:

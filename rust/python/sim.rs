@@ -1,0 +1,356 @@
+//! Binding of the closed-loop simulation ([`crate::sim`]): the step with its event search,
+//! the named strategies' controls, whole simulations and batches of open-loop plans.
+
+use numpy::ndarray::{Array1, Array2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use rayon::prelude::*;
+
+use super::{game, PlayerArg};
+use crate::error::{check_range, CoreError};
+use crate::kinematics::{Player, Vec2};
+use crate::regions::with_threads;
+use crate::sim::{
+    advance, control, first_event, objective, simulate, Control, Named, Role, Settings, SolveCache,
+    State,
+};
+use crate::tangency::GameState;
+
+fn vec2(name: &'static str, v: [f64; 2]) -> Result<Vec2, CoreError> {
+    check_range(name, &v)?;
+    Ok(Vec2::new(v[0], v[1]))
+}
+
+fn nonneg(name: &'static str, v: f64) -> Result<f64, CoreError> {
+    if !(v.is_finite() && v >= 0.0) {
+        return Err(CoreError::InvalidArgument {
+            name,
+            expected: "finite and >= 0",
+            got: v.to_string(),
+        });
+    }
+    Ok(v)
+}
+
+fn positive(name: &'static str, v: f64) -> Result<f64, CoreError> {
+    if !(v.is_finite() && v > 0.0) {
+        return Err(CoreError::InvalidArgument {
+            name,
+            expected: "finite and > 0",
+            got: v.to_string(),
+        });
+    }
+    Ok(v)
+}
+
+fn role(r: &str) -> PyResult<Role> {
+    match r {
+        "attacker" => Ok(Role::Attacker),
+        "defender" => Ok(Role::Defender),
+        other => Err(PyValueError::new_err(format!(
+            "role must be 'attacker' or 'defender', got {other:?}"
+        ))),
+    }
+}
+
+fn named(name: &str, r: Role) -> PyResult<Named> {
+    let n = Named::from_name(name).ok_or_else(|| {
+        PyValueError::new_err(format!(
+            "unknown strategy {name:?}; expected one of {:?}",
+            Named::NAMES
+        ))
+    })?;
+    if !n.allowed(r) {
+        return Err(PyValueError::new_err(format!(
+            "the {name:?} strategy is not the {}'s",
+            if r == Role::Attacker {
+                "attacker"
+            } else {
+                "defender"
+            }
+        )));
+    }
+    Ok(n)
+}
+
+fn settings(dt: f64, capture_radius: f64, target_radius: f64, t_max: f64) -> PyResult<Settings> {
+    let st = Settings {
+        dt: positive("dt", dt)?,
+        capture_radius: nonneg("capture_radius", capture_radius)?,
+        target_radius: nonneg("target_radius", target_radius)?,
+        t_max: positive("t_max", t_max)?,
+    };
+    if st.t_max / st.dt > 5e7 {
+        return Err(PyValueError::new_err(format!(
+            "t_max / dt = {:.3e} steps is too many (at most 5e7)",
+            st.t_max / st.dt
+        )));
+    }
+    Ok(st)
+}
+
+/// First `tau` in `[0, h]` with `|a + b phi1(tau) + c phi2(tau)| <= radius`, or None.
+#[pyfunction(name = "first_event")]
+fn first_event_py(
+    py: Python<'_>,
+    a: [f64; 2],
+    b: [f64; 2],
+    c: [f64; 2],
+    radius: f64,
+    damping_: f64,
+    h: f64,
+) -> PyResult<Option<f64>> {
+    let (a, b, c) = (vec2("a", a)?, vec2("b", b)?, vec2("c", c)?);
+    let radius = nonneg("radius", radius)?;
+    let mu = super::damping(damping_)?;
+    let h = nonneg("h", h)?;
+    Ok(py.detach(|| first_event(a, b, c, radius, mu, h)))
+}
+
+type PlayerOut = ((f64, f64), (f64, f64));
+
+fn out(p: &Player) -> PlayerOut {
+    ((p.position.x, p.position.y), (p.velocity.x, p.velocity.y))
+}
+
+/// One zero-order-hold step of both players under constant controls, stopped at the first
+/// capture or target arrival inside it: `(attacker (x, v), defender (x, v), h taken,
+/// event)` with event None, 0 (capture) or 1 (target reached).
+#[pyfunction(name = "advance")]
+#[allow(clippy::too_many_arguments)]
+fn advance_py(
+    attacker: PlayerArg,
+    defender: PlayerArg,
+    damping_: f64,
+    target: [f64; 2],
+    attacker_control: [f64; 2],
+    defender_control: [f64; 2],
+    h: f64,
+    capture_radius: f64,
+    target_radius: f64,
+) -> PyResult<(PlayerOut, PlayerOut, f64, Option<u8>)> {
+    let g = game(attacker, defender, damping_)?;
+    let t = vec2("target", target)?;
+    let ua = vec2("attacker_control", attacker_control)?;
+    let ud = vec2("defender_control", defender_control)?;
+    let adv = advance(
+        &g.attacker,
+        &g.defender,
+        ua,
+        ud,
+        g.mu,
+        nonneg("h", h)?,
+        t,
+        nonneg("capture_radius", capture_radius)?,
+        nonneg("target_radius", target_radius)?,
+    );
+    Ok((out(&adv.attacker), out(&adv.defender), adv.h, adv.event))
+}
+
+/// The control vector of a named strategy for `role` in one state.
+#[pyfunction(name = "strategy_control")]
+#[allow(clippy::too_many_arguments)]
+fn strategy_control_py(
+    py: Python<'_>,
+    name: &str,
+    role_: &str,
+    attacker: PlayerArg,
+    defender: PlayerArg,
+    damping_: f64,
+    target: [f64; 2],
+    t: f64,
+) -> PyResult<(f64, f64)> {
+    let r = role(role_)?;
+    let n = named(name, r)?;
+    let g = game(attacker, defender, damping_)?;
+    let s = State {
+        t,
+        game: g,
+        target: vec2("target", target)?,
+    };
+    let u = py.detach(|| control(&Control::Named(n), r, &s, &mut SolveCache::default()));
+    Ok((u.x, u.y))
+}
+
+/// A strategy argument: a name, or a plan `(thrust (k,), heading (k,), horizon)`.
+#[derive(FromPyObject)]
+enum Spec {
+    Name(String),
+    Plan(Vec<f64>, Vec<f64>, f64),
+}
+
+fn check_plan(thrust: &[f64], heading: &[f64], horizon: f64, u_max: f64) -> PyResult<()> {
+    if thrust.is_empty() || thrust.len() != heading.len() {
+        return Err(PyValueError::new_err(
+            "a plan needs as many thrusts as headings, at least one",
+        ));
+    }
+    if !(horizon.is_finite() && horizon > 0.0) {
+        return Err(PyValueError::new_err(format!(
+            "the plan's horizon must be finite and > 0, got {horizon}"
+        )));
+    }
+    if let Some(u) = thrust
+        .iter()
+        .find(|&&u| !(u.is_finite() && u >= 0.0 && u <= u_max))
+    {
+        return Err(PyValueError::new_err(format!(
+            "a plan's thrust must lie in [0, {u_max}], got {u}"
+        )));
+    }
+    if let Some(h) = heading.iter().find(|h| !h.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "a plan's heading must be finite, got {h}"
+        )));
+    }
+    Ok(())
+}
+
+fn to_control<'a>(spec: &'a Spec, r: Role, u_max: f64) -> PyResult<Control<'a>> {
+    Ok(match spec {
+        Spec::Name(n) => Control::Named(named(n, r)?),
+        Spec::Plan(th, he, horizon) => {
+            check_plan(th, he, *horizon, u_max)?;
+            Control::Plan {
+                thrust: th,
+                heading: he,
+                horizon: *horizon,
+            }
+        }
+    })
+}
+
+type SimOut<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    u8,
+    f64,
+    f64,
+);
+
+/// Simulates the closed-loop game: `(times (n,), states (n, 8), controls (n-1, 4),
+/// planned (n-1, 3): terminal point and time to go of each step's solve, ending,
+/// final_distance, end_time)`.
+#[pyfunction(name = "simulate")]
+#[allow(clippy::too_many_arguments)]
+fn simulate_py<'py>(
+    py: Python<'py>,
+    attacker: PlayerArg,
+    defender: PlayerArg,
+    damping_: f64,
+    target: [f64; 2],
+    attacker_strategy: Spec,
+    defender_strategy: Spec,
+    dt: f64,
+    capture_radius: f64,
+    target_radius: f64,
+    t_max: f64,
+) -> PyResult<SimOut<'py>> {
+    let g = game(attacker, defender, damping_)?;
+    let t = vec2("target", target)?;
+    let st = settings(dt, capture_radius, target_radius, t_max)?;
+    let ca = to_control(&attacker_strategy, Role::Attacker, g.attacker.max_accel)?;
+    let cd = to_control(&defender_strategy, Role::Defender, g.defender.max_accel)?;
+    let tr = py.detach(|| simulate(g, t, &ca, &cd, &st, true));
+    let n = tr.times.len();
+    let states = Array2::from_shape_vec((n, 8), tr.states.concat()).expect("shape");
+    let controls = Array2::from_shape_vec((n - 1, 4), tr.controls.concat()).expect("shape");
+    let planned = Array2::from_shape_vec((n - 1, 3), tr.planned.concat()).expect("shape");
+    Ok((
+        Array1::from(tr.times).into_pyarray(py),
+        states.into_pyarray(py),
+        controls.into_pyarray(py),
+        planned.into_pyarray(py),
+        tr.ending,
+        tr.final_distance,
+        tr.end_time,
+    ))
+}
+
+/// The judge's objective for many open-loop plans of `role` against the named `opponent`:
+/// rows of `thrust` and `heading` `(n, k)`, the final distance to the target of each play
+/// (0 where the target was reached), simulated in parallel.
+#[pyfunction(name = "simulate_plans")]
+#[allow(clippy::too_many_arguments)]
+fn simulate_plans_py<'py>(
+    py: Python<'py>,
+    attacker: PlayerArg,
+    defender: PlayerArg,
+    damping_: f64,
+    target: [f64; 2],
+    role_: &str,
+    opponent: &str,
+    thrust: PyReadonlyArray2<'py, f64>,
+    heading: PyReadonlyArray2<'py, f64>,
+    horizon: f64,
+    dt: f64,
+    capture_radius: f64,
+    target_radius: f64,
+    t_max: f64,
+    threads: usize,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let g: GameState = game(attacker, defender, damping_)?;
+    let t = vec2("target", target)?;
+    let st = settings(dt, capture_radius, target_radius, t_max)?;
+    let r = role(role_)?;
+    let other = if r == Role::Attacker {
+        Role::Defender
+    } else {
+        Role::Attacker
+    };
+    let opp = Control::Named(named(opponent, other)?);
+    if thrust.shape() != heading.shape() || thrust.shape()[1] == 0 {
+        return Err(PyValueError::new_err(
+            "thrust and heading must have the same shape (n, k) with k >= 1",
+        ));
+    }
+    let k = thrust.shape()[1];
+    let th = thrust
+        .as_slice()
+        .map_err(|_| PyValueError::new_err("thrust must be C-contiguous"))?;
+    let he = heading
+        .as_slice()
+        .map_err(|_| PyValueError::new_err("heading must be C-contiguous"))?;
+    let u_max = if r == Role::Attacker {
+        g.attacker.max_accel
+    } else {
+        g.defender.max_accel
+    };
+    for (a, b) in th.chunks(k).zip(he.chunks(k)) {
+        check_plan(a, b, horizon, u_max)?;
+    }
+    let res: Vec<f64> = py.detach(|| {
+        with_threads(threads, || {
+            th.par_chunks(k)
+                .zip(he.par_chunks(k))
+                .map(|(a, b)| {
+                    let plan = Control::Plan {
+                        thrust: a,
+                        heading: b,
+                        horizon,
+                    };
+                    let tr = if r == Role::Attacker {
+                        simulate(g, t, &plan, &opp, &st, false)
+                    } else {
+                        simulate(g, t, &opp, &plan, &st, false)
+                    };
+                    objective(&tr)
+                })
+                .collect()
+        })
+    });
+    Ok(res.into_pyarray(py))
+}
+
+pub(super) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(first_event_py, m)?)?;
+    m.add_function(wrap_pyfunction!(advance_py, m)?)?;
+    m.add_function(wrap_pyfunction!(strategy_control_py, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_py, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_plans_py, m)?)?;
+    m.add("STRATEGY_NAMES", Named::NAMES.to_vec())?;
+    Ok(())
+}

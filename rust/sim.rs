@@ -1,0 +1,673 @@
+//! Closed-loop simulation: the zero-order-hold step, the in-step event search and the
+//! named strategies (the paper's section "Simulations"; the simulation page of the docs).
+//!
+//! Every step each player's strategy maps the current state to a control (thrust times a
+//! unit heading), held constant over the step. Under constant controls the step is exact
+//! (see [`crate::kinematics`]), and so is the relative position of two points moving with
+//! constant controls:
+//!
+//! ```text
+//! r(tau) = a + b phi1(tau) + c phi2(tau),   r'(tau) = b e^{-mu tau} + c phi1(tau),
+//! r''(tau) = e^{-mu tau} (c - mu b)
+//! ```
+//!
+//! The second derivative has a fixed direction and a decreasing length, which gives the
+//! certified event search of [`first_event`]: the first `tau` in `[0, h]` with `|r| <= R`.
+
+use crate::kinematics::{phi, Player, Vec2};
+use crate::solve::{Solution, Solver, DEFENDER_WINS};
+use crate::tangency::{GameState, Tangency};
+
+/// How a simulated game ended.
+pub const ENDING_CAPTURE: u8 = 0;
+pub const ENDING_TARGET_REACHED: u8 = 1;
+pub const ENDING_TIMEOUT: u8 = 2;
+
+/// Relative rounding slack of the event search's bounds (the computed `r` and `r'` carry
+/// a few ulp of the size of their terms).
+const EVENT_SLACK: f64 = 1e-14;
+
+/// The first `tau` in `[0, h]` at which `|a + b phi1(tau) + c phi2(tau)| <= radius`, or
+/// `None` when there is none.
+///
+/// Certified by interval bounds, not by sampling. On a piece `[lo, lo + s]`, with `r0`,
+/// `v0` the value and derivative at `lo` and `W = |c - mu b| e^{-mu lo}` the bound of
+/// `|r''|` there:
+/// * `|r(lo + sigma)| >= |r0 + v0 sigma| - W s^2 / 2`: when the minimum over the segment
+///   minus that bound exceeds the radius, the piece holds no event;
+/// * `(r . r')' = |r'|^2 + r . r''` lies in `[-Rm W, Vm^2 + Rm W]` with `Rm = |r0| + |v0| s
+///   + W s^2 / 2` and `Vm = |v0| + W s`, so `q = |r|^2 - radius^2` is monotone on the piece
+///   when `r0 . v0` plus the upper (lower) bound times `s` stays below (above) zero.
+///
+/// Pieces are examined left to right, split in halves until one of the two certificates
+/// holds; `q > 0` holds at the left end of every piece examined (it held on everything
+/// before), so a decreasing piece with `q(hi) <= 0` holds exactly one crossing, found by
+/// bisection to the rounding width (the returned time has `q <= 0`). A piece over which
+/// `|r|` varies by less than the rounding slack is not split further: it counts as its
+/// right end (so a graze, or a pass through a zero radius, whose depth is below rounding
+/// is decided by the sign of `q` there, and the search never splits rounding noise).
+pub fn first_event(a: Vec2, b: Vec2, c: Vec2, radius: f64, mu: f64, h: f64) -> Option<f64> {
+    let r2 = radius * radius;
+    let q = |tau: f64| -> f64 {
+        let p = phi(mu, tau);
+        (a + b * p.phi1 + c * p.phi2).norm_squared() - r2
+    };
+    if a.norm_squared() <= r2 {
+        return Some(0.0);
+    }
+    if !(h > 0.0) {
+        return None;
+    }
+    let w = (c - b * mu).norm();
+    let ph = phi(mu, h);
+    let scale = a.norm() + b.norm() * ph.phi1 + c.norm() * ph.phi2 + radius;
+    let slack = EVENT_SLACK * scale;
+    let mut stack: Vec<(f64, f64)> = vec![(0.0, h)];
+    while let Some((lo, hi)) = stack.pop() {
+        let p = phi(mu, lo);
+        let r0 = a + b * p.phi1 + c * p.phi2;
+        let v0 = b * p.decay + c * p.phi1;
+        let s = hi - lo;
+        let ww = w * p.decay;
+        let curve = 0.5 * ww * s * s;
+        let vv = v0.norm_squared();
+        let sigma = if vv > 0.0 {
+            (-r0.dot(&v0) / vv).clamp(0.0, s)
+        } else {
+            0.0
+        };
+        let closest = (r0 + v0 * sigma).norm();
+        if closest - curve - slack > radius {
+            continue; // no event on the piece
+        }
+        if v0.norm() * s + curve <= slack {
+            // |r| varies by less than the rounding slack over the piece: its sign
+            // pattern inside is rounding noise; the piece counts as its right end
+            if q(hi) <= 0.0 {
+                return Some(hi);
+            }
+            continue;
+        }
+        let rm = r0.norm() + v0.norm() * s + curve;
+        let vm = v0.norm() + ww * s;
+        let d0 = r0.dot(&v0);
+        let dslack = EVENT_SLACK * (scale * vm + rm * vm);
+        if d0 + (vm * vm + rm * ww) * s < -dslack {
+            // q decreasing on the piece: one crossing at most
+            if q(hi) <= 0.0 {
+                return Some(bisect_crossing(lo, hi, &q));
+            }
+            continue;
+        }
+        if d0 - rm * ww * s > dslack {
+            continue; // q increasing from q(lo) > 0
+        }
+        let mid = 0.5 * (lo + hi);
+        if !(mid > lo && mid < hi) {
+            if q(hi) <= 0.0 {
+                return Some(hi);
+            }
+            continue;
+        }
+        stack.push((mid, hi));
+        stack.push((lo, mid));
+    }
+    None
+}
+
+/// The crossing of `q` on `[lo, hi]` (`q(lo) > 0 >= q(hi)`, one crossing), by bisection to
+/// the rounding width; the returned time has `q <= 0`.
+fn bisect_crossing(mut lo: f64, mut hi: f64, q: &impl Fn(f64) -> f64) -> f64 {
+    loop {
+        let mid = 0.5 * (lo + hi);
+        if !(mid > lo && mid < hi) {
+            return hi;
+        }
+        if q(mid) <= 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+}
+
+/// The named feedback strategies (see `dampedra.simulate`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Named {
+    Optimal = 0,
+    Adr = 1,
+    Safe = 2,
+    Intercept = 3,
+    Robust = 4,
+    PurePursuit = 5,
+    OptimalPursuit = 6,
+}
+
+impl Named {
+    pub const NAMES: [&'static str; 7] = [
+        "optimal",
+        "adr",
+        "safe",
+        "intercept",
+        "robust",
+        "pure_pursuit",
+        "optimal_pursuit",
+    ];
+
+    pub fn from_name(name: &str) -> Option<Named> {
+        use Named::*;
+        Some(match name {
+            "optimal" => Optimal,
+            "adr" => Adr,
+            "safe" => Safe,
+            "intercept" => Intercept,
+            "robust" => Robust,
+            "pure_pursuit" => PurePursuit,
+            "optimal_pursuit" => OptimalPursuit,
+            _ => return None,
+        })
+    }
+
+    /// Whether `role` may play it (`safe` is the attacker's, `intercept` and `robust` the
+    /// defender's).
+    pub fn allowed(self, role: Role) -> bool {
+        match self {
+            Named::Safe => role == Role::Attacker,
+            Named::Intercept | Named::Robust => role == Role::Defender,
+            _ => true,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    Attacker,
+    Defender,
+}
+
+/// One player's control source.
+#[derive(Clone, Copy, Debug)]
+pub enum Control<'a> {
+    Named(Named),
+    /// Open-loop plan: thrust and heading (radians) held over `thrust.len()` equal
+    /// segments of `horizon`; the last segment's control is kept after the horizon.
+    Plan {
+        thrust: &'a [f64],
+        heading: &'a [f64],
+        horizon: f64,
+    },
+}
+
+/// What a strategy sees: both players' current states and the game's constants.
+#[derive(Clone, Copy, Debug)]
+pub struct State {
+    pub t: f64,
+    pub game: GameState,
+    pub target: Vec2,
+}
+
+/// The unit vector of `d`, or `fallback` when `d` is zero or not finite.
+#[inline]
+fn unit(d: Vec2, fallback: Vec2) -> Vec2 {
+    let n = d.x.hypot(d.y);
+    if n > 0.0 && n.is_finite() {
+        d / n
+    } else {
+        fallback
+    }
+}
+
+/// One solve per state, shared by both players' strategies.
+#[derive(Default)]
+pub struct SolveCache {
+    key: Option<(bool, bool)>,
+    solution: Solution,
+}
+
+impl SolveCache {
+    fn get(&mut self, s: &State, include_r_iii: bool, safe: bool) -> Solution {
+        if self.key != Some((include_r_iii, safe)) {
+            let solver = if safe {
+                Solver::new_safe(s.game, s.target, include_r_iii)
+            } else {
+                Solver::new(s.game, s.target, include_r_iii)
+            };
+            self.solution = solver.solve();
+            self.key = Some((include_r_iii, safe));
+        }
+        self.solution
+    }
+
+    /// Forget the solution (the state changed).
+    pub fn clear(&mut self) {
+        self.key = None;
+    }
+
+    /// The terminal point and terminal time (time to go) of the solution computed for
+    /// this state, if any (the last one where the players solved with different flags).
+    pub fn planned(&self) -> Option<[f64; 3]> {
+        self.key.map(|_| {
+            let s = &self.solution;
+            [s.terminal_point.x, s.terminal_point.y, s.terminal_time]
+        })
+    }
+}
+
+/// The thrust vector `accel * heading / |heading|` (zero where the heading is zero).
+#[inline]
+fn thrust_vector(accel: f64, heading: Vec2) -> Vec2 {
+    unit(heading, Vec2::zeros()) * accel
+}
+
+/// Full thrust toward the point where the isochrones first become internally tangent
+/// (at `T*`): the touching point lies on the ray from `c_D` through `c_A`.
+fn optimal_pursuit(s: &State, u_max: f64) -> Vec2 {
+    let g = &s.game;
+    let tt = g.tangency_times(Tangency::Internal, g.attacker.max_accel).t[0];
+    let p1 = phi(g.mu, tt).phi1;
+    let ca = g.attacker.position + g.attacker.velocity * p1;
+    let cd = g.defender.position + g.defender.velocity * p1;
+    let fallback = unit(
+        g.attacker.position - g.defender.position,
+        Vec2::new(1.0, 0.0),
+    );
+    thrust_vector(u_max, unit(ca - cd, fallback))
+}
+
+/// The first time in `(0, t_end)` at which the attacker's path under the constant thrust
+/// vector `ua` is inside the defender's isochrone disk, or `None` (the `intercept`
+/// strategy's prediction): samples of `|x_A - c_D| - u_D phi2` on 256 times denser near
+/// 0, the first sign change refined by 60 bisections; the last 1 % of the plan is left
+/// out (both arrive at the terminal point there anyway).
+fn first_inside(s: &State, ua: Vec2, t_end: f64) -> Option<f64> {
+    const N: usize = 256;
+    let g = &s.game;
+    let a = g.attacker.position - g.defender.position;
+    let b = g.attacker.velocity - g.defender.velocity;
+    let ud = g.defender.max_accel;
+    let gap = |tau: f64| -> f64 {
+        let p = phi(g.mu, tau);
+        let r = a + b * p.phi1 + ua * p.phi2;
+        r.x.hypot(r.y) - ud * p.phi2
+    };
+    let mut prev = 0.0;
+    for k in 1..=N {
+        let f = k as f64 / N as f64;
+        let tk = t_end * (f * f);
+        if !(tk < 0.99 * t_end) {
+            break;
+        }
+        if gap(tk) <= 0.0 {
+            let (mut lo, mut hi) = (prev, tk);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if gap(mid) <= 0.0 {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            return Some(hi);
+        }
+        prev = tk;
+    }
+    None
+}
+
+/// The control (thrust vector) of a named strategy for `role` in state `s`.
+pub fn named_control(name: Named, role: Role, s: &State, cache: &mut SolveCache) -> Vec2 {
+    let g = &s.game;
+    let (me, other) = match role {
+        Role::Attacker => (&g.attacker, &g.defender),
+        Role::Defender => (&g.defender, &g.attacker),
+    };
+    let from_solution = |sol: &Solution| match role {
+        Role::Attacker => thrust_vector(sol.attacker_accel, sol.attacker_heading),
+        Role::Defender => thrust_vector(sol.defender_accel, sol.defender_heading),
+    };
+    match name {
+        Named::Optimal | Named::Adr | Named::Safe => {
+            let sol = cache.get(s, name != Named::Adr, name == Named::Safe);
+            from_solution(&sol)
+        }
+        Named::Robust => {
+            let sol = cache.get(s, true, false);
+            let tt = g.tangency_times(Tangency::Internal, g.attacker.max_accel);
+            if sol.outcome == DEFENDER_WINS && tt.count == 3 && tt.t.iter().all(|t| t.is_finite()) {
+                // a brief internal tangency comes first: the attacker's disk lies inside
+                // the defender's at T* and leaves it again; capture there instead of
+                // heading for the far terminal point, which a jump of T* would take away
+                optimal_pursuit(s, me.max_accel)
+            } else {
+                from_solution(&sol)
+            }
+        }
+        Named::Intercept => {
+            let sol = cache.get(s, true, false);
+            let tf = sol.terminal_time;
+            let ua = sol.attacker_heading * sol.attacker_accel;
+            let hit = if tf > 0.0 {
+                first_inside(s, ua, tf)
+            } else {
+                None
+            };
+            match hit {
+                None => from_solution(&sol),
+                Some(t_hit) => {
+                    let p = phi(g.mu, t_hit);
+                    let xa = g.attacker.position + g.attacker.velocity * p.phi1 + ua * p.phi2;
+                    let cd = g.defender.position + g.defender.velocity * p.phi1;
+                    thrust_vector(me.max_accel, unit(xa - cd, sol.defender_heading))
+                }
+            }
+        }
+        Named::PurePursuit => {
+            let aim = match role {
+                Role::Attacker => s.target - me.position,
+                Role::Defender => other.position - me.position,
+            };
+            thrust_vector(me.max_accel, unit(aim, Vec2::new(1.0, 0.0)))
+        }
+        Named::OptimalPursuit => optimal_pursuit(s, me.max_accel),
+    }
+}
+
+/// The control of `src` for `role` at state `s`.
+pub fn control(src: &Control, role: Role, s: &State, cache: &mut SolveCache) -> Vec2 {
+    match *src {
+        Control::Named(n) => named_control(n, role, s, cache),
+        Control::Plan {
+            thrust,
+            heading,
+            horizon,
+        } => {
+            let n = thrust.len();
+            let k = ((s.t / horizon * n as f64) as usize).min(n - 1);
+            let (hs, hc) = heading[k].sin_cos();
+            Vec2::new(hc, hs) * thrust[k]
+        }
+    }
+}
+
+/// Settings of one simulation.
+#[derive(Clone, Copy, Debug)]
+pub struct Settings {
+    pub dt: f64,
+    pub capture_radius: f64,
+    pub target_radius: f64,
+    pub t_max: f64,
+}
+
+/// One step's outcome: both players' new states, the event time (if an event ended the
+/// step early) and the ending.
+#[derive(Clone, Copy, Debug)]
+pub struct Advance {
+    pub attacker: Player,
+    pub defender: Player,
+    /// Length of the step taken (`h`, or the event time inside it).
+    pub h: f64,
+    pub event: Option<u8>,
+}
+
+/// Advances both players by `h` under the constant controls `ua`, `ud`, stopping at the
+/// first capture (`|x_A - x_D| <= capture_radius`) or target arrival
+/// (`|x_A - target| <= target_radius`) inside the step; capture wins a tie.
+#[allow(clippy::too_many_arguments)]
+pub fn advance(
+    attacker: &Player,
+    defender: &Player,
+    ua: Vec2,
+    ud: Vec2,
+    mu: f64,
+    h: f64,
+    target: Vec2,
+    capture_radius: f64,
+    target_radius: f64,
+) -> Advance {
+    let tc = first_event(
+        attacker.position - defender.position,
+        attacker.velocity - defender.velocity,
+        ua - ud,
+        capture_radius,
+        mu,
+        h,
+    );
+    let tg = first_event(
+        attacker.position - target,
+        attacker.velocity,
+        ua,
+        target_radius,
+        mu,
+        h,
+    );
+    let (h, event) = match (tc, tg) {
+        (Some(c), Some(g)) if c <= g => (c, Some(ENDING_CAPTURE)),
+        (Some(c), None) => (c, Some(ENDING_CAPTURE)),
+        (_, Some(g)) => (g, Some(ENDING_TARGET_REACHED)),
+        (None, None) => (h, None),
+    };
+    let (xa, va) = attacker.state_under(mu, &ua, h);
+    let (xd, vd) = defender.state_under(mu, &ud, h);
+    Advance {
+        attacker: Player {
+            position: xa,
+            velocity: va,
+            max_accel: attacker.max_accel,
+        },
+        defender: Player {
+            position: xd,
+            velocity: vd,
+            max_accel: defender.max_accel,
+        },
+        h,
+        event,
+    }
+}
+
+/// A simulated game: states at every time stamp, the controls held over every step, the
+/// terminal point of the solution computed at each step (NaN where no strategy solved).
+#[derive(Clone, Debug, Default)]
+pub struct Trajectory {
+    pub times: Vec<f64>,
+    /// Per time stamp: attacker position, attacker velocity, defender position, defender
+    /// velocity (8 numbers).
+    pub states: Vec<[f64; 8]>,
+    /// Per step: attacker control, defender control (4 numbers).
+    pub controls: Vec<[f64; 4]>,
+    /// Per step: the terminal point and the time to go of the solution the strategies
+    /// used (NaN if none).
+    pub planned: Vec<[f64; 3]>,
+    pub ending: u8,
+    pub final_distance: f64,
+    pub end_time: f64,
+}
+
+fn pack(g: &GameState) -> [f64; 8] {
+    [
+        g.attacker.position.x,
+        g.attacker.position.y,
+        g.attacker.velocity.x,
+        g.attacker.velocity.y,
+        g.defender.position.x,
+        g.defender.position.y,
+        g.defender.velocity.x,
+        g.defender.velocity.y,
+    ]
+}
+
+/// Number of steps of a simulation (the last one may be shorter).
+pub fn step_count(st: &Settings) -> usize {
+    (st.t_max / st.dt - 1e-9).ceil() as usize
+}
+
+/// Simulates the closed-loop game; `record` keeps every state (else only the end).
+/// `should_stop` is polled every step (an interrupt).
+pub fn simulate(
+    game: GameState,
+    target: Vec2,
+    attacker: &Control,
+    defender: &Control,
+    st: &Settings,
+    record: bool,
+) -> Trajectory {
+    let mu = game.mu;
+    let mut g = game;
+    let mut out = Trajectory {
+        ending: ENDING_TIMEOUT,
+        ..Default::default()
+    };
+    if record {
+        out.times.push(0.0);
+        out.states.push(pack(&g));
+    }
+    if (g.attacker.position - g.defender.position).norm() <= st.capture_radius {
+        out.ending = ENDING_CAPTURE;
+    } else if (g.attacker.position - target).norm() <= st.target_radius {
+        out.ending = ENDING_TARGET_REACHED;
+    }
+    let nsteps = step_count(st);
+    let mut t = 0.0;
+    let mut step = 0usize;
+    let mut cache = SolveCache::default();
+    while out.ending == ENDING_TIMEOUT && step < nsteps {
+        let s = State { t, game: g, target };
+        cache.clear();
+        let ua = control(attacker, Role::Attacker, &s, &mut cache);
+        let ud = control(defender, Role::Defender, &s, &mut cache);
+        let tp = cache.planned();
+        let h = st.dt.min(st.t_max - t);
+        let adv = advance(
+            &g.attacker,
+            &g.defender,
+            ua,
+            ud,
+            mu,
+            h,
+            target,
+            st.capture_radius,
+            st.target_radius,
+        );
+        g.attacker = adv.attacker;
+        g.defender = adv.defender;
+        step += 1;
+        t = if adv.event.is_none() && adv.h == st.dt {
+            step as f64 * st.dt
+        } else {
+            t + adv.h
+        };
+        if let Some(e) = adv.event {
+            out.ending = e;
+        }
+        if record {
+            out.times.push(t);
+            out.states.push(pack(&g));
+            out.controls.push([ua.x, ua.y, ud.x, ud.y]);
+            out.planned.push(tp.unwrap_or([f64::NAN; 3]));
+        }
+    }
+    if !record {
+        out.times.push(t);
+        out.states.push(pack(&g));
+    }
+    out.final_distance = (g.attacker.position - target).norm();
+    out.end_time = t;
+    out
+}
+
+/// The judge's objective: the final distance to the target, 0 when it was reached.
+pub fn objective(tr: &Trajectory) -> f64 {
+    if tr.ending == ENDING_TARGET_REACHED {
+        0.0
+    } else {
+        tr.final_distance
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Slow reference: the first sample with |r| <= radius on a fine grid.
+    fn dense_first(a: Vec2, b: Vec2, c: Vec2, radius: f64, mu: f64, h: f64) -> Option<f64> {
+        let n = 200_000;
+        (0..=n).map(|i| h * i as f64 / n as f64).find(|&tau| {
+            // independent kinematics: direct formulas, mu > 0
+            let e = (-mu * tau).exp();
+            let p1 = (1.0 - e) / mu;
+            let p2 = (tau - p1) / mu;
+            (a + b * p1 + c * p2).norm() <= radius
+        })
+    }
+
+    #[test]
+    fn event_matches_dense_sampling() {
+        // deterministic pseudo-random cases, including grazes and brief passes
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let mut found = 0;
+        for _ in 0..300 {
+            let a = Vec2::new(rnd(), rnd()) * 0.05;
+            let b = Vec2::new(rnd(), rnd()) * 3.0;
+            let c = Vec2::new(rnd(), rnd()) * 3.0;
+            let mu = 0.5 + rnd().abs();
+            let (radius, h) = (0.01, 0.05);
+            let got = first_event(a, b, c, radius, mu, h);
+            let want = dense_first(a, b, c, radius, mu, h);
+            match (got, want) {
+                (Some(g), Some(w)) => {
+                    found += 1;
+                    assert!(g <= w + 1e-12 && w - g <= h / 200_000.0 + 1e-12, "{g} {w}");
+                }
+                (None, None) => {}
+                (Some(g), None) => {
+                    // a pass shorter than the sampling step: the event time must be real
+                    let p = phi(mu, g);
+                    assert!((a + b * p.phi1 + c * p.phi2).norm() <= radius * (1.0 + 1e-12));
+                }
+                (None, Some(w)) => panic!("missed the event at {w}"),
+            }
+        }
+        assert!(found > 30, "too few events to test: {found}");
+    }
+
+    #[test]
+    fn brief_pass_between_samples_is_found() {
+        // r(tau) passes the origin at tau = 0.5 with speed 10 (mu = 0): inside the disk
+        // of radius 1e-3 for 2e-4 time units only
+        let (a, b, c) = (Vec2::new(-5.0, 1e-4), Vec2::new(10.0, 0.0), Vec2::zeros());
+        let t = first_event(a, b, c, 1e-3, 0.0, 1.0).unwrap();
+        let want = 0.5 - (1e-6f64 - 1e-8).sqrt() / 10.0;
+        assert!((t - want).abs() < 1e-12, "{t} {want}");
+        // just outside: no event
+        let a = Vec2::new(-5.0, 1.0001e-3);
+        assert_eq!(first_event(a, b, c, 1e-3, 0.0, 1.0), None);
+    }
+
+    #[test]
+    fn rounding_level_pieces_are_not_split_without_end() {
+        // the players (nearly) together and moving together with a zero radius: |r| is
+        // below the rounding slack over the whole step
+        let (a, b, c) = (Vec2::new(1e-17, 0.0), Vec2::new(1e-17, 0.0), Vec2::zeros());
+        assert_eq!(first_event(a, b, c, 0.0, 0.0, 0.01), None);
+        // a pass through a zero radius along a line
+        let (a, b) = (Vec2::new(-0.002, 0.0), Vec2::new(0.5, 0.0));
+        let t = first_event(a, b, Vec2::new(0.3, 0.0), 0.0, 0.0, 0.01);
+        assert!(t.is_none() || (t.unwrap() - 0.004).abs() < 1e-6);
+    }
+
+    #[test]
+    fn inside_at_start_is_time_zero() {
+        let z = Vec2::zeros();
+        assert_eq!(
+            first_event(Vec2::new(1e-3, 0.0), z, z, 1e-2, 1.0, 1.0),
+            Some(0.0)
+        );
+        assert_eq!(first_event(Vec2::new(1.0, 0.0), z, z, 1e-2, 1.0, 1.0), None);
+    }
+}
