@@ -627,7 +627,7 @@ def r_iii_versus_accel(
     The ADR at the largest ``u_A`` is yellow; the R_III of every ``u_A`` is pink (nested
     fills, darker for smaller ``u_A``) with its outline (the contour of the exact labels)
     in that ``u_A``'s colour; the exact curves over it are L of every ``u_A`` (colour
-    curves, thick where L bounds R_III: DESIGN 5 curve (a), where the attacker arrives
+    curves, thick where L bounds R_III: docs/theory: Dominance regions, curve (a), where the attacker arrives
     exactly when the defender's disk leaves, found by classifying both sides of L) and
     the defender's B_II (black dashed, curve (b)). The core gives no closed form for
     curves (c) and (d) (where ``T*(u_hat)`` bounds R_III or jumps); those parts of the
