@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
 import dampedra
-from dampedra.judge import Plan, best_response, exploitability
+from dampedra.judge import Plan, best_response, exploitability, exploitability_many
 
 from test_solve import centre, game_of, state
 
@@ -195,3 +197,47 @@ def test_exploitability_many_in_processes():
     assert len(out) == 2 and out[1].nash_gap == 0.0
     one = exploitability(games[0], evaluations=40, restarts=0, progress=False)
     assert out[0].attacker.best == one.attacker.best and out[0].defender.best == one.defender.best
+
+
+MANY_SCRIPT = r"""
+import dampedra as d
+from dampedra.judge import exploitability_many
+games = [d.Game.paper_case(1)] * 6
+print("ready", flush=True)
+exploitability_many(games, processes=2, evaluations=4000, progress=False)
+print("finished", flush=True)
+"""
+
+
+@pytest.mark.skipif(os.name == "nt", reason="POSIX signals")
+def test_exploitability_many_stops_on_ctrl_c():
+    """Ctrl-C in the parent stops the worker pool at once, not after the running states."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    p = subprocess.Popen([sys.executable, "-c", MANY_SCRIPT], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    try:
+        assert p.stdout is not None and p.stdout.readline().strip() == "ready"
+        time.sleep(4.0)  # the workers are started and inside their first states (each takes far longer)
+        assert p.poll() is None, "the work ended before the signal"
+        t0 = time.perf_counter()
+        p.send_signal(signal.SIGINT)
+        p.wait(timeout=60)
+        elapsed = time.perf_counter() - t0
+    finally:
+        if p.poll() is None:
+            p.kill()
+    out, err = p.communicate()
+    assert "finished" not in out
+    assert "KeyboardInterrupt" in err
+    # one state takes tens of seconds; stopping the pool takes well under that even on a
+    # loaded machine
+    assert elapsed < 8.0, f"took {elapsed:.2f} s to stop"
+
+
+def test_exploitability_many_checks_processes():
+    with pytest.raises(ValueError, match="processes"):
+        exploitability_many([dampedra.Game.paper_case(1)], processes=0, evaluations=10)

@@ -390,6 +390,7 @@ def exploitability_many(games: Sequence, attacker: Union[str, Callable] = "optim
     (``processes``, default all cores) or the workers of a ``dask.distributed.Client``.
     Results come back in the order of ``games``; Ctrl-C stops the pool."""
     games = list(games)
+    n = (os.cpu_count() or 1) if processes is None else _positive_int(processes, "processes")
     kw = dict(kw, progress=False)
     jobs = [(g, attacker, defender, kw) for g in games]
     bar = None
@@ -403,13 +404,15 @@ def exploitability_many(games: Sequence, attacker: Union[str, Callable] = "optim
             from dask.distributed import as_completed
 
             futs = {client.submit(_exploit_one, j, pure=False): i for i, j in enumerate(jobs)}
-            for f in as_completed(list(futs)):
-                out[futs[f]] = f.result()
-                if bar is not None:
-                    bar.update(1)
+            try:
+                for f in as_completed(list(futs)):
+                    out[futs[f]] = f.result()
+                    if bar is not None:
+                        bar.update(1)
+            except BaseException:
+                client.cancel(list(futs))  # Ctrl-C (or an error): drop the remaining work
+                raise
         else:
-            n = processes or os.cpu_count() or 1
-            n = _positive_int(n, "processes")
             if n == 1:
                 for i, j in enumerate(jobs):
                     out[i] = _exploit_one(j)
@@ -417,15 +420,21 @@ def exploitability_many(games: Sequence, attacker: Union[str, Callable] = "optim
                         bar.update(1)
             else:
                 import multiprocessing
-                from concurrent.futures import ProcessPoolExecutor
 
                 # spawned, not forked: a forked child inherits the core's thread pool
                 # without its threads and would wait for them forever
-                with ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn")) as ex:
-                    for i, r in enumerate(ex.map(_exploit_one, jobs)):
+                pool = multiprocessing.get_context("spawn").Pool(n)
+                try:
+                    for i, r in enumerate(pool.imap(_exploit_one, jobs)):
                         out[i] = r
                         if bar is not None:
                             bar.update(1)
+                    pool.close()
+                except BaseException:
+                    pool.terminate()  # Ctrl-C (or an error): stop the workers now
+                    raise
+                finally:
+                    pool.join()
     finally:
         if bar is not None:
             bar.close()
