@@ -44,7 +44,7 @@ fn positive(name: &'static str, v: f64) -> Result<f64, CoreError> {
     Ok(v)
 }
 
-fn role(r: &str) -> PyResult<Role> {
+fn parse_role(r: &str) -> PyResult<Role> {
     match r {
         "attacker" => Ok(Role::Attacker),
         "defender" => Ok(Role::Defender),
@@ -98,12 +98,12 @@ fn first_event_py(
     b: [f64; 2],
     c: [f64; 2],
     radius: f64,
-    damping_: f64,
+    damping: f64,
     h: f64,
 ) -> PyResult<Option<f64>> {
     let (a, b, c) = (vec2("a", a)?, vec2("b", b)?, vec2("c", c)?);
     let radius = nonneg("radius", radius)?;
-    let mu = super::damping(damping_)?;
+    let mu = super::damping(damping)?;
     let h = nonneg("h", h)?;
     Ok(py.detach(|| first_event(a, b, c, radius, mu, h)))
 }
@@ -122,7 +122,7 @@ fn out(p: &Player) -> PlayerOut {
 fn advance_py(
     attacker: PlayerArg,
     defender: PlayerArg,
-    damping_: f64,
+    damping: f64,
     target: [f64; 2],
     attacker_control: [f64; 2],
     defender_control: [f64; 2],
@@ -130,7 +130,7 @@ fn advance_py(
     capture_radius: f64,
     target_radius: f64,
 ) -> PyResult<(PlayerOut, PlayerOut, f64, Option<u8>)> {
-    let g = game(attacker, defender, damping_)?;
+    let g = game(attacker, defender, damping)?;
     let t = vec2("target", target)?;
     let ua = vec2("attacker_control", attacker_control)?;
     let ud = vec2("defender_control", defender_control)?;
@@ -154,16 +154,16 @@ fn advance_py(
 fn strategy_control_py(
     py: Python<'_>,
     name: &str,
-    role_: &str,
+    role: &str,
     attacker: PlayerArg,
     defender: PlayerArg,
-    damping_: f64,
+    damping: f64,
     target: [f64; 2],
     t: f64,
 ) -> PyResult<(f64, f64)> {
-    let r = role(role_)?;
+    let r = parse_role(role)?;
     let n = named(name, r)?;
-    let g = game(attacker, defender, damping_)?;
+    let g = game(attacker, defender, damping)?;
     let s = State {
         t,
         game: g,
@@ -240,7 +240,7 @@ fn simulate_py<'py>(
     py: Python<'py>,
     attacker: PlayerArg,
     defender: PlayerArg,
-    damping_: f64,
+    damping: f64,
     target: [f64; 2],
     attacker_strategy: Spec,
     defender_strategy: Spec,
@@ -249,7 +249,7 @@ fn simulate_py<'py>(
     target_radius: f64,
     t_max: f64,
 ) -> PyResult<SimOut<'py>> {
-    let g = game(attacker, defender, damping_)?;
+    let g = game(attacker, defender, damping)?;
     let t = vec2("target", target)?;
     let st = settings(dt, capture_radius, target_radius, t_max)?;
     let ca = to_control(&attacker_strategy, Role::Attacker, g.attacker.max_accel)?;
@@ -279,9 +279,9 @@ fn simulate_plans_py<'py>(
     py: Python<'py>,
     attacker: PlayerArg,
     defender: PlayerArg,
-    damping_: f64,
+    damping: f64,
     target: [f64; 2],
-    role_: &str,
+    role: &str,
     opponent: &str,
     thrust: PyReadonlyArray2<'py, f64>,
     heading: PyReadonlyArray2<'py, f64>,
@@ -292,10 +292,10 @@ fn simulate_plans_py<'py>(
     t_max: f64,
     threads: usize,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let g: GameState = game(attacker, defender, damping_)?;
+    let g: GameState = game(attacker, defender, damping)?;
     let t = vec2("target", target)?;
     let st = settings(dt, capture_radius, target_radius, t_max)?;
-    let r = role(role_)?;
+    let r = parse_role(role)?;
     let other = if r == Role::Attacker {
         Role::Defender
     } else {
