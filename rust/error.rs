@@ -1,6 +1,7 @@
 //! Errors of the core, one enum for the domain; the binding maps them to Python exceptions.
 
 use std::fmt;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum CoreError {
@@ -30,6 +31,35 @@ impl fmt::Display for CoreError {
 }
 
 impl std::error::Error for CoreError {}
+
+/// A stop request shared between one call's caller and its work: the caller (the binding,
+/// on Ctrl-C) sets it while the work runs; every parallel loop polls it once per block and
+/// returns [`CoreError::Interrupted`], so a long call stops within one block's time
+/// whatever its size.
+#[derive(Debug, Default)]
+pub struct Stop(AtomicBool);
+
+impl Stop {
+    /// Asks the work to stop at its next poll.
+    pub fn request(&self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+
+    /// Whether a stop was requested.
+    pub fn requested(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+
+    /// `Err(Interrupted)` once a stop was requested (the poll of a block).
+    #[inline]
+    pub fn check(&self) -> Result<(), CoreError> {
+        if self.requested() {
+            Err(CoreError::Interrupted)
+        } else {
+            Ok(())
+        }
+    }
+}
 
 /// Checks that every value is finite.
 pub fn check_finite(name: &'static str, values: &[f64]) -> Result<(), CoreError> {

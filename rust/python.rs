@@ -12,11 +12,14 @@ use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2,
     PyUntypedArrayMethods,
 };
-use pyo3::exceptions::PyValueError;
+use std::sync::{Condvar, Mutex};
+use std::time::Duration;
+
+use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::error::{check_range, CoreError, MIN_ACCEL};
+use crate::error::{check_range, CoreError, Stop, MIN_ACCEL};
 use crate::kinematics::{phi, Player, Vec2};
 use crate::reach::{f_many, reaching_times_many, Reach};
 use crate::regions::{classify_many, classify_rows, with_threads, Classifier, Grid};
@@ -25,8 +28,68 @@ use crate::tangency::{GameState, Tangency};
 
 impl From<CoreError> for PyErr {
     fn from(e: CoreError) -> PyErr {
-        PyValueError::new_err(e.to_string())
+        match e {
+            CoreError::Interrupted => PyKeyboardInterrupt::new_err("interrupted"),
+            e => PyValueError::new_err(e.to_string()),
+        }
     }
+}
+
+/// How often a waiting call looks at Python's signal handlers (Ctrl-C).
+const SIGNAL_POLL: Duration = Duration::from_millis(20);
+/// Below this many units of work (points, states) a call runs on the calling thread: it
+/// ends sooner than a Ctrl-C could be noticed, and a helper thread would cost more.
+const INLINE_WORK: usize = 2048;
+/// Work units of one solved state (a solve costs about a hundred point evaluations).
+const SOLVE_UNITS: usize = 64;
+
+/// Runs `work` with the GIL released and Ctrl-C honoured: on a helper thread while the
+/// calling thread checks Python's signal handlers every [`SIGNAL_POLL`]; when a handler
+/// raises (KeyboardInterrupt), the stop flag is set, the work returns at its next block
+/// and the handler's exception is raised. Small work (`units < INLINE_WORK`) runs inline.
+fn interruptible<T: Send>(
+    py: Python<'_>,
+    units: usize,
+    work: impl FnOnce(&Stop) -> Result<T, CoreError> + Send,
+) -> PyResult<T> {
+    let stop = Stop::default();
+    if units < INLINE_WORK {
+        return py.detach(|| work(&stop)).map_err(PyErr::from);
+    }
+    let done = (Mutex::new(false), Condvar::new());
+    std::thread::scope(|s| {
+        let handle = s.spawn(|| {
+            let r = work(&stop);
+            *done.0.lock().unwrap_or_else(|e| e.into_inner()) = true;
+            done.1.notify_all();
+            r
+        });
+        let mut raised = None;
+        loop {
+            let finished = py.detach(|| {
+                let guard = done.0.lock().unwrap_or_else(|e| e.into_inner());
+                let (guard, _) = done
+                    .1
+                    .wait_timeout_while(guard, SIGNAL_POLL, |d| !*d)
+                    .unwrap_or_else(|e| e.into_inner());
+                *guard
+            });
+            if finished || handle.is_finished() {
+                break;
+            }
+            if let Err(e) = py.check_signals() {
+                stop.request();
+                raised = Some(e);
+                break;
+            }
+        }
+        let result = py.detach(|| handle.join());
+        match (raised, result) {
+            (Some(e), _) => Err(e),
+            (None, Ok(r)) => r.map_err(PyErr::from),
+            (None, Err(_)) => Err(PyRuntimeError::new_err("internal error in the core (panic)")),
+        }
+    })
 }
 
 type PlayerArg = ([f64; 2], [f64; 2], f64);
@@ -125,12 +188,12 @@ fn reaching_times_py<'py>(
     let r = reach(player_, damping_)?;
     let pts = points_slice(&points)?;
     let n = pts.len() / 2;
-    let (times, counts) = py.detach(|| {
+    let (times, counts) = interruptible(py, n, |stop| {
         let mut times = vec![0.0; 3 * n];
         let mut counts = vec![0u8; n];
-        reaching_times_many(&r, pts, &mut times, &mut counts);
-        (times, counts)
-    });
+        reaching_times_many(&r, pts, &mut times, &mut counts, stop)?;
+        Ok((times, counts))
+    })?;
     let times = Array2::from_shape_vec((n, 3), times).expect("shape");
     Ok((times.into_pyarray(py), counts.into_pyarray(py)))
 }
@@ -157,11 +220,11 @@ fn f_values_py<'py>(
             ts.len()
         )));
     }
-    let out = py.detach(|| {
+    let out = interruptible(py, n, |stop| {
         let mut out = vec![0.0; n];
-        f_many(&r, pts, ts, &mut out);
-        out
-    });
+        f_many(&r, pts, ts, &mut out, stop)?;
+        Ok(out)
+    })?;
     Ok(out.into_pyarray(py))
 }
 
@@ -176,10 +239,10 @@ fn reaching_time_gradient_py<'py>(
     let r = reach(player_, damping_)?;
     let pts = points_slice(&points)?;
     let n = pts.len() / 2;
-    let out = py.detach(|| {
+    let out = interruptible(py, n, |stop| {
         let mut times = vec![0.0; 3 * n];
         let mut counts = vec![0u8; n];
-        reaching_times_many(&r, pts, &mut times, &mut counts);
+        reaching_times_many(&r, pts, &mut times, &mut counts, stop)?;
         let mut out = vec![f64::NAN; 6 * n];
         for i in 0..n {
             let x = Vec2::new(pts[2 * i], pts[2 * i + 1]);
@@ -189,8 +252,8 @@ fn reaching_time_gradient_py<'py>(
                 out[6 * i + 2 * j + 1] = g.y;
             }
         }
-        out
-    });
+        Ok(out)
+    })?;
     Ok(Array3::from_shape_vec((n, 3, 2), out)
         .expect("shape")
         .into_pyarray(py))
@@ -348,11 +411,13 @@ fn classify_points_py<'py>(
     let cl = Classifier::new(game(attacker, defender, damping_)?);
     let pts = points_slice(&points)?;
     let n = pts.len() / 2;
-    let (l, a, d) = py.detach(|| {
+    let (l, a, d) = interruptible(py, n, |stop| {
         let (mut l, mut a, mut d) = (vec![0u8; n], vec![false; n], vec![false; n]);
-        with_threads(threads, || classify_many(&cl, pts, &mut l, &mut a, &mut d));
-        (l, a, d)
-    });
+        with_threads(threads, || {
+            classify_many(&cl, pts, &mut l, &mut a, &mut d, stop)
+        })?;
+        Ok((l, a, d))
+    })?;
     Ok((l.into_pyarray(py), a.into_pyarray(py), d.into_pyarray(py)))
 }
 
@@ -386,13 +451,13 @@ fn classify_grid_py<'py>(
     }
     let grid = Grid { extent, nx, ny };
     let n = (row1 - row0) * nx;
-    let (l, a, d) = py.detach(|| {
+    let (l, a, d) = interruptible(py, n, |stop| {
         let (mut l, mut a, mut d) = (vec![0u8; n], vec![false; n], vec![false; n]);
         with_threads(threads, || {
-            classify_rows(&cl, &grid, row0, &mut l, &mut a, &mut d)
-        });
-        (l, a, d)
-    });
+            classify_rows(&cl, &grid, row0, &mut l, &mut a, &mut d, stop)
+        })?;
+        Ok((l, a, d))
+    })?;
     Ok((l.into_pyarray(py), a.into_pyarray(py), d.into_pyarray(py)))
 }
 
@@ -523,7 +588,8 @@ fn solve_batch_py<'py>(
         damping_,
     )?;
     let n = s.len() / 8;
-    let sols = py.detach(|| {
+    // a state costs far more than a point: a few dozen already deserve the signal watch
+    let sols = interruptible(py, n * SOLVE_UNITS, |stop| {
         let mut out = vec![Solution::default(); n];
         let t = Vec2::new(target[0], target[1]);
         with_threads(threads, || {
@@ -535,10 +601,11 @@ fn solve_batch_py<'py>(
                 t,
                 include_r_iii,
                 &mut out,
+                stop,
             )
-        });
-        out
-    });
+        })?;
+        Ok(out)
+    })?;
     Ok(batch_arrays(py, &sols))
 }
 
@@ -599,14 +666,14 @@ fn solve_pairs_py<'py>(
         }
     }
     let n = (a.len() / 5) * (d.len() / 5);
-    let sols = py.detach(|| {
+    let sols = interruptible(py, n * SOLVE_UNITS, |stop| {
         let mut out = vec![Solution::default(); n];
         let t = Vec2::new(target[0], target[1]);
         with_threads(threads, || {
-            solve_pairs(a, d, damping_, t, include_r_iii, &mut out)
-        });
-        out
-    });
+            solve_pairs(a, d, damping_, t, include_r_iii, &mut out, stop)
+        })?;
+        Ok(out)
+    })?;
     Ok(batch_arrays(py, &sols))
 }
 

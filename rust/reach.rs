@@ -4,6 +4,7 @@
 
 use rayon::prelude::*;
 
+use crate::error::{CoreError, Stop};
 use crate::kinematics::{grow, phi, Player, Vec2};
 use crate::roots::{Hint, Roots, Shape};
 
@@ -179,8 +180,15 @@ pub struct MrrBoundary {
 }
 
 /// Reaching times of many points (`points` flat, x/y interleaved), in parallel over
-/// fixed blocks. Writes `times[3 n]` (NaN-padded) and `counts[n]`.
-pub fn reaching_times_many(reach: &Reach, points: &[f64], times: &mut [f64], counts: &mut [u8]) {
+/// fixed blocks. Writes `times[3 n]` (NaN-padded) and `counts[n]`; stops with
+/// [`CoreError::Interrupted`] at the next block once `stop` is requested.
+pub fn reaching_times_many(
+    reach: &Reach,
+    points: &[f64],
+    times: &mut [f64],
+    counts: &mut [u8],
+    stop: &Stop,
+) -> Result<(), CoreError> {
     let n = counts.len();
     debug_assert_eq!(points.len(), 2 * n);
     debug_assert_eq!(times.len(), 3 * n);
@@ -188,27 +196,37 @@ pub fn reaching_times_many(reach: &Reach, points: &[f64], times: &mut [f64], cou
         .par_chunks_mut(3 * BLOCK)
         .zip(counts.par_chunks_mut(BLOCK))
         .zip(points.par_chunks(2 * BLOCK))
-        .for_each(|((tb, cb), pb)| {
+        .try_for_each(|((tb, cb), pb)| {
+            stop.check()?;
             let mut hint = Hint::default();
             for (i, c) in cb.iter_mut().enumerate() {
                 let r = reach.times(Vec2::new(pb[2 * i], pb[2 * i + 1]), &mut hint);
                 tb[3 * i..3 * i + 3].copy_from_slice(&r.t);
                 *c = r.count;
             }
-        });
+            Ok(())
+        })
 }
 
 /// One evaluation of F per point, at that point's own time `t[i]` (the cost floor the
 /// benchmark compares root isolation against).
-pub fn f_many(reach: &Reach, points: &[f64], t: &[f64], out: &mut [f64]) {
+pub fn f_many(
+    reach: &Reach,
+    points: &[f64],
+    t: &[f64],
+    out: &mut [f64],
+    stop: &Stop,
+) -> Result<(), CoreError> {
     out.par_chunks_mut(BLOCK)
         .zip(points.par_chunks(2 * BLOCK))
         .zip(t.par_chunks(BLOCK))
-        .for_each(|((ob, pb), tb)| {
+        .try_for_each(|((ob, pb), tb)| {
+            stop.check()?;
             for (i, o) in ob.iter_mut().enumerate() {
                 *o = reach.f(&Vec2::new(pb[2 * i], pb[2 * i + 1]), tb[i]);
             }
-        });
+            Ok(())
+        })
 }
 
 #[cfg(test)]
@@ -260,6 +278,18 @@ mod tests {
     }
 
     #[test]
+    fn a_requested_stop_interrupts_the_batch() {
+        let r = Reach::new(player(), 0.7);
+        let pts = vec![0.5; 2 * 4 * BLOCK];
+        let (mut times, mut counts) = (vec![0.0; 3 * 4 * BLOCK], vec![0u8; 4 * BLOCK]);
+        let stop = Stop::default();
+        stop.request();
+        let res = reaching_times_many(&r, &pts, &mut times, &mut counts, &stop);
+        assert_eq!(res, Err(CoreError::Interrupted));
+        assert!(counts.iter().all(|&c| c == 0), "no block ran after the request");
+    }
+
+    #[test]
     fn many_matches_single() {
         let r = Reach::new(player(), 0.7);
         let pts: Vec<f64> = (0..1000)
@@ -267,7 +297,7 @@ mod tests {
             .collect();
         let mut times = vec![0.0; 3000];
         let mut counts = vec![0u8; 1000];
-        reaching_times_many(&r, &pts, &mut times, &mut counts);
+        reaching_times_many(&r, &pts, &mut times, &mut counts, &Stop::default()).unwrap();
         for i in 0..1000 {
             let one = r.times(Vec2::new(pts[2 * i], pts[2 * i + 1]), &mut Hint::default());
             assert_eq!(one.count, counts[i]);

@@ -13,6 +13,7 @@
 
 use rayon::prelude::*;
 
+use crate::error::{CoreError, Stop};
 use crate::kinematics::{phi, Vec2};
 use crate::reach::{Reach, BLOCK};
 use crate::roots::{Hint, Roots};
@@ -274,20 +275,23 @@ pub fn with_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R 
 }
 
 /// Labels and masks of many points (`points` flat, x/y interleaved), in parallel over
-/// fixed blocks.
+/// fixed blocks; stops with [`CoreError::Interrupted`] at the next block once `stop` is
+/// requested.
 pub fn classify_many(
     cl: &Classifier,
     points: &[f64],
     labels: &mut [u8],
     mrr_a: &mut [bool],
     mrr_d: &mut [bool],
-) {
+    stop: &Stop,
+) -> Result<(), CoreError> {
     labels
         .par_chunks_mut(BLOCK)
         .zip(mrr_a.par_chunks_mut(BLOCK))
         .zip(mrr_d.par_chunks_mut(BLOCK))
         .zip(points.par_chunks(2 * BLOCK))
-        .for_each(|(((lb, ab), db), pb)| {
+        .try_for_each(|(((lb, ab), db), pb)| {
+            stop.check()?;
             let mut hints = Hints::default();
             for i in 0..lb.len() {
                 let c = cl.classify(Vec2::new(pb[2 * i], pb[2 * i + 1]), &mut hints);
@@ -295,7 +299,8 @@ pub fn classify_many(
                 ab[i] = c.in_mrr_attacker;
                 db[i] = c.in_mrr_defender;
             }
-        });
+            Ok(())
+        })
 }
 
 /// A regular grid of cell centres: `nx` columns over `[xmin, xmax]`, `ny` rows over
@@ -323,7 +328,8 @@ impl Grid {
 
 /// Labels and masks of grid rows `row0..row0 + labels.len() / nx`, in parallel over rows
 /// and over blocks of [`BLOCK`] columns; warm starts restart at every block, so results do
-/// not depend on the thread count or on how the rows are chunked.
+/// not depend on the thread count or on how the rows are chunked. Stops with
+/// [`CoreError::Interrupted`] at the next block once `stop` is requested.
 pub fn classify_rows(
     cl: &Classifier,
     grid: &Grid,
@@ -331,21 +337,23 @@ pub fn classify_rows(
     labels: &mut [u8],
     mrr_a: &mut [bool],
     mrr_d: &mut [bool],
-) {
+    stop: &Stop,
+) -> Result<(), CoreError> {
     let nx = grid.nx;
     labels
         .par_chunks_mut(nx)
         .zip(mrr_a.par_chunks_mut(nx))
         .zip(mrr_d.par_chunks_mut(nx))
         .enumerate()
-        .for_each(|(r, ((lb, ab), db))| {
+        .try_for_each(|(r, ((lb, ab), db))| {
             let y = grid.y(row0 + r);
             // blocks of a row in parallel too (fine-grained work for the pool)
             lb.par_chunks_mut(BLOCK)
                 .zip(ab.par_chunks_mut(BLOCK))
                 .zip(db.par_chunks_mut(BLOCK))
                 .enumerate()
-                .for_each(|(k, ((lbk, abk), dbk))| {
+                .try_for_each(|(k, ((lbk, abk), dbk))| {
+                    stop.check()?;
                     let mut hints = Hints::default();
                     for i in 0..lbk.len() {
                         let j = k * BLOCK + i;
@@ -354,8 +362,9 @@ pub fn classify_rows(
                         abk[i] = c.in_mrr_attacker;
                         dbk[i] = c.in_mrr_defender;
                     }
-                });
-        });
+                    Ok(())
+                })
+        })
 }
 
 #[cfg(test)]
@@ -424,15 +433,17 @@ mod tests {
         };
         let n = 128 * 128;
         let (mut l, mut a, mut d) = (vec![0u8; n], vec![false; n], vec![false; n]);
-        classify_rows(&cl, &grid, 0, &mut l, &mut a, &mut d);
+        let go = Stop::default();
+        classify_rows(&cl, &grid, 0, &mut l, &mut a, &mut d, &go).unwrap();
         for label in [R_I, R_II, R_III, CAPTURE] {
             assert!(l.contains(&label), "label {label} missing");
         }
         // thread count does not change anything
         let (mut l1, mut a1, mut d1) = (vec![0u8; n], vec![false; n], vec![false; n]);
         with_threads(1, || {
-            classify_rows(&cl, &grid, 0, &mut l1, &mut a1, &mut d1)
-        });
+            classify_rows(&cl, &grid, 0, &mut l1, &mut a1, &mut d1, &go)
+        })
+        .unwrap();
         assert_eq!(l, l1);
         assert_eq!(a, a1);
         assert_eq!(d, d1);
@@ -447,7 +458,9 @@ mod tests {
                 &mut l2[r0 * 128..r1 * 128],
                 &mut a2[r0 * 128..r1 * 128],
                 &mut d2[r0 * 128..r1 * 128],
-            );
+                &go,
+            )
+            .unwrap();
         }
         assert_eq!(l, l2);
     }

@@ -27,6 +27,7 @@
 
 use rayon::prelude::*;
 
+use crate::error::{CoreError, Stop};
 use crate::kinematics::{phi, Player, Vec2};
 use crate::regions::{Classifier, Hints, R_I, R_II, R_III};
 use crate::roots::Roots;
@@ -1050,7 +1051,9 @@ pub fn solve(game: GameState, target: Vec2, include_r_iii: bool) -> Solution {
 }
 
 /// Solves many states `(xA, yA, vxA, vyA, xD, yD, vxD, vyD)` (flat, 8 per row) in
-/// parallel; each row exactly as [`solve`] would.
+/// parallel; each row exactly as [`solve`] would. Stops with [`CoreError::Interrupted`]
+/// at the next state once `stop` is requested.
+#[allow(clippy::too_many_arguments)]
 pub fn solve_many(
     states: &[f64],
     ua: f64,
@@ -1059,8 +1062,10 @@ pub fn solve_many(
     target: Vec2,
     include_r_iii: bool,
     out: &mut [Solution],
-) {
-    out.par_iter_mut().enumerate().for_each(|(i, o)| {
+    stop: &Stop,
+) -> Result<(), CoreError> {
+    out.par_iter_mut().enumerate().try_for_each(|(i, o)| {
+        stop.check()?;
         let s = &states[8 * i..8 * i + 8];
         let game = GameState {
             attacker: Player::new([s[0], s[1]], [s[2], s[3]], ua),
@@ -1068,12 +1073,14 @@ pub fn solve_many(
             mu,
         };
         *o = solve(game, target, include_r_iii);
-    });
+        Ok(())
+    })
 }
 
 /// Solves every attacker-defender pair of a team game (DESIGN 10): `attackers` and
 /// `defenders` flat, `(x, y, vx, vy, max_accel)` per player; `out[i * M + j]` is the game
-/// of attacker i against defender j, exactly as [`solve`] would give it.
+/// of attacker i against defender j, exactly as [`solve`] would give it. Stops with
+/// [`CoreError::Interrupted`] at the next pair once `stop` is requested.
 pub fn solve_pairs(
     attackers: &[f64],
     defenders: &[f64],
@@ -1081,9 +1088,11 @@ pub fn solve_pairs(
     target: Vec2,
     include_r_iii: bool,
     out: &mut [Solution],
-) {
+    stop: &Stop,
+) -> Result<(), CoreError> {
     let m = defenders.len() / 5;
-    out.par_iter_mut().enumerate().for_each(|(k, o)| {
+    out.par_iter_mut().enumerate().try_for_each(|(k, o)| {
+        stop.check()?;
         let (a, d) = (
             &attackers[5 * (k / m)..5 * (k / m) + 5],
             &defenders[5 * (k % m)..5 * (k % m) + 5],
@@ -1094,7 +1103,8 @@ pub fn solve_pairs(
             mu,
         };
         *o = solve(game, target, include_r_iii);
-    });
+        Ok(())
+    })
 }
 
 #[cfg(test)]
