@@ -13,6 +13,8 @@
 
 use nalgebra::Vector2;
 
+use crate::error::{check_accel, check_nonnegative, check_range, CoreError};
+
 pub type Vec2 = Vector2<f64>;
 
 /// Below this `mu t` the series for `phi2` is used; at 0.5 fifteen terms reach 1e-17.
@@ -112,7 +114,27 @@ pub struct Player {
     pub max_accel: f64,
 }
 
+/// The damping `mu`: finite, `>= 0` and at most `MAX_MAGNITUDE` (DESIGN 1).
+pub fn check_damping(mu: f64) -> Result<f64, CoreError> {
+    check_nonnegative("damping", mu)
+}
+
 impl Player {
+    /// A validated player: finite position and velocity of magnitude at most
+    /// `MAX_MAGNITUDE`, thrust bound in `[MIN_ACCEL, MAX_MAGNITUDE]`. Errors name the
+    /// field (`position`, `velocity`, `max_accel`); see [`CoreError::within`].
+    pub fn try_new(
+        position: [f64; 2],
+        velocity: [f64; 2],
+        max_accel: f64,
+    ) -> Result<Self, CoreError> {
+        check_range("position", &position)?;
+        check_range("velocity", &velocity)?;
+        check_accel("max_accel", max_accel)?;
+        Ok(Player::new(position, velocity, max_accel))
+    }
+
+    /// A player without checks (inputs the caller has validated).
     pub fn new(position: [f64; 2], velocity: [f64; 2], max_accel: f64) -> Self {
         Player {
             position: Vec2::new(position[0], position[1]),

@@ -19,20 +19,75 @@ use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::error::{check_range, CoreError, Stop, MIN_ACCEL};
-use crate::kinematics::{phi, Player, Vec2};
+use crate::error::{check_range, CoreError, ErrorKind, Stop};
+use crate::kinematics::{check_damping, phi, Player, Vec2};
 use crate::reach::{f_many, reaching_times_many, Reach};
 use crate::regions::{classify_many, classify_rows, with_threads, Classifier, Grid};
 use crate::solve::{solve_many, solve_pairs, Solution, Solver, CAVEAT_NAMES};
 use crate::tangency::{GameState, Tangency};
 
+pyo3::create_exception!(
+    dampedra,
+    InvalidArgumentError,
+    PyValueError,
+    "An argument the core does not accept; ``argument`` names it (base of the kinds below)."
+);
+pyo3::create_exception!(
+    dampedra,
+    NonFiniteError,
+    InvalidArgumentError,
+    "An argument that is NaN or infinite."
+);
+pyo3::create_exception!(
+    dampedra,
+    MagnitudeError,
+    InvalidArgumentError,
+    "An argument beyond 1e150 (or a thrust bound below 1e-150) in magnitude: rescale the units."
+);
+pyo3::create_exception!(
+    dampedra,
+    OutOfRangeError,
+    InvalidArgumentError,
+    "An argument outside its accepted range (a sign, a bound, a choice among names)."
+);
+pyo3::create_exception!(
+    dampedra,
+    ThrustOrderError,
+    InvalidArgumentError,
+    "The attacker is not the slower player (u_A < u_D is required)."
+);
+pyo3::create_exception!(
+    dampedra,
+    ShapeError,
+    InvalidArgumentError,
+    "An array, extent or grid of the wrong shape or size."
+);
+
 impl From<CoreError> for PyErr {
     fn from(e: CoreError) -> PyErr {
+        let msg = e.to_string();
         match e {
-            CoreError::Interrupted => PyKeyboardInterrupt::new_err("interrupted"),
-            e => PyValueError::new_err(e.to_string()),
+            CoreError::Interrupted => PyKeyboardInterrupt::new_err(msg),
+            CoreError::Invalid { kind, name, .. } => {
+                let err = match kind {
+                    ErrorKind::NotFinite => NonFiniteError::new_err(msg),
+                    ErrorKind::Magnitude => MagnitudeError::new_err(msg),
+                    ErrorKind::OutOfRange => OutOfRangeError::new_err(msg),
+                    ErrorKind::ThrustOrder => ThrustOrderError::new_err(msg),
+                    ErrorKind::Shape => ShapeError::new_err(msg),
+                };
+                Python::attach(|py| {
+                    // best effort: the message names the argument anyway
+                    let _ = err.value(py).setattr("argument", name);
+                });
+                err
+            }
         }
     }
+}
+
+fn shape_error(name: &str, expected: &str, got: impl std::fmt::Display) -> PyErr {
+    CoreError::invalid(ErrorKind::Shape, name, expected, got).into()
 }
 
 /// How often a waiting call looks at Python's signal handlers (Ctrl-C).
@@ -87,66 +142,71 @@ fn interruptible<T: Send>(
         match (raised, result) {
             (Some(e), _) => Err(e),
             (None, Ok(r)) => r.map_err(PyErr::from),
-            (None, Err(_)) => Err(PyRuntimeError::new_err("internal error in the core (panic)")),
+            (None, Err(_)) => Err(PyRuntimeError::new_err(
+                "internal error in the core (panic)",
+            )),
         }
     })
 }
 
 type PlayerArg = ([f64; 2], [f64; 2], f64);
 
-fn player(name: &'static str, p: PlayerArg) -> Result<Player, CoreError> {
-    check_range(name, &[p.0[0], p.0[1], p.1[0], p.1[1], p.2])?;
-    if !(p.2 >= MIN_ACCEL) {
-        return Err(CoreError::InvalidArgument {
-            name,
-            expected: "a player with max_accel >= 1e-150",
-            got: p.2.to_string(),
-        });
-    }
-    Ok(Player::new(p.0, p.1, p.2))
-}
-
-fn damping(mu: f64) -> Result<f64, CoreError> {
-    if !(mu.is_finite() && (0.0..=1e150).contains(&mu)) {
-        return Err(CoreError::InvalidArgument {
-            name: "damping",
-            expected: "finite, >= 0 and at most 1e150",
-            got: mu.to_string(),
-        });
-    }
-    Ok(mu)
+fn to_player(name: &str, p: PlayerArg) -> Result<Player, CoreError> {
+    Player::try_new(p.0, p.1, p.2).map_err(|e| e.within(name))
 }
 
 fn reach(p: PlayerArg, mu: f64) -> Result<Reach, CoreError> {
-    Ok(Reach::new(player("player", p)?, damping(mu)?))
+    let mu = check_damping(mu)?;
+    Ok(Reach::new(to_player("player", p)?, mu))
+}
+
+fn contiguous<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
+    name: &str,
+    a: &'a numpy::PyReadonlyArray<'_, T, D>,
+) -> PyResult<&'a [T]> {
+    a.as_slice()
+        .map_err(|_| shape_error(name, "a C-contiguous array", "a strided view"))
 }
 
 fn points_slice<'a>(points: &'a PyReadonlyArray2<'_, f64>) -> PyResult<&'a [f64]> {
     if points.shape()[1] != 2 {
-        return Err(PyValueError::new_err("points must have shape (n, 2)"));
+        return Err(shape_error(
+            "points",
+            "of shape (n, 2)",
+            format!("{:?}", points.shape()),
+        ));
     }
-    let s = points
-        .as_slice()
-        .map_err(|_| PyValueError::new_err("points must be C-contiguous"))?;
+    let s = contiguous("points", points)?;
     check_range("points", s)?;
     Ok(s)
 }
 
 fn game(attacker: PlayerArg, defender: PlayerArg, mu: f64) -> Result<GameState, CoreError> {
-    let attacker = player("attacker", attacker)?;
-    let defender = player("defender", defender)?;
-    if attacker.max_accel >= defender.max_accel {
-        return Err(CoreError::InvalidArgument {
-            name: "attacker.max_accel",
-            expected: "below defender.max_accel",
-            got: attacker.max_accel.to_string(),
-        });
-    }
-    Ok(GameState {
-        attacker,
-        defender,
-        mu: damping(mu)?,
-    })
+    GameState::try_new(
+        Player::new(attacker.0, attacker.1, attacker.2),
+        Player::new(defender.0, defender.1, defender.2),
+        mu,
+    )
+}
+
+/// Checks one player (`Player::try_new`): raises the core's error naming the field.
+#[pyfunction(name = "check_player")]
+fn check_player_py(player: PlayerArg) -> PyResult<()> {
+    Player::try_new(player.0, player.1, player.2)?;
+    Ok(())
+}
+
+/// Checks a game state (`GameState::try_new`) and its target.
+#[pyfunction(name = "check_game")]
+fn check_game_py(
+    attacker: PlayerArg,
+    defender: PlayerArg,
+    damping: f64,
+    target: [f64; 2],
+) -> PyResult<()> {
+    game(attacker, defender, damping)?;
+    check_range("target", &target)?;
+    Ok(())
 }
 
 /// `(exp(-mu t), phi1(t), phi2(t))` for an array of times.
@@ -154,14 +214,14 @@ fn game(attacker: PlayerArg, defender: PlayerArg, mu: f64) -> Result<GameState, 
 fn kinematics_py<'py>(
     py: Python<'py>,
     t: PyReadonlyArray1<'py, f64>,
-    damping_: f64,
+    damping: f64,
 ) -> PyResult<(
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
 )> {
-    let mu = damping(damping_)?;
-    let t = t.as_slice()?;
+    let mu = check_damping(damping)?;
+    let t = contiguous("t", &t)?;
     let n = t.len();
     let (mut e, mut p1, mut p2) = (
         Vec::with_capacity(n),
@@ -181,11 +241,11 @@ fn kinematics_py<'py>(
 #[pyfunction(name = "reaching_times")]
 fn reaching_times_py<'py>(
     py: Python<'py>,
-    player_: PlayerArg,
-    damping_: f64,
+    player: PlayerArg,
+    damping: f64,
     points: PyReadonlyArray2<'py, f64>,
 ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<u8>>)> {
-    let r = reach(player_, damping_)?;
+    let r = reach(player, damping)?;
     let pts = points_slice(&points)?;
     let n = pts.len() / 2;
     let (times, counts) = interruptible(py, n, |stop| {
@@ -203,22 +263,21 @@ fn reaching_times_py<'py>(
 #[pyfunction(name = "f_values")]
 fn f_values_py<'py>(
     py: Python<'py>,
-    player_: PlayerArg,
-    damping_: f64,
+    player: PlayerArg,
+    damping: f64,
     points: PyReadonlyArray2<'py, f64>,
     t: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let r = reach(player_, damping_)?;
+    let r = reach(player, damping)?;
     let pts = points_slice(&points)?;
     let n = pts.len() / 2;
-    let ts = t
-        .as_slice()
-        .map_err(|_| PyValueError::new_err("t must be C-contiguous"))?;
+    let ts = contiguous("t", &t)?;
     if ts.len() != n {
-        return Err(PyValueError::new_err(format!(
-            "t must have one time per point ({n}), got {}",
-            ts.len()
-        )));
+        return Err(shape_error(
+            "t",
+            &format!("one time per point ({n})"),
+            ts.len(),
+        ));
     }
     let out = interruptible(py, n, |stop| {
         let mut out = vec![0.0; n];
@@ -232,11 +291,11 @@ fn f_values_py<'py>(
 #[pyfunction(name = "reaching_time_gradient")]
 fn reaching_time_gradient_py<'py>(
     py: Python<'py>,
-    player_: PlayerArg,
-    damping_: f64,
+    player: PlayerArg,
+    damping: f64,
     points: PyReadonlyArray2<'py, f64>,
 ) -> PyResult<Bound<'py, PyArray3<f64>>> {
-    let r = reach(player_, damping_)?;
+    let r = reach(player, damping)?;
     let pts = points_slice(&points)?;
     let n = pts.len() / 2;
     let out = interruptible(py, n, |stop| {
@@ -260,13 +319,13 @@ fn reaching_time_gradient_py<'py>(
 }
 
 #[pyfunction(name = "barrier_time")]
-fn barrier_time_py(player_: PlayerArg, damping_: f64) -> PyResult<f64> {
-    Ok(reach(player_, damping_)?.barrier_time())
+fn barrier_time_py(player: PlayerArg, damping: f64) -> PyResult<f64> {
+    Ok(reach(player, damping)?.barrier_time())
 }
 
 #[pyfunction(name = "cusp_time")]
-fn cusp_time_py(player_: PlayerArg, damping_: f64) -> PyResult<f64> {
-    let r = reach(player_, damping_)?;
+fn cusp_time_py(player: PlayerArg, damping: f64) -> PyResult<f64> {
+    let r = reach(player, damping)?;
     Ok(r.cusp_time().min(r.barrier_time()))
 }
 
@@ -288,15 +347,13 @@ fn stack(branches: &[Vec<Vec2>; 2]) -> Array3<f64> {
 #[pyfunction(name = "mrr_boundary")]
 fn mrr_boundary_py(
     py: Python<'_>,
-    player_: PlayerArg,
-    damping_: f64,
+    player: PlayerArg,
+    damping: f64,
     n: usize,
 ) -> PyResult<Boundary<'_>> {
-    let r = reach(player_, damping_)?;
+    let r = reach(player, damping)?;
     if n < 2 {
-        return Err(PyValueError::new_err(format!(
-            "n must be at least 2, got {n}"
-        )));
+        return Err(shape_error("n", "at least 2", n));
     }
     let b = py.detach(|| r.mrr_boundary(n));
     let cusps = Array2::from_shape_fn((2, 2), |(i, c)| b.cusps[i][c]);
@@ -314,14 +371,14 @@ fn mrr_boundary_py(
 #[pyfunction(name = "normal_trajectory")]
 fn normal_trajectory_py<'py>(
     py: Python<'py>,
-    player_: PlayerArg,
-    damping_: f64,
+    player: PlayerArg,
+    damping: f64,
     heading: f64,
     times: PyReadonlyArray1<'py, f64>,
     accel: f64,
 ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
-    let r = reach(player_, damping_)?;
-    let ts = times.as_slice()?;
+    let r = reach(player, damping)?;
+    let ts = contiguous("times", &times)?;
     let n = ts.len();
     let mut pos = Array2::zeros((n, 2));
     let mut vel = Array2::zeros((n, 2));
@@ -339,12 +396,12 @@ fn normal_trajectory_py<'py>(
 #[pyfunction(name = "isochrone")]
 fn isochrone_py<'py>(
     py: Python<'py>,
-    player_: PlayerArg,
-    damping_: f64,
+    player: PlayerArg,
+    damping: f64,
     times: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)> {
-    let r = reach(player_, damping_)?;
-    let ts = times.as_slice()?;
+    let r = reach(player, damping)?;
+    let ts = contiguous("times", &times)?;
     let mut c = Array2::zeros((ts.len(), 2));
     let mut rad = Array1::zeros(ts.len());
     for (i, &t) in ts.iter().enumerate() {
@@ -362,29 +419,13 @@ fn tangency_times_py<'py>(
     py: Python<'py>,
     attacker: PlayerArg,
     defender: PlayerArg,
-    damping_: f64,
+    damping: f64,
     kind: &str,
     attacker_accel: f64,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let g = game(attacker, defender, damping_)?;
-    let kind = match kind {
-        "external" => Tangency::External,
-        "internal" => Tangency::Internal,
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "kind must be 'external' or 'internal', got {other:?}"
-            )))
-        }
-    };
-    if !(attacker_accel.is_finite()
-        && attacker_accel > 0.0
-        && attacker_accel < g.defender.max_accel)
-    {
-        return Err(PyValueError::new_err(format!(
-            "attacker_accel must be finite, > 0 and below the defender's max_accel {}, got {attacker_accel}",
-            g.defender.max_accel
-        )));
-    }
+    let g = game(attacker, defender, damping)?;
+    let kind: Tangency = kind.parse()?;
+    let attacker_accel = g.check_attacker_accel(attacker_accel)?;
     Ok(g.tangency_times(kind, attacker_accel)
         .as_slice()
         .to_vec()
@@ -404,11 +445,11 @@ fn classify_points_py<'py>(
     py: Python<'py>,
     attacker: PlayerArg,
     defender: PlayerArg,
-    damping_: f64,
+    damping: f64,
     points: PyReadonlyArray2<'py, f64>,
     threads: usize,
 ) -> PyResult<Masks<'py>> {
-    let cl = Classifier::new(game(attacker, defender, damping_)?);
+    let cl = Classifier::new(game(attacker, defender, damping)?);
     let pts = points_slice(&points)?;
     let n = pts.len() / 2;
     let (l, a, d) = interruptible(py, n, |stop| {
@@ -429,7 +470,7 @@ fn classify_grid_py<'py>(
     py: Python<'py>,
     attacker: PlayerArg,
     defender: PlayerArg,
-    damping_: f64,
+    damping: f64,
     extent: [f64; 4],
     nx: usize,
     ny: usize,
@@ -437,19 +478,9 @@ fn classify_grid_py<'py>(
     row1: usize,
     threads: usize,
 ) -> PyResult<Masks<'py>> {
-    let cl = Classifier::new(game(attacker, defender, damping_)?);
-    check_range("extent", &extent)?;
-    if !(extent[0] < extent[1] && extent[2] < extent[3]) {
-        return Err(PyValueError::new_err(
-            "extent must be (xmin, xmax, ymin, ymax) with xmin < xmax and ymin < ymax",
-        ));
-    }
-    if nx == 0 || ny == 0 || row0 > row1 || row1 > ny {
-        return Err(PyValueError::new_err(format!(
-            "bad grid rows {row0}..{row1} of {nx} x {ny}"
-        )));
-    }
-    let grid = Grid { extent, nx, ny };
+    let cl = Classifier::new(game(attacker, defender, damping)?);
+    let grid = Grid::try_new(extent, nx, ny)?;
+    grid.check_rows(row0, row1)?;
     let n = (row1 - row0) * nx;
     let (l, a, d) = interruptible(py, n, |stop| {
         let (mut l, mut a, mut d) = (vec![0u8; n], vec![false; n], vec![false; n]);
@@ -468,13 +499,11 @@ fn l_points_py<'py>(
     py: Python<'py>,
     attacker: PlayerArg,
     defender: PlayerArg,
-    damping_: f64,
+    damping: f64,
     times: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, PyArray3<f64>>> {
-    let cl = Classifier::new(game(attacker, defender, damping_)?);
-    let ts = times
-        .as_slice()
-        .map_err(|_| PyValueError::new_err("times must be C-contiguous"))?;
+    let cl = Classifier::new(game(attacker, defender, damping)?);
+    let ts = contiguous("times", &times)?;
     check_range("times", ts)?;
     let mut out = Array3::<f64>::zeros((ts.len(), 2, 2));
     for (i, &t) in ts.iter().enumerate() {
@@ -517,12 +546,12 @@ fn solve_py<'py>(
     py: Python<'py>,
     attacker: PlayerArg,
     defender: PlayerArg,
-    damping_: f64,
+    damping: f64,
     target: [f64; 2],
     include_r_iii: bool,
     safe: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let g = game(attacker, defender, damping_)?;
+    let g = game(attacker, defender, damping)?;
     check_range("target", &target)?;
     let t = Vec2::new(target[0], target[1]);
     let (s, alts) = py.detach(|| {
@@ -568,24 +597,26 @@ fn solve_batch_py<'py>(
     states: PyReadonlyArray2<'py, f64>,
     attacker_accel: f64,
     defender_accel: f64,
-    damping_: f64,
+    damping: f64,
     target: [f64; 2],
     include_r_iii: bool,
     threads: usize,
 ) -> PyResult<Batch<'py>> {
     if states.shape()[1] != 8 {
-        return Err(PyValueError::new_err("states must have shape (n, 8)"));
+        return Err(shape_error(
+            "states",
+            "of shape (n, 8)",
+            format!("{:?}", states.shape()),
+        ));
     }
-    let s = states
-        .as_slice()
-        .map_err(|_| PyValueError::new_err("states must be C-contiguous"))?;
+    let s = contiguous("states", &states)?;
     check_range("states", s)?;
     check_range("target", &target)?;
-    // validate the thrusts and damping once through the single-state path
+    // the thrusts and damping once through the single-state constructor
     game(
         ([0.0, 0.0], [0.0, 0.0], attacker_accel),
         ([0.0, 0.0], [0.0, 0.0], defender_accel),
-        damping_,
+        damping,
     )?;
     let n = s.len() / 8;
     // a state costs far more than a point: a few dozen already deserve the signal watch
@@ -597,7 +628,7 @@ fn solve_batch_py<'py>(
                 s,
                 attacker_accel,
                 defender_accel,
-                damping_,
+                damping,
                 t,
                 include_r_iii,
                 &mut out,
@@ -640,29 +671,28 @@ fn solve_pairs_py<'py>(
     py: Python<'py>,
     attackers: PyReadonlyArray2<'py, f64>,
     defenders: PyReadonlyArray2<'py, f64>,
-    damping_: f64,
+    damping: f64,
     target: [f64; 2],
     include_r_iii: bool,
     threads: usize,
 ) -> PyResult<Batch<'py>> {
-    if attackers.shape()[1] != 5 || defenders.shape()[1] != 5 {
-        return Err(PyValueError::new_err(
-            "attackers and defenders must have shape (n, 5) = (x, y, vx, vy, max_accel) per row",
-        ));
+    for (name, arr) in [("attackers", &attackers), ("defenders", &defenders)] {
+        if arr.shape()[1] != 5 {
+            return Err(shape_error(
+                name,
+                "of shape (n, 5) = (x, y, vx, vy, max_accel) per row",
+                format!("{:?}", arr.shape()),
+            ));
+        }
     }
-    let a = attackers
-        .as_slice()
-        .map_err(|_| PyValueError::new_err("attackers must be C-contiguous"))?;
-    let d = defenders
-        .as_slice()
-        .map_err(|_| PyValueError::new_err("defenders must be C-contiguous"))?;
+    let a = contiguous("attackers", &attackers)?;
+    let d = contiguous("defenders", &defenders)?;
     check_range("target", &target)?;
     let row = |r: &[f64]| -> PlayerArg { ([r[0], r[1]], [r[2], r[3]], r[4]) };
     for (i, ra) in a.chunks(5).enumerate() {
         for (j, rd) in d.chunks(5).enumerate() {
-            game(row(ra), row(rd), damping_).map_err(|e| {
-                PyValueError::new_err(format!("attacker {i} against defender {j}: {e}"))
-            })?;
+            game(row(ra), row(rd), damping)
+                .map_err(|e| e.within(&format!("pair (attacker {i}, defender {j})")))?;
         }
     }
     let n = (a.len() / 5) * (d.len() / 5);
@@ -670,7 +700,7 @@ fn solve_pairs_py<'py>(
         let mut out = vec![Solution::default(); n];
         let t = Vec2::new(target[0], target[1]);
         with_threads(threads, || {
-            solve_pairs(a, d, damping_, t, include_r_iii, &mut out, stop)
+            solve_pairs(a, d, damping, t, include_r_iii, &mut out, stop)
         })?;
         Ok(out)
     })?;
@@ -680,6 +710,8 @@ fn solve_pairs_py<'py>(
 #[pymodule]
 #[pyo3(name = "_core")]
 fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(check_player_py, m)?)?;
+    m.add_function(wrap_pyfunction!(check_game_py, m)?)?;
     m.add_function(wrap_pyfunction!(kinematics_py, m)?)?;
     m.add_function(wrap_pyfunction!(reaching_times_py, m)?)?;
     m.add_function(wrap_pyfunction!(f_values_py, m)?)?;
@@ -696,6 +728,16 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve_py, m)?)?;
     m.add_function(wrap_pyfunction!(solve_batch_py, m)?)?;
     m.add_function(wrap_pyfunction!(solve_pairs_py, m)?)?;
+    let py = m.py();
+    m.add(
+        "InvalidArgumentError",
+        py.get_type::<InvalidArgumentError>(),
+    )?;
+    m.add("NonFiniteError", py.get_type::<NonFiniteError>())?;
+    m.add("MagnitudeError", py.get_type::<MagnitudeError>())?;
+    m.add("OutOfRangeError", py.get_type::<OutOfRangeError>())?;
+    m.add("ThrustOrderError", py.get_type::<ThrustOrderError>())?;
+    m.add("ShapeError", py.get_type::<ShapeError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("CAVEAT_NAMES", CAVEAT_NAMES.to_vec())?;
     Ok(())

@@ -286,7 +286,10 @@ mod tests {
         stop.request();
         let res = reaching_times_many(&r, &pts, &mut times, &mut counts, &stop);
         assert_eq!(res, Err(CoreError::Interrupted));
-        assert!(counts.iter().all(|&c| c == 0), "no block ran after the request");
+        assert!(
+            counts.iter().all(|&c| c == 0),
+            "no block ran after the request"
+        );
     }
 
     #[test]

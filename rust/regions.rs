@@ -13,7 +13,7 @@
 
 use rayon::prelude::*;
 
-use crate::error::{CoreError, Stop};
+use crate::error::{check_range, CoreError, ErrorKind, Stop};
 use crate::kinematics::{phi, Vec2};
 use crate::reach::{Reach, BLOCK};
 use crate::roots::{Hint, Roots};
@@ -313,6 +313,44 @@ pub struct Grid {
 }
 
 impl Grid {
+    /// A validated grid: a finite extent of magnitude at most `MAX_MAGNITUDE` with
+    /// `xmin < xmax` and `ymin < ymax`, and `nx, ny >= 1`.
+    pub fn try_new(extent: [f64; 4], nx: usize, ny: usize) -> Result<Self, CoreError> {
+        for (i, v) in extent.iter().enumerate() {
+            check_range(&format!("extent[{i}]"), &[*v])?;
+        }
+        if !(extent[0] < extent[1] && extent[2] < extent[3]) {
+            return Err(CoreError::invalid(
+                ErrorKind::Shape,
+                "extent",
+                "(xmin, xmax, ymin, ymax) with xmin < xmax and ymin < ymax",
+                format!("{extent:?}"),
+            ));
+        }
+        if nx == 0 || ny == 0 {
+            return Err(CoreError::invalid(
+                ErrorKind::Shape,
+                "resolution",
+                "at least 1 cell per side",
+                format!("{nx} x {ny}"),
+            ));
+        }
+        Ok(Grid { extent, nx, ny })
+    }
+
+    /// Checks that rows `row0..row1` lie in the grid.
+    pub fn check_rows(&self, row0: usize, row1: usize) -> Result<(), CoreError> {
+        if row0 > row1 || row1 > self.ny {
+            return Err(CoreError::invalid(
+                ErrorKind::Shape,
+                "rows",
+                format!("row0 <= row1 <= ny = {}", self.ny),
+                format!("{row0}..{row1}"),
+            ));
+        }
+        Ok(())
+    }
+
     #[inline]
     pub fn x(&self, j: usize) -> f64 {
         let [x0, x1, _, _] = self.extent;

@@ -2,13 +2,32 @@
 //! with `a = x_A0 - x_D0`, `b = v_A0 - v_D0` and `k = u_A + u_D` (external) or
 //! `k = u_D - u_A` (internal).
 
-use crate::kinematics::Player;
+use crate::error::{check_range, num, CoreError, ErrorKind};
+use crate::kinematics::{check_damping, Player};
 use crate::roots::{Hint, Roots, Shape};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tangency {
     External,
     Internal,
+}
+
+impl std::str::FromStr for Tangency {
+    type Err = CoreError;
+
+    /// `"external"` or `"internal"`; any other name is an error naming `kind`.
+    fn from_str(kind: &str) -> Result<Self, CoreError> {
+        match kind {
+            "external" => Ok(Tangency::External),
+            "internal" => Ok(Tangency::Internal),
+            other => Err(CoreError::invalid(
+                ErrorKind::OutOfRange,
+                "kind",
+                "'external' or 'internal'",
+                format!("{other:?}"),
+            )),
+        }
+    }
 }
 
 /// One game state: both players and the common damping.
@@ -20,6 +39,64 @@ pub struct GameState {
 }
 
 impl GameState {
+    /// A validated game state: both players valid (errors name `attacker.` / `defender.`
+    /// fields), the damping valid, and the attacker the slower player (`u_A < u_D`).
+    pub fn try_new(attacker: Player, defender: Player, mu: f64) -> Result<Self, CoreError> {
+        let mu = check_damping(mu)?;
+        let attacker = Player::try_new(
+            [attacker.position.x, attacker.position.y],
+            [attacker.velocity.x, attacker.velocity.y],
+            attacker.max_accel,
+        )
+        .map_err(|e| e.within("attacker"))?;
+        let defender = Player::try_new(
+            [defender.position.x, defender.position.y],
+            [defender.velocity.x, defender.velocity.y],
+            defender.max_accel,
+        )
+        .map_err(|e| e.within("defender"))?;
+        if !(attacker.max_accel < defender.max_accel) {
+            return Err(CoreError::invalid(
+                ErrorKind::ThrustOrder,
+                "attacker.max_accel",
+                format!("below defender.max_accel = {}", num(defender.max_accel)),
+                num(attacker.max_accel),
+            ));
+        }
+        Ok(GameState {
+            attacker,
+            defender,
+            mu,
+        })
+    }
+
+    /// A thrust bound of the attacker for [`GameState::tangency_times`]: finite, `> 0`
+    /// and below the defender's (the radius `(u_D - u) phi2` stays representable for any
+    /// positive `u`, so no lower magnitude bound applies here).
+    pub fn check_attacker_accel(&self, attacker_accel: f64) -> Result<f64, CoreError> {
+        check_range("attacker_accel", &[attacker_accel])?;
+        if !(attacker_accel > 0.0) {
+            return Err(CoreError::invalid(
+                ErrorKind::OutOfRange,
+                "attacker_accel",
+                "> 0",
+                num(attacker_accel),
+            ));
+        }
+        if !(attacker_accel < self.defender.max_accel) {
+            return Err(CoreError::invalid(
+                ErrorKind::ThrustOrder,
+                "attacker_accel",
+                format!(
+                    "below the defender's max_accel {}",
+                    num(self.defender.max_accel)
+                ),
+                num(attacker_accel),
+            ));
+        }
+        Ok(attacker_accel)
+    }
+
     /// All tangency times (1 or 3; a double root twice) with the attacker's thrust bound
     /// replaced by `attacker_accel`.
     pub fn tangency_times(&self, kind: Tangency, attacker_accel: f64) -> Roots {

@@ -18,3 +18,12 @@ def test_mypy_clean():
         capture_output=True, text=True, timeout=600,
     )
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_stubs_match_the_native_module():
+    """``_core.pyi`` names every function, argument and class of the binding as it is."""
+    pytest.importorskip("mypy")
+    env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "python") + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    r = subprocess.run([sys.executable, "-m", "mypy.stubtest", "dampedra._core"], capture_output=True, text=True,
+                       timeout=600, env=env, cwd=ROOT)
+    assert r.returncode == 0, r.stdout + r.stderr

@@ -413,3 +413,55 @@ def test_huge_magnitudes_are_rejected_cleanly(case):
         dampedra.reaching_times(P, 1e200, [[1.0, 0.0]])
     assert_clean_error(ei)
 
+
+
+# --------------------------------------------------------------------------------------
+# typed errors: one exception class per kind, raised by the core's constructors
+# --------------------------------------------------------------------------------------
+
+ERROR_KINDS = ["NonFiniteError", "MagnitudeError", "OutOfRangeError", "ThrustOrderError", "ShapeError"]
+
+
+@pytest.mark.parametrize("kind", ERROR_KINDS)
+def test_error_kinds_are_distinct_value_errors(kind):
+    cls = getattr(dampedra, kind)
+    assert kind in dampedra.__all__
+    assert issubclass(cls, dampedra.InvalidArgumentError) and issubclass(cls, ValueError)
+    others = [getattr(dampedra, k) for k in ERROR_KINDS if k != kind]
+    assert not any(issubclass(cls, o) for o in others)
+
+
+TYPED_CASES = {
+    "nan position": (lambda: dampedra.Player((NAN, 0.0), (0.0, 0.0), 1.0), "NonFiniteError", "position"),
+    "huge velocity": (lambda: dampedra.Player((0.0, 0.0), (1e200, 0.0), 1.0), "MagnitudeError", "velocity"),
+    "tiny thrust": (lambda: dampedra.Player((0.0, 0.0), (0.0, 0.0), 1e-200), "MagnitudeError", "max_accel"),
+    "zero thrust": (lambda: dampedra.Player((0.0, 0.0), (0.0, 0.0), 0.0), "OutOfRangeError", "max_accel"),
+    "negative damping": (lambda: dampedra.Game(P, D, -0.5), "OutOfRangeError", "damping"),
+    "inf damping": (lambda: dampedra.reaching_times(P, INF, [[0.0, 0.0]]), "NonFiniteError", "damping"),
+    "attacker faster": (lambda: dampedra.Game(D, P, 0.5), "ThrustOrderError", "attacker.max_accel"),
+    "equal thrusts": (lambda: dampedra.Game(P, P, 0.5), "ThrustOrderError", "attacker.max_accel"),
+    "tangency thrust": (lambda: G.tangency_times("internal", 5.0), "ThrustOrderError", "attacker_accel"),
+    "tangency kind": (lambda: G.tangency_times("sideways"), "OutOfRangeError", "kind"),
+    "target": (lambda: dampedra.Game(P, D, 0.5, (0.0, NAN)), "NonFiniteError", "target"),
+    "target shape": (lambda: dampedra.Game(P, D, 0.5, (0.0, 1.0, 2.0)), "ShapeError", "target"),
+    "points shape": (lambda: dampedra.reaching_times(P, 0.5, [[0.0, 1.0, 2.0]]), "ShapeError", "points"),
+    "extent order": (lambda: G.region_map((1.0, -1.0, -1.0, 1.0), 4, progress=False), "ShapeError", "extent"),
+    "threads -1": (lambda: dampedra.monte_carlo(8, threads=-1, progress=False), "OutOfRangeError", "threads"),
+    "threads 2.7": (lambda: dampedra.monte_carlo(8, threads=2.7, progress=False), "OutOfRangeError", "threads"),
+    "solve_batch threads": (lambda: dampedra.solve_batch(np.zeros((2, 8)), 1.0, 2.0, 1.0, threads=2.7),
+                            "OutOfRangeError", "threads"),
+    "region threads": (lambda: G.region_map((-1, 1, -1, 1), 4, progress=False, threads=-1), "OutOfRangeError",
+                       "threads"),
+    "chunk_size": (lambda: dampedra.monte_carlo(8, chunk_size=2.0, progress=False), "OutOfRangeError", "chunk_size"),
+}
+
+
+@pytest.mark.parametrize("case", list(TYPED_CASES))
+def test_typed_error_names_the_argument(case):
+    fn, kind, name = TYPED_CASES[case]
+    with pytest.raises(getattr(dampedra, kind)) as ei:
+        fn()
+    assert_clean_error(ei)
+    assert name in str(ei.value)
+    assert getattr(ei.value, "argument", name) == name
+

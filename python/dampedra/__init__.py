@@ -6,7 +6,15 @@ the attacker's dominance regions and optimal strategies, computed by a certified
 core that runs in parallel over all cores (``RAYON_NUM_THREADS`` sets the thread count).
 """
 
-from ._core import __version__
+from ._core import (
+    InvalidArgumentError,
+    MagnitudeError,
+    NonFiniteError,
+    OutOfRangeError,
+    ShapeError,
+    ThrustOrderError,
+    __version__,
+)
 from .game import PAPER_CASES, Game, Player
 from .solve import CAVEATS, Alternative, Solution, caveat_names, solve
 from .simulate import GameState, SimulationResult, simulate
@@ -48,6 +56,12 @@ from .reach import (
 
 __all__ = [
     "__version__",
+    "InvalidArgumentError",
+    "MagnitudeError",
+    "NonFiniteError",
+    "OutOfRangeError",
+    "ShapeError",
+    "ThrustOrderError",
     "Assignment",
     "BestResponse",
     "Exploitability",

@@ -7,12 +7,50 @@ import numpy as np
 import numpy.typing as npt
 
 __version__: str
+# the names the binding registers, in its order (stubtest compares them)
+__all__ = [
+    "check_player",
+    "check_game",
+    "kinematics",
+    "reaching_times",
+    "f_values",
+    "reaching_time_gradient",
+    "barrier_time",
+    "cusp_time",
+    "mrr_boundary",
+    "normal_trajectory",
+    "isochrone",
+    "tangency_times",
+    "classify_points",
+    "classify_grid",
+    "l_points",
+    "solve",
+    "solve_batch",
+    "solve_pairs",
+    "InvalidArgumentError",
+    "NonFiniteError",
+    "MagnitudeError",
+    "OutOfRangeError",
+    "ThrustOrderError",
+    "ShapeError",
+    "__version__",
+    "CAVEAT_NAMES",
+]
 
 _Player = Tuple[Tuple[float, float], Tuple[float, float], float]
 _F64 = npt.NDArray[np.float64]
 _U8 = npt.NDArray[np.uint8]
 _Bool = npt.NDArray[np.bool_]
 
+class InvalidArgumentError(ValueError): ...
+class NonFiniteError(InvalidArgumentError): ...
+class MagnitudeError(InvalidArgumentError): ...
+class OutOfRangeError(InvalidArgumentError): ...
+class ThrustOrderError(InvalidArgumentError): ...
+class ShapeError(InvalidArgumentError): ...
+
+def check_player(player: _Player) -> None: ...
+def check_game(attacker: _Player, defender: _Player, damping: float, target: Tuple[float, float]) -> None: ...
 def kinematics(t: _F64, damping: float) -> Tuple[_F64, _F64, _F64]: ...
 def reaching_times(player: _Player, damping: float, points: _F64) -> Tuple[_F64, _U8]: ...
 def f_values(player: _Player, damping: float, points: _F64, t: _F64) -> _F64: ...

@@ -1,5 +1,11 @@
 """Argument normalisation shared by the public functions: one place that turns user input
-into what the core accepts, with errors that name the argument."""
+into what the core accepts (types, array layouts), with errors that name the argument.
+
+The rules on values (finite, ranges, magnitudes, the attacker slower than the defender,
+extents and grid sizes) live in the core's constructors, which raise the exceptions
+exported here and from :mod:`dampedra` (subclasses of ``ValueError``); the checks below
+raise the same classes for the parameters that only the Python layer sees (``dt``,
+``t_max``, headings, integer counts)."""
 
 from __future__ import annotations
 
@@ -9,7 +15,11 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["as_float_array", "finite_scalar", "vector2", "points_array", "times_array", "MAX_MAGNITUDE", "MIN_ACCEL"]
+from ._core import InvalidArgumentError, MagnitudeError, NonFiniteError, OutOfRangeError, ShapeError
+
+__all__ = ["as_float_array", "finite_scalar", "real", "pair", "positive_int", "nonnegative_int", "vector2",
+           "points_array", "times_array", "IntegerError", "MAX_MAGNITUDE", "MIN_ACCEL", "InvalidArgumentError", "NonFiniteError",
+           "MagnitudeError", "OutOfRangeError", "ShapeError"]
 
 #: Largest accepted magnitude of any coordinate, velocity, thrust, damping or time.
 #: Squared lengths must not overflow (nor the squares of 1/scale underflow); rescale the
@@ -19,20 +29,68 @@ MAX_MAGNITUDE = 1e150
 MIN_ACCEL = 1e-150
 
 
-def finite_scalar(value: Any, name: str, *, positive: bool = False, nonnegative: bool = False) -> float:
-    """A finite Python float, or ``TypeError``/``ValueError`` naming ``name``."""
+def _named(exc: InvalidArgumentError, name: str) -> InvalidArgumentError:
+    exc.argument = name  # type: ignore[attr-defined]
+    return exc
+
+
+def real(value: Any, name: str) -> float:
+    """A real number as a Python float (type coercion only; the core checks the value)."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
         raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
-    v = float(value)
+    return float(value)
+
+
+def finite_scalar(value: Any, name: str, *, positive: bool = False, nonnegative: bool = False) -> float:
+    """A finite Python float, or ``TypeError`` / an :class:`InvalidArgumentError` naming ``name``
+    (for the parameters no core constructor owns)."""
+    v = real(value, name)
     if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {v}")
+        raise _named(NonFiniteError(f"{name} must be finite, got {v}"), name)
     if abs(v) > MAX_MAGNITUDE:
-        raise ValueError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude (rescale the units), got {v}")
+        raise _named(MagnitudeError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude (rescale the units), "
+                                    f"got {v}"), name)
     if positive and not v > 0.0:
-        raise ValueError(f"{name} must be > 0, got {v}")
+        raise _named(OutOfRangeError(f"{name} must be > 0, got {v}"), name)
     if nonnegative and not v >= 0.0:
-        raise ValueError(f"{name} must be >= 0, got {v}")
+        raise _named(OutOfRangeError(f"{name} must be >= 0, got {v}"), name)
     return v
+
+
+class IntegerError(OutOfRangeError, TypeError):  # type: ignore[misc]
+    """A non-integer given where an integer is needed (both a ``ValueError`` and a
+    ``TypeError``: ``2.7`` is the wrong type and no accepted value)."""
+
+
+def positive_int(value: Any, name: str, *, minimum: int = 1, allow_none: bool = False) -> Any:
+    """An integer ``>= minimum`` (default 1) as a Python int; ``None`` passes through with
+    ``allow_none``. A non-integer (``2.7``, even ``2.0``, booleans, strings) is an
+    :class:`IntegerError`, a smaller integer an :class:`OutOfRangeError`, both naming
+    ``name``; never truncated nor wrapped in another error.
+    The one integer check of the package (thread counts, sizes, chunk sizes, seeds)."""
+    if value is None and allow_none:
+        return None
+    what = f"an integer >= {minimum}" + (" or None" if allow_none else "")
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Integral, np.integer)):
+        raise _named(IntegerError(f"{name} must be {what}, got {type(value).__name__} {value!r}"), name)
+    v = int(value)
+    if v < minimum:
+        raise _named(OutOfRangeError(f"{name} must be {what}, got {v}"), name)
+    return v
+
+
+def nonnegative_int(value: Any, name: str) -> int:
+    """An integer ``>= 0`` (seeds, restarts); see :func:`positive_int`."""
+    return int(positive_int(value, name, minimum=0))
+
+
+def pair(value: Any, name: str) -> tuple[float, float]:
+    """A 2-vector of real numbers as a tuple of floats (shape and type only; the core checks
+    the values)."""
+    arr = as_float_array(value, name)
+    if arr.shape != (2,):
+        raise _named(ShapeError(f"{name} must have shape (2,), got {arr.shape}"), name)
+    return float(arr[0]), float(arr[1])
 
 
 def as_float_array(value: Any, name: str) -> np.ndarray:
@@ -52,26 +110,27 @@ def as_float_array(value: Any, name: str) -> np.ndarray:
 
 def vector2(value: Any, name: str) -> tuple[float, float]:
     """A finite 2-vector as a tuple of floats."""
-    arr = as_float_array(value, name)
-    if arr.shape != (2,):
-        raise ValueError(f"{name} must have shape (2,), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
-    if np.max(np.abs(arr)) > MAX_MAGNITUDE:
-        raise ValueError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude (rescale the units), got {arr.tolist()}")
-    return float(arr[0]), float(arr[1])
+    v = pair(value, name)
+    if not all(math.isfinite(c) for c in v):
+        raise _named(NonFiniteError(f"{name} must be finite, got {list(v)}"), name)
+    if max(abs(c) for c in v) > MAX_MAGNITUDE:
+        raise _named(MagnitudeError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude (rescale the units), "
+                                    f"got {list(v)}"), name)
+    return v
 
 
 def points_array(value: Any, name: str = "points") -> np.ndarray:
     """A C-contiguous float64 array of shape ``(..., 2)`` with finite entries."""
     arr = as_float_array(value, name)
     if arr.ndim == 0 or arr.shape[-1] != 2:
-        raise ValueError(f"{name} must have shape (..., 2), got {arr.shape}")
+        raise _named(ShapeError(f"{name} must have shape (..., 2), got {arr.shape}"), name)
     if not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0][:-1]
-        raise ValueError(f"{name} must be finite; first bad point at index {tuple(int(i) for i in bad)}")
+        raise _named(NonFiniteError(f"{name} must be finite; first bad point at index "
+                                    f"{tuple(int(i) for i in bad)}"), name)
     if arr.size and np.max(np.abs(arr)) > MAX_MAGNITUDE:
-        raise ValueError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude (rescale the units)")
+        raise _named(MagnitudeError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude (rescale the units)"),
+                     name)
     return arr
 
 
@@ -79,9 +138,9 @@ def times_array(value: Any, name: str = "t", *, nonnegative: bool = True) -> np.
     """A C-contiguous float64 array of finite (by default non-negative) times."""
     arr = as_float_array(value, name)
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite")
+        raise _named(NonFiniteError(f"{name} must be finite"), name)
     if arr.size and np.max(np.abs(arr)) > MAX_MAGNITUDE:
-        raise ValueError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude")
+        raise _named(MagnitudeError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude"), name)
     if nonnegative and arr.size and np.min(arr) < 0.0:
-        raise ValueError(f"{name} must be >= 0, got minimum {np.min(arr)}")
+        raise _named(OutOfRangeError(f"{name} must be >= 0, got minimum {np.min(arr)}"), name)
     return arr

@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any, Optional, Union
 
 import numpy as np
 
 from . import _core
-from ._validate import MIN_ACCEL, finite_scalar, vector2
+from ._validate import OutOfRangeError, pair, real
+
+if TYPE_CHECKING:  # the result types live in modules that import this one
+    from .regions import LCurve, RegionMap
+    from .solve import Solution
 
 __all__ = ["Player", "Game"]
 
@@ -35,11 +39,10 @@ class Player:
     max_accel: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "position", vector2(self.position, "position"))
-        object.__setattr__(self, "velocity", vector2(self.velocity, "velocity"))
-        object.__setattr__(self, "max_accel", finite_scalar(self.max_accel, "max_accel", positive=True))
-        if self.max_accel < MIN_ACCEL:
-            raise ValueError(f"max_accel must be at least {MIN_ACCEL:g} (rescale the units), got {self.max_accel}")
+        object.__setattr__(self, "position", pair(self.position, "position"))
+        object.__setattr__(self, "velocity", pair(self.velocity, "velocity"))
+        object.__setattr__(self, "max_accel", real(self.max_accel, "max_accel"))
+        _core.check_player(self._core())  # the value rules live in the core (Player::try_new)
 
     @property
     def speed(self) -> float:
@@ -83,28 +86,20 @@ class Game:
     def __post_init__(self) -> None:
         _player(self.attacker, "attacker")
         _player(self.defender, "defender")
-        object.__setattr__(self, "damping", finite_scalar(self.damping, "damping", nonnegative=True))
-        object.__setattr__(self, "target", vector2(self.target, "target"))
-        if not self.attacker.max_accel < self.defender.max_accel:
-            raise ValueError(
-                "attacker.max_accel must be below defender.max_accel "
-                f"(got u_A = {self.attacker.max_accel}, u_D = {self.defender.max_accel})"
-            )
+        object.__setattr__(self, "damping", real(self.damping, "damping"))
+        object.__setattr__(self, "target", pair(self.target, "target"))
+        # the value rules (damping, u_A < u_D, target) live in the core (GameState::try_new)
+        _core.check_game(self.attacker._core(), self.defender._core(), self.damping, self.target)
 
     def _attacker_accel(self, attacker_accel: Optional[float]) -> float:
         if attacker_accel is None:
             return self.attacker.max_accel
-        u = finite_scalar(attacker_accel, "attacker_accel", positive=True)
-        if not u < self.defender.max_accel:
-            raise ValueError(
-                f"attacker_accel must be below the defender's max_accel {self.defender.max_accel}, got {u}"
-            )
-        return u
+        return real(attacker_accel, "attacker_accel")  # checked by the core
 
     def tangency_times(self, kind: str = "external", attacker_accel: Optional[float] = None) -> np.ndarray:
         """All times at which the isochrones are tangent; see :func:`dampedra.tangency_times`."""
-        if kind not in ("external", "internal"):
-            raise ValueError(f"kind must be 'external' or 'internal', got {kind!r}")
+        if not isinstance(kind, str):  # the core names the accepted choices
+            raise OutOfRangeError(f"kind must be 'external' or 'internal', got {kind!r}")
         u = self._attacker_accel(attacker_accel)
         return _core.tangency_times(self.attacker._core(), self.defender._core(), self.damping, kind, u)
 
@@ -118,7 +113,9 @@ class Game:
         """The first time the two isochrones touch from outside (start of the curve L)."""
         return float(self.tangency_times("external", attacker_accel)[0])
 
-    def classify(self, points: Any, *, masks: bool = False, threads: Optional[int] = None):
+    def classify(
+        self, points: Any, *, masks: bool = False, threads: Optional[int] = None
+    ) -> Union[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """Region labels of ``points``; see :func:`dampedra.classify`."""
         from .regions import classify
 
@@ -132,19 +129,19 @@ class Game:
         masks: bool = True,
         progress: bool = True,
         threads: Optional[int] = None,
-    ):
+    ) -> "RegionMap":
         """Region map on a grid; see :func:`dampedra.region_map`."""
         from .regions import region_map
 
         return region_map(self, extent, resolution, masks=masks, progress=progress, threads=threads)
 
-    def l_curve(self, n: int = 512):
+    def l_curve(self, n: int = 512) -> "LCurve":
         """The curve L of isochrone intersections; see :func:`dampedra.l_curve`."""
         from .regions import l_curve
 
         return l_curve(self, n)
 
-    def solve(self, include_r_iii: bool = True, safe: bool = False):
+    def solve(self, include_r_iii: bool = True, safe: bool = False) -> "Solution":
         """Solves the game state: who wins, the terminal point, the value and the strategy.
 
         See :class:`dampedra.Solution`. ``include_r_iii=False`` gives the paper's ADR-only

@@ -17,12 +17,12 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Optional, Sequence
+from typing import Any, Callable, Optional
 
 import numpy as np
 
 from . import _core
-from ._validate import as_float_array, finite_scalar, vector2
+from ._validate import as_float_array, finite_scalar, nonnegative_int, positive_int, vector2
 from .solve import CAVEATS, OUTCOMES, STRATEGIES, caveat_names
 
 __all__ = [
@@ -145,9 +145,8 @@ def solve_batch(
     if not isinstance(include_r_iii, (bool, np.bool_)):
         raise TypeError(f"include_r_iii must be a bool, got {type(include_r_iii).__name__}")
     arr = _check_states(states)
-    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1):
-        raise ValueError(f"threads must be a positive integer or None, got {threads!r}")
-    o, s, v, p, t, c = _solve_rows(arr, ua, ud, mu, tg, bool(include_r_iii), int(threads or 0))
+    thr = positive_int(threads, "threads", allow_none=True) or 0
+    o, s, v, p, t, c = _solve_rows(arr, ua, ud, mu, tg, bool(include_r_iii), thr)
     return BatchResult(o, s, v, p, t, c)
 
 
@@ -429,11 +428,9 @@ def monte_carlo(
     MonteCarloError
         When chunks fail: the message names them; ``.partial`` keeps the others.
     """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"n must be a positive integer, got {n!r}")
-    n = int(n)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    n = positive_int(n, "n")
+    seed = nonnegative_int(seed, "seed")
+    thr = positive_int(threads, "threads", allow_none=True) or 0
     ua, ud, mu, tg = _check_game_constants(attacker_accel, defender_accel, damping, target)
     sampler = BoxSampler() if sampler is None else sampler
     if not callable(sampler):
@@ -446,10 +443,7 @@ def monte_carlo(
             except Exception:  # pragma: no cover
                 workers = 1
             chunk_size = max(SAMPLE_BLOCK, min(DEFAULT_CHUNK * 4, -(-n // (4 * workers))))
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
-        raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
-    chunk_size = int(chunk_size)
-    thr = int(threads or 0)
+    chunk_size = positive_int(chunk_size, "chunk_size")
     bounds = [(s, min(n, s + chunk_size)) for s in range(0, n, chunk_size)]
 
     states = np.full((n, 8), np.nan)

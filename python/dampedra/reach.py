@@ -13,7 +13,7 @@ from typing import Any, Optional
 import numpy as np
 
 from . import _core
-from ._validate import finite_scalar, points_array, times_array
+from ._validate import OutOfRangeError, finite_scalar, points_array, positive_int, real, times_array
 from .game import Game, Player
 
 __all__ = [
@@ -39,7 +39,7 @@ def _check_player(player: Any) -> Player:
 
 
 def _damping(damping: Any) -> float:
-    return finite_scalar(damping, "damping", nonnegative=True)
+    return real(damping, "damping")  # the core checks the value
 
 
 def _kinematics(t: Any, damping: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -226,10 +226,9 @@ def mrr_boundary(player: Player, damping: float, n: int = 512) -> MRRBoundary:
     to the initial position.
     """
     _check_player(player)
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
-        raise TypeError(f"n must be an integer, got {type(n).__name__}")
-    if not 2 <= int(n) <= 10_000_000:
-        raise ValueError(f"n must be between 2 and 10_000_000, got {n}")
+    n = positive_int(n, "n", minimum=2)
+    if n > 10_000_000:
+        raise OutOfRangeError(f"n must be between 2 and 10_000_000, got {n}")
     ti, bi, tii, bii, cusps, barrier = _core.mrr_boundary(player._core(), _damping(damping), int(n))
     return MRRBoundary(ti, bi, tii, bii, cusps, barrier)
 

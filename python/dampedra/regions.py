@@ -19,13 +19,13 @@ from __future__ import annotations
 import enum
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Optional, Sequence, Union
 
 import numpy as np
 
 from . import _core
-from ._validate import finite_scalar, points_array
+from ._validate import points_array, positive_int, real
 
 if TYPE_CHECKING:  # pragma: no cover
     from .game import Game
@@ -46,11 +46,8 @@ class RegionLabel(enum.IntEnum):
 
 
 def _threads(threads: Optional[int]) -> int:
-    if threads is None:
-        return 0
-    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
-        raise ValueError(f"threads must be a positive integer or None (all cores), got {threads!r}")
-    return int(threads)
+    t = positive_int(threads, "threads", allow_none=True)
+    return 0 if t is None else int(t)
 
 
 def classify(game: "Game", points: Any, *, masks: bool = False, threads: Optional[int] = None):
@@ -83,9 +80,8 @@ def classify(game: "Game", points: Any, *, masks: bool = False, threads: Optiona
 def _extent(extent: Any) -> tuple[float, float, float, float]:
     if isinstance(extent, (str, bytes)) or not hasattr(extent, "__len__") or len(extent) != 4:
         raise ValueError(f"extent must be (xmin, xmax, ymin, ymax), got {extent!r}")
-    e = tuple(finite_scalar(v, f"extent[{i}]") for i, v in enumerate(extent))
-    if not (e[0] < e[1] and e[2] < e[3]):
-        raise ValueError(f"extent must have xmin < xmax and ymin < ymax, got {e}")
+    # the values (finite, ordered) are checked by the core (Grid::try_new)
+    e = tuple(real(v, f"extent[{i}]") for i, v in enumerate(extent))
     return e  # type: ignore[return-value]
 
 
@@ -239,9 +235,7 @@ def region_map(
     ext = _extent(extent)
     nx, ny = _resolution(resolution)
     nthreads = _threads(threads)
-    if isinstance(chunk_cells, bool) or not isinstance(chunk_cells, (int, np.integer)) or chunk_cells < 1:
-        raise ValueError(f"chunk_cells must be a positive integer, got {chunk_cells!r}")
-    rows = max(1, int(chunk_cells) // nx)
+    rows = max(1, positive_int(chunk_cells, "chunk_cells") // nx)
     labels = np.empty((ny, nx), dtype=np.uint8)
     ma = np.empty((ny, nx), dtype=bool) if masks else None
     md = np.empty((ny, nx), dtype=bool) if masks else None
@@ -291,8 +285,7 @@ class LCurve:
 
 def l_curve(game: "Game", n: int = 512) -> LCurve:
     """The curve L of ``game`` sampled at ``n`` times (see :class:`LCurve`)."""
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
-        raise ValueError(f"n must be an integer >= 2, got {n!r}")
+    n = positive_int(n, "n", minimum=2)
     te = float(game.tangency_times("external")[0])
     ts = game.first_internal_tangency()
     # denser near both ends, where the branches meet at the tangency points

@@ -20,7 +20,7 @@ from typing import Any, Callable, Optional, Sequence
 import numpy as np
 
 from . import _core
-from ._validate import finite_scalar, vector2
+from ._validate import finite_scalar, nonnegative_int, positive_int, vector2
 from .game import Game, Player
 from .simulate import _control, _first_event, _phis, _unit, _step_kinematics
 from .solve import OUTCOMES, caveat_names
@@ -195,7 +195,8 @@ class TeamGame:
 def _pairwise(a_rows, d_rows, mu, target, include_r_iii=True, threads=None) -> Pairwise:
     n, m = a_rows.shape[0], d_rows.shape[0]
     o, s, v, p, t, c = _core.solve_pairs(np.ascontiguousarray(a_rows), np.ascontiguousarray(d_rows), mu,
-                                         tuple(target), bool(include_r_iii), int(threads or 0))
+                                         tuple(target), bool(include_r_iii),
+                                         positive_int(threads, "threads", allow_none=True) or 0)
     return Pairwise(value=v.reshape(n, m), outcome=o.reshape(n, m), certified=(c == 0).reshape(n, m),
                     caveats=c.reshape(n, m), strategy=s.reshape(n, m), terminal_time=t.reshape(n, m),
                     terminal_point=p.reshape(n, m, 2))
@@ -370,8 +371,7 @@ def _animate(result: "TeamSimulationResult", path, fps: int = 30, duration: Opti
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder) or not os.access(folder, os.W_OK):
         raise ValueError(f"cannot write into {folder!r}")
-    if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or fps < 1:
-        raise ValueError(f"fps must be a positive integer, got {fps!r}")
+    positive_int(fps, "fps")
     T = result.times
     span = float(T[-1] - T[0]) or 1.0
     n_frames = int(max(2, min(fps * (duration or min(span, 10.0)), 600)))
@@ -452,8 +452,7 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
     target_radius = capture_radius if target_radius is None else finite_scalar(target_radius, "target_radius",
                                                                                  nonnegative=True)
     hysteresis = finite_scalar(hysteresis, "hysteresis", nonnegative=True)
-    if isinstance(reassign_every, bool) or not isinstance(reassign_every, (int, np.integer)) or reassign_every < 1:
-        raise ValueError(f"reassign_every must be a positive integer, got {reassign_every!r}")
+    positive_int(reassign_every, "reassign_every")
     if t_max / dt > 5e7:
         raise ValueError(f"t_max / dt = {t_max / dt:.3g} steps is too many (at most 5e7)")
     tg = team_game
@@ -713,10 +712,8 @@ def monte_carlo_teams(n: int, n_attackers: int, n_defenders: int, sampler: Optio
     """
     for name, val in (("n", n), ("n_attackers", n_attackers), ("n_defenders", n_defenders),
                       ("chunk_size", chunk_size)):
-        if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < 1:
-            raise ValueError(f"{name} must be a positive integer, got {val!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        positive_int(val, name)
+    nonnegative_int(seed, "seed")
     ua = finite_scalar(attacker_accel, "attacker_accel", positive=True)
     ud = finite_scalar(defender_accel, "defender_accel", positive=True)
     if not ua < ud:
