@@ -51,7 +51,7 @@ def main():
 
     cells = n * n
     print(f"region map of case 2, {n} x {n} = {cells:,} cells, {cores} cores")
-    print(f"labels: " + ", ".join(f"{k} {v:.3%}" for k, v in m.fractions().items()))
+    print("labels: " + ", ".join(f"{k} {v:.3%}" for k, v in m.fractions().items()))
     print(f"{'':36s}{'measured':>12s}{'target':>12s}")
     print(f"{'whole map, all cores [s]':36s}{t_all:12.2f}{'<= ' + str(TARGET_SECONDS):>12s}")
     print(f"{'throughput, all cores [Mpts/s]':36s}{cells / t_all / 1e6:12.2f}")

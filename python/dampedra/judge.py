@@ -22,7 +22,7 @@ from typing import Any, Callable, Optional, Sequence, Union
 
 import numpy as np
 
-from ._validate import finite_scalar
+from ._validate import finite_scalar, nonnegative_int, positive_int
 from .simulate import GameState, SimulationResult, simulate, strategy
 
 __all__ = ["BestResponse", "Exploitability", "Plan", "best_response", "exploitability", "exploitability_many"]
@@ -46,9 +46,7 @@ def _cma():
 
 
 def _positive_int(value: Any, name: str) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return int(value)
+    return int(positive_int(value, name))
 
 
 @dataclass(frozen=True, eq=False)
@@ -216,12 +214,10 @@ def best_response(
         raise ValueError(f"role must be 'attacker' or 'defender', got {role!r}")
     segments = _positive_int(segments, "segments")
     evaluations = _positive_int(evaluations, "evaluations")
-    if isinstance(restarts, (bool, np.bool_)) or not isinstance(restarts, (int, np.integer)) or restarts < 0:
-        raise ValueError(f"restarts must be a non-negative integer, got {restarts!r}")
+    nonnegative_int(restarts, "restarts")
     dt = finite_scalar(dt, "dt", positive=True)
     capture_radius = finite_scalar(capture_radius, "capture_radius", nonnegative=True)
-    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    nonnegative_int(seed, "seed")
     cma = _cma()
     other = "defender" if role == "attacker" else "attacker"
     opp = _as_strategy(opponent, other)
@@ -251,13 +247,10 @@ def best_response(
     used += 1
     # constant full-thrust headings (the Normal plans): a second structured start
     n_const = min(32, max(0, evaluations - used) // 4)
-    const_x, const_f = None, None
     for k in range(n_const):
         x = np.tile([1.0, -math.pi + 2.0 * math.pi * k / n_const], segments)
         f, _ = outcome(plan_of(x))
         used += 1
-        if const_f is None or sign * f < sign * const_f:
-            const_x, const_f = x, f
         if sign * f < sign * best_f:
             best_f, best_x = f, x.copy()
     rng = np.random.default_rng(seed)

@@ -20,9 +20,8 @@ import json
 import os
 import time
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Callable
 
-import numpy as np
 
 __all__ = ["reproduce", "TABLE1"]
 
