@@ -19,7 +19,7 @@ use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::error::{check_range, CoreError, ErrorKind, Stop};
+use crate::error::{check_range, CoreError, ErrorKind, Stop, MAX_MAGNITUDE, MIN_ACCEL};
 use crate::kinematics::{check_damping, phi, Player, Vec2};
 use crate::reach::{f_many, reaching_times_many, Reach};
 use crate::regions::{classify_many, classify_rows, with_threads, Classifier, Grid};
@@ -738,6 +738,8 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OutOfRangeError", py.get_type::<OutOfRangeError>())?;
     m.add("ThrustOrderError", py.get_type::<ThrustOrderError>())?;
     m.add("ShapeError", py.get_type::<ShapeError>())?;
+    m.add("MAX_MAGNITUDE", MAX_MAGNITUDE)?;
+    m.add("MIN_ACCEL", MIN_ACCEL)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("CAVEAT_NAMES", CAVEAT_NAMES.to_vec())?;
     Ok(())

@@ -29,13 +29,6 @@ impl Reach {
         }
     }
 
-    /// The same player with thrust bound `accel`.
-    pub fn with_accel(&self, accel: f64) -> Reach {
-        let mut p = self.player;
-        p.max_accel = accel;
-        Reach::new(p, self.mu)
-    }
-
     /// Reaching times of `x`: one root (j = 0) or three (j = 1, 2, 3).
     #[inline]
     pub fn times(&self, x: Vec2, hint: &mut Hint) -> Roots {

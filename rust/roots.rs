@@ -56,11 +56,6 @@ pub struct Roots {
 }
 
 impl Roots {
-    pub const NONE: Roots = Roots {
-        t: [f64::NAN; 3],
-        count: 0,
-    };
-
     fn one(t: f64) -> Self {
         Roots {
             t: [t, f64::NAN, f64::NAN],

@@ -7,6 +7,8 @@ import numpy as np
 import numpy.typing as npt
 
 __version__: str
+MAX_MAGNITUDE: float
+MIN_ACCEL: float
 # the names the binding registers, in its order (stubtest compares them)
 __all__ = [
     "check_player",
@@ -33,6 +35,8 @@ __all__ = [
     "OutOfRangeError",
     "ThrustOrderError",
     "ShapeError",
+    "MAX_MAGNITUDE",
+    "MIN_ACCEL",
     "__version__",
     "CAVEAT_NAMES",
 ]

@@ -15,18 +15,19 @@ from typing import Any
 
 import numpy as np
 
+from . import _core
 from ._core import InvalidArgumentError, MagnitudeError, NonFiniteError, OutOfRangeError, ShapeError
 
 __all__ = ["as_float_array", "finite_scalar", "real", "pair", "positive_int", "nonnegative_int", "vector2",
            "points_array", "times_array", "IntegerError", "MAX_MAGNITUDE", "MIN_ACCEL", "InvalidArgumentError", "NonFiniteError",
            "MagnitudeError", "OutOfRangeError", "ShapeError"]
 
-#: Largest accepted magnitude of any coordinate, velocity, thrust, damping or time.
-#: Squared lengths must not overflow (nor the squares of 1/scale underflow); rescale the
-#: units of a problem that falls outside [MIN_ACCEL, MAX_MAGNITUDE].
-MAX_MAGNITUDE = 1e150
-#: Smallest accepted thrust bound.
-MIN_ACCEL = 1e-150
+#: Largest accepted magnitude of any coordinate, velocity, thrust, damping or time (the
+#: core's bound): squared lengths must not overflow (nor the squares of 1/scale
+#: underflow); rescale the units of a problem that falls outside [MIN_ACCEL, MAX_MAGNITUDE].
+MAX_MAGNITUDE: float = _core.MAX_MAGNITUDE
+#: Smallest accepted thrust bound (the core's).
+MIN_ACCEL: float = _core.MIN_ACCEL
 
 
 def _named(exc: InvalidArgumentError, name: str) -> InvalidArgumentError:

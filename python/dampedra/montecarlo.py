@@ -16,13 +16,22 @@ from __future__ import annotations
 
 import math
 import time
+from statistics import NormalDist
 from dataclasses import dataclass, field
 from typing import Any, Callable, Optional
 
 import numpy as np
 
 from . import _core
-from ._validate import as_float_array, finite_scalar, nonnegative_int, positive_int, vector2
+from ._validate import (
+    MAX_MAGNITUDE,
+    MagnitudeError,
+    as_float_array,
+    finite_scalar,
+    nonnegative_int,
+    positive_int,
+    vector2,
+)
 from .solve import CAVEATS, OUTCOMES, STRATEGIES, caveat_names
 
 __all__ = [
@@ -38,6 +47,9 @@ __all__ = [
 
 #: Rows per independently seeded block of samples.
 SAMPLE_BLOCK = 1 << 14
+#: Outcome and strategy code of a row that was not solved (its chunk failed); the
+#: core's codes are 0 and 1 (outcomes) and 0..3 (strategies).
+UNSOLVED = 255
 #: Default rows per chunk of work.
 DEFAULT_CHUNK = 1 << 15
 
@@ -63,10 +75,11 @@ def _check_states(states: Any, name: str = "states", offset: int = 0) -> np.ndar
         rows = np.nonzero(bad)[0] + offset
         shown = ", ".join(str(int(r)) for r in rows[:10]) + (", ..." if rows.size > 10 else "")
         raise ValueError(f"{name} has {rows.size} row(s) with NaN or infinite values: rows {shown}")
-    big = np.abs(arr).max(axis=1) > 1e150 if arr.size else np.zeros(0, bool)
+    big = np.abs(arr).max(axis=1) > MAX_MAGNITUDE if arr.size else np.zeros(0, bool)
     if big.any():
         rows = np.nonzero(big)[0] + offset
-        raise ValueError(f"{name} rows {', '.join(str(int(r)) for r in rows[:10])} exceed 1e150 in magnitude")
+        raise MagnitudeError(f"{name} rows {', '.join(str(int(r)) for r in rows[:10])} exceed "
+                             f"{MAX_MAGNITUDE:g} in magnitude (rescale the units)")
     return arr
 
 
@@ -249,7 +262,7 @@ def _run_chunk(sampler, seed, start, stop, ua, ud, mu, target, include_r_iii, th
 
 class MonteCarloError(RuntimeError):
     """Some chunks failed. ``failed`` maps chunk index -> (row range, error text);
-    ``partial`` is the result with NaN values (outcome 255) in the failed rows."""
+    ``partial`` is the result with NaN values (outcome :data:`UNSOLVED`) in the failed rows."""
 
     def __init__(self, message: str, failed: dict, partial: "MonteCarloResult"):
         super().__init__(message)
@@ -274,10 +287,10 @@ class MonteCarloResult(BatchResult):
         defender wins, the strategy mix and the mean terminal time."""
         if not (isinstance(confidence, (int, float)) and 0.0 < confidence < 1.0):
             raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
-        ok = self.outcome != 255
+        ok = self.outcome != UNSOLVED
         n = int(ok.sum())
         wins = int((self.outcome[ok] == 1).sum())
-        z = _normal_quantile(0.5 + confidence / 2)
+        z = NormalDist().inv_cdf(0.5 + confidence / 2)
         p = wins / n if n else float("nan")
         if n:
             den = 1 + z * z / n
@@ -351,7 +364,7 @@ class MonteCarloResult(BatchResult):
         if ax is None:
             _, ax = plt.subplots(figsize=(6.4, 5.6))
         x, y = self.states[:, 0], self.states[:, 1]
-        ok = self.outcome != 255
+        ok = self.outcome != UNSOLVED
         H, xe, ye = np.histogram2d(x[ok], y[ok], bins=bins)
         W, _, _ = np.histogram2d(x[ok], y[ok], bins=[xe, ye], weights=(self.outcome[ok] == 1).astype(float))
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -363,28 +376,6 @@ class MonteCarloResult(BatchResult):
         ax.set_xlabel("attacker x0")
         ax.set_ylabel("attacker y0")
         return ax
-
-
-def _normal_quantile(p: float) -> float:
-    """Inverse standard normal CDF (Acklam's rational approximation, |error| < 1.2e-9)."""
-    a = [-3.969683028665376e01, 2.209460984245205e02, -2.759285104469687e02, 1.383577518672690e02,
-         -3.066479806614716e01, 2.506628277459239e00]
-    b = [-5.447609879822406e01, 1.615858368580409e02, -1.556989798598866e02, 6.680131188771972e01,
-         -1.328068155288572e01]
-    c = [-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e00, -2.549732539343734e00,
-         4.374664141464968e00, 2.938163982698783e00]
-    d = [7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e00, 3.754408661907416e00]
-    if not 0 < p < 1:
-        raise ValueError(f"confidence must be in (0, 1), got {2 * p - 1}")
-    lo = 0.02425
-    if p < lo:
-        q = math.sqrt(-2 * math.log(p))
-        return (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) / ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1)
-    if p > 1 - lo:
-        return -_normal_quantile(1 - p)
-    q = p - 0.5
-    r = q * q
-    return (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q / (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1)
 
 
 def monte_carlo(
@@ -447,8 +438,8 @@ def monte_carlo(
     bounds = [(s, min(n, s + chunk_size)) for s in range(0, n, chunk_size)]
 
     states = np.full((n, 8), np.nan)
-    outcome = np.full(n, 255, dtype=np.uint8)
-    strategy = np.full(n, 255, dtype=np.uint8)
+    outcome = np.full(n, UNSOLVED, dtype=np.uint8)
+    strategy = np.full(n, UNSOLVED, dtype=np.uint8)
     value = np.full(n, np.nan)
     tpoint = np.full((n, 2), np.nan)
     ttime = np.full(n, np.nan)

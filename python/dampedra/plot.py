@@ -25,7 +25,7 @@ COLORS = {
     "R_I": (1.0, 0.9, 0.25, 1.0),  # ADR, safe part: yellow
     "R_II": (0.93, 0.75, 0.1, 1.0),  # ADR, defender may capture earlier: darker yellow
     "R_III": (1.0, 0.6, 0.75, 1.0),  # pink
-    "MRR": (0.55, 0.6, 0.75, 0.35),  # shaded
+    "MRR": (0.82, 0.84, 0.9, 1.0),  # shaded: grey-blue
     "overlap": (1.0, 0.55, 0.1, 1.0),  # ADR inside an MRR: orange
 }
 
@@ -51,7 +51,7 @@ def _rgba(m: RegionMap) -> np.ndarray:
     mrr = np.zeros(m.labels.shape, dtype=bool)
     if m.in_mrr_attacker is not None and m.in_mrr_defender is not None:
         mrr = m.in_mrr_attacker | m.in_mrr_defender
-    img[mrr] = (0.82, 0.84, 0.9, 1.0)
+    img[mrr] = COLORS["MRR"]
     img[m.labels == RegionLabel.R_I] = COLORS["R_I"]
     img[m.labels == RegionLabel.R_II] = COLORS["R_II"]
     img[adr & mrr] = COLORS["overlap"]
@@ -120,7 +120,7 @@ def region_map(
             Patch(color=COLORS["R_I"], label="R_I (ADR, safe)"),
             Patch(color=COLORS["R_II"], label="R_II (ADR)"),
             Patch(color=COLORS["R_III"], label="R_III"),
-            Patch(color=(0.82, 0.84, 0.9), label="MRR"),
+            Patch(color=COLORS["MRR"][:3], label="MRR"),
             Patch(color=COLORS["overlap"], label="ADR in MRR"),
         ]
         ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.9)
