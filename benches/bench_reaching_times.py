@@ -5,7 +5,9 @@ fine time grid (2,000 steps up to the closed-form horizon of DESIGN 3.4), every 
 change refined by vectorised bisection + Newton to 1e-12, on a random subset of the
 same points (its cost per point does not depend on the grid size).  Also timed: one
 evaluation of F per point (at that point's first reaching time) in the same build, the
-cost floor of any root finder.
+cost floor of any root finder. Beside it, a fast player (R = mu |v0| / u = 1e4) on a grid
+of the same size over its own MRR: throughput and the time per point in units of one F
+evaluation ("F evaluations per point"), for both cases side by side.
 
 Run:  python benches/bench_reaching_times.py [--n 2048] [--baseline-points 8192]
 """
@@ -124,6 +126,23 @@ def main():
     print(f"{'one F evaluation [Mpts/s]':34s}{1 / per_f / 1e6:14.2f}")
     print(f"{'time per point / one F eval':34s}{per_core / per_f:14.2f}{'<= ' + str(TARGET_VS_F):>12s}")
     print(f"baseline agreement: {same.mean():.2%} same root count, max rel diff {err:.1e}")
+
+    # a fast player: R = mu |v0| / u = 1e4, the grid over its MRR (|v0| / mu ahead)
+    fx0, fv0, fu, fmu = (0.0, 0.0), (1e4, 0.0), 1.0, 1.0
+    fpl = (fx0, fv0, fu)
+    gx = np.linspace(-0.5e4, 1.5e4, n)
+    gy = np.linspace(-1e4, 1e4, n)
+    fpts = np.stack(np.meshgrid(gx, gy), axis=-1).reshape(-1, 2)
+    _core.reaching_times(fpl, fmu, fpts[:4096])  # warm-up
+    ft_core, frt = best_of(lambda: _core.reaching_times(fpl, fmu, fpts), args.repeat)
+    ft_first = np.ascontiguousarray(frt[0][:, 0])
+    ft_f, _ = best_of(lambda: _core.f_values(fpl, fmu, fpts, ft_first), args.repeat)
+    print()
+    print(f"{'reaching times, same grid size':34s}{'Mpts/s':>10s}{'F evals/pt':>12s}{'in MRR':>9s}")
+    r_case2 = mu * float(np.hypot(*v0)) / u
+    for name, tc, tf, r in ((f"ordinary (case 2 defender, R={r_case2:.2f})", t_core, t_f, rt),
+                            ("fast player (R = 1e4)", ft_core, ft_f, frt)):
+        print(f"{name:34s}{npts / tc / 1e6:10.2f}{tc / tf:12.2f}{(r[1] == 3).mean():9.1%}")
 
 
 if __name__ == "__main__":

@@ -77,7 +77,9 @@ pub fn phi(mu: f64, t: f64) -> Phi {
         let em1 = (-x).exp_m1();
         let phi1 = -em1 / mu;
         Phi {
-            decay: 1.0 + em1,
+            // exp(-x) itself: 1 + expm1(-x) has absolute error eps, i.e. relative error
+            // eps e^x, and is exactly 0 past x ~ 38 (DESIGN 1)
+            decay: (-x).exp(),
             phi1,
             phi2: (t - phi1) / mu,
         }
@@ -181,6 +183,19 @@ impl Player {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn decay_keeps_its_relative_accuracy_far_out() {
+        // exp(-30) and exp(-40) to 17 digits (independent: the series of e^-x is exact
+        // enough through e^-1 raised to an integer power)
+        let e1 = std::f64::consts::E.recip();
+        for (x, want) in [(30.0, 9.357622968840175e-14), (40.0, 4.248354255291589e-18)] {
+            let d = phi(1.0, x).decay;
+            assert!((d - want).abs() <= 4e-15 * want, "x={x}: {d} vs {want}");
+            assert!((d - e1.powi(x as i32)).abs() <= 1e-13 * want);
+        }
+        assert!(phi(1.0, 800.0).decay == 0.0 && phi(1.0, 700.0).decay > 0.0);
+    }
 
     /// Reference by direct summation in extended form for small x, naive otherwise.
     fn phi2_reference(mu: f64, t: f64) -> f64 {

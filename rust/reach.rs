@@ -56,10 +56,13 @@ impl Reach {
     pub fn barrier_time(&self) -> f64 {
         let v = self.player.velocity.norm();
         let u = self.player.max_accel;
-        if self.mu == 0.0 {
-            v / u
+        let x = self.mu * v / u;
+        if x < 1e-5 {
+            // ln(1 + x) / mu = (v / u) ln(1 + x) / x, by its series: no underflow of
+            // mu v / u (mu = 1e-300, |v0| = 1e-30 gives 1e-30, not 0), error below x^4
+            (v / u) * (1.0 - x * (0.5 - x * (1.0 / 3.0 - x * 0.25)))
         } else {
-            (self.mu * v / u).ln_1p() / self.mu
+            x.ln_1p() / self.mu
         }
     }
 
@@ -267,6 +270,40 @@ mod tests {
                 let (e, v) = r.heading_to(&x, *t);
                 assert!(v.dot(&e).abs() < 1e-9, "t={t}");
             }
+        }
+    }
+
+    #[test]
+    fn barrier_time_without_underflow() {
+        let r = Reach::new(Player::new([0.0, 0.0], [1e-30, 0.0], 1.0), 1e-300);
+        assert!(
+            (r.barrier_time() - 1e-30).abs() <= 1e-45,
+            "{}",
+            r.barrier_time()
+        );
+        let r = Reach::new(Player::new([0.0, 0.0], [3.0, 4.0], 2.0), 0.0);
+        assert_eq!(r.barrier_time(), 2.5);
+        // the series and ln_1p agree across the switch (x = mu |v0| / u = 1e-5)
+        for v in [0.999e-5, 1.001e-5] {
+            let r = Reach::new(Player::new([0.0, 0.0], [v, 0.0], 1.0), 1.0);
+            let want = v.ln_1p();
+            assert!((r.barrier_time() - want).abs() <= 2e-16 * want, "{v}");
+        }
+    }
+
+    #[test]
+    fn tiny_offsets_from_x0_keep_their_root_count() {
+        // |x - x0| = 1.5e-162: |a|^2 underflows; beside the path there is one root, on
+        // the path ahead three (t1 ~ t2 ~ |a| / |v0|)
+        let r = Reach::new(Player::new([0.0, 0.0], [1.0, 0.0], 1.0), 1.0);
+        let t3 = r.times(Vec2::new(0.0, 0.0), &mut Hint::default()).t[2];
+        for eps in [1e-100, 1.5e-162, 1e-170] {
+            let side = r.times(Vec2::new(eps, eps), &mut Hint::default());
+            assert_eq!(side.count, 1, "eps={eps}: {side:?}");
+            assert!((side.t[0] - t3).abs() <= 1e-14 * t3);
+            let ahead = r.times(Vec2::new(eps, 0.0), &mut Hint::default());
+            assert_eq!(ahead.count, 3, "eps={eps}: {ahead:?}");
+            assert!((ahead.t[0] - eps).abs() <= 1e-12 * eps);
         }
     }
 

@@ -28,12 +28,18 @@
 //! Only the signs of `H_s` and `H_ss` matter; they are evaluated in overflow-free forms
 //! ([`Shape::g1`], [`Shape::g2`]) in the variable t (s crowds against `1/mu`).
 
+use crate::error::MAX_MAGNITUDE;
 use crate::kinematics::{phi, Phi, Vec2};
 
 const EPS: f64 = f64::EPSILON;
 /// Relative width under which `H` at a critical point counts as zero (a double root).
 const DOUBLE_ROOT_TOL: f64 = 16.0 * EPS;
 const MAX_ITER: usize = 200;
+/// Halvings after [`MAX_ITER`]: more than any bracket of doubles needs (2046 exponents and
+/// 53 mantissa bits).
+const BISECTION_LIMIT: usize = 2200;
+/// Offsets `|x - x0|` below this are solved on a rescaled family (see [`Shape::roots`]).
+const TINY_OFFSET: f64 = 1e-140;
 
 /// The part of a root family shared by many values of `a` (one player, many points).
 #[derive(Clone, Copy, Debug)]
@@ -260,7 +266,25 @@ fn refine_known(
         }
         t = next;
     }
-    0.5 * (lo + hi)
+    // Out of MAX_ITER: never an unverified value. Plain bisection on the verified bracket
+    // ends in at most ~2100 halvings for any bracket of doubles (exponent range plus
+    // mantissa), at the rounding width or at adjacent doubles.
+    for _ in 0..BISECTION_LIMIT {
+        let mid = 0.5 * (lo + hi);
+        if hi - lo <= 4.0 * EPS * hi.abs() || mid <= lo || mid >= hi {
+            return mid;
+        }
+        let v = f(mid).0;
+        if v == 0.0 {
+            return mid;
+        }
+        if left(v) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    f64::NAN // unreachable: the halvings above always reach adjacent doubles
 }
 
 impl Shape {
@@ -463,8 +487,8 @@ impl Shape {
 
     /// All roots in `t >= 0` of `|a + b phi1|^2 - (k phi2)^2`, certified.
     pub fn roots(&self, a: Vec2, hint: &mut Hint) -> Roots {
-        let aa = a.norm_squared();
-        if aa == 0.0 {
+        // exactly x = x0 (not `|a|^2 == 0`, which underflows for |a| < 1.5e-162)
+        if a.x == 0.0 && a.y == 0.0 {
             if self.bb == 0.0 {
                 return Roots::one(0.0);
             }
@@ -474,6 +498,34 @@ impl Shape {
             hint.triple = [0.0, 0.0, t3];
             return Roots::three(0.0, 0.0, t3);
         }
+        let an = a.amax();
+        if an < TINY_OFFSET {
+            // |a|^2 would lose digits to underflow. H is homogeneous of degree 2 in
+            // (a, b, k) at fixed t, so the family scaled by a power of two (exact) has the
+            // same roots; t2 depends on |b| / k only. The scale keeps |b| and k below
+            // MAX_MAGNITUDE (at most 2^997: k >= MIN_ACCEL).
+            let big = self.bn.max(self.k);
+            let e = (1.0 / an)
+                .log2()
+                .floor()
+                .min((MAX_MAGNITUDE / big).log2().floor());
+            if e >= 1.0 {
+                let s = 2f64.powi(e as i32);
+                let scaled = Shape {
+                    b: self.b * s,
+                    k: self.k * s,
+                    bb: self.bb * s * s,
+                    bn: self.bn * s,
+                    ..*self
+                };
+                return scaled.roots_off_x0(a * s, hint);
+            }
+        }
+        self.roots_off_x0(a, hint)
+    }
+
+    /// [`Shape::roots`] for `a != 0`.
+    fn roots_off_x0(&self, a: Vec2, hint: &mut Hint) -> Roots {
         let ab = a.dot(&self.b);
         if ab >= 0.0 || self.g1_at_t2(ab) >= 0.0 {
             // One critical point (a minimum) or none: exactly one root.
@@ -549,6 +601,16 @@ impl Shape {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn out_of_iterations_still_gives_a_verified_root() {
+        // a derivative that misleads Newton (steps of 1e-300) on a bracket of 1e300: the
+        // interleaved halvings of MAX_ITER cannot reach the root, the bisection tail does
+        let r = 1.2345;
+        let f = |t: f64| ((t - r).cbrt(), 1e300);
+        let t = refine_known(f, (0.0, f64::NAN), (1e300, f64::NAN), -1.0, 5.0, false);
+        assert!((t - r).abs() <= 8.0 * EPS * r, "{t}");
+    }
 
     /// Dense-sampling reference: sign changes of F on a fine grid up to the horizon, each
     /// refined by bisection. Misses nearly-double pairs, so tests avoid the near-boundary band.

@@ -123,11 +123,20 @@ def test_tangency_roots(kind):
 
 
 @pytest.mark.parametrize("kind", ["external", "internal"])
-def test_game_method_matches_function(kind):
-    sub, ref, got = cases()[kind]
-    for row, g in list(zip(sub, got))[:200]:
+def test_game_method_against_the_oracle(kind):
+    """The Game method, checked against the reference itself (not against the function)."""
+    sub, ref, _ = cases()[kind]
+    tol = ref.tolerance()
+    checked = 0
+    for i, row in enumerate(sub[:300]):
         game = dampedra.Game(make_player(row[0], row[1], row[2]), make_player(row[3], row[4], row[5]), row[6])
-        np.testing.assert_array_equal(game.tangency_times(kind, row[8]), g)
+        g = game.tangency_times(kind, row[8])
+        if ref.deg[i] < O.DEG_BAND:
+            continue  # a near-double pair: the count is not decided by the reference
+        assert len(g) == ref.count[i], _describe(row, ref, i, g)
+        assert np.all(np.abs(g - ref.times[i, : len(g)]) <= tol[i, : len(g)]), _describe(row, ref, i, g)
+        checked += 1
+    assert checked >= 200
 
 
 def test_first_internal_tangency():
