@@ -127,11 +127,15 @@ def main():
     print(f"{'time per point / one F eval':34s}{per_core / per_f:14.2f}{'<= ' + str(TARGET_VS_F):>12s}")
     print(f"baseline agreement: {same.mean():.2%} same root count, max rel diff {err:.1e}")
 
-    # a fast player: R = mu |v0| / u = 1e4, the grid over its MRR (|v0| / mu ahead)
+    # a fast player: R = mu |v0| / u = 1e4, the grid over the bounding box of its MRR (a
+    # thin cusp |v0| / mu long and a few u / mu^2 wide)
     fx0, fv0, fu, fmu = (0.0, 0.0), (1e4, 0.0), 1.0, 1.0
     fpl = (fx0, fv0, fu)
-    gx = np.linspace(-0.5e4, 1.5e4, n)
-    gy = np.linspace(-1e4, 1e4, n)
+    fb = dampedra.mrr_boundary(dampedra.Player(fx0, fv0, fu), fmu, 400)
+    edge = np.concatenate([fb.b_i.reshape(-1, 2), fb.b_ii.reshape(-1, 2)])
+    (xlo, ylo), (xhi, yhi) = edge.min(axis=0), edge.max(axis=0)
+    gx = np.linspace(xlo, xhi, n)
+    gy = np.linspace(ylo, yhi, n)
     fpts = np.stack(np.meshgrid(gx, gy), axis=-1).reshape(-1, 2)
     _core.reaching_times(fpl, fmu, fpts[:4096])  # warm-up
     ft_core, frt = best_of(lambda: _core.reaching_times(fpl, fmu, fpts), args.repeat)
