@@ -614,10 +614,35 @@ mod tests {
 
     /// Dense-sampling reference: sign changes of F on a fine grid up to the horizon, each
     /// refined by bisection. Misses nearly-double pairs, so tests avoid the near-boundary band.
+    /// `k phi2 - |a + b phi1|` and its t-derivative, written here from the paper's
+    /// definitions (Lemma 1) so that the sampling oracle shares nothing with `Shape`.
+    fn distance_gap(s: &Shape, a: &Vec2, t: f64) -> (f64, f64) {
+        let p = phi(s.mu, t);
+        let d = a + s.b * p.phi1;
+        let dn = d.norm();
+        // d/dt |d| = (d . b) e^{-mu t} / |d|; d/dt k phi2 = k phi1
+        let dd = if dn > 0.0 { d.dot(&s.b) / dn } else { 0.0 };
+        (s.k * p.phi2 - dn, s.k * p.phi1 - dd * p.decay)
+    }
+
+    /// A time past every root, from the certificate of DESIGN 3.4 evaluated here: doubling
+    /// from the undamped reaching time until `k phi2 - |b| phi1 - |a| > 0`.
+    fn oracle_horizon(s: &Shape, an: f64) -> f64 {
+        let bn = s.b.norm();
+        let mut t = ((bn + (bn * bn + 2.0 * s.k * an).sqrt()) / s.k).max(1e-300);
+        loop {
+            let p = phi(s.mu, t);
+            if s.k * p.phi2 - bn * p.phi1 - an > 0.0 {
+                return t;
+            }
+            t *= 2.0;
+        }
+    }
+
     fn sampled_roots(s: &Shape, a: Vec2, n: usize) -> (Vec<f64>, f64) {
-        let horizon = s.horizon(a.norm());
+        let horizon = oracle_horizon(s, a.norm());
         let mut out = vec![];
-        let f = |t: f64| s.g(&a, t).0;
+        let f = |t: f64| distance_gap(s, &a, t).0;
         let mut tp = 0.0;
         let mut fp = -a.norm();
         let mut min_abs_ext = f64::INFINITY;
@@ -711,7 +736,7 @@ mod tests {
                 // rounding of g = k phi2 - |a + b phi1| over its slope, relative to t
                 let p = phi(s.mu, *y);
                 let d = (a + s.b * p.phi1).norm();
-                let (_, dg) = s.g(&a, *y);
+                let (_, dg) = distance_gap(&s, &a, *y);
                 let kappa = (s.k * p.phi2 + d) / (dg.abs() * y).max(1e-300);
                 let tol = y * (1e-12 + 64.0 * f64::EPSILON * kappa);
                 prop_assert!((x - y).abs() <= tol + 1e-300, "{} vs {} (condition {})", x, y, kappa);
