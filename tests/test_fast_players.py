@@ -253,3 +253,20 @@ def test_properties_default_tier(s):
 @given(_state)
 def test_properties_slow_tier(s):
     _property(s)
+
+
+def test_internal_tangency_reproducer():
+    # the game: k = u_D - u = 1.05e-6, a condition number of 2.2e5 (the core gave
+    # 17.432108442532847, 3.3e-6 off)
+    xa, va = (-4.397475291019838, -2.414643122752187), (2.96765075756422, 1.072884905393522)
+    xd, vd, ud = (-1.857915334070264, -1.8482198580678944), (0.4280810744585075, 0.5064473465687414), 1.0490720056823803
+    u = 1.0490709566103746
+    g = dampedra.Game(dampedra.Player(xa, va, 0.7112531972104778), dampedra.Player(xd, vd, ud), 1.0)
+    got = g.tangency_times("internal", u)
+    a = [M.mpf(xa[i]) - M.mpf(xd[i]) for i in range(2)]
+    b = [M.mpf(va[i]) - M.mpf(vd[i]) for i in range(2)]
+    fam = (a, b, M.mpf(ud) - M.mpf(u), M.mpf(1))
+    true = _true_root_near(fam, 17.432050637745686)
+    assert true is not None and abs(float(true) - 17.432050637745686) <= 1e-15 * 17.5
+    err = np.min(np.abs(got - float(true))) / float(true)
+    assert err <= _tol(_kappa(fam, true)), (got, float(true), err)
