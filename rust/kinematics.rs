@@ -13,6 +13,8 @@
 
 use nalgebra::Vector2;
 
+use crate::error::{check_accel, check_nonnegative, check_range, CoreError};
+
 pub type Vec2 = Vector2<f64>;
 
 /// Below this `mu t` the series for `phi2` is used; at 0.5 fifteen terms reach 1e-17.
@@ -75,7 +77,9 @@ pub fn phi(mu: f64, t: f64) -> Phi {
         let em1 = (-x).exp_m1();
         let phi1 = -em1 / mu;
         Phi {
-            decay: 1.0 + em1,
+            // exp(-x) itself: 1 + expm1(-x) has absolute error eps, i.e. relative error
+            // eps e^x, and is exactly 0 past x ~ 38 (DESIGN 1)
+            decay: (-x).exp(),
             phi1,
             phi2: (t - phi1) / mu,
         }
@@ -112,7 +116,27 @@ pub struct Player {
     pub max_accel: f64,
 }
 
+/// The damping `mu`: finite, `>= 0` and at most `MAX_MAGNITUDE` (DESIGN 1).
+pub fn check_damping(mu: f64) -> Result<f64, CoreError> {
+    check_nonnegative("damping", mu)
+}
+
 impl Player {
+    /// A validated player: finite position and velocity of magnitude at most
+    /// `MAX_MAGNITUDE`, thrust bound in `[MIN_ACCEL, MAX_MAGNITUDE]`. Errors name the
+    /// field (`position`, `velocity`, `max_accel`); see [`CoreError::within`].
+    pub fn try_new(
+        position: [f64; 2],
+        velocity: [f64; 2],
+        max_accel: f64,
+    ) -> Result<Self, CoreError> {
+        check_range("position", &position)?;
+        check_range("velocity", &velocity)?;
+        check_accel("max_accel", max_accel)?;
+        Ok(Player::new(position, velocity, max_accel))
+    }
+
+    /// A player without checks (inputs the caller has validated).
     pub fn new(position: [f64; 2], velocity: [f64; 2], max_accel: f64) -> Self {
         Player {
             position: Vec2::new(position[0], position[1]),
@@ -159,6 +183,19 @@ impl Player {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn decay_keeps_its_relative_accuracy_far_out() {
+        // exp(-30) and exp(-40) to 17 digits (independent: the series of e^-x is exact
+        // enough through e^-1 raised to an integer power)
+        let e1 = std::f64::consts::E.recip();
+        for (x, want) in [(30.0, 9.357622968840175e-14), (40.0, 4.248354255291589e-18)] {
+            let d = phi(1.0, x).decay;
+            assert!((d - want).abs() <= 4e-15 * want, "x={x}: {d} vs {want}");
+            assert!((d - e1.powi(x as i32)).abs() <= 1e-13 * want);
+        }
+        assert!(phi(1.0, 800.0).decay == 0.0 && phi(1.0, 700.0).decay > 0.0);
+    }
 
     /// Reference by direct summation in extended form for small x, naive otherwise.
     fn phi2_reference(mu: f64, t: f64) -> f64 {

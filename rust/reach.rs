@@ -4,6 +4,7 @@
 
 use rayon::prelude::*;
 
+use crate::error::{CoreError, Stop};
 use crate::kinematics::{grow, phi, Player, Vec2};
 use crate::roots::{Hint, Roots, Shape};
 
@@ -26,13 +27,6 @@ impl Reach {
             mu,
             shape: Shape::new(player.velocity, player.max_accel, mu),
         }
-    }
-
-    /// The same player with thrust bound `accel`.
-    pub fn with_accel(&self, accel: f64) -> Reach {
-        let mut p = self.player;
-        p.max_accel = accel;
-        Reach::new(p, self.mu)
     }
 
     /// Reaching times of `x`: one root (j = 0) or three (j = 1, 2, 3).
@@ -62,10 +56,13 @@ impl Reach {
     pub fn barrier_time(&self) -> f64 {
         let v = self.player.velocity.norm();
         let u = self.player.max_accel;
-        if self.mu == 0.0 {
-            v / u
+        let x = self.mu * v / u;
+        if x < 1e-5 {
+            // ln(1 + x) / mu = (v / u) ln(1 + x) / x, by its series: no underflow of
+            // mu v / u (mu = 1e-300, |v0| = 1e-30 gives 1e-30, not 0), error below x^4
+            (v / u) * (1.0 - x * (0.5 - x * (1.0 / 3.0 - x * 0.25)))
         } else {
-            (self.mu * v / u).ln_1p() / self.mu
+            x.ln_1p() / self.mu
         }
     }
 
@@ -179,8 +176,15 @@ pub struct MrrBoundary {
 }
 
 /// Reaching times of many points (`points` flat, x/y interleaved), in parallel over
-/// fixed blocks. Writes `times[3 n]` (NaN-padded) and `counts[n]`.
-pub fn reaching_times_many(reach: &Reach, points: &[f64], times: &mut [f64], counts: &mut [u8]) {
+/// fixed blocks. Writes `times[3 n]` (NaN-padded) and `counts[n]`; stops with
+/// [`CoreError::Interrupted`] at the next block once `stop` is requested.
+pub fn reaching_times_many(
+    reach: &Reach,
+    points: &[f64],
+    times: &mut [f64],
+    counts: &mut [u8],
+    stop: &Stop,
+) -> Result<(), CoreError> {
     let n = counts.len();
     debug_assert_eq!(points.len(), 2 * n);
     debug_assert_eq!(times.len(), 3 * n);
@@ -188,27 +192,37 @@ pub fn reaching_times_many(reach: &Reach, points: &[f64], times: &mut [f64], cou
         .par_chunks_mut(3 * BLOCK)
         .zip(counts.par_chunks_mut(BLOCK))
         .zip(points.par_chunks(2 * BLOCK))
-        .for_each(|((tb, cb), pb)| {
+        .try_for_each(|((tb, cb), pb)| {
+            stop.check()?;
             let mut hint = Hint::default();
             for (i, c) in cb.iter_mut().enumerate() {
                 let r = reach.times(Vec2::new(pb[2 * i], pb[2 * i + 1]), &mut hint);
                 tb[3 * i..3 * i + 3].copy_from_slice(&r.t);
                 *c = r.count;
             }
-        });
+            Ok(())
+        })
 }
 
 /// One evaluation of F per point, at that point's own time `t[i]` (the cost floor the
 /// benchmark compares root isolation against).
-pub fn f_many(reach: &Reach, points: &[f64], t: &[f64], out: &mut [f64]) {
+pub fn f_many(
+    reach: &Reach,
+    points: &[f64],
+    t: &[f64],
+    out: &mut [f64],
+    stop: &Stop,
+) -> Result<(), CoreError> {
     out.par_chunks_mut(BLOCK)
         .zip(points.par_chunks(2 * BLOCK))
         .zip(t.par_chunks(BLOCK))
-        .for_each(|((ob, pb), tb)| {
+        .try_for_each(|((ob, pb), tb)| {
+            stop.check()?;
             for (i, o) in ob.iter_mut().enumerate() {
                 *o = reach.f(&Vec2::new(pb[2 * i], pb[2 * i + 1]), tb[i]);
             }
-        });
+            Ok(())
+        })
 }
 
 #[cfg(test)]
@@ -260,6 +274,55 @@ mod tests {
     }
 
     #[test]
+    fn barrier_time_without_underflow() {
+        let r = Reach::new(Player::new([0.0, 0.0], [1e-30, 0.0], 1.0), 1e-300);
+        assert!(
+            (r.barrier_time() - 1e-30).abs() <= 1e-45,
+            "{}",
+            r.barrier_time()
+        );
+        let r = Reach::new(Player::new([0.0, 0.0], [3.0, 4.0], 2.0), 0.0);
+        assert_eq!(r.barrier_time(), 2.5);
+        // the series and ln_1p agree across the switch (x = mu |v0| / u = 1e-5)
+        for v in [0.999e-5, 1.001e-5] {
+            let r = Reach::new(Player::new([0.0, 0.0], [v, 0.0], 1.0), 1.0);
+            let want = v.ln_1p();
+            assert!((r.barrier_time() - want).abs() <= 2e-16 * want, "{v}");
+        }
+    }
+
+    #[test]
+    fn tiny_offsets_from_x0_keep_their_root_count() {
+        // |x - x0| = 1.5e-162: |a|^2 underflows; beside the path there is one root, on
+        // the path ahead three (t1 ~ t2 ~ |a| / |v0|)
+        let r = Reach::new(Player::new([0.0, 0.0], [1.0, 0.0], 1.0), 1.0);
+        let t3 = r.times(Vec2::new(0.0, 0.0), &mut Hint::default()).t[2];
+        for eps in [1e-100, 1.5e-162, 1e-170] {
+            let side = r.times(Vec2::new(eps, eps), &mut Hint::default());
+            assert_eq!(side.count, 1, "eps={eps}: {side:?}");
+            assert!((side.t[0] - t3).abs() <= 1e-14 * t3);
+            let ahead = r.times(Vec2::new(eps, 0.0), &mut Hint::default());
+            assert_eq!(ahead.count, 3, "eps={eps}: {ahead:?}");
+            assert!((ahead.t[0] - eps).abs() <= 1e-12 * eps);
+        }
+    }
+
+    #[test]
+    fn a_requested_stop_interrupts_the_batch() {
+        let r = Reach::new(player(), 0.7);
+        let pts = vec![0.5; 2 * 4 * BLOCK];
+        let (mut times, mut counts) = (vec![0.0; 3 * 4 * BLOCK], vec![0u8; 4 * BLOCK]);
+        let stop = Stop::default();
+        stop.request();
+        let res = reaching_times_many(&r, &pts, &mut times, &mut counts, &stop);
+        assert_eq!(res, Err(CoreError::Interrupted));
+        assert!(
+            counts.iter().all(|&c| c == 0),
+            "no block ran after the request"
+        );
+    }
+
+    #[test]
     fn many_matches_single() {
         let r = Reach::new(player(), 0.7);
         let pts: Vec<f64> = (0..1000)
@@ -267,7 +330,7 @@ mod tests {
             .collect();
         let mut times = vec![0.0; 3000];
         let mut counts = vec![0u8; 1000];
-        reaching_times_many(&r, &pts, &mut times, &mut counts);
+        reaching_times_many(&r, &pts, &mut times, &mut counts, &Stop::default()).unwrap();
         for i in 0..1000 {
             let one = r.times(Vec2::new(pts[2 * i], pts[2 * i + 1]), &mut Hint::default());
             assert_eq!(one.count, counts[i]);

@@ -14,6 +14,7 @@
 //! The second derivative has a fixed direction and a decreasing length, which gives the
 //! certified event search of [`first_event`]: the first `tau` in `[0, h]` with `|r| <= R`.
 
+use crate::error::{CoreError, Stop};
 use crate::kinematics::{phi, Player, Vec2};
 use crate::solve::{Solution, Solver, DEFENDER_WINS};
 use crate::tangency::{GameState, Tangency};
@@ -22,6 +23,9 @@ use crate::tangency::{GameState, Tangency};
 pub const ENDING_CAPTURE: u8 = 0;
 pub const ENDING_TARGET_REACHED: u8 = 1;
 pub const ENDING_TIMEOUT: u8 = 2;
+
+/// Most steps one simulation may take.
+pub const MAX_STEPS: f64 = 5e7;
 
 /// Relative rounding slack of the event search's bounds (the computed `r` and `r'` carry
 /// a few ulp of the size of their terms).
@@ -502,7 +506,7 @@ pub fn step_count(st: &Settings) -> usize {
 }
 
 /// Simulates the closed-loop game; `record` keeps every state (else only the end).
-/// `should_stop` is polled every step (an interrupt).
+/// `stop` is polled every step (Ctrl-C).
 pub fn simulate(
     game: GameState,
     target: Vec2,
@@ -510,7 +514,8 @@ pub fn simulate(
     defender: &Control,
     st: &Settings,
     record: bool,
-) -> Trajectory {
+    stop: &Stop,
+) -> Result<Trajectory, CoreError> {
     let mu = game.mu;
     let mut g = game;
     let mut out = Trajectory {
@@ -531,6 +536,7 @@ pub fn simulate(
     let mut step = 0usize;
     let mut cache = SolveCache::default();
     while out.ending == ENDING_TIMEOUT && step < nsteps {
+        stop.check()?;
         let s = State { t, game: g, target };
         cache.clear();
         let ua = control(attacker, Role::Attacker, &s, &mut cache);
@@ -572,7 +578,7 @@ pub fn simulate(
     }
     out.final_distance = (g.attacker.position - target).norm();
     out.end_time = t;
-    out
+    Ok(out)
 }
 
 /// The judge's objective: the final distance to the target, 0 when it was reached.

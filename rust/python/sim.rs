@@ -3,17 +3,16 @@
 
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use rayon::prelude::*;
 
-use super::{game, PlayerArg};
-use crate::error::{check_range, CoreError};
-use crate::kinematics::{Player, Vec2};
+use super::{game, interruptible, PlayerArg};
+use crate::error::{check_nonnegative, check_range, num, CoreError, ErrorKind};
+use crate::kinematics::{check_damping, Player, Vec2};
 use crate::regions::with_threads;
 use crate::sim::{
-    advance, control, first_event, objective, simulate, Control, Named, Role, Settings, SolveCache,
-    State,
+    advance, control, first_event, objective, simulate, step_count, Control, Named, Role, Settings,
+    SolveCache, State, MAX_STEPS,
 };
 use crate::tangency::GameState;
 
@@ -23,53 +22,57 @@ fn vec2(name: &'static str, v: [f64; 2]) -> Result<Vec2, CoreError> {
 }
 
 fn nonneg(name: &'static str, v: f64) -> Result<f64, CoreError> {
-    if !(v.is_finite() && v >= 0.0) {
-        return Err(CoreError::InvalidArgument {
+    check_nonnegative(name, v)
+}
+
+fn positive(name: &'static str, v: f64) -> Result<f64, CoreError> {
+    check_range(name, &[v])?;
+    if !(v > 0.0) {
+        return Err(CoreError::invalid(
+            ErrorKind::OutOfRange,
             name,
-            expected: "finite and >= 0",
-            got: v.to_string(),
-        });
+            "> 0",
+            num(v),
+        ));
     }
     Ok(v)
 }
 
-fn positive(name: &'static str, v: f64) -> Result<f64, CoreError> {
-    if !(v.is_finite() && v > 0.0) {
-        return Err(CoreError::InvalidArgument {
-            name,
-            expected: "finite and > 0",
-            got: v.to_string(),
-        });
-    }
-    Ok(v)
+fn out_of_range(name: &str, expected: impl Into<String>, got: impl std::fmt::Display) -> PyErr {
+    CoreError::invalid(ErrorKind::OutOfRange, name, expected, got).into()
 }
 
 fn parse_role(r: &str) -> PyResult<Role> {
     match r {
         "attacker" => Ok(Role::Attacker),
         "defender" => Ok(Role::Defender),
-        other => Err(PyValueError::new_err(format!(
-            "role must be 'attacker' or 'defender', got {other:?}"
-        ))),
+        other => Err(out_of_range(
+            "role",
+            "'attacker' or 'defender'",
+            format!("{other:?}"),
+        )),
     }
 }
 
 fn named(name: &str, r: Role) -> PyResult<Named> {
     let n = Named::from_name(name).ok_or_else(|| {
-        PyValueError::new_err(format!(
-            "unknown strategy {name:?}; expected one of {:?}",
-            Named::NAMES
-        ))
+        out_of_range(
+            "strategy",
+            format!("one of {:?}", Named::NAMES),
+            format!("{name:?}"),
+        )
     })?;
     if !n.allowed(r) {
-        return Err(PyValueError::new_err(format!(
-            "the {name:?} strategy is not the {}'s",
-            if r == Role::Attacker {
-                "attacker"
-            } else {
-                "defender"
-            }
-        )));
+        let who = if r == Role::Attacker {
+            "attacker"
+        } else {
+            "defender"
+        };
+        return Err(out_of_range(
+            "strategy",
+            format!("a strategy the {who} may play"),
+            format!("{name:?}"),
+        ));
     }
     Ok(n)
 }
@@ -81,11 +84,12 @@ fn settings(dt: f64, capture_radius: f64, target_radius: f64, t_max: f64) -> PyR
         target_radius: nonneg("target_radius", target_radius)?,
         t_max: positive("t_max", t_max)?,
     };
-    if st.t_max / st.dt > 5e7 {
-        return Err(PyValueError::new_err(format!(
-            "t_max / dt = {:.3e} steps is too many (at most 5e7)",
-            st.t_max / st.dt
-        )));
+    if st.t_max / st.dt > MAX_STEPS {
+        return Err(out_of_range(
+            "t_max / dt",
+            "at most 5e7 steps",
+            num(st.t_max / st.dt),
+        ));
     }
     Ok(st)
 }
@@ -103,7 +107,7 @@ fn first_event_py(
 ) -> PyResult<Option<f64>> {
     let (a, b, c) = (vec2("a", a)?, vec2("b", b)?, vec2("c", c)?);
     let radius = nonneg("radius", radius)?;
-    let mu = super::damping(damping)?;
+    let mu = check_damping(damping)?;
     let h = nonneg("h", h)?;
     Ok(py.detach(|| first_event(a, b, c, radius, mu, h)))
 }
@@ -182,27 +186,23 @@ enum Spec {
 
 fn check_plan(thrust: &[f64], heading: &[f64], horizon: f64, u_max: f64) -> PyResult<()> {
     if thrust.is_empty() || thrust.len() != heading.len() {
-        return Err(PyValueError::new_err(
-            "a plan needs as many thrusts as headings, at least one",
+        return Err(CoreError::invalid(
+            ErrorKind::Shape,
+            "plan",
+            "as many thrusts as headings, at least one",
+            format!("{} thrusts and {} headings", thrust.len(), heading.len()),
+        )
+        .into());
+    }
+    positive("plan.horizon", horizon)?;
+    check_range("plan.heading", heading)?;
+    check_range("plan.thrust", thrust)?;
+    if let Some(u) = thrust.iter().find(|&&u| !(u >= 0.0 && u <= u_max)) {
+        return Err(out_of_range(
+            "plan.thrust",
+            format!("in [0, {}]", num(u_max)),
+            num(*u),
         ));
-    }
-    if !(horizon.is_finite() && horizon > 0.0) {
-        return Err(PyValueError::new_err(format!(
-            "the plan's horizon must be finite and > 0, got {horizon}"
-        )));
-    }
-    if let Some(u) = thrust
-        .iter()
-        .find(|&&u| !(u.is_finite() && u >= 0.0 && u <= u_max))
-    {
-        return Err(PyValueError::new_err(format!(
-            "a plan's thrust must lie in [0, {u_max}], got {u}"
-        )));
-    }
-    if let Some(h) = heading.iter().find(|h| !h.is_finite()) {
-        return Err(PyValueError::new_err(format!(
-            "a plan's heading must be finite, got {h}"
-        )));
     }
     Ok(())
 }
@@ -254,7 +254,8 @@ fn simulate_py<'py>(
     let st = settings(dt, capture_radius, target_radius, t_max)?;
     let ca = to_control(&attacker_strategy, Role::Attacker, g.attacker.max_accel)?;
     let cd = to_control(&defender_strategy, Role::Defender, g.defender.max_accel)?;
-    let tr = py.detach(|| simulate(g, t, &ca, &cd, &st, true));
+    let units = step_count(&st).min(1 << 20) * 64;
+    let tr = interruptible(py, units, |stop| simulate(g, t, &ca, &cd, &st, true, stop))?;
     let n = tr.times.len();
     let states = Array2::from_shape_vec((n, 8), tr.states.concat()).expect("shape");
     let controls = Array2::from_shape_vec((n - 1, 4), tr.controls.concat()).expect("shape");
@@ -303,17 +304,17 @@ fn simulate_plans_py<'py>(
     };
     let opp = Control::Named(named(opponent, other)?);
     if thrust.shape() != heading.shape() || thrust.shape()[1] == 0 {
-        return Err(PyValueError::new_err(
-            "thrust and heading must have the same shape (n, k) with k >= 1",
-        ));
+        return Err(CoreError::invalid(
+            ErrorKind::Shape,
+            "heading",
+            "of the shape of thrust, (n, k) with k >= 1",
+            format!("{:?} and {:?}", heading.shape(), thrust.shape()),
+        )
+        .into());
     }
     let k = thrust.shape()[1];
-    let th = thrust
-        .as_slice()
-        .map_err(|_| PyValueError::new_err("thrust must be C-contiguous"))?;
-    let he = heading
-        .as_slice()
-        .map_err(|_| PyValueError::new_err("heading must be C-contiguous"))?;
+    let th = super::contiguous("thrust", &thrust)?;
+    let he = super::contiguous("heading", &heading)?;
     let u_max = if r == Role::Attacker {
         g.attacker.max_accel
     } else {
@@ -322,26 +323,28 @@ fn simulate_plans_py<'py>(
     for (a, b) in th.chunks(k).zip(he.chunks(k)) {
         check_plan(a, b, horizon, u_max)?;
     }
-    let res: Vec<f64> = py.detach(|| {
+    let units = (th.len() / k) * step_count(&st).min(1 << 16) * 64;
+    let res: Vec<f64> = interruptible(py, units, |stop| {
         with_threads(threads, || {
             th.par_chunks(k)
                 .zip(he.par_chunks(k))
                 .map(|(a, b)| {
+                    stop.check()?;
                     let plan = Control::Plan {
                         thrust: a,
                         heading: b,
                         horizon,
                     };
                     let tr = if r == Role::Attacker {
-                        simulate(g, t, &plan, &opp, &st, false)
+                        simulate(g, t, &plan, &opp, &st, false, stop)
                     } else {
-                        simulate(g, t, &opp, &plan, &st, false)
-                    };
-                    objective(&tr)
+                        simulate(g, t, &opp, &plan, &st, false, stop)
+                    }?;
+                    Ok(objective(&tr))
                 })
-                .collect()
+                .collect::<Result<Vec<f64>, CoreError>>()
         })
-    });
+    })?;
     Ok(res.into_pyarray(py))
 }
 

@@ -41,7 +41,6 @@ except ImportError as exc:  # pragma: no cover - exercised only without the extr
     raise ImportError("dampedra explore needs bokeh: pip install 'dampedra[explore]'") from exc
 
 from ..game import Game
-from ..plot import COLORS
 from ..reach import isochrone
 from ..simulate import simulate
 from ..solve import CAVEAT_TEXT, Solution
