@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import math
+import os
 from typing import Callable, Optional
 
 import mpmath as mp
@@ -284,3 +285,44 @@ def test_bad_strategy_specs_are_refused():
         dd.simulate(CASE, "optimal", "fastest")
     with pytest.raises(TypeError, match="attacker"):
         dd.simulate(CASE, 3, "optimal")
+
+
+INTERRUPT_SCRIPT = r"""
+import numpy as np
+import dampedra as dd
+from dampedra import _core
+g = dd.Game(dd.Player((3.0, 3.0), (0.0, 0.0), 1.0), dd.Player((-3.0, -3.0), (0.0, 0.0), 2.0), 1.0)
+a0 = (g.attacker.position, g.attacker.velocity, g.attacker.max_accel)
+d0 = (g.defender.position, g.defender.velocity, g.defender.max_accel)
+print("ready", flush=True)
+# 4e7 steps of an attacker at rest chased by pure pursuit with zero radii: minutes of work
+_core.simulate_plans(a0, d0, 1.0, (0.0, 0.0), "attacker", "pure_pursuit", np.zeros((1, 1)), np.zeros((1, 1)),
+                     400.0, 1e-5, 0.0, 0.0, 400.0, 0)
+print("finished", flush=True)
+"""
+
+
+@pytest.mark.skipif(os.name == "nt", reason="POSIX signals")
+def test_long_simulation_stops_on_ctrl_c():
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    p = subprocess.Popen([sys.executable, "-c", INTERRUPT_SCRIPT], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    try:
+        assert p.stdout is not None and p.stdout.readline().strip() == "ready"
+        time.sleep(1.0)
+        assert p.poll() is None, "the work ended before the signal"
+        t0 = time.perf_counter()
+        p.send_signal(signal.SIGINT)
+        p.wait(timeout=30)
+        elapsed = time.perf_counter() - t0
+    finally:
+        if p.poll() is None:
+            p.kill()
+    out, err = p.communicate()
+    assert "finished" not in out
+    assert "KeyboardInterrupt" in err
+    assert elapsed < 1.0, f"took {elapsed:.2f} s to stop"
