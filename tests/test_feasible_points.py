@@ -331,7 +331,7 @@ def test_table_1_optimal_pursuit_row_follows_feasible_points():
     force (the first release's were lower: interior points of W)."""
     g = dampedra.Game.paper_case(1)
     r = dampedra.simulate(g, attacker="optimal_pursuit", defender="optimal", dt=0.0025)
-    assert r.outcome == "capture" and 1.56 < r.final_distance < 1.65
+    assert r.ending == "capture" and 1.56 < r.final_distance < 1.65
     for i in (320, 400):
         s = np.concatenate([r.attacker_positions[i], r.attacker_velocities[i], r.defender_positions[i],
                             r.defender_velocities[i]])

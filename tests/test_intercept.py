@@ -16,11 +16,11 @@ def test_case_3_early_capture():
     s = g.solve()
     assert s.in_r_ii and abs(s.value - 4.314913) < 1e-6
     r = dampedra.simulate(g, attacker="optimal", defender="intercept")
-    assert r.outcome == "capture" and r.end_time < 0.5
+    assert r.ending == "capture" and r.end_time < 0.5
     assert np.hypot(*(r.attacker_positions[-1] - np.array(s.terminal_point))) > 0.5
     assert r.final_distance > s.value
     ro = dampedra.simulate(g, attacker="optimal", defender="optimal")
-    assert ro.outcome == "capture" and ro.end_time > 1.5  # at the terminal point, up to the capture radius
+    assert ro.ending == "capture" and ro.end_time > 1.5  # at the terminal point, up to the capture radius
 
 
 def test_intercept_is_the_defenders():

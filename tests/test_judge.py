@@ -28,7 +28,7 @@ def _path_clear(st, sol, n=4000):
     e = np.exp(-mu * tau)
     p1 = tau if mu == 0 else (1 - e) / mu
     p2 = tau * tau / 2 if mu == 0 else (tau - p1) / mu
-    u = np.array(sol.attacker_heading) * sol.attacker_accel
+    u = np.array(sol.attacker_heading) * sol.attacker_thrust
     xa = st["xa"] + st["va"] * p1[:, None] + u * p2[:, None]
     cd = centre(st["xd"], st["vd"], mu, tau)
     return float(np.min(np.hypot(*(xa - cd).T) - st["ud"] * p2))
@@ -45,16 +45,16 @@ def test_safe_value_is_never_below_the_value_and_is_safe():
         s, safe = g.solve(), g.solve(safe=True)
         assert safe.safe and not s.safe
         assert safe.value >= s.value - 1e-12, (s, safe)
-        if s.outcome == "defender_wins" and s.strategy == "ADR" and not s.in_r_ii:
+        if s.winner == "defender" and s.strategy == "ADR" and not s.in_r_ii:
             assert safe.value == s.value
             equal += 1
         elif safe.value > s.value:
             larger += 1
-        if safe.outcome == "defender_wins" and safe.terminal_time > 0:
+        if safe.winner == "defender" and safe.terminal_time > 0:
             # the safe value is an infimum: its path may touch the disk (clearance 0, to
             # the rounding of the reported heading), never enter it
             assert _path_clear(st, safe) > -1e-7, (st, safe)
-        if safe.outcome == "attacker_wins":
+        if safe.winner == "attacker":
             assert safe.strategy in ("target", "MRR")
     assert equal > 100 and larger > 0, (equal, larger)
 
@@ -74,7 +74,7 @@ def test_case_3_safe_value_is_larger():
 def test_safe_strategy_in_simulate():
     g = dampedra.Game.paper_case(3)
     r = dampedra.simulate(g, attacker="safe", defender="optimal", dt=0.01)
-    assert r.outcome in ("capture", "target_reached")
+    assert r.ending in ("capture", "target_reached")
     with pytest.raises(ValueError, match="attacker"):
         dampedra.simulate(g, attacker="optimal", defender="safe")
 
@@ -89,7 +89,7 @@ def test_best_response_replays_exactly():
     br = best_response(g, "attacker", "optimal", evaluations=60, restarts=1, progress=False)
     kw = {k: br.settings[k] for k in ("dt", "capture_radius", "target_radius", "t_max")}
     r = dampedra.simulate(g, attacker=br.plan, defender="optimal", **kw)
-    assert (0.0 if r.outcome == "target_reached" else r.final_distance) == br.best
+    assert (0.0 if r.ending == "target_reached" else r.final_distance) == br.best
     assert br.gain >= 0.0 and br.evaluations <= 60
     assert isinstance(br.plan, Plan) and br.plan.segments == 24
     assert "BestResponse(" in repr(br) and len(repr(br)) < 300
@@ -161,7 +161,7 @@ def test_case_1_pilot_the_attacker_exploits_a_jump_of_t_star():
     kw = br.settings
     r4 = dampedra.simulate(g, attacker=br.plan, defender="optimal", dt=kw["dt"] / 4,
                            capture_radius=kw["capture_radius"], t_max=kw["t_max"])
-    assert br.baseline - (0.0 if r4.outcome == "target_reached" else r4.final_distance) >= 0.5 * br.gain
+    assert br.baseline - (0.0 if r4.ending == "target_reached" else r4.final_distance) >= 0.5 * br.gain
     b = _resolved_values(br.simulation)
     dv = np.diff(b.value)
     k = int(np.argmin(dv))
@@ -183,7 +183,7 @@ def test_robust_defender_holds_where_the_paper_defender_is_exploited():
     assert br.gain <= 0.02, br
     pair = dampedra.simulate(g, attacker="optimal", defender="robust")
     ref = dampedra.simulate(g, attacker="optimal", defender="optimal")
-    assert pair.outcome == "capture" and abs(pair.final_distance - ref.final_distance) < 0.01
+    assert pair.ending == "capture" and abs(pair.final_distance - ref.final_distance) < 0.01
     with pytest.raises(ValueError, match="defender"):
         dampedra.simulate(g, attacker="robust")
 

@@ -118,8 +118,8 @@ def test_solve_batch_rows_equal_game_solve(ua, ud, mu, target, include_r_iii):
         g = dampedra.Game(make_player(row[0:2], row[2:4], ua), make_player(row[4:6], row[6:8], ud), mu, target)
         s = g.solve(include_r_iii=include_r_iii)
         got = (OUTCOMES[r.outcome[i]], STRATEGIES[r.strategy[i]])
-        if got != (s.outcome, s.strategy):
-            bad.append((i, "codes", got, (s.outcome, s.strategy)))
+        if got != (f"{s.winner}_wins", s.strategy):
+            bad.append((i, "codes", got, (s.winner, s.strategy)))
         if not (r.value[i] == s.value and _bits(r.value[i]) == _bits(s.value)):
             bad.append((i, "value", r.value[i], s.value))
         if not np.array_equal(_bits(r.terminal_point[i]), _bits(s.terminal_point)):
@@ -218,14 +218,14 @@ def test_monte_carlo_follows_documented_block_seeding(mc_ref):
 def test_monte_carlo_settings_recorded(mc_ref):
     assert len(mc_ref) == N_REPRO
     assert mc_ref.states.shape == (N_REPRO, 8)
-    assert (mc_ref.attacker_accel, mc_ref.defender_accel, mc_ref.damping) == (1.0, 2.0, 1.0)
+    assert (mc_ref.attacker_max_accel, mc_ref.defender_max_accel, mc_ref.damping) == (1.0, 2.0, 1.0)
     assert tuple(mc_ref.target) == (0.0, 0.0)
     assert mc_ref.seed == 7
     assert mc_ref.elapsed > 0
     assert set(np.unique(mc_ref.outcome)) == {0, 1}
     assert np.all(mc_ref.strategy <= 2)
     r = _local(3000, seed=3, attacker_accel=0.5, defender_accel=1.25, damping=0.0, target=(0.25, -1.0))
-    assert (r.attacker_accel, r.defender_accel, r.damping, tuple(r.target), r.seed) == (0.5, 1.25, 0.0, (0.25, -1.0), 3)
+    assert (r.attacker_max_accel, r.defender_max_accel, r.damping, tuple(r.target), r.seed) == (0.5, 1.25, 0.0, (0.25, -1.0), 3)
     _assert_same(r, solve_batch(r.states, 0.5, 1.25, 0.0, (0.25, -1.0)))
     _assert_same(r, _local(3000, seed=3, attacker_accel=0.5, defender_accel=1.25, damping=0.0, target=(0.25, -1.0),
                            chunk_size=1000, threads=1), ALL_FIELDS)

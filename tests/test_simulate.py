@@ -22,7 +22,7 @@ M = O.M
 
 def payoff(r):
     """Distance from the target at the end (0 when the attacker reached it)."""
-    return 0.0 if r.outcome == "target_reached" else r.final_distance
+    return 0.0 if r.ending == "target_reached" else r.final_distance
 
 
 def closed_form_mp(x0, v0, acc, mu, t):
@@ -70,12 +70,12 @@ def test_table_1(pair, expected):
     defender, attacker = pair
     game = dampedra.Game.paper_case(1)
     r = dampedra.simulate(game, attacker=attacker, defender=defender, dt=0.0025, capture_radius=0.005)
-    assert r.outcome in ("capture", "target_reached")
+    assert r.ending in ("capture", "target_reached")
     if expected == 0.0:
-        assert r.outcome == "target_reached"
+        assert r.ending == "target_reached"
         assert r.final_distance <= 0.005 + 1e-12
     else:
-        assert r.outcome == "capture"
+        assert r.ending == "capture"
     assert abs(r.final_distance - expected) <= TABLE_1_TOLERANCE.get(pair, 0.03), (pair, r.final_distance)
 
 
@@ -235,7 +235,7 @@ def test_constant_control_matches_closed_form(mu):
     game = dampedra.Game(make_player(xa0, va0, ua), make_player(xd0, vd0, ud), mu, (-30.0, 40.0))
     dt = 0.01
     r = dampedra.simulate(game, attacker=attacker, defender=defender, dt=dt, capture_radius=0.005, t_max=2.0)
-    assert r.outcome == "timeout" and r.end_time == 2.0
+    assert r.ending == "timeout" and r.end_time == 2.0
     n = len(r.times)
     assert n == 201
     np.testing.assert_allclose(r.times, dt * np.arange(n), rtol=0, atol=1e-12)
@@ -257,7 +257,7 @@ def test_constant_control_matches_closed_form(mu):
         assert s.attacker_position == tuple(r.attacker_positions[k])
         assert s.defender_velocity == tuple(r.defender_velocities[k])
         assert s.damping == mu and s.target == (-30.0, 40.0)
-        assert s.attacker_accel == ua and s.defender_accel == ud
+        assert s.attacker_max_accel == ua and s.defender_max_accel == ud
     g = seen[5].game()
     assert isinstance(g, dampedra.Game) and g.attacker.position == tuple(r.attacker_positions[5])
 
@@ -266,7 +266,7 @@ def test_t_max_not_a_multiple_of_dt_ends_at_t_max():
     game = dampedra.Game(make_player((0, 0), (0, 0), 1.0), make_player((5, 5), (0, 0), 2.0), 0.5, (-9, -9))
     zero = lambda s: (0.0, 0.0)  # noqa: E731
     r = dampedra.simulate(game, attacker=zero, defender=zero, dt=0.03, t_max=0.1)
-    assert r.outcome == "timeout"
+    assert r.ending == "timeout"
     assert r.end_time == pytest.approx(0.1, abs=1e-15)
     assert r.times[-1] == pytest.approx(0.1, abs=1e-15)
     assert np.all(np.diff(r.times) > 0)
@@ -297,7 +297,7 @@ def test_capture_inside_a_step(mu):
     t_exact = first_event_mp(rel, R, mu, 3.0)
     frac = float(t_exact / dt) % 1.0
     assert 1e-3 < frac < 1 - 1e-3  # strictly inside a step
-    assert r.outcome == "capture"
+    assert r.ending == "capture"
     assert abs(r.end_time - float(t_exact)) <= 1e-9
     assert abs(r.end_time / dt - round(r.end_time / dt)) > 1e-4
     assert r.times[-1] == r.end_time
@@ -326,7 +326,7 @@ def test_target_arrival_inside_a_step(mu):
     t_exact = first_event_mp(rel, R, mu, 4.0)
     frac = float(t_exact / dt) % 1.0
     assert 1e-3 < frac < 1 - 1e-3
-    assert r.outcome == "target_reached"
+    assert r.ending == "target_reached"
     assert abs(r.end_time - float(t_exact)) <= 1e-9
     assert abs(r.final_distance - R) <= 1e-9
     assert abs(float(np.hypot(*r.attacker_positions[-1])) - R) <= 1e-9
@@ -349,7 +349,7 @@ def test_short_pass_through_the_disk_inside_a_step(which):
         r = dampedra.simulate(game, attacker=zero, defender=zero, dt=0.2, capture_radius=0.005, target_radius=0.1,
                               t_max=0.4)
         t_in = 1.06 / 10 - math.sqrt(0.1**2 - 0.099**2) / 10
-    assert r.outcome == ("capture" if which == "capture" else "target_reached")
+    assert r.ending == ("capture" if which == "capture" else "target_reached")
     assert abs(r.end_time - t_in) < 1e-9
 
 
@@ -379,15 +379,15 @@ DEGENERATE = {
 def test_degenerate_states_give_no_nan(name, radius, attacker, defender):
     game, expected = DEGENERATE[name]
     r = dampedra.simulate(game, attacker=attacker, defender=defender, dt=0.01, capture_radius=radius, t_max=3.0)
-    assert r.outcome in ("capture", "target_reached", "timeout")
+    assert r.ending in ("capture", "target_reached", "timeout")
     for arr in (r.times, r.attacker_positions, r.attacker_velocities, r.defender_positions, r.defender_velocities,
                 r.attacker_controls, r.defender_controls):
         assert np.all(np.isfinite(arr))
     assert math.isfinite(r.final_distance) and math.isfinite(r.end_time)
     assert len(r.times) == len(r.attacker_positions) == len(r.attacker_controls) + 1
     if expected is not None:
-        assert r.outcome == expected and r.end_time == 0.0 and len(r.times) == 1
-    if r.outcome == "timeout":
+        assert r.ending == expected and r.end_time == 0.0 and len(r.times) == 1
+    if r.ending == "timeout":
         assert r.end_time == pytest.approx(3.0, abs=1e-12)
     assert np.all(np.hypot(*r.attacker_controls.T) <= game.attacker.max_accel * (1 + 1e-12))
     assert np.all(np.hypot(*r.defender_controls.T) <= game.defender.max_accel * (1 + 1e-12))
@@ -397,7 +397,7 @@ def test_timeout():
     game = dampedra.Game(P((0, 0), (0, 0), 1.0), P((3, 3), (0, 0), 2.0), 1.0, (-5.0, 5.0))
     zero = lambda s: (0.0, 0.0)  # noqa: E731
     r = dampedra.simulate(game, attacker=zero, defender=zero, dt=0.01, t_max=0.5)
-    assert r.outcome == "timeout" and r.end_time == pytest.approx(0.5, abs=1e-12)
+    assert r.ending == "timeout" and r.end_time == pytest.approx(0.5, abs=1e-12)
     assert len(r.times) == 51
     assert r.final_distance == pytest.approx(math.hypot(5.0, 5.0), abs=1e-12)
 

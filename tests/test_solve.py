@@ -592,11 +592,11 @@ def _check_l_trace(seed, n_states):
         st = generic_state(rng)
         sol = game_of(st).solve(include_r_iii=False)
         lab = int(slow_labels(st, st["target"][None], r_iii=False)[0][0])
-        if lab == ADR or sol.outcome == "attacker_wins":
+        if lab == ADR or sol.winner == "attacker":
             # not a defender-winning state; both must say so unless the target is on a boundary
             attacker_side += 1
-            if (lab == ADR) != (sol.outcome == "attacker_wins") and target_label_is_clear(st, lab, False):
-                mismatched.append(f"{describe(st)}: slow label {lab}, package {sol.outcome}")
+            if (lab == ADR) != (sol.winner == "attacker") and target_label_is_clear(st, lab, False):
+                mismatched.append(f"{describe(st)}: slow label {lab}, package {sol.winner}")
             continue
         ref = l_value(st)
         assert ref is not None, f"{describe(st)}: no point of L borders the ADR"
@@ -605,7 +605,7 @@ def _check_l_trace(seed, n_states):
         if not clear:
             ambiguous += 1
             continue
-        assert sol.outcome == "defender_wins" and sol.strategy == "ADR", describe(st)
+        assert sol.winner == "defender" and sol.strategy == "ADR", describe(st)
         tp = np.array(sol.terminal_point)
         if sol.value < value - 1e-6 and on_adr_boundary(st, tp):
             # a corner: the end of a part of L that bounds the ADR, nearer than every
@@ -694,7 +694,7 @@ def _check_grid(states, min_states, min_mrr):
         v, lab, pt = grid_value(st, 1.05 * v_l + 0.01)
         done += 1
         worst = max(worst, abs(sol.value - v))
-        assert sol.outcome == "defender_wins", describe(st)
+        assert sol.winner == "defender", describe(st)
         assert abs(sol.value - v) <= 1e-5, (
             f"{describe(st)}: package value {sol.value!r} ({sol.strategy}), zoomed search {v!r} (label {lab} at {pt})")
         assert abs(adr_only.value - v_l) <= 1e-6, describe(st)
@@ -702,7 +702,7 @@ def _check_grid(states, min_states, min_mrr):
         if lab == R_III and v < v_l - 1e-7:
             mrr += 1
             assert sol.strategy == "MRR", f"{describe(st)}: expected MRR (R_III at {pt}, value {v} < {v_l})"
-            assert sol.attacker_accel <= st["ua"]
+            assert sol.attacker_thrust <= st["ua"]
         elif lab == ADR:
             assert sol.strategy == "ADR", f"{describe(st)}: expected ADR ({pt}), got {sol.strategy}"
     assert done >= min_states and mrr >= min_mrr, (done, mrr)
@@ -742,16 +742,16 @@ def _check_attacker_wins(seed, n_states):
         t_ref, _ = ref
         done += 1
         sol = game_of(st).solve()
-        assert sol.outcome == "attacker_wins" and sol.strategy == "target", f"{describe(st)}: {sol}"
+        assert sol.winner == "attacker" and sol.strategy == "target", f"{describe(st)}: {sol}"
         assert sol.value == 0.0 and sol.terminal_point == tuple(st["target"])
         assert abs(sol.terminal_time - t_ref) <= 1e-9 * t_ref, f"{describe(st)}: {sol.terminal_time} vs {t_ref}"
-        assert sol.attacker_accel == st["ua"]
+        assert sol.attacker_thrust == st["ua"]
         e = np.array(sol.attacker_heading)
         assert abs(np.hypot(*e) - 1.0) < 1e-12
         # integrate (closed form, dense) the attacker's Normal path and the defender's disk
         tau = np.linspace(0.0, sol.terminal_time, 40001)
         _, p1, p2 = _phi(tau, st["mu"])
-        xa = st["xa"] + st["va"] * p1[:, None] + sol.attacker_accel * e * p2[:, None]
+        xa = st["xa"] + st["va"] * p1[:, None] + sol.attacker_thrust * e * p2[:, None]
         cd = st["xd"] + st["vd"] * p1[:, None]
         clearance = np.hypot(*(xa - cd).T) - st["ud"] * p2
         assert np.all(clearance > 0), f"{describe(st)}: path enters the defender's disk at tau = {tau[np.argmin(clearance)]}"
@@ -783,7 +783,7 @@ def test_attacker_wins_with_a_safe_path_large():
 def test_paper_case_1_value():
     game = dampedra.Game.paper_case(1)
     sol = game.solve()
-    assert sol.outcome == "defender_wins" and sol.strategy == "ADR"
+    assert sol.winner == "defender" and sol.strategy == "ADR"
     assert abs(sol.value - 0.7789) < 1e-4
     assert abs(sol.value - l_value(case_state(1))[0]) < 1e-9
     # same-kind pair: the ADR headings are the saddle of H
@@ -797,7 +797,7 @@ def test_paper_case_2_mrr_beats_adr():
     adr = game.solve(include_r_iii=False)
     assert sol.strategy == "MRR" and adr.strategy == "ADR"
     assert sol.value < adr.value - 1e-4
-    assert sol.attacker_accel < 1.0 and sol.defender_accel == 2.0
+    assert sol.attacker_thrust < 1.0 and sol.defender_thrust == 2.0
     # the ADR-only answer has a mixed pair (attacker entering, defender leaving: t_A = t_D2)
     ja, jd = adr.index_pair
     assert (ja == 2) != (jd == 2), adr.index_pair
@@ -809,7 +809,7 @@ def test_paper_case_2_mrr_beats_adr():
 def test_paper_case_3_terminal_point_in_r_ii():
     st = case_state(3)
     sol = game_of(st).solve()
-    assert sol.outcome == "defender_wins" and sol.strategy == "ADR"
+    assert sol.winner == "defender" and sol.strategy == "ADR"
     assert sol.in_r_ii is True
     # independently: the ADR points next to the terminal point are not R_I (the attacker's
     # path to them crosses the defender's disk)
@@ -842,7 +842,7 @@ def _field_states():
     out.append(st)
     while len(out) < 8:
         st = attacker_near_state(rng)
-        if game_of(st).solve().outcome == "attacker_wins":
+        if game_of(st).solve().winner == "attacker":
             out.append(st)
     while len(out) < 14:
         out.append(generic_state(rng))
@@ -868,9 +868,9 @@ def test_solution_fields(k, r3):
     sol = game.solve(include_r_iii=r3)
     assert same_solution(sol, dampedra.solve(game, r3))
     assert isinstance(sol, dampedra.Solution)
-    assert sol.outcome in ("defender_wins", "attacker_wins")
+    assert sol.winner in ("defender", "attacker")
     assert sol.strategy in ("target", "ADR", "MRR")
-    assert sol.attacker_wins is (sol.outcome == "attacker_wins")
+    assert sol.attacker_wins is (sol.winner == "attacker")
     for name in ("value", "terminal_time", "attacker_accel", "defender_accel", "hamiltonian"):
         assert type(getattr(sol, name)) is float, name
     for name in ("terminal_point", "attacker_heading", "defender_heading"):
@@ -884,26 +884,26 @@ def test_solution_fields(k, r3):
         assert abs(math.hypot(*h) - 1.0) < 1e-12
     assert abs(sol.attacker_heading_angle() - math.atan2(sol.attacker_heading[1], sol.attacker_heading[0])) < 1e-15
     assert abs(sol.defender_heading_angle() - math.atan2(sol.defender_heading[1], sol.defender_heading[0])) < 1e-15
-    assert 0.0 < sol.attacker_accel <= st["ua"] and sol.defender_accel == st["ud"]
+    assert 0.0 < sol.attacker_thrust <= st["ua"] and sol.defender_thrust == st["ud"]
     tp = np.array(sol.terminal_point)
     assert sol.value == pytest.approx(float(np.hypot(*(tp - st["target"]))), rel=0, abs=1e-12)
     tol = 1e-9 * scale_of(st)
     # the attacker's Normal path (its thrust, its heading) reaches the terminal point at terminal_time
-    xa = _arrive(st["xa"], st["va"], sol.attacker_accel, sol.attacker_heading, st["mu"], sol.terminal_time)
+    xa = _arrive(st["xa"], st["va"], sol.attacker_thrust, sol.attacker_heading, st["mu"], sol.terminal_time)
     assert np.hypot(*(xa - tp)) <= tol
-    if sol.outcome == "attacker_wins":
+    if sol.winner == "attacker":
         assert sol.value == 0.0 and np.all(tp == st["target"])
         assert math.isnan(sol.hamiltonian)
     else:
         assert sol.strategy != "target"
         assert sol.terminal_time > 0.0
-        xd = _arrive(st["xd"], st["vd"], sol.defender_accel, sol.defender_heading, st["mu"], sol.terminal_time)
+        xd = _arrive(st["xd"], st["vd"], sol.defender_thrust, sol.defender_heading, st["mu"], sol.terminal_time)
         assert np.hypot(*(xd - tp)) <= tol
         if sol.strategy == "ADR":
-            assert sol.attacker_accel == st["ua"]
+            assert sol.attacker_thrust == st["ua"]
             assert sol.terminal_time < float(t_star_of(st, st["ua"])[0]) + 1e-12
         else:
-            assert r3 and sol.attacker_accel < st["ua"]
+            assert r3 and sol.attacker_thrust < st["ua"]
             # the defender's disk leaves x_f at terminal_time: a root of its family, after tD1
             _, _, td = slow_labels(st, tp[None])
             assert sol.terminal_time > td[0, 0]
@@ -914,7 +914,7 @@ def test_solution_fields(k, r3):
     assert back["certified"] == sol.certified and tuple(back["caveats"]) == sol.caveats
     assert back["value"] == sol.value and tuple(back["terminal_point"]) == sol.terminal_point
     assert tuple(back["index_pair"]) == sol.index_pair and back["in_r_ii"] == sol.in_r_ii
-    assert back["outcome"] == sol.outcome and back["strategy"] == sol.strategy
+    assert back["winner"] == sol.winner and back["strategy"] == sol.strategy
     if math.isnan(sol.hamiltonian):
         assert back["hamiltonian"] is None
     else:
@@ -985,7 +985,7 @@ def test_nearest_point_on_a_short_piece_of_l(k):
     assert ub < np.inf
     for r3 in (False, True):
         sol = game_of(st).solve(include_r_iii=r3)
-        assert sol.outcome == "defender_wins"
+        assert sol.winner == "defender"
         tp = np.array(sol.terminal_point)
         lab = slow_labels(st, probe_circle(tp, r), r_iii=False, tstar=ts)[0]
         assert 0 < (lab == ADR).sum() < lab.size, f"{tp} does not bound the ADR"

@@ -60,7 +60,7 @@ def test_pairwise_equals_two_player_solves_bitwise():
         for j in range(4):
             s = tg.game(i, j).solve()
             assert p.value[i, j] == s.value and tuple(p.terminal_point[i, j]) == s.terminal_point
-            assert p.outcome_names()[i, j] == s.outcome and bool(p.certified[i, j]) == s.certified
+            assert p.outcome_names()[i, j] == f"{s.winner}_wins" and bool(p.certified[i, j]) == s.certified
             assert p.caveat_names(i, j) == s.caveats and p.terminal_time[i, j] == s.terminal_time
 
 
@@ -70,15 +70,15 @@ def test_one_by_one_equals_the_two_player_game():
         tg = TeamGame([g.attacker], [g.defender], g.damping, g.target)
         s = g.solve()
         a = tg.assign()
-        assert (a.kept_out == (0,)) == (s.outcome == "defender_wins")
-        if s.outcome == "defender_wins":
+        assert (a.kept_out == (0,)) == (s.winner == "defender")
+        if s.winner == "defender":
             assert a.score == (1, s.value)
         r = simulate_team(tg, dt=0.005)
         r2 = dampedra.simulate(g, dt=0.005)
         assert np.array_equal(r.times, r2.times)
         assert np.array_equal(r.attacker_positions[:, 0], r2.attacker_positions)
         assert np.array_equal(r.defender_positions[:, 0], r2.defender_positions)
-        status = {"capture": "captured", "target_reached": "target_reached", "timeout": "timeout"}[r2.outcome]
+        status = {"capture": "captured", "target_reached": "target_reached", "timeout": "timeout"}[r2.ending]
         assert r.fates[0].status == status
 
 

@@ -30,6 +30,7 @@ from .teams import (
     simulate_team,
 )
 from .judge import BestResponse, Exploitability, Plan, best_response, exploitability, exploitability_many
+from .persist import load
 from .regions import LCurve, RegionLabel, RegionMap, classify, l_curve, load_region_map, region_map
 from .reach import (
     MRRBoundary,
@@ -83,6 +84,7 @@ __all__ = [
     "RegionMap",
     "classify",
     "l_curve",
+    "load",
     "load_region_map",
     "region_map",
     "Game",

@@ -234,7 +234,7 @@ def best_response(
         return simulate(game, attacker=a, defender=d, **sim_kw)
 
     base = run(mine, opp) if role == "attacker" else run(opp, mine)
-    baseline = 0.0 if base.outcome == "target_reached" else base.final_distance
+    baseline = 0.0 if base.ending == "target_reached" else base.final_distance
     sign = 1.0 if role == "attacker" else -1.0  # CMA-ES minimises sign * distance
 
     def plan_of(x: np.ndarray) -> Plan:
@@ -243,7 +243,7 @@ def best_response(
 
     def outcome(p: Plan) -> tuple[float, SimulationResult]:
         sim = run(p, opp) if role == "attacker" else run(opp, p)
-        return (0.0 if sim.outcome == "target_reached" else sim.final_distance), sim
+        return (0.0 if sim.ending == "target_reached" else sim.final_distance), sim
 
     used = 0
     best_x = _plan_from_controls(base, role, horizon, segments, u_max)
@@ -356,7 +356,7 @@ def exploitability(game, attacker: Union[str, Callable] = "optimal", defender: U
     fine = simulate(game, attacker=_as_strategy(attacker, "attacker"), defender=_as_strategy(defender, "defender"),
                     dt=dt / 2, capture_radius=cr / 2, target_radius=None if tr is None else tr / 2,
                     t_max=ra.settings["t_max"])
-    fine_d = 0.0 if fine.outcome == "target_reached" else fine.final_distance
+    fine_d = 0.0 if fine.ending == "target_reached" else fine.final_distance
     return Exploitability(ra, rd, max(ra.gain, rd.gain), abs(fine_d - ra.baseline))
 
 

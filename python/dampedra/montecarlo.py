@@ -14,10 +14,13 @@ never on ``chunk_size`` or on which worker ran what.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import os
 import time
+import warnings
 from dataclasses import dataclass, field
-from typing import Any, Callable, Optional, Sequence
+from typing import Any, Callable, Optional, Sequence, Union
 
 import numpy as np
 
@@ -32,6 +35,8 @@ __all__ = [
     "MonteCarloError",
     "MonteCarloResult",
     "SAMPLE_BLOCK",
+    "STATE_COLUMNS",
+    "BATCH_COLUMNS",
     "monte_carlo",
     "solve_batch",
 ]
@@ -116,10 +121,68 @@ class BatchResult:
         return self.outcome == 1
 
     def outcome_names(self) -> np.ndarray:
+        """``"attacker_wins"`` / ``"defender_wins"`` per row."""
         return np.array(OUTCOMES, dtype=object)[self.outcome]
 
+    def winner_names(self) -> np.ndarray:
+        """``"attacker"`` / ``"defender"`` per row (``"failed"`` for rows of failed chunks),
+        the values of :attr:`dampedra.Solution.winner`."""
+        names = np.array(("defender", "attacker") + ("failed",) * 254, dtype=object)
+        return names[self.outcome]
+
     def strategy_names(self) -> np.ndarray:
-        return np.array(STRATEGIES, dtype=object)[self.strategy]
+        """``"target"`` / ``"ADR"`` / ``"MRR"`` per row (``"failed"`` for failed rows)."""
+        return np.array(STRATEGIES + ("failed",) * 253, dtype=object)[self.strategy]
+
+    def __repr__(self) -> str:
+        n = len(self)
+        ok = self.outcome != 255
+        m = int(ok.sum())
+        rate = float(np.mean(self.outcome[ok] == 1)) if m else float("nan")
+        cert = float(np.mean(self.caveats[ok] == 0)) if m else float("nan")
+        extra = "" if m == n else f", {n - m} failed"
+        return (f"{type(self).__name__}({n:,} states: attacker win rate {rate:.4f}, certified {cert:.2%}"
+                f"{extra}{self._repr_extra()})")
+
+    def _repr_extra(self) -> str:
+        return ""
+
+    def to_dataframe(self):
+        """One row per state (``pandas`` needed); columns :data:`BATCH_COLUMNS`:
+        ``winner`` (``"attacker"``, ``"defender"``, or ``"failed"`` for rows of failed
+        chunks), ``strategy`` (``"target"``, ``"ADR"``, ``"MRR"``), ``value``,
+        ``terminal_x``, ``terminal_y``, ``terminal_time``, ``certified`` (bool) and
+        ``caveats`` (the names joined by ``";"``, empty when certified); a
+        :class:`MonteCarloResult` starts with the eight state columns
+        :data:`STATE_COLUMNS`."""
+        from .persist import require_pandas
+
+        pd = require_pandas(f"{type(self).__name__}.to_dataframe")
+        return pd.DataFrame(self._columns())
+
+    def _columns(self) -> dict[str, Any]:
+        names = {int(m): ";".join(caveat_names(int(m))) for m in np.unique(self.caveats)}
+        return {
+            "winner": self.winner_names(),
+            "strategy": self.strategy_names(),
+            "value": self.value,
+            "terminal_x": self.terminal_point[:, 0],
+            "terminal_y": self.terminal_point[:, 1],
+            "terminal_time": self.terminal_time,
+            "certified": self.caveats == 0,
+            "caveats": np.array([names[int(m)] for m in self.caveats], dtype=object),
+        }
+
+
+#: State columns of tables (``solve --csv`` input, :meth:`MonteCarloResult.to_dataframe`),
+#: the order of a row of :func:`solve_batch`'s ``states``.
+STATE_COLUMNS = ("attacker_x", "attacker_y", "attacker_vx", "attacker_vy",
+                 "defender_x", "defender_y", "defender_vx", "defender_vy")
+#: Result columns of :meth:`BatchResult.to_dataframe` (and of ``solve --csv`` output).
+BATCH_COLUMNS = ("winner", "strategy", "value", "terminal_x", "terminal_y", "terminal_time", "certified", "caveats")
+#: Arrays of a :class:`MonteCarloResult` file and their dtypes.
+MC_ARRAYS = {"states": np.float64, "outcome": np.uint8, "strategy": np.uint8, "value": np.float64,
+             "terminal_point": np.float64, "terminal_time": np.float64, "caveats": np.uint8}
 
 
 def _solve_rows(states: np.ndarray, ua: float, ud: float, mu: float, target, include_r_iii: bool, threads: int):
@@ -258,17 +321,134 @@ class MonteCarloError(RuntimeError):
         self.partial = partial
 
 
-@dataclass(frozen=True, eq=False)
+def sampler_to_dict(sampler: Any) -> dict[str, Any]:
+    """A JSON description of a sampler: ``{"type": "BoxSampler", ...its fields}`` for the
+    package's samplers, ``{"type": "callable", "name": ...}`` for any other."""
+    if isinstance(sampler, (BoxSampler, DiskSampler)):
+        d: dict[str, Any] = {"type": type(sampler).__name__}
+        for f in dataclasses.fields(sampler):
+            v = getattr(sampler, f.name)
+            d[f.name] = [list(r) for r in v] if isinstance(v, tuple) and v and isinstance(v[0], tuple) else (
+                list(v) if isinstance(v, tuple) else v)
+        return d
+    if sampler is None:
+        return {"type": "BoxSampler", **sampler_to_dict(BoxSampler())}
+    return {"type": "callable", "name": str(getattr(sampler, "__name__", type(sampler).__name__)),
+            "repr": repr(sampler)[:200]}
+
+
+def sampler_from_dict(d: Any) -> Any:
+    """The sampler of a :func:`sampler_to_dict` dict (the dict itself for a callable,
+    which cannot be rebuilt from its name)."""
+    if not isinstance(d, dict):
+        return None
+    kw = {k: v for k, v in d.items() if k != "type"}
+    if d.get("type") == "BoxSampler":
+        return BoxSampler(**{k: tuple(tuple(r) for r in v) for k, v in kw.items()})
+    if d.get("type") == "DiskSampler":
+        return DiskSampler(**{k: tuple(v) if isinstance(v, list) else v for k, v in kw.items()})
+    return d
+
+
+@dataclass(frozen=True, eq=False, repr=False)
 class MonteCarloResult(BatchResult):
-    """:class:`BatchResult` of sampled states, with the states and the run's settings."""
+    """:class:`BatchResult` of sampled states, with the states and the run's settings.
+
+    Attributes
+    ----------
+    states : ndarray, shape (N, 8)
+        The sampled states (columns :data:`STATE_COLUMNS`).
+    attacker_max_accel, defender_max_accel : float
+        The thrust bounds ``u_A`` and ``u_D`` of every state (deprecated aliases
+        ``attacker_accel`` / ``defender_accel``).
+    damping : float
+    target : tuple of float
+    seed : int
+        The exact seed (saved as a decimal string, so ``2**60 + 1`` comes back exactly).
+    elapsed : float
+        Wall time of the run in seconds.
+    sampler : BoxSampler, DiskSampler, dict or None
+        The sampler (a description dict for a callable read back from a file).
+    include_r_iii : bool
+    """
 
     states: np.ndarray = field(default_factory=lambda: np.empty((0, 8)))
-    attacker_accel: float = 1.0
-    defender_accel: float = 2.0
+    attacker_max_accel: float = 1.0
+    defender_max_accel: float = 2.0
     damping: float = 1.0
     target: tuple = (0.0, 0.0)
     seed: int = 0
     elapsed: float = 0.0
+    sampler: Any = None
+    include_r_iii: bool = True
+
+    @property
+    def attacker_accel(self) -> float:
+        """Deprecated alias of :attr:`attacker_max_accel` (the bound)."""
+        warnings.warn("MonteCarloResult.attacker_accel is deprecated; use MonteCarloResult.attacker_max_accel",
+                      DeprecationWarning, stacklevel=2)
+        return self.attacker_max_accel
+
+    @property
+    def defender_accel(self) -> float:
+        """Deprecated alias of :attr:`defender_max_accel` (the bound)."""
+        warnings.warn("MonteCarloResult.defender_accel is deprecated; use MonteCarloResult.defender_max_accel",
+                      DeprecationWarning, stacklevel=2)
+        return self.defender_max_accel
+
+    def _repr_extra(self) -> str:
+        kind = sampler_to_dict(self.sampler).get("type")
+        return f"; seed {self.seed}, sampler {kind}, u_A {self.attacker_max_accel:g}, u_D {self.defender_max_accel:g}"
+
+    def _columns(self) -> dict[str, Any]:
+        cols: dict[str, Any] = {name: self.states[:, k] for k, name in enumerate(STATE_COLUMNS)}
+        cols.update(super()._columns())
+        return cols
+
+    def _header(self) -> dict[str, Any]:
+        return {
+            "attacker_max_accel": self.attacker_max_accel, "defender_max_accel": self.defender_max_accel,
+            "mu": self.damping, "target": list(self.target), "seed": str(int(self.seed)),
+            "elapsed": self.elapsed, "sampler": sampler_to_dict(self.sampler), "include_r_iii": self.include_r_iii,
+            "n": len(self), "state_columns": list(STATE_COLUMNS),
+        }
+
+    @classmethod
+    def _from_parts(cls, head: dict[str, Any], arrays: dict[str, Any]) -> "MonteCarloResult":
+        try:
+            arrs = {k: np.asarray(arrays[k], dtype=dt) for k, dt in MC_ARRAYS.items()}
+            arrs["states"] = arrs["states"].reshape(-1, 8)
+            arrs["terminal_point"] = arrs["terminal_point"].reshape(-1, 2)
+            if head:
+                ua, ud = float(head["attacker_max_accel"]), float(head["defender_max_accel"])
+                mu, target = float(head["mu"]), (float(head["target"][0]), float(head["target"][1]))
+                seed = int(str(head["seed"]))
+                elapsed = float(head.get("elapsed", 0.0))
+                sampler = sampler_from_dict(head.get("sampler"))
+                r3 = bool(head.get("include_r_iii", True))
+            else:  # files written before the header: settings = [u_A, u_D, mu, tx, ty, seed (float)]
+                st = np.asarray(arrays["settings"], dtype=np.float64)
+                ua, ud, mu, target = float(st[0]), float(st[1]), float(st[2]), (float(st[3]), float(st[4]))
+                seed, elapsed, sampler, r3 = int(st[5]), 0.0, None, True
+        except KeyError as exc:
+            raise ValueError(f"a Monte Carlo result needs the entry {exc.args[0]!r}") from None
+        return cls(arrs["outcome"], arrs["strategy"], arrs["value"], arrs["terminal_point"], arrs["terminal_time"],
+                   arrs["caveats"], states=arrs["states"], attacker_max_accel=ua, defender_max_accel=ud, damping=mu,
+                   target=target, seed=seed, elapsed=elapsed, sampler=sampler, include_r_iii=r3)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-ready dict (arrays as nested lists, the seed as a decimal string);
+        :meth:`from_dict` reads it back bitwise."""
+        d = self._header()
+        d.update({k: getattr(self, k).tolist() for k in MC_ARRAYS})
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "MonteCarloResult":
+        """The result of a :meth:`to_dict` dict."""
+        if not isinstance(d, dict):
+            raise TypeError(f"a Monte Carlo dict must be a dict, got {type(d).__name__}")
+        return cls._from_parts(d, d)
 
     def summary(self, confidence: float = 0.95) -> dict:
         """Attacker win rate with a Wilson confidence interval, value quantiles among
@@ -322,13 +502,12 @@ class MonteCarloResult(BatchResult):
                          + ", ".join(f"{k} {v:.4f}" for k, v in q.items()))
         return "\n".join(lines)
 
-    def save(self, path) -> None:
-        """Writes states, results and settings to an ``.npz`` file."""
-        np.savez_compressed(
-            path, states=self.states, outcome=self.outcome, strategy=self.strategy, value=self.value,
-            terminal_point=self.terminal_point, terminal_time=self.terminal_time, caveats=self.caveats,
-            settings=np.array([self.attacker_accel, self.defender_accel, self.damping, *self.target, self.seed]),
-        )
+    def save(self, path: Union[str, "os.PathLike[str]"]) -> None:
+        """Writes states, results and settings (constants, sampler, exact seed) to a
+        self-describing ``.npz`` file (read it with :func:`dampedra.load`)."""
+        from .persist import write
+
+        write(path, "MonteCarloResult", self._header(), {k: getattr(self, k) for k in MC_ARRAYS})
 
     def plot_value_histogram(self, ax=None, bins: int = 80):
         """Histogram of the value over defender-winning states."""
@@ -502,8 +681,9 @@ def monte_carlo(
         if bar is not None:
             bar.close()
     elapsed = time.perf_counter() - t0
-    result = MonteCarloResult(outcome, strategy, value, tpoint, ttime, caveats, states=states, attacker_accel=ua,
-                              defender_accel=ud, damping=mu, target=tg, seed=int(seed), elapsed=elapsed)
+    result = MonteCarloResult(outcome, strategy, value, tpoint, ttime, caveats, states=states, attacker_max_accel=ua,
+                              defender_max_accel=ud, damping=mu, target=tg, seed=int(seed), elapsed=elapsed,
+                              sampler=sampler, include_r_iii=bool(include_r_iii))
     if failed:
         lines = [f"chunk {i} (rows {r[0]}:{r[1]}): {msg}" for i, (r, msg) in sorted(failed.items())]
         raise MonteCarloError(

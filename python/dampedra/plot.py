@@ -227,5 +227,5 @@ def trajectories(result, ax=None, *, show_terminal: bool = True, every: int = 0,
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.legend(fontsize=8, loc="best")
-    ax.set_title(title or f"{result.outcome} at t = {result.end_time:.3f}, final distance {result.final_distance:.3f}")
+    ax.set_title(title or f"{result.ending} at t = {result.end_time:.3f}, final distance {result.final_distance:.3f}")
     return ax

@@ -159,8 +159,19 @@ class RegionMap:
         """Area covered by ``label`` (cells times cell area)."""
         return float(np.count_nonzero(self.labels == int(label))) * self.cell_area
 
-    def save(self, path: Union[str, os.PathLike]) -> None:
-        """Writes the map and its game state to an ``.npz`` file (exact round trip)."""
+    def __repr__(self) -> str:
+        ny, nx = self.labels.shape
+        fr = ", ".join(f"{k} {v:.2%}" for k, v in self.fractions().items())
+        return (f"RegionMap({nx} x {ny} cells over extent {tuple(self.extent)}: {fr}; "
+                f"masks {'yes' if self.in_mrr_attacker is not None else 'no'})")
+
+    def summary(self) -> str:
+        """One line: grid size, extent and the share of cells per label."""
+        ny, nx = self.labels.shape
+        return (f"{nx} x {ny} cells over {tuple(self.extent)}: "
+                + ", ".join(f"{k} {v:.2%}" for k, v in self.fractions().items()))
+
+    def _arrays(self) -> dict[str, np.ndarray]:
         g = self.game
         arrays: dict[str, np.ndarray] = dict(
             labels=self.labels,
@@ -173,7 +184,65 @@ class RegionMap:
         if self.in_mrr_attacker is not None and self.in_mrr_defender is not None:
             arrays["in_mrr_attacker"] = self.in_mrr_attacker
             arrays["in_mrr_defender"] = self.in_mrr_defender
-        np.savez_compressed(path, **arrays)  # type: ignore[arg-type]
+        return arrays
+
+    def _header(self) -> dict[str, Any]:
+        from .persist import game_to_dict
+
+        ny, nx = self.labels.shape
+        return {"game": game_to_dict(self.game), "extent": list(self.extent), "resolution": [nx, ny],
+                "masks": self.in_mrr_attacker is not None,
+                "label_names": {lab.name: int(lab) for lab in RegionLabel}}
+
+    @classmethod
+    def _from_parts(cls, head: dict[str, Any], arrays: dict[str, Any]) -> "RegionMap":
+        from .game import Game, Player
+        from .persist import game_from_dict
+
+        try:
+            if head.get("game") is not None:
+                game = game_from_dict(head["game"])
+            else:  # files written before the header: the game as arrays
+                a, d = np.asarray(arrays["attacker"], float), np.asarray(arrays["defender"], float)
+                game = Game(Player((a[0], a[1]), (a[2], a[3]), a[4]), Player((d[0], d[1]), (d[2], d[3]), d[4]),
+                            float(np.asarray(arrays["damping"])), tuple(np.asarray(arrays["target"], float)))
+            labels = np.asarray(arrays["labels"], dtype=np.uint8)
+            has = "in_mrr_attacker" in arrays and arrays["in_mrr_attacker"] is not None
+            extent = head["extent"] if "extent" in head else arrays["extent"]
+            if labels.ndim != 2:
+                labels = labels.reshape(int(head["resolution"][1]), int(head["resolution"][0]))
+            return cls(
+                labels=labels,
+                in_mrr_attacker=np.asarray(arrays["in_mrr_attacker"], dtype=bool).reshape(labels.shape) if has else None,
+                in_mrr_defender=np.asarray(arrays["in_mrr_defender"], dtype=bool).reshape(labels.shape) if has else None,
+                extent=tuple(float(v) for v in extent),  # type: ignore[arg-type]
+                game=game,
+            )
+        except KeyError as exc:
+            raise ValueError(f"a region map needs the entry {exc.args[0]!r}") from None
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-ready dict (labels and masks as nested lists); :meth:`from_dict`
+        reads it back exactly."""
+        d = self._header()
+        d["labels"] = self.labels.tolist()
+        d["in_mrr_attacker"] = None if self.in_mrr_attacker is None else self.in_mrr_attacker.tolist()
+        d["in_mrr_defender"] = None if self.in_mrr_defender is None else self.in_mrr_defender.tolist()
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "RegionMap":
+        """The map of a :meth:`to_dict` dict."""
+        if not isinstance(d, dict):
+            raise TypeError(f"a region map dict must be a dict, got {type(d).__name__}")
+        return cls._from_parts(d, d)
+
+    def save(self, path: Union[str, os.PathLike]) -> None:
+        """Writes the map and its game state to a self-describing ``.npz`` file (exact
+        round trip; read it with :func:`dampedra.load` or :func:`load_region_map`)."""
+        from .persist import write
+
+        write(path, "RegionMap", self._header(), self._arrays())
 
     def plot(self, ax=None, **kwargs):
         """Paper-style figure of the map; see :func:`dampedra.plot.region_map`."""
@@ -183,25 +252,14 @@ class RegionMap:
 
 
 def load_region_map(path: Union[str, os.PathLike]) -> RegionMap:
-    """Reads a map written by :meth:`RegionMap.save`."""
-    from .game import Game, Player
+    """Reads a map written by :meth:`RegionMap.save` (with or without the header of
+    :mod:`dampedra.persist`); see also :func:`dampedra.load`."""
+    from .persist import read
 
-    with np.load(path) as z:
-        a, d = z["attacker"], z["defender"]
-        game = Game(
-            Player((a[0], a[1]), (a[2], a[3]), a[4]),
-            Player((d[0], d[1]), (d[2], d[3]), d[4]),
-            float(z["damping"]),
-            tuple(z["target"]),
-        )
-        has = "in_mrr_attacker" in z.files
-        return RegionMap(
-            labels=z["labels"],
-            in_mrr_attacker=z["in_mrr_attacker"] if has else None,
-            in_mrr_defender=z["in_mrr_defender"] if has else None,
-            extent=tuple(float(v) for v in z["extent"]),  # type: ignore[arg-type]
-            game=game,
-        )
+    head, arrays = read(path)
+    if head and head.get("kind") != "RegionMap":
+        raise ValueError(f"{os.fspath(path)} holds a {head.get('kind')}, not a RegionMap")
+    return RegionMap._from_parts(head, arrays)
 
 
 def region_map(

@@ -93,7 +93,7 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
         for dname, aname, paper in TABLE1:
             sim = simulate(g1, attacker=aname, defender=dname, dt=dt, capture_radius=capture_radius)
             sims1[(dname, aname)] = sim
-            rows.append(dict(defender=dname, attacker=aname, outcome=sim.outcome, end_time=round(sim.end_time, 4),
+            rows.append(dict(defender=dname, attacker=aname, outcome=sim.ending, end_time=round(sim.end_time, 4),
                              final_distance=round(sim.final_distance, 4), paper=paper,
                              difference=round(sim.final_distance - paper, 4),
                              within_tolerance=abs(sim.final_distance - paper) <= TABLE1_TOLERANCE))
@@ -140,15 +140,15 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
         # the paper's Fig. example4s: the attacker plays the MRR strategy (thrust u_hat toward
         # the MRR terminal point); (a) the defender heads for the same point at full thrust,
         # (b) the defender keeps playing ADR
-        mrr_a = _open_loop(s2.attacker_heading, s2.attacker_accel)
-        mrr_d = _open_loop(s2.defender_heading, s2.defender_accel)
+        mrr_a = _open_loop(s2.attacker_heading, s2.attacker_thrust)
+        mrr_d = _open_loop(s2.defender_heading, s2.defender_thrust)
         r_mrr = simulate(g2, attacker=mrr_a, defender=mrr_d, dt=dt, capture_radius=capture_radius)
         r_mix = simulate(g2, attacker=mrr_a, defender="adr", dt=dt, capture_radius=capture_radius)
         r_opt = simulate(g2, attacker="optimal", defender="optimal", dt=dt, capture_radius=capture_radius)
         tick("case 2 simulations")
 
         def _sim(r):
-            return dict(outcome=r.outcome, final_distance=r.final_distance, end_time=r.end_time)
+            return dict(outcome=r.ending, final_distance=r.final_distance, end_time=r.end_time)
 
         summary["case2"] = dict(
             with_r_iii=s2.to_dict(), adr_only=s2a.to_dict(),
@@ -187,14 +187,14 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
         # ---------------------------------------------------------------- case 3
         g3 = Game.paper_case(3)
         s3 = g3.solve()
-        aim = _open_loop(s3.attacker_heading, s3.attacker_accel)
+        aim = _open_loop(s3.attacker_heading, s3.attacker_thrust)
         r3 = simulate(g3, attacker=aim, defender="pure_pursuit", dt=dt, capture_radius=capture_radius)
         r3o = simulate(g3, attacker=aim, defender="optimal", dt=dt, capture_radius=capture_radius)
         summary["case3"] = dict(
             solution=s3.to_dict(),
-            aim_at_r_ii_vs_pure_pursuit=dict(outcome=r3.outcome, end_time=r3.end_time, final_distance=r3.final_distance),
-            aim_at_r_ii_vs_optimal=dict(outcome=r3o.outcome, end_time=r3o.end_time, final_distance=r3o.final_distance),
-            captured_earlier=min(r3.end_time, r3o.end_time) < s3.terminal_time and "capture" in (r3.outcome, r3o.outcome),
+            aim_at_r_ii_vs_pure_pursuit=dict(outcome=r3.ending, end_time=r3.end_time, final_distance=r3.final_distance),
+            aim_at_r_ii_vs_optimal=dict(outcome=r3o.ending, end_time=r3o.end_time, final_distance=r3o.final_distance),
+            captured_earlier=min(r3.end_time, r3o.end_time) < s3.terminal_time and "capture" in (r3.ending, r3o.ending),
         )
         (outdir / "case3.json").write_text(json.dumps(summary["case3"], indent=2))
         tick("case 3 simulations")
@@ -203,7 +203,7 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
         plot.region_map(m3, axes[0], title="case 3: regions")
         axes[0].plot(*s3.terminal_point, "D", color="k", ms=6)
         best = r3 if r3.end_time <= r3o.end_time else r3o
-        plot.trajectories(best, axes[1], title=f"attacker aims at the R_II point: {best.outcome} at t = {best.end_time:.3f} "
+        plot.trajectories(best, axes[1], title=f"attacker aims at the R_II point: {best.ending} at t = {best.end_time:.3f} "
                                                f"< {s3.terminal_time:.3f}")
         axes[1].plot(*s3.terminal_point, "D", color="k", ms=6)
         save(fig, "example5.png", "Case 3: the terminal point lies on R_II; aiming at it, the attacker is captured before the terminal time.")
@@ -234,9 +234,9 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
 
 def _fmt_sol(s: dict) -> str:
     tp = s["terminal_point"]
-    return (f"{s['outcome']}, strategy {s['strategy']}, terminal point ({tp[0]:.4f}, {tp[1]:.4f}), "
+    return (f"{s['winner']} wins, strategy {s['strategy']}, terminal point ({tp[0]:.4f}, {tp[1]:.4f}), "
             f"value {s['value']:.6f}, terminal time {s['terminal_time']:.4f}, index pair {tuple(s['index_pair'])}, "
-            f"in R_II: {s['in_r_ii']}, attacker thrust {s['attacker_accel']:.4f}, "
+            f"in R_II: {s['in_r_ii']}, attacker thrust {s['attacker_thrust']:.4f}, "
             f"Hamiltonian {s['hamiltonian'] if s['hamiltonian'] is None else format(s['hamiltonian'], '.3g')}")
 
 

@@ -31,6 +31,8 @@ with ``heading`` an angle in radians or a 2-vector):
 from __future__ import annotations
 
 import math
+import os
+import warnings
 from dataclasses import dataclass
 from typing import Any, Callable, Optional, Union
 
@@ -46,33 +48,58 @@ STRATEGY_NAMES = ("optimal", "adr", "safe", "intercept", "robust", "pure_pursuit
 
 @dataclass(frozen=True)
 class GameState:
-    """What a strategy sees at one step: time, both players' states, the game's constants."""
+    """What a strategy sees at one step: time, both players' states, the game's constants.
+
+    Attributes
+    ----------
+    t : float
+    attacker_position, attacker_velocity, defender_position, defender_velocity : tuple of float
+    attacker_max_accel, defender_max_accel : float
+        The thrust bounds ``u_A`` and ``u_D`` (deprecated aliases ``attacker_accel`` and
+        ``defender_accel``).
+    damping : float
+    target : tuple of float
+    """
 
     t: float
     attacker_position: tuple[float, float]
     attacker_velocity: tuple[float, float]
     defender_position: tuple[float, float]
     defender_velocity: tuple[float, float]
-    attacker_accel: float
-    defender_accel: float
+    attacker_max_accel: float
+    defender_max_accel: float
     damping: float
     target: tuple[float, float]
+
+    @property
+    def attacker_accel(self) -> float:
+        """Deprecated alias of :attr:`attacker_max_accel` (the bound)."""
+        warnings.warn("GameState.attacker_accel is deprecated; use GameState.attacker_max_accel",
+                      DeprecationWarning, stacklevel=2)
+        return self.attacker_max_accel
+
+    @property
+    def defender_accel(self) -> float:
+        """Deprecated alias of :attr:`defender_max_accel` (the bound)."""
+        warnings.warn("GameState.defender_accel is deprecated; use GameState.defender_max_accel",
+                      DeprecationWarning, stacklevel=2)
+        return self.defender_max_accel
 
     def game(self):
         """This state as a :class:`dampedra.Game`."""
         from .game import Game, Player
 
         return Game(
-            Player(self.attacker_position, self.attacker_velocity, self.attacker_accel),
-            Player(self.defender_position, self.defender_velocity, self.defender_accel),
+            Player(self.attacker_position, self.attacker_velocity, self.attacker_max_accel),
+            Player(self.defender_position, self.defender_velocity, self.defender_max_accel),
             self.damping,
             self.target,
         )
 
     def _core_players(self):
         return (
-            (self.attacker_position, self.attacker_velocity, self.attacker_accel),
-            (self.defender_position, self.defender_velocity, self.defender_accel),
+            (self.attacker_position, self.attacker_velocity, self.attacker_max_accel),
+            (self.defender_position, self.defender_velocity, self.defender_max_accel),
         )
 
 
@@ -131,7 +158,7 @@ def strategy(name: str, role: str, cache: Optional[_Solved] = None) -> Strategy:
         def robust(s: GameState):
             d = cache.get(s, True)
             a, dp = s._core_players()
-            tt = _core.tangency_times(a, dp, s.damping, "internal", s.attacker_accel)
+            tt = _core.tangency_times(a, dp, s.damping, "internal", s.attacker_max_accel)
             if d["outcome"] == 0 and np.isfinite(tt).sum() == 3:
                 # a brief internal tangency comes first: the attacker's disk lies inside the
                 # defender's at T* and leaves it again; capture there instead of heading
@@ -156,18 +183,18 @@ def strategy(name: str, role: str, cache: Optional[_Solved] = None) -> Strategy:
             xa = (s.attacker_position[0] + s.attacker_velocity[0] * p1 + ua_ * ea[0] * p2,
                   s.attacker_position[1] + s.attacker_velocity[1] * p1 + ua_ * ea[1] * p2)
             cd = (s.defender_position[0] + s.defender_velocity[0] * p1, s.defender_position[1] + s.defender_velocity[1] * p1)
-            return s.defender_accel, _unit(xa[0] - cd[0], xa[1] - cd[1], d["defender_heading"])
+            return s.defender_max_accel, _unit(xa[0] - cd[0], xa[1] - cd[1], d["defender_heading"])
 
         return intercept
     if name == "pure_pursuit":
         if role == "attacker":
             def pure_a(s: GameState):
-                return s.attacker_accel, _unit(s.target[0] - s.attacker_position[0], s.target[1] - s.attacker_position[1])
+                return s.attacker_max_accel, _unit(s.target[0] - s.attacker_position[0], s.target[1] - s.attacker_position[1])
 
             return pure_a
 
         def pure_d(s: GameState):
-            return s.defender_accel, _unit(
+            return s.defender_max_accel, _unit(
                 s.attacker_position[0] - s.defender_position[0], s.attacker_position[1] - s.defender_position[1]
             )
 
@@ -176,7 +203,7 @@ def strategy(name: str, role: str, cache: Optional[_Solved] = None) -> Strategy:
 
         def pursuit(s: GameState):
             a, d = s._core_players()
-            tt = _core.tangency_times(a, d, s.damping, "internal", s.attacker_accel)[0]
+            tt = _core.tangency_times(a, d, s.damping, "internal", s.attacker_max_accel)[0]
             e, p1, _ = _core.kinematics(np.array([tt]), s.damping)
             ca = (s.attacker_position[0] + s.attacker_velocity[0] * p1[0], s.attacker_position[1] + s.attacker_velocity[1] * p1[0])
             cd = (s.defender_position[0] + s.defender_velocity[0] * p1[0], s.defender_position[1] + s.defender_velocity[1] * p1[0])
@@ -184,10 +211,19 @@ def strategy(name: str, role: str, cache: Optional[_Solved] = None) -> Strategy:
             # c_A: both Normal headings toward it are this unit vector
             u = _unit(ca[0] - cd[0], ca[1] - cd[1], _unit(s.attacker_position[0] - s.defender_position[0],
                                                             s.attacker_position[1] - s.defender_position[1]))
-            return (s.attacker_accel if role == "attacker" else s.defender_accel), u
+            return (s.attacker_max_accel if role == "attacker" else s.defender_max_accel), u
 
         return pursuit
     raise ValueError(f"unknown strategy {name!r}; expected one of {STRATEGY_NAMES} or a callable")
+
+
+#: Arrays of a :class:`SimulationResult` (saved and compared bitwise).
+SIM_ARRAYS = ("times", "attacker_positions", "attacker_velocities", "defender_positions", "defender_velocities",
+              "attacker_controls", "defender_controls")
+#: Columns of :meth:`SimulationResult.to_dataframe`.
+SIM_COLUMNS = ("t", "attacker_x", "attacker_y", "attacker_vx", "attacker_vy", "defender_x", "defender_y",
+               "defender_vx", "defender_vy", "attacker_ux", "attacker_uy", "defender_ux", "defender_uy",
+               "separation", "attacker_to_target")
 
 
 @dataclass(frozen=True, eq=False)
@@ -201,11 +237,18 @@ class SimulationResult:
     attacker_positions, attacker_velocities, defender_positions, defender_velocities : ndarray (n, 2)
     attacker_controls, defender_controls : ndarray (n - 1, 2)
         Acceleration vectors held over each step.
-    outcome : str
-        ``"capture"``, ``"target_reached"`` or ``"timeout"``.
+    ending : str
+        How the game ended: ``"capture"``, ``"target_reached"`` or ``"timeout"``
+        (deprecated alias ``outcome``).
     final_distance : float
         Attacker to target at the end.
     end_time : float
+    game : Game or None
+        The initial state.
+    attacker_strategy, defender_strategy : str
+        The strategy names (a callable is recorded as ``"callable:<its __name__>"``).
+    dt, capture_radius, target_radius, t_max : float or None
+        The simulation's parameters (None when unknown).
     """
 
     times: np.ndarray
@@ -215,16 +258,141 @@ class SimulationResult:
     defender_velocities: np.ndarray
     attacker_controls: np.ndarray
     defender_controls: np.ndarray
-    outcome: str
+    ending: str
     final_distance: float
     end_time: float
     game: Any = None
+    attacker_strategy: str = ""
+    defender_strategy: str = ""
+    dt: Optional[float] = None
+    capture_radius: Optional[float] = None
+    target_radius: Optional[float] = None
+    t_max: Optional[float] = None
+
+    @property
+    def outcome(self) -> str:
+        """Deprecated alias of :attr:`ending`."""
+        warnings.warn("SimulationResult.outcome is deprecated; use SimulationResult.ending", DeprecationWarning,
+                      stacklevel=2)
+        return self.ending
+
+    @property
+    def steps(self) -> int:
+        """Number of steps played (``len(times) - 1``)."""
+        return int(self.times.shape[0]) - 1
+
+    def __repr__(self) -> str:
+        return (f"SimulationResult(ending={self.ending!r}, steps={self.steps}, end_time={self.end_time:.6g}, "
+                f"final_distance={self.final_distance:.6g}, strategies=({self.attacker_strategy!r}, "
+                f"{self.defender_strategy!r}), dt={self.dt!r})")
+
+    def summary(self) -> str:
+        """One line: how the game ended, when, after how many steps, how far from the target."""
+        return (f"{self.ending} at t = {self.end_time:.4f} after {self.steps} steps; "
+                f"attacker ends {self.final_distance:.4f} from the target")
+
+    def __str__(self) -> str:
+        return self.summary()
 
     def plot(self, ax=None, **kwargs):
         """Both trajectories; see :func:`dampedra.plot.trajectories`."""
         from .plot import trajectories
 
         return trajectories(self, ax=ax, **kwargs)
+
+    # ------------------------------------------------------------------ persistence
+
+    def _header(self) -> dict[str, Any]:
+        from .persist import game_to_dict
+
+        return {
+            "ending": self.ending, "final_distance": self.final_distance, "end_time": self.end_time,
+            "game": None if self.game is None else game_to_dict(self.game),
+            "attacker_strategy": self.attacker_strategy, "defender_strategy": self.defender_strategy,
+            "dt": self.dt, "capture_radius": self.capture_radius, "target_radius": self.target_radius,
+            "t_max": self.t_max,
+        }
+
+    @classmethod
+    def _from_parts(cls, head: dict[str, Any], arrays: dict[str, Any]) -> "SimulationResult":
+        from .persist import game_from_dict
+
+        try:
+            arrs = {k: np.asarray(arrays[k], dtype=np.float64) for k in SIM_ARRAYS}
+            for k in SIM_ARRAYS[1:]:
+                arrs[k] = arrs[k].reshape(-1, 2)
+
+            def opt(key: str) -> Optional[float]:
+                v = head.get(key)
+                return None if v is None else float(v)
+
+            return cls(**arrs, ending=str(head["ending"] if "ending" in head else head["outcome"]),
+                       final_distance=float(head["final_distance"]), end_time=float(head["end_time"]),
+                       game=None if head.get("game") is None else game_from_dict(head["game"]),
+                       attacker_strategy=str(head.get("attacker_strategy", "")),
+                       defender_strategy=str(head.get("defender_strategy", "")),
+                       dt=opt("dt"), capture_radius=opt("capture_radius"), target_radius=opt("target_radius"),
+                       t_max=opt("t_max"))
+        except KeyError as exc:
+            raise ValueError(f"a simulation result needs the entry {exc.args[0]!r}") from None
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-ready dict (arrays as nested lists); :meth:`from_dict` reads it back
+        bitwise."""
+        d = self._header()
+        d.update({k: getattr(self, k).tolist() for k in SIM_ARRAYS})
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "SimulationResult":
+        """The result of a :meth:`to_dict` dict."""
+        if not isinstance(d, dict):
+            raise TypeError(f"a simulation dict must be a dict, got {type(d).__name__}")
+        return cls._from_parts(d, d)
+
+    def save(self, path: Union[str, "os.PathLike[str]"]) -> None:
+        """Writes the trajectories, controls, game, strategies and parameters to a
+        self-describing ``.npz`` file (read it with :func:`dampedra.load`)."""
+        from .persist import write
+
+        write(path, "SimulationResult", self._header(), {k: getattr(self, k) for k in SIM_ARRAYS})
+
+    def to_dataframe(self):
+        """One row per time stamp (``pandas`` needed).
+
+        Columns (:data:`SIM_COLUMNS`): ``t``; ``attacker_x, attacker_y, attacker_vx,
+        attacker_vy`` and the same for the defender; ``attacker_ux, attacker_uy,
+        defender_ux, defender_uy``: the acceleration vectors held from this row's time to
+        the next (NaN in the last row, where play stopped); ``separation``: distance
+        between the players; ``attacker_to_target``: the attacker's distance to the
+        target (NaN when the game is unknown).
+        """
+        from .persist import require_pandas
+
+        pd = require_pandas("SimulationResult.to_dataframe")
+        n = self.times.shape[0]
+
+        def held(c: np.ndarray) -> np.ndarray:
+            out = np.full((n, 2), np.nan)
+            out[: c.shape[0]] = c
+            return out
+
+        ua, ud = held(self.attacker_controls), held(self.defender_controls)
+        xa, xd = self.attacker_positions, self.defender_positions
+        if self.game is not None:
+            to_target = np.hypot(xa[:, 0] - self.game.target[0], xa[:, 1] - self.game.target[1])
+        else:
+            to_target = np.full(n, np.nan)
+        cols = [self.times, xa[:, 0], xa[:, 1], self.attacker_velocities[:, 0], self.attacker_velocities[:, 1],
+                xd[:, 0], xd[:, 1], self.defender_velocities[:, 0], self.defender_velocities[:, 1],
+                ua[:, 0], ua[:, 1], ud[:, 0], ud[:, 1], np.hypot(xa[:, 0] - xd[:, 0], xa[:, 1] - xd[:, 1]), to_target]
+        return pd.DataFrame(dict(zip(SIM_COLUMNS, cols)))
+
+
+def _strategy_name(s: Any) -> str:
+    if isinstance(s, str):
+        return s
+    return "callable:" + str(getattr(s, "__name__", type(s).__name__))
 
 
 def _first_inside(s: GameState, ua_vec: tuple, t_end: float, n: int = 256) -> Optional[float]:
@@ -238,7 +406,7 @@ def _first_inside(s: GameState, ua_vec: tuple, t_end: float, n: int = 256) -> Op
     bx, by = s.attacker_velocity[0] - s.defender_velocity[0], s.attacker_velocity[1] - s.defender_velocity[1]
 
     def g(p1v, p2v):
-        return np.hypot(ax + bx * p1v + ua_vec[0] * p2v, ay + by * p1v + ua_vec[1] * p2v) - s.defender_accel * p2v
+        return np.hypot(ax + bx * p1v + ua_vec[0] * p2v, ay + by * p1v + ua_vec[1] * p2v) - s.defender_max_accel * p2v
 
     gs = g(p1, p2)
     # the last 1 % of the plan is where both arrive at the terminal point anyway
@@ -394,7 +562,9 @@ def simulate(
     t_max : float
         Give up (``"timeout"``) at this time.
     target_radius : float, optional
-        The attacker reaches the target within this distance (default: ``capture_radius``).
+        The attacker reaches the target when it comes within this distance of it. When
+        None (the default) it equals ``capture_radius``; pass ``0`` for arrival at the
+        target point itself.
     """
     from .game import Game
 
@@ -417,16 +587,16 @@ def simulate(
     e_dt, p1_dt, p2_dt, grid = _step_kinematics(mu, dt)
 
     T, XA, VA, XD, VD, CA, CD = [0.0], [xa], [va], [xd], [vd], [], []
-    outcome = "timeout"
+    ending = "timeout"
     t = 0.0
     # already over at t = 0?
     if math.hypot(xa[0] - xd[0], xa[1] - xd[1]) <= capture_radius:
-        outcome = "capture"
+        ending = "capture"
     elif math.hypot(xa[0] - target[0], xa[1] - target[1]) <= target_radius:
-        outcome = "target_reached"
+        ending = "target_reached"
     nsteps = int(math.ceil(t_max / dt - 1e-9))
     step = 0
-    while outcome == "timeout" and step < nsteps:
+    while ending == "timeout" and step < nsteps:
         s = GameState(t, xa, va, xd, vd, ua, ud, mu, target)
         uA = _control(fa(s), ua, "attacker")
         uD = _control(fd(s), ud, "defender")
@@ -438,9 +608,9 @@ def simulate(
         tg = _first_event((xa[0] - target[0], xa[1] - target[1]), va, uA, target_radius, mu, h, sgrid)
         ev = None
         if tc is not None and (tg is None or tc <= tg):
-            ev, outcome = tc, "capture"
+            ev, ending = tc, "capture"
         elif tg is not None:
-            ev, outcome = tg, "target_reached"
+            ev, ending = tg, "target_reached"
         if ev is not None:
             e_h, p1_h, p2_h = _phis(mu, ev)
             h = ev
@@ -469,8 +639,14 @@ def simulate(
         defender_velocities=np.array(VD),
         attacker_controls=np.array(CA).reshape(-1, 2),
         defender_controls=np.array(CD).reshape(-1, 2),
-        outcome=outcome,
+        ending=ending,
         final_distance=float(math.hypot(xa[0] - target[0], xa[1] - target[1])),
         end_time=float(t),
         game=game,
+        attacker_strategy=_strategy_name(attacker),
+        defender_strategy=_strategy_name(defender),
+        dt=dt,
+        capture_radius=capture_radius,
+        target_radius=target_radius,
+        t_max=t_max,
     )

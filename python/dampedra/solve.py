@@ -8,7 +8,9 @@ names the answer.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+import os
+import warnings
+from typing import TYPE_CHECKING, Any, Optional, Union
 
 import numpy as np
 
@@ -17,10 +19,12 @@ from . import _core
 if TYPE_CHECKING:  # pragma: no cover
     from .game import Game
 
-__all__ = ["Alternative", "CAVEATS", "Solution", "caveat_names", "solve", "OUTCOMES", "STRATEGIES"]
+__all__ = ["Alternative", "CAVEATS", "Solution", "caveat_names", "solve", "OUTCOMES", "STRATEGIES", "WINNERS"]
 
 #: Outcome codes of the core (also the ``outcome`` arrays of batch results).
 OUTCOMES = ("defender_wins", "attacker_wins")
+#: Values of :attr:`Solution.winner`, indexed by the core's outcome code.
+WINNERS = ("defender", "attacker")
 #: Strategy codes of the core.
 STRATEGIES = ("target", "ADR", "MRR")
 #: Caveat names of the certificate, in their fixed order: bit ``i`` of a caveat mask
@@ -77,8 +81,9 @@ class Solution:
 
     Attributes
     ----------
-    outcome : str
-        ``"attacker_wins"`` or ``"defender_wins"``. The attacker wins when the target is
+    winner : str
+        ``"attacker"`` or ``"defender"`` (the deprecated alias ``outcome`` gives the
+        former ``"attacker_wins"`` / ``"defender_wins"``). The attacker wins when the target is
         in R_I (strategy ``"target"``: safe against any defender). It is also reported as
         winning when the target lies in R_II (strategy ``"ADR"``, ``in_r_ii`` True: the
         paper's open case, the defender may capture earlier; rare, about 6 in 100,000
@@ -94,8 +99,10 @@ class Solution:
     terminal_time : float
     attacker_heading, defender_heading : tuple of float
         Unit vectors of the constant headings.
-    attacker_accel, defender_accel : float
-        Thrusts (``u_A``, or ``u_hat`` for MRR; ``u_D``).
+    attacker_thrust, defender_thrust : float
+        The thrusts played (``u_A``, or ``u_hat`` for MRR; ``u_D``), not the bounds
+        (those are ``game.attacker.max_accel`` and ``game.defender.max_accel``). The
+        deprecated aliases ``attacker_accel`` / ``defender_accel`` read the same values.
     index_pair : tuple of int
         The paper's ``(j, k)``: indices of the attacker's and the defender's reaching times
         at the terminal point (0 for a single root, 1-3 inside an MRR).
@@ -116,27 +123,62 @@ class Solution:
         Computed as the attacker's safe value (``solve(safe=True)``): the terminal point
         is reached along a path certified to stay outside the defender's reachable disk,
         so no defender strategy can capture the attacker before it arrives.
+    include_r_iii : bool
+        Whether R_III was part of the attacker's winning region (``False``: the paper's
+        ADR-only answer).
+    game : Game or None
+        The game state that was solved (None for a solution built by hand).
     """
 
-    outcome: str
+    winner: str
     strategy: str
     terminal_point: tuple[float, float]
     value: float
     terminal_time: float
     attacker_heading: tuple[float, float]
     defender_heading: tuple[float, float]
-    attacker_accel: float
-    defender_accel: float
+    attacker_thrust: float
+    defender_thrust: float
     index_pair: tuple[int, int]
     in_r_ii: bool
     hamiltonian: float
     caveats: tuple[str, ...] = ()
     alternatives: tuple[Alternative, ...] = ()
     safe: bool = False
+    include_r_iii: bool = True
+    game: Optional["Game"] = None
 
     @property
     def attacker_wins(self) -> bool:
-        return self.outcome == "attacker_wins"
+        """``winner == "attacker"``."""
+        return self.winner == "attacker"
+
+    @property
+    def outcome(self) -> str:
+        """Deprecated: ``"attacker_wins"`` / ``"defender_wins"``; use :attr:`winner`."""
+        warnings.warn("Solution.outcome is deprecated; use Solution.winner ('attacker' or 'defender')",
+                      DeprecationWarning, stacklevel=2)
+        return f"{self.winner}_wins"
+
+    @property
+    def attacker_accel(self) -> float:
+        """Deprecated alias of :attr:`attacker_thrust` (the thrust played, not the bound)."""
+        warnings.warn("Solution.attacker_accel is deprecated; use Solution.attacker_thrust", DeprecationWarning,
+                      stacklevel=2)
+        return self.attacker_thrust
+
+    @property
+    def defender_accel(self) -> float:
+        """Deprecated alias of :attr:`defender_thrust` (the thrust played, not the bound)."""
+        warnings.warn("Solution.defender_accel is deprecated; use Solution.defender_thrust", DeprecationWarning,
+                      stacklevel=2)
+        return self.defender_thrust
+
+    def __repr__(self) -> str:
+        x, y = self.terminal_point
+        return (f"Solution(winner={self.winner!r}, strategy={self.strategy!r}, value={self.value:.6g}, "
+                f"terminal_point=({x:.6g}, {y:.6g}), terminal_time={self.terminal_time:.6g}, "
+                f"certified={self.certified}{', safe=True' if self.safe else ''})")
 
     @property
     def certified(self) -> bool:
@@ -172,38 +214,111 @@ class Solution:
         return float(np.arctan2(self.defender_heading[1], self.defender_heading[0]))
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-ready dict."""
-        d = dict(self.__dict__)
-        for k in ("terminal_point", "attacker_heading", "defender_heading", "index_pair"):
-            d[k] = list(d[k])
-        if d["hamiltonian"] != d["hamiltonian"]:
-            d["hamiltonian"] = None
-        d["caveats"] = list(self.caveats)
-        d["certified"] = self.certified
-        d["alternatives"] = [
-            {
-                "terminal_point": list(a.terminal_point),
-                "value": a.value,
-                "terminal_time": a.terminal_time,
-                "index_pair": list(a.index_pair),
-                "strategy": a.strategy,
-            }
-            for a in self.alternatives
-        ]
+        """Plain JSON-ready dict; :meth:`from_dict` reads it back (exact round trip).
+
+        Keys: the attributes above (tuples as lists, a NaN ``hamiltonian`` as None),
+        ``certified``, and ``game`` in the state-file layout (see
+        :func:`dampedra.persist.game_to_dict`), None when unknown.
+        """
+        from .persist import game_to_dict
+
+        d: dict[str, Any] = {
+            "winner": self.winner,
+            "strategy": self.strategy,
+            "terminal_point": list(self.terminal_point),
+            "value": self.value,
+            "terminal_time": self.terminal_time,
+            "attacker_heading": list(self.attacker_heading),
+            "defender_heading": list(self.defender_heading),
+            "attacker_thrust": self.attacker_thrust,
+            "defender_thrust": self.defender_thrust,
+            "index_pair": list(self.index_pair),
+            "in_r_ii": self.in_r_ii,
+            "hamiltonian": None if self.hamiltonian != self.hamiltonian else self.hamiltonian,
+            "caveats": list(self.caveats),
+            "certified": self.certified,
+            "alternatives": [
+                {
+                    "terminal_point": list(a.terminal_point),
+                    "value": a.value,
+                    "terminal_time": a.terminal_time,
+                    "index_pair": list(a.index_pair),
+                    "strategy": a.strategy,
+                }
+                for a in self.alternatives
+            ],
+            "safe": self.safe,
+            "include_r_iii": self.include_r_iii,
+            "game": None if self.game is None else game_to_dict(self.game),
+        }
         return d
 
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "Solution":
+        """The solution of a :meth:`to_dict` dict (also the former keys ``outcome``,
+        ``attacker_accel`` and ``defender_accel``)."""
+        from .persist import game_from_dict
 
-def _from_core(d: dict) -> Solution:
+        if not isinstance(d, dict):
+            raise TypeError(f"a solution dict must be a dict, got {type(d).__name__}")
+        try:
+            if "winner" in d:
+                winner = str(d["winner"])
+            else:
+                winner = str(d["outcome"]).replace("_wins", "")
+            if winner not in WINNERS:
+                raise ValueError(f"winner must be 'attacker' or 'defender', got {winner!r}")
+            ham = d.get("hamiltonian")
+            return cls(
+                winner=winner,
+                strategy=str(d["strategy"]),
+                terminal_point=(float(d["terminal_point"][0]), float(d["terminal_point"][1])),
+                value=float(d["value"]),
+                terminal_time=float(d["terminal_time"]),
+                attacker_heading=(float(d["attacker_heading"][0]), float(d["attacker_heading"][1])),
+                defender_heading=(float(d["defender_heading"][0]), float(d["defender_heading"][1])),
+                attacker_thrust=float(d["attacker_thrust"] if "attacker_thrust" in d else d["attacker_accel"]),
+                defender_thrust=float(d["defender_thrust"] if "defender_thrust" in d else d["defender_accel"]),
+                index_pair=(int(d["index_pair"][0]), int(d["index_pair"][1])),
+                in_r_ii=bool(d["in_r_ii"]),
+                hamiltonian=float("nan") if ham is None else float(ham),
+                caveats=tuple(str(c) for c in d.get("caveats", ())),
+                alternatives=tuple(
+                    Alternative(
+                        terminal_point=(float(a["terminal_point"][0]), float(a["terminal_point"][1])),
+                        value=float(a["value"]),
+                        terminal_time=float(a["terminal_time"]),
+                        index_pair=(int(a["index_pair"][0]), int(a["index_pair"][1])),
+                        strategy=str(a["strategy"]),
+                    )
+                    for a in d.get("alternatives", ())
+                ),
+                safe=bool(d.get("safe", False)),
+                include_r_iii=bool(d.get("include_r_iii", True)),
+                game=None if d.get("game") is None else game_from_dict(d["game"]),
+            )
+        except KeyError as exc:
+            raise ValueError(f"a solution dict needs the key {exc.args[0]!r}") from None
+
+    def save(self, path: Union[str, "os.PathLike[str]"]) -> None:
+        """Writes the solution and its game to a self-describing ``.npz`` file (read it
+        with :func:`dampedra.load`)."""
+        from .persist import write
+
+        write(path, "Solution", self.to_dict(), {})
+
+
+def _from_core(d: dict, game: Optional["Game"] = None, include_r_iii: bool = True) -> Solution:
     return Solution(
-        outcome=OUTCOMES[d["outcome"]],
+        winner=WINNERS[d["outcome"]],
         strategy=STRATEGIES[d["strategy"]],
         terminal_point=(float(d["terminal_point"][0]), float(d["terminal_point"][1])),
         value=float(d["value"]),
         terminal_time=float(d["terminal_time"]),
         attacker_heading=(float(d["attacker_heading"][0]), float(d["attacker_heading"][1])),
         defender_heading=(float(d["defender_heading"][0]), float(d["defender_heading"][1])),
-        attacker_accel=float(d["attacker_accel"]),
-        defender_accel=float(d["defender_accel"]),
+        attacker_thrust=float(d["attacker_accel"]),
+        defender_thrust=float(d["defender_accel"]),
         index_pair=(int(d["index_pair"][0]), int(d["index_pair"][1])),
         in_r_ii=bool(d["in_r_ii"]),
         hamiltonian=float(d["hamiltonian"]),
@@ -219,6 +334,8 @@ def _from_core(d: dict) -> Solution:
             )
             for (p, v, t, ij, st) in d.get("alternatives", ())
         ),
+        include_r_iii=include_r_iii,
+        game=game,
     )
 
 
@@ -237,4 +354,4 @@ def solve(game: "Game", include_r_iii: bool = True, safe: bool = False) -> Solut
             raise TypeError(f"{name} must be a bool, got {type(flag).__name__}")
     d = _core.solve(game.attacker._core(), game.defender._core(), game.damping, game.target, bool(include_r_iii),
                     bool(safe))
-    return _from_core(d)
+    return _from_core(d, game, bool(include_r_iii))

@@ -670,6 +670,10 @@ class TeamMonteCarloResult:
                     all_kept_out=float(np.mean(self.through == 0)),
                     through_distribution={k: int(c) for k, c in enumerate(counts)})
 
+    def __repr__(self) -> str:
+        return (f"TeamMonteCarloResult({self.through.size:,} configurations of {self.attackers.shape[1]} attackers "
+                f"and {self.defenders.shape[1]} defenders: mean through {float(np.mean(self.through)):.3f})")
+
     def format_summary(self) -> str:
         s = self.summary()
         return (f"{s['n']:,} configurations: mean attackers through {s['mean_through']:.3f}; every attacker kept "
