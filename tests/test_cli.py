@@ -113,7 +113,7 @@ def test_simulate_writes_figure_and_arrays(tmp_path, capsys):
                  "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     r = dampedra.simulate(dampedra.Game.paper_case(1), attacker="optimal", defender="pure_pursuit")
-    assert info["outcome"] == r.outcome == "target_reached"
+    assert info["ending"] == r.ending == "target_reached"
     assert png.stat().st_size > 1000
     with np.load(npz) as z:
         np.testing.assert_array_equal(z["attacker_positions"], r.attacker_positions)
@@ -146,15 +146,15 @@ def test_reproduce_writes_table_report_and_figures(tmp_path):
 
 
 @pytest.mark.parametrize("args, text", [
-    (["solve", "--case", "2", "--ua", "3"], "attacker.max_accel"),
+    (["solve", "--case", "2", "--ua", "3"], "--ua: the defender's thrust bound u_D = 2 must be above"),
     (["solve"], "needs --case"),
-    (["solve", "--case", "1", "--attacker", "0,0,0,0"], "not both"),
+    (["solve", "--case", "1", "--attacker", "0,0,0,0"], "give one of --case, --state or --attacker"),
     (["map", "--case", "2"], "nothing to write"),
     (["map", "--case", "2", "--extent", "1,0,0,1", "-o", "x.png"], "XMIN < XMAX"),
     (["map", "--attacker", "1,2", "--defender", "0,0,0,0", "-o", "x.png"], "4 comma-separated numbers"),
     (["map", "--case", "2", "--resolution", "0", "-o", "x.png"], "positive integer"),
-    (["simulate", "--case", "1", "--dt", "-1"], "dt must be > 0"),
-    (["solve", "--case", "2", "--mu", "nan"], "damping"),
+    (["simulate", "--case", "1", "--dt", "-1"], "--dt: must be > 0"),
+    (["solve", "--case", "2", "--mu", "nan"], "--mu: expected a finite number"),
 ])
 def test_bad_values_exit_2_with_a_message(args, text, capsys):
     with pytest.raises(SystemExit) as e:

@@ -12,6 +12,10 @@ Subcommands::
     dampedra demo                      reaching times and tangency times of the paper's cases
 
 Run ``dampedra <command> --help`` for the options of each.
+
+Every argument, output path, optional dependency and memory estimate is checked before
+any work; an error prints one line naming the flag and exits with status 2 (``--debug``
+shows the traceback of an unexpected error instead).
 """
 
 from __future__ import annotations
@@ -19,17 +23,35 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from typing import Optional, Sequence
+from typing import Any, Optional, Sequence
 
-__all__ = ["main"]
+from . import _clicheck as chk
+from ._clicheck import CliError
+
+__all__ = ["main", "CliError"]
 
 
 #: Default map extents of the paper's cases (case 3 lies far from the target).
 DEFAULT_EXTENTS = {3: (-3.0, 3.0, -6.0, 1.0)}
 
 
-class CliError(Exception):
-    """A bad command-line value: printed as ``dampedra: error: ...`` with exit status 2."""
+#: Bytes per region-map cell: labels and both MRR masks, plus the figure's RGBA image and
+#: matplotlib's resampled copy when a figure is drawn.
+MAP_BYTES_PER_CELL = 3
+FIGURE_BYTES_PER_CELL = 80
+#: Bytes per Monte Carlo state (states, results, and the chunk being solved).
+MC_BYTES_PER_STATE = 110
+#: Bytes per simulated step (the trajectory lists and their arrays).
+SIM_BYTES_PER_STEP = 800
+#: Most steps :func:`dampedra.simulate` accepts.
+SIM_MAX_STEPS = 5e7
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (no usage block) with exit status 2."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def _floats(text: str, n: int, what: str) -> tuple[float, ...]:
@@ -57,14 +79,7 @@ def _point(text: str) -> tuple[float, ...]:
     return _floats(text, 2, "a point X,Y")
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
-    return v
+_positive_int = chk.positive_int
 
 
 def _resolution(text: str):
@@ -76,34 +91,86 @@ def _resolution(text: str):
 
 def add_game_options(p: argparse.ArgumentParser) -> None:
     """Options that define one game state (shared by map, solve and simulate)."""
-    g = p.add_argument_group("game state (either --case or --attacker and --defender)")
+    g = p.add_argument_group("game state (--case, --state, or --attacker and --defender)")
     g.add_argument("--case", type=int, choices=(1, 2, 3),
                    help="one of the paper's states (u_A=1, u_D=2, mu=1, target at the origin); "
                         "--ua/--ud/--mu/--target override its values when given")
+    g.add_argument("--state", default=None, metavar="JSON",
+                   help="a game state file: {\"attacker\": {\"position\": [x, y], \"velocity\": [vx, vy], "
+                        "\"max_accel\": u}, \"defender\": {...}, \"mu\": mu, \"target\": [x, y]}, at the top or "
+                        "under a \"game\" key (so the output of 'solve --json' works); --ua/--ud/--mu/--target "
+                        "override its values when given")
     g.add_argument("--attacker", type=_state, metavar="X,Y,VX,VY", help="attacker's initial position and velocity")
     g.add_argument("--defender", type=_state, metavar="X,Y,VX,VY", help="defender's initial position and velocity")
-    g.add_argument("--ua", type=float, default=None, help="attacker's thrust bound u_A (default 1)")
-    g.add_argument("--ud", type=float, default=None, help="defender's thrust bound u_D > u_A (default 2)")
-    g.add_argument("--mu", type=float, default=None, help="damping mu >= 0 (default 1; 0 = undamped)")
+    add_constant_options(g)
+
+
+def add_constant_options(g: Any) -> None:
+    """--ua, --ud, --mu and --target."""
+    g.add_argument("--ua", type=chk.positive_float, default=None, help="attacker's thrust bound u_A > 0 (default 1)")
+    g.add_argument("--ud", type=chk.positive_float, default=None,
+                   help="defender's thrust bound u_D > u_A (default 2)")
+    g.add_argument("--mu", type=chk.nonnegative_float, default=None, help="damping mu >= 0 (default 1; 0 = undamped)")
     g.add_argument("--target", type=_point, default=None, metavar="X,Y", help="target point (default 0,0)")
+
+
+def _constants(args: argparse.Namespace, ua: float = 1.0, ud: float = 2.0, mu: float = 1.0,
+               target: Any = (0.0, 0.0)) -> tuple:
+    """u_A, u_D, mu and the target: the flags where given, else the defaults passed in;
+    u_D must exceed u_A."""
+    ua = ua if args.ua is None else args.ua
+    ud = ud if args.ud is None else args.ud
+    mu = mu if args.mu is None else args.mu
+    target = target if args.target is None else args.target
+    if not ua < ud:
+        which = "--ud" if args.ud is not None else "--ua" if args.ua is not None else "--state"
+        raise CliError(f"{which}: the defender's thrust bound u_D = {ud:g} must be above the attacker's "
+                       f"u_A = {ua:g} (the defender is the faster player)")
+    return ua, ud, mu, target
+
+
+def _read_state(path: str):
+    """The game of a --state JSON file."""
+    import json
+
+    from .persist import game_from_dict
+
+    chk.input_file(path, "--state")
+    try:
+        with open(path) as f:
+            data = json.load(f)
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise CliError(f"--state: {path} is not a JSON file: {exc}") from None
+    try:
+        return game_from_dict(data)
+    except (TypeError, ValueError) as exc:
+        raise CliError(f"--state: {path}: {exc}") from None
 
 
 def game_from_args(args: argparse.Namespace):
     from .game import PAPER_CASES, Game, Player
 
+    given = [flag for flag, v in (("--case", args.case), ("--state", args.state)) if v is not None]
+    if args.attacker is not None or args.defender is not None:
+        given.append("--attacker/--defender")
+    if len(given) > 1:
+        raise CliError(f"{given[1].split('/')[0]}: give one of --case, --state or --attacker/--defender, "
+                       f"not {' and '.join(given)}")
+    defaults: tuple = (1.0, 2.0, 1.0, (0.0, 0.0))
     if args.case is not None:
-        if args.attacker is not None or args.defender is not None:
-            raise CliError("give either --case or --attacker/--defender, not both")
         xa, va, xd, vd = PAPER_CASES[args.case]
+    elif args.state is not None:
+        g = _read_state(args.state)
+        xa, va, xd, vd = g.attacker.position, g.attacker.velocity, g.defender.position, g.defender.velocity
+        defaults = (g.attacker.max_accel, g.defender.max_accel, g.damping, g.target)
     else:
         if args.attacker is None or args.defender is None:
-            raise CliError("a game state needs --case N, or both --attacker X,Y,VX,VY and --defender X,Y,VX,VY")
+            missing = "--defender" if args.defender is None and args.attacker is not None else "--attacker"
+            raise CliError(f"{missing}: a game state needs --case N, --state FILE, or both --attacker X,Y,VX,VY "
+                           "and --defender X,Y,VX,VY")
         xa, va = args.attacker[:2], args.attacker[2:]
         xd, vd = args.defender[:2], args.defender[2:]
-    ua = 1.0 if args.ua is None else args.ua
-    ud = 2.0 if args.ud is None else args.ud
-    mu = 1.0 if args.mu is None else args.mu
-    target = (0.0, 0.0) if args.target is None else args.target
+    ua, ud, mu, target = _constants(args, *defaults)
     try:
         return Game(Player(xa, va, ua), Player(xd, vd, ud), mu, target)
     except (TypeError, ValueError) as exc:
@@ -143,15 +210,44 @@ def cmd_demo(args: argparse.Namespace) -> int:
 # ----------------------------------------------------------------------------- map
 
 
+def _figure_output(path: Optional[str], flag: str, who: str) -> None:
+    """A figure path: matplotlib installed, an extension it writes, a writable directory."""
+    if path is not None:
+        chk.require("matplotlib", f"{who} {flag}")
+        chk.output_file(path, flag, chk.FIGURE_FORMATS, "figure")
+
+
+def _map_cells(resolution: Any) -> tuple:
+    nx, ny = (resolution, resolution) if isinstance(resolution, int) else resolution
+    return nx, ny
+
+
+def check_map(args: argparse.Namespace) -> None:
+    """Everything ``map`` needs, before any work."""
+    extent = args.extent
+    if extent is not None and not (extent[0] < extent[1] and extent[2] < extent[3]):
+        raise CliError(f"--extent must have XMIN < XMAX and YMIN < YMAX, got {','.join(f'{v:g}' for v in extent)}")
+    if args.output is None and args.npz is None:
+        raise CliError("-o: nothing to write: give -o map.png and/or --npz map.npz")
+    _figure_output(args.output, "-o", "map")
+    if args.npz is not None:
+        chk.output_file(args.npz, "--npz", ("npz",), "region map")
+    nx, ny = _map_cells(args.resolution)
+    from .regions import MAX_CELLS
+
+    if nx * ny > MAX_CELLS:
+        raise CliError(f"--resolution: {nx} x {ny} cells exceed the maximum of {MAX_CELLS} cells")
+    per_cell = MAP_BYTES_PER_CELL + (FIGURE_BYTES_PER_CELL if args.output else 0)
+    chk.check_memory(nx * ny * per_cell, "--resolution", args.force,
+                     f"a {nx} x {ny} map{' and its figure' if args.output else ''}")
+
+
 def cmd_map(args: argparse.Namespace) -> int:
+    check_map(args)
     game = game_from_args(args)
     extent = args.extent
     if extent is None:
         extent = DEFAULT_EXTENTS.get(args.case, (-1.0, 1.0, -1.0, 1.0))
-    if not (extent[0] < extent[1] and extent[2] < extent[3]):
-        raise CliError(f"--extent must have XMIN < XMAX and YMIN < YMAX, got {extent}")
-    if args.output is None and args.npz is None:
-        raise CliError("nothing to write: give -o map.png and/or --npz map.npz")
     t0 = time.perf_counter()
     try:
         m = game.region_map(extent, args.resolution, progress=not args.quiet, masks=True, threads=args.threads)
@@ -186,6 +282,11 @@ def cmd_map(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    chk.require("matplotlib", "reproduce")
+    chk.output_dir(args.out, "--out")
+    n = args.resolution
+    chk.check_memory(n * n * (MAP_BYTES_PER_CELL + FIGURE_BYTES_PER_CELL), "--resolution", args.force,
+                     f"the {n} x {n} region maps and their figures")
     from .reproduce import reproduce
 
     t0 = time.perf_counter()
@@ -203,20 +304,110 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _read_states_csv(path: str) -> tuple:
+    """The header, the rows (as text) and the ``(N, 8)`` states of a ``solve --csv`` file;
+    errors name the line and column."""
+    import csv
+
+    import numpy as np
+
+    from .montecarlo import STATE_COLUMNS
+
+    chk.input_file(path, "--csv")
+    try:
+        with open(path, newline="") as f:
+            reader = csv.DictReader(f)
+            header = [h.strip() for h in (reader.fieldnames or [])]
+            missing = [c for c in STATE_COLUMNS if c not in header]
+            if missing:
+                raise CliError(f"--csv: {path} lacks the column(s) {', '.join(missing)} (the header must name "
+                               f"{','.join(STATE_COLUMNS)}; other columns are copied to the output)")
+            reader.fieldnames = header
+            rows = list(reader)
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise CliError(f"--csv: cannot read {path}: {exc}") from None
+    if not rows:
+        raise CliError(f"--csv: {path} holds no state (only a header)")
+    states = np.empty((len(rows), 8))
+    for i, row in enumerate(rows):
+        for k, c in enumerate(STATE_COLUMNS):
+            text = (row.get(c) or "").strip()
+            try:
+                v = float(text)
+            except ValueError:
+                v = float("nan")
+            if not (np.isfinite(v) and abs(v) <= 1e150):
+                raise CliError(f"--csv: {path} line {i + 2}, column {c}: expected a finite number, got {text!r}")
+            states[i, k] = v
+    return header, rows, states
+
+
+def cmd_solve_csv(args: argparse.Namespace) -> int:
+    """``solve --csv``: every row of a table, one output row each."""
+    import csv
+
+    from .montecarlo import BATCH_COLUMNS, solve_batch
+
+    if args.case is not None or args.state is not None or args.attacker is not None or args.defender is not None:
+        raise CliError("--csv: the states come from the file; give the game's constants with --ua/--ud/--mu/--target, "
+                       "not --case, --state, --attacker or --defender")
+    if args.json:
+        raise CliError("--json: with --csv the output is a CSV table (-o FILE or standard output)")
+    if args.output is not None:
+        chk.output_file(args.output, "-o", ("csv",), "CSV table")
+    ua, ud, mu, target = _constants(args)
+    header, rows, states = _read_states_csv(args.csv)
+    try:
+        r = solve_batch(states, ua, ud, mu, target, include_r_iii=not args.adr_only)
+    except (TypeError, ValueError) as exc:
+        raise CliError(f"--csv: {exc}") from None
+    keep = [h for h in header if h not in BATCH_COLUMNS]
+    cols = r._columns()
+    out = open(args.output, "w", newline="") if args.output else sys.stdout
+    try:
+        w = csv.writer(out, lineterminator="\n")
+        w.writerow(keep + list(BATCH_COLUMNS))
+        for i, row in enumerate(rows):
+            vals = []
+            for c in BATCH_COLUMNS:
+                v = cols[c][i]
+                vals.append(repr(float(v)) if c in ("value", "terminal_x", "terminal_y", "terminal_time")
+                            else str(bool(v)).lower() if c == "certified" else str(v))
+            w.writerow([row.get(h, "") for h in keep] + vals)
+    finally:
+        if out is not sys.stdout:
+            out.close()
+    if args.output:
+        print(f"solved {len(rows)} states ({int(r.attacker_wins.sum())} attacker wins, "
+              f"{int(r.certified.sum())} certified); wrote {args.output}", file=sys.stderr)
+    return 0
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     import json
 
+    if args.csv is not None:
+        return cmd_solve_csv(args)
+    if args.output is not None:
+        chk.output_file(args.output, "-o", ("npz", "json"), "solution")
     game = game_from_args(args)
     s = game.solve(include_r_iii=not args.adr_only)
+    if args.output is not None:
+        if args.output.lower().endswith(".npz"):
+            s.save(args.output)
+        else:
+            with open(args.output, "w") as f:
+                json.dump(s.to_dict(), f, indent=2)
+                f.write("\n")
     if args.json:
         print(json.dumps(s.to_dict(), indent=2))
         return 0
-    print(f"{s.outcome} ({s.strategy} strategy)")
+    print(f"{s.winner} wins ({s.strategy} strategy)")
     print(f"  terminal point   ({s.terminal_point[0]:.9f}, {s.terminal_point[1]:.9f})")
     print(f"  value            {s.value:.9f}  (distance from the terminal point to the target)")
     print(f"  terminal time    {s.terminal_time:.9f}")
-    print(f"  attacker         heading {s.attacker_heading_angle():+.6f} rad, thrust {s.attacker_accel:.6f}")
-    print(f"  defender         heading {s.defender_heading_angle():+.6f} rad, thrust {s.defender_accel:.6f}")
+    print(f"  attacker         heading {s.attacker_heading_angle():+.6f} rad, thrust {s.attacker_thrust:.6f}")
+    print(f"  defender         heading {s.defender_heading_angle():+.6f} rad, thrust {s.defender_thrust:.6f}")
     print(f"  index pair (j,k) {s.index_pair}   terminal point on R_II: {s.in_r_ii}")
     print(f"  Hamiltonian      {s.hamiltonian:.3e}  (Theorem 4: 0 for same-kind index pairs)")
     if s.certified:
@@ -230,6 +421,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     for a in s.alternatives:
         print(f"  tied point       ({a.terminal_point[0]:.9f}, {a.terminal_point[1]:.9f}), value {a.value:.9f}, "
               f"{a.strategy}, index pair {a.index_pair}")
+    if args.output:
+        print(f"wrote {args.output}")
     return 0
 
 
@@ -276,6 +469,7 @@ def cmd_team(args: argparse.Namespace) -> int:
 
     from .teams import TeamGame, simulate_team
 
+    chk.require("scipy", "team")
     att = _read_players(args.attackers, "--attackers")
     dfn = _read_players(args.defenders, "--defenders")
     try:
@@ -324,6 +518,7 @@ def cmd_team(args: argparse.Namespace) -> int:
 def cmd_exploit(args: argparse.Namespace) -> int:
     import json
 
+    chk.require("cma", "exploit")
     from .judge import exploitability
 
     game = game_from_args(args)
@@ -361,24 +556,44 @@ def cmd_exploit(args: argparse.Namespace) -> int:
     return 0
 
 
+def check_simulate(args: argparse.Namespace, game: Any) -> None:
+    """Everything ``simulate`` needs, before any work; warns (stderr) when --dt is coarse."""
+    _figure_output(args.output, "-o", "simulate")
+    if args.npz is not None:
+        chk.output_file(args.npz, "--npz", ("npz",), "simulation result")
+    if not args.dt < args.t_max:
+        raise CliError(f"--dt: the step {args.dt:g} must be smaller than --t-max {args.t_max:g}")
+    steps = args.t_max / args.dt
+    if steps > SIM_MAX_STEPS:
+        raise CliError(f"--dt: --t-max / --dt = {steps:.3g} steps, more than the {SIM_MAX_STEPS:.0e} a simulation "
+                       "may take (raise --dt or lower --t-max)")
+    chk.check_memory(steps * SIM_BYTES_PER_STEP, "--dt", args.force, f"{steps:.3g} steps")
+    tf = game.solve().terminal_time
+    if tf > 0 and args.dt > 0.1 * tf:
+        print(f"dampedra simulate: warning: --dt {args.dt:g} is more than a tenth of the game's terminal time "
+              f"{tf:.4g} (the solution at t = 0): the strategies act only a few times, at a coarse step; "
+              "use a smaller --dt", file=sys.stderr)
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     import json
 
     from .simulate import simulate
 
     game = game_from_args(args)
+    check_simulate(args, game)
     try:
         r = simulate(game, attacker=args.attacker_strategy, defender=args.defender_strategy, dt=args.dt,
-                     capture_radius=args.capture_radius, t_max=args.t_max)
+                     capture_radius=args.capture_radius, t_max=args.t_max, target_radius=args.target_radius)
     except (TypeError, ValueError) as exc:
         raise CliError(str(exc)) from None
-    info = dict(outcome=r.outcome, final_distance=r.final_distance, end_time=r.end_time, steps=len(r.times) - 1,
-                attacker_final=list(r.attacker_positions[-1]), defender_final=list(r.defender_positions[-1]))
+    info = dict(ending=r.ending, final_distance=r.final_distance, end_time=r.end_time, steps=r.steps,
+                attacker_final=list(r.attacker_positions[-1]), defender_final=list(r.defender_positions[-1]),
+                dt=r.dt, capture_radius=r.capture_radius, target_radius=r.target_radius, t_max=r.t_max)
     if args.json:
         print(json.dumps(info, indent=2))
     else:
-        print(f"{r.outcome} at t = {r.end_time:.4f} after {len(r.times) - 1} steps; "
-              f"attacker ends {r.final_distance:.4f} from the target")
+        print(r.summary())
     if args.output:
         import matplotlib
 
@@ -390,17 +605,27 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         fig.savefig(args.output, dpi=140, bbox_inches="tight")
         plt.close(fig)
     if args.npz:
-        import numpy as np
-
-        np.savez_compressed(args.npz, times=r.times, attacker_positions=r.attacker_positions,
-                            attacker_velocities=r.attacker_velocities, defender_positions=r.defender_positions,
-                            defender_velocities=r.defender_velocities, attacker_controls=r.attacker_controls,
-                            defender_controls=r.defender_controls)
+        r.save(args.npz)
     return 0
+
+
+def check_montecarlo(args: argparse.Namespace) -> None:
+    """Everything ``montecarlo`` needs, before any work."""
+    if args.scheduler is not None:
+        chk.require("distributed", "--scheduler")
+        chk.scheduler_address(args.scheduler)
+    if args.out is not None:
+        chk.output_file(args.out, "--out", ("npz",), "Monte Carlo result")
+    if args.figures is not None:
+        chk.require("matplotlib", "montecarlo --figures")
+        chk.output_dir(args.figures, "--figures")
+    chk.check_memory(args.n * MC_BYTES_PER_STATE, "--n", args.force, f"{args.n:,} states")
 
 
 def cmd_montecarlo(args: argparse.Namespace) -> int:
     from .montecarlo import BoxSampler, MonteCarloError, monte_carlo
+
+    check_montecarlo(args)
 
     def box(v):
         return ((v[0], v[1]), (v[2], v[3]))
@@ -423,13 +648,16 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
             raise CliError("--scheduler needs dask: pip install 'dampedra[dask]'") from None
         try:
             client = Client(args.scheduler, timeout=args.connect_timeout)
-        except OSError as exc:
-            raise CliError(f"cannot reach the scheduler {args.scheduler}: {exc}") from None
-    ua = 1.0 if args.ua is None else args.ua
-    ud = 2.0 if args.ud is None else args.ud
-    mu = 1.0 if args.mu is None else args.mu
+        except (OSError, ValueError, TypeError) as exc:
+            raise CliError(f"--scheduler: cannot reach the scheduler {args.scheduler}: {exc}") from None
     try:
-        r = monte_carlo(args.n, sampler, ua, ud, mu, args.target or (0.0, 0.0), seed=args.seed,
+        ua, ud, mu, target = _constants(args)
+    except CliError:
+        if client is not None:
+            client.close()
+        raise
+    try:
+        r = monte_carlo(args.n, sampler, ua, ud, mu, target, seed=args.seed,
                         chunk_size=args.chunk_size, client=client, progress=not args.quiet,
                         include_r_iii=not args.adr_only)
     except MonteCarloError as exc:
@@ -465,26 +693,30 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     return 0
 
 
-def _times(text: str) -> list:
-    try:
-        return [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated times, got {text!r}") from None
+_times = chk.positive_times
+
+
+def _add_force(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--force", action="store_true",
+                   help="run even when the memory estimate exceeds the available memory")
 
 
 # ----------------------------------------------------------------------------- parser
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="dampedra",
         description="Reach-avoid games between players with damped double integrator dynamics.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="Run 'dampedra <command> --help' for the options of a command.",
+        epilog="Run 'dampedra <command> --help' for the options of a command. Errors print one line naming "
+               "the flag and exit with status 2.",
     )
     from . import __version__
 
     p.add_argument("--version", action="version", version=f"dampedra {__version__}")
+    p.add_argument("--debug", action="store_true",
+                   help="show the Python traceback of an unexpected error (may be given anywhere on the line)")
     sub = p.add_subparsers(dest="command", metavar="<command>")
 
     r = sub.add_parser(
@@ -499,6 +731,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
     r.add_argument("--resolution", type=_positive_int, default=1024, help="region-map cells per side (default 1024)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    _add_force(r)
     r.set_defaults(func=cmd_reproduce)
 
     so = sub.add_parser("solve", help="solve one game state: outcome, terminal point, value, strategy",
@@ -507,7 +740,18 @@ def build_parser() -> argparse.ArgumentParser:
                                     "index pair and the Theorem 4 Hamiltonian check.")
     add_game_options(so)
     so.add_argument("--adr-only", action="store_true", help="ignore R_III (the paper's ADR-only answer)")
-    so.add_argument("--json", action="store_true", help="print the solution as JSON")
+    so.add_argument("--json", action="store_true",
+                    help="print the solution as JSON (Solution.to_dict(); its \"game\" entry is a --state file)")
+    so.add_argument("--csv", default=None, metavar="CSV",
+                    help="solve every row of this table instead of one state: a header naming attacker_x, "
+                         "attacker_y, attacker_vx, attacker_vy, defender_x, defender_y, defender_vx, defender_vy "
+                         "(other columns are copied through); the constants from --ua/--ud/--mu/--target. The "
+                         "output (-o FILE.csv, else standard output) adds the columns winner (attacker/defender), "
+                         "strategy (target/ADR/MRR), value, terminal_x, terminal_y, terminal_time, certified "
+                         "(true/false) and caveats (names joined by ';')")
+    so.add_argument("-o", "--output", default=None, metavar="FILE",
+                    help="with --csv: the output table (.csv); otherwise save the solution as .npz (read back with "
+                         "dampedra.load) or .json")
     so.set_defaults(func=cmd_solve)
 
     si = sub.add_parser("simulate", help="simulate the closed-loop game of one state",
@@ -520,12 +764,22 @@ def build_parser() -> argparse.ArgumentParser:
                     help="attacker's strategy (default optimal; safe: its guaranteed value)")
     si.add_argument("--defender-strategy", choices=names + ("robust", "intercept"), default="optimal",
                     help="defender's strategy (default optimal)")
-    si.add_argument("--dt", type=float, default=0.0025, help="step (default 0.0025)")
-    si.add_argument("--capture-radius", type=float, default=0.005, help="capture radius (default 0.005)")
-    si.add_argument("--t-max", type=float, default=20.0, help="give up at this time (default 20)")
-    si.add_argument("-o", "--output", default=None, metavar="PNG", help="write a trajectory figure here")
-    si.add_argument("--npz", default=None, metavar="NPZ", help="write the trajectories here")
+    si.add_argument("--dt", type=chk.positive_float, default=0.0025,
+                    help="step (default 0.0025); must be below --t-max; a warning when above a tenth of the "
+                         "game's terminal time")
+    si.add_argument("--capture-radius", type=chk.nonnegative_float, default=0.005,
+                    help="the defender captures within this distance of the attacker (default 0.005)")
+    si.add_argument("--target-radius", type=chk.nonnegative_float, default=None,
+                    help="the attacker reaches the target within this distance of it (default: the capture "
+                         "radius, as in dampedra.simulate; 0 for the target point itself)")
+    si.add_argument("--t-max", type=chk.positive_float, default=20.0, help="give up at this time (default 20)")
+    si.add_argument("-o", "--output", default=None, metavar="PNG",
+                    help="write a trajectory figure here (png, pdf, svg, ...; needs matplotlib)")
+    si.add_argument("--npz", default=None, metavar="NPZ",
+                    help="save the result (trajectories, controls, game, strategies, parameters) as a "
+                         "self-describing .npz, read back with dampedra.load")
     si.add_argument("--json", action="store_true", help="print the result as JSON")
+    _add_force(si)
     si.set_defaults(func=cmd_simulate)
 
     mc = sub.add_parser(
@@ -536,8 +790,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "only on --seed, not on --chunk-size or the workers. With --scheduler the chunks run on "
                     "that Dask cluster.",
     )
-    mc.add_argument("--n", type=_positive_int, default=1_000_000, help="number of states (default 1,000,000)")
-    mc.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    mc.add_argument("--n", type=chk.count, default=1_000_000,
+                    help="number of states (default 1,000,000; 1e6 and 1_000_000 are accepted)")
+    mc.add_argument("--seed", type=chk.seed, default=0, help="random seed, an integer >= 0 of any size (default 0)")
     mc.add_argument("--box", type=_extent, default=None, metavar="XMIN,XMAX,YMIN,YMAX",
                     help="initial positions of both players (default -2,2,-2,2)")
     mc.add_argument("--attacker-box", type=_extent, default=None, metavar="XMIN,XMAX,YMIN,YMAX",
@@ -546,18 +801,20 @@ def build_parser() -> argparse.ArgumentParser:
                     help="defender's initial positions (overrides --box)")
     mc.add_argument("--velocity-box", type=_extent, default=None, metavar="VXMIN,VXMAX,VYMIN,VYMAX",
                     help="initial velocities of both players (default -1,1,-1,1)")
-    mc.add_argument("--ua", type=float, default=None, help="attacker's thrust bound (default 1)")
-    mc.add_argument("--ud", type=float, default=None, help="defender's thrust bound (default 2)")
-    mc.add_argument("--mu", type=float, default=None, help="damping (default 1)")
-    mc.add_argument("--target", type=_point, default=None, metavar="X,Y", help="target (default 0,0)")
+    add_constant_options(mc)
     mc.add_argument("--adr-only", action="store_true", help="ignore R_III")
     mc.add_argument("--chunk-size", type=_positive_int, default=None, help="states per task (default 32768)")
     mc.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="run on the Dask cluster of this scheduler, e.g. tcp://host:8786")
-    mc.add_argument("--connect-timeout", type=float, default=10.0, help="seconds to wait for the scheduler (default 10)")
-    mc.add_argument("--out", default=None, metavar="NPZ", help="write states and results here")
-    mc.add_argument("--figures", default=None, metavar="DIR", help="write the value histogram and win map here")
+    mc.add_argument("--connect-timeout", type=chk.positive_float, default=10.0,
+                    help="seconds to wait for the scheduler (default 10)")
+    mc.add_argument("--out", default=None, metavar="NPZ",
+                    help="save states, results and settings (constants, sampler, exact seed) as a self-describing "
+                         ".npz, read back with dampedra.load")
+    mc.add_argument("--figures", default=None, metavar="DIR",
+                    help="write the value histogram and win map here (needs matplotlib)")
     mc.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    _add_force(mc)
     mc.set_defaults(func=cmd_montecarlo)
 
     te = sub.add_parser(
@@ -570,12 +827,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     te.add_argument("--attackers", required=True, metavar="FILE", help="attackers (CSV or JSON)")
     te.add_argument("--defenders", required=True, metavar="FILE", help="defenders (CSV or JSON)")
-    te.add_argument("--mu", type=float, default=None, help="damping (default 1)")
+    te.add_argument("--mu", type=chk.nonnegative_float, default=None, help="damping (default 1)")
     te.add_argument("--target", type=_point, default=None, metavar="X,Y", help="target (default 0,0)")
     te.add_argument("--simulate", action="store_true", help="also simulate the closed-loop team game")
-    te.add_argument("--dt", type=float, default=0.0025, help="simulation step (default 0.0025)")
-    te.add_argument("--capture-radius", type=float, default=0.005, help="capture radius (default 0.005)")
-    te.add_argument("--t-max", type=float, default=20.0, help="give up at this time (default 20)")
+    te.add_argument("--dt", type=chk.positive_float, default=0.0025, help="simulation step (default 0.0025)")
+    te.add_argument("--capture-radius", type=chk.nonnegative_float, default=0.005,
+                    help="capture radius (default 0.005)")
+    te.add_argument("--t-max", type=chk.positive_float, default=20.0, help="give up at this time (default 20)")
     te.add_argument("--json", action="store_true", help="print the result as JSON")
     te.set_defaults(func=cmd_team)
 
@@ -595,9 +853,9 @@ def build_parser() -> argparse.ArgumentParser:
                     default="optimal", help="the defender's strategy (default optimal)")
     ex.add_argument("--evaluations", type=_positive_int, default=2000, help="simulations per best response (2000)")
     ex.add_argument("--segments", type=_positive_int, default=24, help="plan segments (default 24)")
-    ex.add_argument("--restarts", type=int, default=4, help="random restarts of CMA-ES (default 4)")
-    ex.add_argument("--dt", type=float, default=0.01, help="simulation step (default 0.01)")
-    ex.add_argument("--seed", type=int, default=0, help="seed of the optimiser (default 0)")
+    ex.add_argument("--restarts", type=chk.nonnegative_int, default=4, help="random restarts of CMA-ES (default 4)")
+    ex.add_argument("--dt", type=chk.positive_float, default=0.01, help="simulation step (default 0.01)")
+    ex.add_argument("--seed", type=chk.seed, default=0, help="seed of the optimiser (default 0)")
     ex.add_argument("--json", action="store_true", help="print the result as JSON")
     ex.set_defaults(func=cmd_exploit)
 
@@ -618,14 +876,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="region of the plane (default -1,1,-1,1; case 3: -3,3,-6,1)")
     m.add_argument("--resolution", type=_resolution, default=1024, metavar="N or NXxNY",
                    help="cells per side (default 1024), or NXxNY")
-    m.add_argument("-o", "--output", default=None, metavar="PNG", help="write the figure here")
-    m.add_argument("--npz", default=None, metavar="NPZ", help="write labels, masks and the game state here")
+    m.add_argument("-o", "--output", default=None, metavar="PNG",
+                   help="write the figure here (png, pdf, svg, ...; needs matplotlib)")
+    m.add_argument("--npz", default=None, metavar="NPZ",
+                   help="save labels, masks and the game state as a self-describing .npz, read back with "
+                        "dampedra.load or dampedra.load_region_map")
     m.add_argument("--isochrones", type=_times, default=None, metavar="T1,T2,...",
                    help="draw both isochrones at these times (default: first external tangency and T*)")
     m.add_argument("--title", default=None, help="figure title")
-    m.add_argument("--dpi", type=int, default=150, help="figure resolution (default 150)")
+    m.add_argument("--dpi", type=chk.dpi, default=150, help="figure resolution, 1 to 2400 (default 150)")
     m.add_argument("--threads", type=_positive_int, default=None, help="threads (default: all cores)")
     m.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    _add_force(m)
     m.set_defaults(func=cmd_map)
 
     return p
@@ -654,16 +916,26 @@ def _join_negative_lists(argv: Sequence[str]) -> list:
     return out
 
 
+def _one_line(text: str) -> str:
+    return "; ".join(part.strip() for part in str(text).splitlines() if part.strip())
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Runs the command line ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    raw = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in raw
+    raw = [a for a in raw if a != "--debug"]
     parser = build_parser()
-    args = parser.parse_args(_join_negative_lists(sys.argv[1:] if argv is None else argv))
+    args = parser.parse_args(_join_negative_lists(raw))
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
     try:
         return int(args.func(args) or 0)
     except CliError as exc:
-        parser.exit(2, f"dampedra {args.command}: error: {exc}\n")
+        if debug:
+            raise
+        parser.exit(2, f"dampedra {args.command}: error: {_one_line(str(exc))}\n")
     except KeyboardInterrupt:
         print("\ninterrupted", file=sys.stderr)
         return 130
@@ -673,6 +945,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+    except Exception as exc:  # anything unexpected: one line, the traceback only with --debug
+        if debug:
+            raise
+        parser.exit(2, f"dampedra {args.command}: error: {type(exc).__name__}: {_one_line(str(exc))} "
+                       "(run again with --debug for the traceback)\n")
     return 0
 
 

@@ -1,0 +1,318 @@
+"""Results describe themselves: save / dampedra.load and to_dict / from_dict round trips
+(bitwise for arrays, exact for the seed), files from older and newer formats, short
+reprs, table export, and the deprecated names."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+import dampedra
+from dampedra import persist
+
+
+def bits(a):
+    """Arrays compared bit for bit (NaN payloads and signed zeros included)."""
+    a = np.ascontiguousarray(a)
+    return a.view(np.uint64) if a.dtype == np.float64 else a
+
+
+def same_arrays(a, b):
+    return a.dtype == b.dtype and a.shape == b.shape and np.array_equal(bits(a), bits(b))
+
+
+@pytest.fixture(scope="module")
+def game2():
+    return dampedra.Game.paper_case(2)
+
+
+@pytest.fixture(scope="module")
+def sim(game2):
+    return dampedra.simulate(game2, "optimal", "pure_pursuit", dt=0.01, capture_radius=0.004, target_radius=0.003,
+                             t_max=5.0)
+
+
+@pytest.fixture(scope="module")
+def rmap(game2):
+    return game2.region_map((-1.0, 0.5, -0.75, 1.0), (48, 40), progress=False)
+
+
+@pytest.fixture(scope="module")
+def mc():
+    return dampedra.monte_carlo(3000, dampedra.DiskSampler(attacker_max_speed=0.5), 0.75, 1.5, 0.25, (0.1, -0.2),
+                                seed=2**60 + 1, progress=False)
+
+
+SIM_ARRAYS = ("times", "attacker_positions", "attacker_velocities", "defender_positions", "defender_velocities",
+              "attacker_controls", "defender_controls")
+MC_ARRAYS = ("states", "outcome", "strategy", "value", "terminal_point", "terminal_time", "caveats")
+
+
+def assert_same_sim(a, b):
+    for k in SIM_ARRAYS:
+        assert same_arrays(getattr(a, k), getattr(b, k)), k
+    for k in ("ending", "final_distance", "end_time", "game", "attacker_strategy", "defender_strategy", "dt",
+              "capture_radius", "target_radius", "t_max"):
+        assert getattr(a, k) == getattr(b, k), k
+
+
+def assert_same_map(a, b):
+    for k in ("labels", "in_mrr_attacker", "in_mrr_defender"):
+        x, y = getattr(a, k), getattr(b, k)
+        assert (x is None and y is None) or same_arrays(x, y), k
+    assert a.extent == b.extent and a.game == b.game
+
+
+def assert_same_mc(a, b):
+    for k in MC_ARRAYS:
+        assert same_arrays(getattr(a, k), getattr(b, k)), k
+    for k in ("attacker_max_accel", "defender_max_accel", "damping", "seed", "elapsed", "sampler", "include_r_iii"):
+        assert getattr(a, k) == getattr(b, k), k
+    assert tuple(a.target) == tuple(b.target)
+    assert type(a.seed) is int
+
+
+# ----------------------------------------------------------------------------- round trips
+
+
+@pytest.mark.parametrize("case, kw", [(1, {}), (2, {}), (2, dict(include_r_iii=False)), (3, {}), (1, dict(safe=True))])
+def test_solution_round_trips(case, kw, tmp_path):
+    s = dampedra.Game.paper_case(case).solve(**kw)
+    d = s.to_dict()
+    back = dampedra.Solution.from_dict(json.loads(json.dumps(d)))
+    assert back.to_dict() == d and back.game == s.game
+    assert back.include_r_iii == s.include_r_iii and back.safe == s.safe
+    s.save(tmp_path / "s.npz")
+    loaded = dampedra.load(tmp_path / "s.npz")
+    assert isinstance(loaded, dampedra.Solution) and loaded.to_dict() == d and str(loaded) == str(s)
+    # every float bitwise
+    for k in ("value", "terminal_time", "attacker_thrust", "defender_thrust"):
+        assert np.float64(getattr(loaded, k)).tobytes() == np.float64(getattr(s, k)).tobytes()
+
+
+def test_solution_from_dict_reads_the_former_keys():
+    d = dampedra.Game.paper_case(2).solve().to_dict()
+    old = dict(d)
+    old["outcome"] = f"{old.pop('winner')}_wins"
+    old["attacker_accel"], old["defender_accel"] = old.pop("attacker_thrust"), old.pop("defender_thrust")
+    assert dampedra.Solution.from_dict(old).to_dict() == d
+    with pytest.raises(ValueError, match="value"):
+        dampedra.Solution.from_dict({k: v for k, v in d.items() if k != "value"})
+
+
+def test_simulation_round_trips(sim, tmp_path):
+    assert sim.steps > 10 and sim.ending in ("capture", "target_reached", "timeout")
+    sim.save(tmp_path / "sim.npz")
+    loaded = dampedra.load(tmp_path / "sim.npz")
+    assert isinstance(loaded, dampedra.SimulationResult)
+    assert_same_sim(loaded, sim)
+    assert_same_sim(dampedra.SimulationResult.from_dict(json.loads(json.dumps(sim.to_dict()))), sim)
+    assert (loaded.dt, loaded.capture_radius, loaded.target_radius, loaded.t_max) == (0.01, 0.004, 0.003, 5.0)
+    assert (loaded.attacker_strategy, loaded.defender_strategy) == ("optimal", "pure_pursuit")
+
+
+def test_simulation_with_a_callable_strategy_records_its_name(game2):
+    def straight_up(state):
+        return state.attacker_max_accel, (0.0, 1.0)
+
+    r = dampedra.simulate(game2, straight_up, "pure_pursuit", dt=0.02, t_max=0.5)
+    assert r.attacker_strategy == "callable:straight_up"
+
+
+def test_region_map_round_trips(rmap, game2, tmp_path):
+    rmap.save(tmp_path / "m.npz")
+    for loaded in (dampedra.load(tmp_path / "m.npz"), dampedra.load_region_map(tmp_path / "m.npz")):
+        assert isinstance(loaded, dampedra.RegionMap)
+        assert_same_map(loaded, rmap)
+    assert_same_map(dampedra.RegionMap.from_dict(json.loads(json.dumps(rmap.to_dict()))), rmap)
+    bare = game2.region_map((-1, 1, -1, 1), 16, masks=False, progress=False)
+    bare.save(tmp_path / "bare.npz")
+    assert_same_map(dampedra.load(tmp_path / "bare.npz"), bare)
+
+
+def test_region_map_files_without_a_header_still_load(rmap, tmp_path):
+    g = rmap.game
+    np.savez_compressed(tmp_path / "old.npz", labels=rmap.labels, extent=np.array(rmap.extent),
+                        attacker=np.array([*g.attacker.position, *g.attacker.velocity, g.attacker.max_accel]),
+                        defender=np.array([*g.defender.position, *g.defender.velocity, g.defender.max_accel]),
+                        damping=np.array(g.damping), target=np.array(g.target),
+                        in_mrr_attacker=rmap.in_mrr_attacker, in_mrr_defender=rmap.in_mrr_defender)
+    assert_same_map(dampedra.load_region_map(tmp_path / "old.npz"), rmap)
+    assert_same_map(dampedra.load(tmp_path / "old.npz"), rmap)
+
+
+def test_monte_carlo_round_trips_with_the_exact_seed(mc, tmp_path):
+    assert mc.seed == 2**60 + 1 and float(mc.seed) != mc.seed  # a float64 would change it
+    mc.save(tmp_path / "mc.npz")
+    loaded = dampedra.load(tmp_path / "mc.npz")
+    assert isinstance(loaded, dampedra.MonteCarloResult)
+    assert_same_mc(loaded, mc)
+    assert loaded.sampler == dampedra.DiskSampler(attacker_max_speed=0.5)
+    with np.load(tmp_path / "mc.npz") as z:
+        head = json.loads(str(z["header"][()]))
+    assert head["seed"] == str(2**60 + 1)
+    assert_same_mc(dampedra.MonteCarloResult.from_dict(json.loads(json.dumps(mc.to_dict()))), mc)
+    # the same seed draws the same states again
+    again = dampedra.monte_carlo(3000, loaded.sampler, loaded.attacker_max_accel, loaded.defender_max_accel,
+                                 loaded.damping, loaded.target, seed=loaded.seed, progress=False)
+    assert same_arrays(again.states, mc.states) and same_arrays(again.value, mc.value)
+
+
+def test_monte_carlo_box_sampler_round_trips(tmp_path):
+    s = dampedra.BoxSampler(attacker_position=((-1, 1), (0, 2)), defender_velocity=((0, 0.5), (-0.5, 0)))
+    r = dampedra.monte_carlo(500, s, seed=3, progress=False)
+    r.save(tmp_path / "b.npz")
+    assert dampedra.load(tmp_path / "b.npz").sampler == s
+
+
+def test_monte_carlo_files_with_the_former_settings_array_load(mc, tmp_path):
+    np.savez_compressed(tmp_path / "old.npz", states=mc.states, outcome=mc.outcome, strategy=mc.strategy,
+                        value=mc.value, terminal_point=mc.terminal_point, terminal_time=mc.terminal_time,
+                        caveats=mc.caveats, settings=np.array([0.75, 1.5, 0.25, 0.1, -0.2, 5.0]))
+    r = dampedra.load(tmp_path / "old.npz")
+    assert same_arrays(r.value, mc.value) and r.seed == 5 and (r.attacker_max_accel, r.damping) == (0.75, 0.25)
+
+
+def test_a_newer_format_version_is_refused_naming_both(sim, tmp_path):
+    path = tmp_path / "new.npz"
+    head = json.loads(json.dumps(sim._header()))
+    head.update(format=persist.FORMAT, format_version=persist.FORMAT_VERSION + 98, kind="SimulationResult",
+                dampedra_version="9.9.9")
+    np.savez_compressed(path, header=np.array(json.dumps(head)), **{k: getattr(sim, k) for k in SIM_ARRAYS})
+    with pytest.raises(ValueError) as e:
+        dampedra.load(path)
+    msg = str(e.value)
+    assert f"version {persist.FORMAT_VERSION + 98}" in msg and f"up to {persist.FORMAT_VERSION}" in msg
+    assert "9.9.9" in msg
+
+
+def test_not_a_result_file(tmp_path):
+    np.savez(tmp_path / "other.npz", x=np.arange(3))
+    with pytest.raises(ValueError, match="not a dampedra result"):
+        dampedra.load(tmp_path / "other.npz")
+    (tmp_path / "text.npz").write_text("hello")
+    with pytest.raises(ValueError, match="not a dampedra result"):
+        dampedra.load(tmp_path / "text.npz")
+    with pytest.raises(FileNotFoundError):
+        dampedra.load(tmp_path / "missing.npz")
+    with pytest.raises(ValueError, match=".npz"):
+        dampedra.Game.paper_case(1).solve().save(tmp_path / "s.json")
+
+
+def test_a_fresh_process_reproduces_the_summaries(sim, rmap, mc, tmp_path):
+    """Files opened by dampedra.load alone, without the objects that wrote them."""
+    sol = dampedra.Game.paper_case(3).solve()
+    items = {"sol": sol, "sim": sim, "map": rmap, "mc": mc}
+    want = []
+    for name, obj in items.items():
+        obj.save(tmp_path / f"{name}.npz")
+        text = obj.format_summary() if name == "mc" else str(obj) if name == "sol" else obj.summary()
+        want.append(repr(obj) + "\n" + text)
+    code = ("import sys, dampedra\n"
+            "for name in ('sol', 'sim', 'map', 'mc'):\n"
+            "    r = dampedra.load(sys.argv[1] + '/' + name + '.npz')\n"
+            "    text = r.format_summary() if name == 'mc' else str(r) if name == 'sol' else r.summary()\n"
+            "    print(repr(r) + '\\n' + text)\n"
+            "    print('<<end>>')\n")
+    out = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, timeout=120,
+                         check=True).stdout
+    got = [part.strip("\n") for part in out.split("<<end>>")[:-1]]
+    assert got == want
+
+
+# ----------------------------------------------------------------------------- reprs
+
+
+def test_reprs_are_short_and_carry_the_key_numbers(sim, rmap, mc):
+    sol = dampedra.Game.paper_case(2).solve()
+    for obj in (sol, sim, rmap, mc, dampedra.solve_batch(mc.states[:50], 0.75, 1.5, 0.25, (0.1, -0.2))):
+        assert len(repr(obj)) < 400, repr(obj)
+    assert f"value={sol.value:.6g}" in repr(sol) and "winner='defender'" in repr(sol)
+    assert f"steps={sim.steps}" in repr(sim) and repr(sim.ending) in repr(sim)
+    assert "48 x 40 cells" in repr(rmap)
+    assert "3,000 states" in repr(mc) and str(2**60 + 1) in repr(mc)
+    rate = float(np.mean(mc.outcome == 1))
+    assert f"{rate:.4f}" in repr(mc)
+
+
+# ----------------------------------------------------------------------------- tables
+
+
+def test_simulation_dataframe_has_one_row_per_time(sim):
+    pd = pytest.importorskip("pandas")
+    df = sim.to_dataframe()
+    assert isinstance(df, pd.DataFrame) and len(df) == len(sim.times)
+    assert list(df.columns) == ["t", "attacker_x", "attacker_y", "attacker_vx", "attacker_vy", "defender_x",
+                                "defender_y", "defender_vx", "defender_vy", "attacker_ux", "attacker_uy",
+                                "defender_ux", "defender_uy", "separation", "attacker_to_target"]
+    assert same_arrays(df["t"].to_numpy(), sim.times)
+    assert same_arrays(df["defender_vy"].to_numpy(), sim.defender_velocities[:, 1])
+    assert same_arrays(df["attacker_ux"].to_numpy()[:-1], sim.attacker_controls[:, 0])
+    assert np.isnan(df["attacker_ux"].iloc[-1]) and np.isnan(df["defender_uy"].iloc[-1])
+    i = len(df) // 2
+    xa, xd = sim.attacker_positions[i], sim.defender_positions[i]
+    assert df["separation"].iloc[i] == pytest.approx(np.linalg.norm(xa - xd), rel=1e-15)
+    assert df["attacker_to_target"].iloc[-1] == pytest.approx(sim.final_distance, rel=1e-15)
+
+
+def test_monte_carlo_and_batch_dataframes_have_one_row_per_state(mc):
+    pytest.importorskip("pandas")
+    df = mc.to_dataframe()
+    assert len(df) == len(mc)
+    assert list(df.columns[:8]) == ["attacker_x", "attacker_y", "attacker_vx", "attacker_vy", "defender_x",
+                                    "defender_y", "defender_vx", "defender_vy"]
+    assert same_arrays(df["defender_vx"].to_numpy(), mc.states[:, 6])
+    for i in (0, 1, 2, 100, 2999):
+        g = dampedra.Game(dampedra.Player(mc.states[i, 0:2], mc.states[i, 2:4], 0.75),
+                          dampedra.Player(mc.states[i, 4:6], mc.states[i, 6:8], 1.5), 0.25, (0.1, -0.2))
+        s = g.solve()
+        row = df.iloc[i]
+        assert (row["winner"], row["strategy"], row["value"], row["terminal_time"]) == (
+            s.winner, s.strategy, s.value, s.terminal_time)
+        assert (row["terminal_x"], row["terminal_y"]) == s.terminal_point
+        assert bool(row["certified"]) == s.certified and row["caveats"] == ";".join(s.caveats)
+    b = dampedra.solve_batch(mc.states[:20], 0.75, 1.5, 0.25, (0.1, -0.2)).to_dataframe()
+    assert list(b.columns) == ["winner", "strategy", "value", "terminal_x", "terminal_y", "terminal_time",
+                               "certified", "caveats"]
+    assert len(b) == 20 and list(b["value"]) == list(df["value"][:20])
+
+
+def test_dataframe_without_pandas_says_how_to_install(sim, mc, monkeypatch):
+    monkeypatch.setitem(sys.modules, "pandas", None)
+    for obj in (sim, mc):
+        with pytest.raises(ImportError, match="pip install"):
+            obj.to_dataframe()
+
+
+# ----------------------------------------------------------------------------- names
+
+
+def test_deprecated_names_warn_and_read_the_same_values(sim, mc):
+    sol = dampedra.Game.paper_case(2).solve()
+    with pytest.warns(DeprecationWarning, match="winner"):
+        assert sol.outcome == "defender_wins"
+    with pytest.warns(DeprecationWarning, match="attacker_thrust"):
+        assert sol.attacker_accel == sol.attacker_thrust < 1.0  # MRR: the thrust played, below the bound
+    with pytest.warns(DeprecationWarning, match="defender_thrust"):
+        assert sol.defender_accel == sol.defender_thrust == 2.0
+    with pytest.warns(DeprecationWarning, match="ending"):
+        assert sim.outcome == sim.ending
+    with pytest.warns(DeprecationWarning, match="attacker_max_accel"):
+        assert mc.attacker_accel == mc.attacker_max_accel == 0.75
+    with pytest.warns(DeprecationWarning, match="defender_max_accel"):
+        assert mc.defender_accel == 1.5
+    seen = []
+
+    def strategy(state):
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            seen.append((state.attacker_accel, state.attacker_max_accel, state.defender_accel, len(w)))
+        return state.attacker_max_accel, 0.0
+
+    dampedra.simulate(dampedra.Game.paper_case(1), strategy, "pure_pursuit", dt=0.05, t_max=0.1)
+    assert seen and all(a == b == 1.0 and d == 2.0 and n == 2 for a, b, d, n in seen)
