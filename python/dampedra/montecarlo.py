@@ -346,7 +346,8 @@ def sampler_from_dict(d: Any) -> Any:
     if d.get("type") == "BoxSampler":
         return BoxSampler(**{k: tuple(tuple(r) for r in v) for k, v in kw.items()})
     if d.get("type") == "DiskSampler":
-        return DiskSampler(**{k: tuple(v) if isinstance(v, list) else v for k, v in kw.items()})
+        disk: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in kw.items()}
+        return DiskSampler(**disk)
     return d
 
 

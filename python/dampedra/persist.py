@@ -78,7 +78,7 @@ def game_from_dict(d: Any) -> Any:
             raise ValueError(f"{name}: {exc}") from None
 
     a, b = player("attacker"), player("defender")
-    mu = d.get("mu", d.get("damping", 1.0))
+    mu: Any = d.get("mu", d.get("damping", 1.0))
     try:
         return Game(a, b, mu, d.get("target", (0.0, 0.0)))
     except (TypeError, ValueError) as exc:
