@@ -350,3 +350,23 @@ def test_argparse_errors_are_one_line(here, capsys):
     refuse(["map", "--case", "7", "-o", "m.png"], "--case", capsys, here)
     refuse(["solve", "--case", "1", "--no-such-flag"], "--no-such-flag", capsys, here)
     refuse(["simulate", "--case", "1", "--attacker-strategy", "fast"], "--attacker-strategy", capsys, here)
+
+
+# ----------------------------------------------------------------------------- self-describing outputs
+
+
+def test_cli_outputs_are_self_describing(here, capsys):
+    g = dampedra.Game.paper_case(2)
+    assert main(["simulate", "--case", "2", "--dt", "0.01", "--target-radius", "0.002", "--npz", "s.npz"]) == 0
+    r = dampedra.load("s.npz")
+    want = dampedra.simulate(g, dt=0.01, target_radius=0.002)
+    assert np.array_equal(r.attacker_positions, want.attacker_positions) and r.ending == want.ending
+    assert (r.game, r.dt, r.capture_radius, r.target_radius, r.t_max) == (g, 0.01, 0.005, 0.002, 20.0)
+    assert main(["solve", "--case", "2", "-o", "s2.npz"]) == 0
+    assert main(["solve", "--case", "2", "-o", "s2.json"]) == 0
+    assert dampedra.load("s2.npz").to_dict() == g.solve().to_dict() == json.loads((here / "s2.json").read_text())
+    assert main(["map", "--state", "s2.json", "--resolution", "24", "--npz", "m.npz", "-q"]) == 0
+    m = dampedra.load("m.npz")
+    assert m.game == g and np.array_equal(m.labels, g.region_map(resolution=24, progress=False).labels)
+    assert main(["montecarlo", "--n", "1_500", "--seed", str(2**60 + 1), "-q", "--out", "mc.npz"]) == 0
+    assert dampedra.load("mc.npz").seed == 2**60 + 1

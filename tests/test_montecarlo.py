@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import functools
+import json
 import math
 import statistics
 
@@ -581,13 +582,16 @@ def test_save(tmp_path):
     path = tmp_path / "mc.npz"
     r.save(path)
     with np.load(path) as z:
-        assert {"states", "settings", *FIELDS} <= set(z.files)
+        assert {"states", "header", *FIELDS} <= set(z.files)
         for name in ALL_FIELDS:
             a = getattr(r, name)
             assert z[name].dtype == a.dtype and z[name].shape == a.shape, name
             assert np.array_equal(_bits(z[name]) if a.dtype.kind == "f" else z[name],
                                   _bits(a) if a.dtype.kind == "f" else a), name
-        assert z["settings"].tolist() == [1.0, 2.0, 0.5, 0.5, 0.25, 8.0]
+        head = json.loads(str(z["header"][()]))
+    assert head["kind"] == "MonteCarloResult" and head["seed"] == "8"
+    assert (head["attacker_max_accel"], head["defender_max_accel"], head["mu"], head["target"]) == (1.0, 2.0, 0.5,
+                                                                                                [0.5, 0.25])
 
 
 # --------------------------------------------------------------------------------------
@@ -691,7 +695,10 @@ def test_cli_montecarlo_writes_npz(tmp_path, capsys):
         for name in ALL_FIELDS:
             assert np.array_equal(z[name], getattr(ref, name)), name
             assert z[name].dtype == getattr(ref, name).dtype
-        assert z["settings"].tolist() == [1.0, 2.0, 1.0, 0.0, 0.0, 1.0]
+    r = dampedra.load(out)
+    assert (r.attacker_max_accel, r.defender_max_accel, r.damping, tuple(r.target), r.seed) == (1.0, 2.0, 1.0,
+                                                                                                 (0.0, 0.0), 1)
+    assert r.sampler == BoxSampler()
     # the chunk size does not change the result; the summary is printed without -q
     out2 = tmp_path / "mc2.npz"
     assert main(["montecarlo", "--n", "20000", "--seed", "1", "--out", str(out2), "--chunk-size", "3000"]) == 0
@@ -720,8 +727,8 @@ def test_cli_montecarlo_options(tmp_path):
 @pytest.mark.parametrize(
     "extra, words",
     [(["--box", "1,0,0,1"], ["min <= max"]), (["--velocity-box", "0,1,1,0"], ["min <= max"]),
-     (["--seed", "-1"], ["seed"]), (["--ua", "3"], ["attacker_accel"]), (["--mu", "-1"], ["damping"]),
-     (["--n", "0"], ["--n", "positive integer"]), (["--chunk-size", "0"], ["--chunk-size", "positive integer"]),
+     (["--seed", "-1"], ["--seed"]), (["--ua", "3"], ["--ua", "u_D"]), (["--mu", "-1"], ["--mu", ">= 0"]),
+     (["--n", "0"], ["--n", "positive"]), (["--chunk-size", "0"], ["--chunk-size", "positive integer"]),
      (["--box", "1,2,3"], ["--box", "4"]), (["--n", "many"], ["--n"])],
     ids=["box", "velocity-box", "seed", "ua", "mu", "n0", "chunk0", "box-3", "n-text"],
 )

@@ -160,6 +160,8 @@ def output_file(path: str, flag: str, extensions: Sequence[str], what: str = "fi
         raise CliError(f"{flag}: cannot write a {what} as {path!r}: the extension must be one of {shown}")
     if os.path.isdir(path):
         raise CliError(f"{flag}: {path!r} is a directory, expected a {what} path")
+    if os.path.exists(path) and not os.access(path, os.W_OK):
+        raise CliError(f"{flag}: {path!r} exists and cannot be overwritten")
     directory = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(directory):
         raise CliError(f"{flag}: the directory {os.path.dirname(path) or '.'!r} of {path!r} does not exist")
