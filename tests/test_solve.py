@@ -871,7 +871,7 @@ def test_solution_fields(k, r3):
     assert sol.winner in ("defender", "attacker")
     assert sol.strategy in ("target", "ADR", "MRR")
     assert sol.attacker_wins is (sol.winner == "attacker")
-    for name in ("value", "terminal_time", "attacker_accel", "defender_accel", "hamiltonian"):
+    for name in ("value", "terminal_time", "attacker_thrust", "defender_thrust", "hamiltonian"):
         assert type(getattr(sol, name)) is float, name
     for name in ("terminal_point", "attacker_heading", "defender_heading"):
         v = getattr(sol, name)
