@@ -219,7 +219,7 @@ def test_page_play_follows_simulate_and_export_round_trips(tmp_path):
         ex._play_step()
     ref = dampedra.simulate(ex.game, "optimal", "intercept", t_max=min(20.0, 2 * ex.game.first_internal_tangency() + 1))
     assert f"frame {n} of {n}" in ex.status.text
-    assert ref.outcome.replace("_", " ") in ex.status.text and f"{ref.end_time:.4f}" in ex.status.text
+    assert ref.ending.replace("_", " ") in ex.status.text and f"{ref.end_time:.4f}" in ex.status.text
     assert ex.play_button.label == "play"
     paths = ex.export()
     assert [os.path.basename(p) for p in paths[:2]] == ["dampedra-state.json", "dampedra-solution.json"]

@@ -171,7 +171,7 @@ def test_example5_early_capture(plt):
     np.testing.assert_allclose(np.ravel(planned.get_data()), g.solve().terminal_point, atol=1e-12)
     end = [ln for ln in ax.get_lines() if ln.get_label().startswith("capture at")][0]
     np.testing.assert_allclose(np.ravel(end.get_data()), r.attacker_positions[-1])
-    assert r.outcome == "capture" and r.end_time < 0.5
+    assert r.ending == "capture" and r.end_time < 0.5
 
 
 def _components_scipy(mask, min_cells):

@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import functools
+import json
 import math
 import statistics
 
@@ -118,8 +119,8 @@ def test_solve_batch_rows_equal_game_solve(ua, ud, mu, target, include_r_iii):
         g = dampedra.Game(make_player(row[0:2], row[2:4], ua), make_player(row[4:6], row[6:8], ud), mu, target)
         s = g.solve(include_r_iii=include_r_iii)
         got = (OUTCOMES[r.outcome[i]], STRATEGIES[r.strategy[i]])
-        if got != (s.outcome, s.strategy):
-            bad.append((i, "codes", got, (s.outcome, s.strategy)))
+        if got != (f"{s.winner}_wins", s.strategy):
+            bad.append((i, "codes", got, (s.winner, s.strategy)))
         if not (r.value[i] == s.value and _bits(r.value[i]) == _bits(s.value)):
             bad.append((i, "value", r.value[i], s.value))
         if not np.array_equal(_bits(r.terminal_point[i]), _bits(s.terminal_point)):
@@ -218,14 +219,14 @@ def test_monte_carlo_follows_documented_block_seeding(mc_ref):
 def test_monte_carlo_settings_recorded(mc_ref):
     assert len(mc_ref) == N_REPRO
     assert mc_ref.states.shape == (N_REPRO, 8)
-    assert (mc_ref.attacker_accel, mc_ref.defender_accel, mc_ref.damping) == (1.0, 2.0, 1.0)
+    assert (mc_ref.attacker_max_accel, mc_ref.defender_max_accel, mc_ref.damping) == (1.0, 2.0, 1.0)
     assert tuple(mc_ref.target) == (0.0, 0.0)
     assert mc_ref.seed == 7
     assert mc_ref.elapsed > 0
     assert set(np.unique(mc_ref.outcome)) == {0, 1}
     assert np.all(mc_ref.strategy <= 2)
     r = _local(3000, seed=3, attacker_accel=0.5, defender_accel=1.25, damping=0.0, target=(0.25, -1.0))
-    assert (r.attacker_accel, r.defender_accel, r.damping, tuple(r.target), r.seed) == (0.5, 1.25, 0.0, (0.25, -1.0), 3)
+    assert (r.attacker_max_accel, r.defender_max_accel, r.damping, tuple(r.target), r.seed) == (0.5, 1.25, 0.0, (0.25, -1.0), 3)
     _assert_same(r, solve_batch(r.states, 0.5, 1.25, 0.0, (0.25, -1.0)))
     _assert_same(r, _local(3000, seed=3, attacker_accel=0.5, defender_accel=1.25, damping=0.0, target=(0.25, -1.0),
                            chunk_size=1000, threads=1), ALL_FIELDS)
@@ -581,13 +582,16 @@ def test_save(tmp_path):
     path = tmp_path / "mc.npz"
     r.save(path)
     with np.load(path) as z:
-        assert {"states", "settings", *FIELDS} <= set(z.files)
+        assert {"states", "header", *FIELDS} <= set(z.files)
         for name in ALL_FIELDS:
             a = getattr(r, name)
             assert z[name].dtype == a.dtype and z[name].shape == a.shape, name
             assert np.array_equal(_bits(z[name]) if a.dtype.kind == "f" else z[name],
                                   _bits(a) if a.dtype.kind == "f" else a), name
-        assert z["settings"].tolist() == [1.0, 2.0, 0.5, 0.5, 0.25, 8.0]
+        head = json.loads(str(z["header"][()]))
+    assert head["kind"] == "MonteCarloResult" and head["seed"] == "8"
+    assert (head["attacker_max_accel"], head["defender_max_accel"], head["mu"], head["target"]) == (1.0, 2.0, 0.5,
+                                                                                                [0.5, 0.25])
 
 
 # --------------------------------------------------------------------------------------
@@ -691,7 +695,10 @@ def test_cli_montecarlo_writes_npz(tmp_path, capsys):
         for name in ALL_FIELDS:
             assert np.array_equal(z[name], getattr(ref, name)), name
             assert z[name].dtype == getattr(ref, name).dtype
-        assert z["settings"].tolist() == [1.0, 2.0, 1.0, 0.0, 0.0, 1.0]
+    r = dampedra.load(out)
+    assert (r.attacker_max_accel, r.defender_max_accel, r.damping, tuple(r.target), r.seed) == (1.0, 2.0, 1.0,
+                                                                                                 (0.0, 0.0), 1)
+    assert r.sampler == BoxSampler()
     # the chunk size does not change the result; the summary is printed without -q
     out2 = tmp_path / "mc2.npz"
     assert main(["montecarlo", "--n", "20000", "--seed", "1", "--out", str(out2), "--chunk-size", "3000"]) == 0
@@ -720,8 +727,8 @@ def test_cli_montecarlo_options(tmp_path):
 @pytest.mark.parametrize(
     "extra, words",
     [(["--box", "1,0,0,1"], ["min <= max"]), (["--velocity-box", "0,1,1,0"], ["min <= max"]),
-     (["--seed", "-1"], ["seed"]), (["--ua", "3"], ["attacker_accel"]), (["--mu", "-1"], ["damping"]),
-     (["--n", "0"], ["--n", "positive integer"]), (["--chunk-size", "0"], ["--chunk-size", "positive integer"]),
+     (["--seed", "-1"], ["--seed"]), (["--ua", "3"], ["--ua", "u_D"]), (["--mu", "-1"], ["--mu", ">= 0"]),
+     (["--n", "0"], ["--n", "positive"]), (["--chunk-size", "0"], ["--chunk-size", "positive integer"]),
      (["--box", "1,2,3"], ["--box", "4"]), (["--n", "many"], ["--n"])],
     ids=["box", "velocity-box", "seed", "ua", "mu", "n0", "chunk0", "box-3", "n-text"],
 )

@@ -553,12 +553,12 @@ def early_capture(
         _paths(ax, result, result.times.size - 1)
         ax.plot(*planned, "*", color="tab:green", ms=14, mec="k", mew=0.5, zorder=8, label="planned terminal point")
         ax.plot(*end_a, "*", color="k", ms=12, zorder=8,
-                label=f"{result.outcome.replace('_', ' ')} at $t = {t_end:.3f}$ {TIME_UNIT}")
+                label=f"{result.ending.replace('_', ' ')} at $t = {t_end:.3f}$ {TIME_UNIT}")
         ax.set_xlim(ext[0], ext[1])
         ax.set_ylim(ext[2], ext[3])
     extra = [Line2D([0], [0], color="0.6", lw=1.0, label="ADR boundary over time (grey to black)")]
     fig.suptitle(title if title is not None else
-                 f"the attacker aims at a point on $\\mathcal{{R}}_{{II}}$ and ends by {result.outcome.replace('_', ' ')} "
+                 f"the attacker aims at a point on $\\mathcal{{R}}_{{II}}$ and ends by {result.ending.replace('_', ' ')} "
                  f"at $t = {t_end:.3f}$ {TIME_UNIT}")
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.95))
     _figure_legend(fig, list(axes), [*region_handles, *extra], ncol=4)
@@ -877,7 +877,7 @@ def trajectories(result, ax=None, *, show_terminal: bool = True, every: int = 0,
     ax.set_ylabel(Y_LABEL)
     if legend:
         _legend(ax)
-    ax.set_title(title or f"{result.outcome.replace('_', ' ')} at $t = {result.end_time:.3f}$ {TIME_UNIT}, "
+    ax.set_title(title or f"{result.ending.replace('_', ' ')} at $t = {result.end_time:.3f}$ {TIME_UNIT}, "
                           f"final distance {result.final_distance:.3f}")
     return ax
 
@@ -1054,7 +1054,7 @@ def animate_simulation(result, path: Any, fps: int = 30, duration: Optional[floa
         else:
             for line in (ia, idf, star):
                 line.set_data([], [])
-        end = "" if i < T.size - 1 else f" ({result.outcome.replace('_', ' ')})"
+        end = "" if i < T.size - 1 else f" ({result.ending.replace('_', ' ')})"
         title.set_text(f"$t = {T[i]:.3f}$ {TIME_UNIT}{end}")
         return [img, ta, td, pa, pd, ia, idf, star, title]
 

@@ -113,7 +113,7 @@ def solution_html(sol: Solution, frame: Optional[Frame] = None) -> str:
     rowh("terminal point", f"({x:.6f}, {y:.6f})")
     rowh("terminal time", f"{sol.terminal_time:.6f}")
     rowh("index pair", f"{sol.index_pair} (attacker's, defender's reaching-time index)")
-    rowh("thrusts", f"attacker {sol.attacker_accel:.6g}, defender {sol.defender_accel:.6g}")
+    rowh("thrusts", f"attacker {sol.attacker_thrust:.6g}, defender {sol.defender_thrust:.6g}")
     if frame is not None:
         rowh("tangencies", f"first external {frame.t_external:.6f}, T* {frame.t_star:.6f}")
     out.append("</table>")
@@ -605,7 +605,7 @@ class Explorer:
         self.play_iso_src.data = dict(xs=xs, ys=ys, color=cs)
         self.play_src.data = pts
         last = k == len(frames) - 1
-        end = f"; {sim.outcome.replace('_', ' ')} at t = {sim.end_time:.4f}" if last else ""
+        end = f"; {sim.ending.replace('_', ' ')} at t = {sim.end_time:.4f}" if last else ""
         self.status.text = (f"play ({html.escape(self.attacker_strategy.value)} vs "
                             f"{html.escape(self.defender_strategy.value)}): t = {fr['t']:.4f}, "
                             f"frame {k + 1} of {len(frames)}{end}")
