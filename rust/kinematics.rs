@@ -78,7 +78,7 @@ pub fn phi(mu: f64, t: f64) -> Phi {
         let phi1 = -em1 / mu;
         Phi {
             // exp(-x) itself: 1 + expm1(-x) has absolute error eps, i.e. relative error
-            // eps e^x, and is exactly 0 past x ~ 38 (DESIGN 1)
+            // eps e^x, and is exactly 0 past x ~ 38 (docs/theory: Dynamics and isochrones)
             decay: (-x).exp(),
             phi1,
             phi2: (t - phi1) / mu,
@@ -116,7 +116,7 @@ pub struct Player {
     pub max_accel: f64,
 }
 
-/// The damping `mu`: finite, `>= 0` and at most `MAX_MAGNITUDE` (DESIGN 1).
+/// The damping `mu`: finite, `>= 0` and at most `MAX_MAGNITUDE` (docs/theory: Dynamics and isochrones).
 pub fn check_damping(mu: f64) -> Result<f64, CoreError> {
     check_nonnegative("damping", mu)
 }

@@ -625,7 +625,7 @@ mod tests {
         (s.k * p.phi2 - dn, s.k * p.phi1 - dd * p.decay)
     }
 
-    /// A time past every root, from the certificate of DESIGN 3.4 evaluated here: doubling
+    /// A time past every root, from the certificate of docs/theory: Horizon, evaluated here: doubling
     /// from the undamped reaching time until `k phi2 - |b| phi1 - |a| > 0`.
     fn oracle_horizon(s: &Shape, an: f64) -> f64 {
         let bn = s.b.norm();
