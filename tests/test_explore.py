@@ -46,7 +46,7 @@ def test_state_json_round_trip_and_accepted_shapes():
         state_from_json({"attacker": d["attacker"]})
     with pytest.raises(ValueError, match="max_accel"):
         state_from_json({"attacker": {"position": [0, 0], "velocity": [0, 0]}, "defender": d["defender"]})
-    with pytest.raises(ValueError, match="u_A"):
+    with pytest.raises(ValueError, match="attacker.max_accel must be below defender.max_accel"):
         state_from_json(dict(d, attacker=dict(d["attacker"], max_accel=3.0)))
     with pytest.raises(ValueError, match="not valid JSON"):
         state_from_json("{nope")

@@ -249,7 +249,7 @@ def test_named_simulation_equals_the_python_step_by_step_path(pair):
     fast = dd.simulate(CASE, a, d, dt=0.01)
     fa, fd = strategy(a, "attacker"), strategy(d, "defender")
     slow = dd.simulate(CASE, lambda s: fa(s), lambda s: fd(s), dt=0.01)  # plain callables: the Python loop
-    assert fast.outcome == slow.outcome
+    assert fast.ending == slow.ending
     assert fast.times.shape == slow.times.shape
     np.testing.assert_allclose(fast.times, slow.times, rtol=0, atol=1e-12)
     np.testing.assert_allclose(fast.attacker_positions, slow.attacker_positions, rtol=0, atol=1e-12)
@@ -270,12 +270,12 @@ def test_judge_batch_equals_replayed_plans():
                                0.005, horizon, 0)
     for i in range(8):
         sim = dd.simulate(CASE, Plan(th[i], he[i], horizon), "optimal", dt=0.01, t_max=horizon)
-        want = 0.0 if sim.outcome == "target_reached" else sim.final_distance
+        want = 0.0 if sim.ending == "target_reached" else sim.final_distance
         assert got[i] == want
         # and the plan played through the Python loop (a plain callable) agrees
         p = Plan(th[i], he[i], horizon)
         slow = dd.simulate(CASE, lambda s, p=p: p(s), "optimal", dt=0.01, t_max=horizon)
-        assert abs((0.0 if slow.outcome == "target_reached" else slow.final_distance) - want) < 1e-9
+        assert abs((0.0 if slow.ending == "target_reached" else slow.final_distance) - want) < 1e-9
 
 
 def test_bad_strategy_specs_are_refused():
