@@ -212,25 +212,10 @@ print("finished", flush=True)
 @pytest.mark.skipif(os.name == "nt", reason="POSIX signals")
 def test_exploitability_many_stops_on_ctrl_c():
     """Ctrl-C in the parent stops the worker pool at once, not after the running states."""
-    import signal
-    import subprocess
-    import sys
-    import time
+    from interrupting import interrupt_after
 
-    p = subprocess.Popen([sys.executable, "-c", MANY_SCRIPT], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True)
-    try:
-        assert p.stdout is not None and p.stdout.readline().strip() == "ready"
-        time.sleep(4.0)  # the workers are started and inside their first states (each takes far longer)
-        assert p.poll() is None, "the work ended before the signal"
-        t0 = time.perf_counter()
-        p.send_signal(signal.SIGINT)
-        p.wait(timeout=60)
-        elapsed = time.perf_counter() - t0
-    finally:
-        if p.poll() is None:
-            p.kill()
-    out, err = p.communicate()
+    # the workers are started and inside their first states (each takes far longer)
+    elapsed, out, err = interrupt_after(MANY_SCRIPT, 4.0)
     assert "finished" not in out
     assert "KeyboardInterrupt" in err
     # one state takes tens of seconds; stopping the pool takes well under that even on a

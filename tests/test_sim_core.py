@@ -304,25 +304,9 @@ print("finished", flush=True)
 
 @pytest.mark.skipif(os.name == "nt", reason="POSIX signals")
 def test_long_simulation_stops_on_ctrl_c():
-    import signal
-    import subprocess
-    import sys
-    import time
+    from interrupting import interrupt_after
 
-    p = subprocess.Popen([sys.executable, "-c", INTERRUPT_SCRIPT], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True)
-    try:
-        assert p.stdout is not None and p.stdout.readline().strip() == "ready"
-        time.sleep(1.0)
-        assert p.poll() is None, "the work ended before the signal"
-        t0 = time.perf_counter()
-        p.send_signal(signal.SIGINT)
-        p.wait(timeout=30)
-        elapsed = time.perf_counter() - t0
-    finally:
-        if p.poll() is None:
-            p.kill()
-    out, err = p.communicate()
+    elapsed, out, err = interrupt_after(INTERRUPT_SCRIPT, 1.0, timeout=30.0)
     assert "finished" not in out
     assert "KeyboardInterrupt" in err
     assert elapsed < 1.0, f"took {elapsed:.2f} s to stop"
