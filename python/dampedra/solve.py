@@ -33,8 +33,9 @@ CAVEATS: tuple[str, ...] = tuple(_core.CAVEAT_NAMES)
 
 #: What each caveat means, in plain words (used by ``Solution.__str__`` and the CLI).
 CAVEAT_TEXT = {
-    "mixed_index_pair": "the Theorem 4 residual is not zero (mixed index pair): the "
-    "headings are not a saddle point of the Hamiltonian",
+    "mixed_index_pair": "the index pair mixes an entering and a leaving reaching time, or "
+    "the Theorem 4 residual is not zero: Theorem 4 does not vouch for the headings as a "
+    "saddle point of the Hamiltonian",
     "terminal_point_in_r_ii": "the terminal point lies on R_II: the defender may capture "
     "the attacker before the terminal time (the paper's open problem 2)",
     "target_in_r_ii": "the target lies in R_II: the attacker's path to it is not "
