@@ -22,6 +22,12 @@ const PHI2_SERIES_LIMIT: f64 = 0.5;
 /// Below this `mu t` the series for `phi1` is used (guards against subnormal `mu t`).
 const PHI1_SERIES_LIMIT: f64 = 1e-5;
 
+/// Below this `|mu h|` the short series of [`Phi::shifted`] are exact to rounding: the
+/// first omitted terms are `(mu h)^4 / 24 < 2^-84` relative.
+const SHIFT_SERIES_LIMIT: f64 = 1.0 / 1_048_576.0;
+/// [`Phi::shifted`] steps at most this fraction of `t` (no cancellation for `h < 0`).
+const SHIFT_FRACTION: f64 = 1.0 / 1024.0;
+
 /// `exp(-mu t)`, `phi1(t)` and `phi2(t)` from one exponential.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Phi {
@@ -54,6 +60,37 @@ fn phi2_series(x: f64) -> f64 {
         acc = acc * x + PHI2_SERIES[i]; // not mul_add: a libm call without FMA
     }
     acc
+}
+
+impl Phi {
+    /// The kinematics at `t + h` from those at `t`, without an exponential, by the exact
+    /// addition formulas
+    ///
+    /// ```text
+    /// exp(-mu (t+h)) = exp(-mu t) exp(-mu h)
+    /// phi1(t + h)    = phi1(t) + exp(-mu t) phi1(h)
+    /// phi2(t + h)    = phi2(t) + phi1(t) h + exp(-mu t) phi2(h)
+    /// ```
+    ///
+    /// with short series for the `h` terms. Every term added is at most `1/512` of the
+    /// term it is added to (`phi1(t) >= t exp(-mu t)`, `phi2(t) >= t phi1(t) / 2`), so the
+    /// result is as accurate as a direct evaluation. `None` where `|mu h|` or `|h| / t` is
+    /// too large for that (then evaluate [`phi`] directly).
+    #[inline]
+    pub fn shifted(&self, mu: f64, t: f64, h: f64) -> Option<Phi> {
+        let x = mu * h;
+        if !(x.abs() <= SHIFT_SERIES_LIMIT && h.abs() <= SHIFT_FRACTION * t) {
+            return None;
+        }
+        let decay_h = 1.0 - x * (1.0 - x * (0.5 - x / 6.0));
+        let phi1_h = h * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x / 24.0)));
+        let phi2_h = h * h * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0 - x / 120.0)));
+        Some(Phi {
+            decay: self.decay * decay_h,
+            phi1: self.phi1 + self.decay * phi1_h,
+            phi2: self.phi2 + self.phi1 * h + self.decay * phi2_h,
+        })
+    }
 }
 
 /// Evaluates `exp(-mu t)`, `phi1(t)` and `phi2(t)` for `mu >= 0`, `t >= 0`.
@@ -245,6 +282,32 @@ mod tests {
             let p = phi(mu, t);
             let g = grow(mu, t);
             assert!((g - p.phi1 / p.decay).abs() <= 1e-14 * g);
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn shifted_kinematics_agree_with_a_direct_evaluation(
+            mu in prop_oneof![Just(0.0), 1e-9f64..1e-3, 1e-3f64..60.0],
+            t in 1e-12f64..200.0,
+            frac in -1.0f64..1.0,
+            tiny in 0u8..2,
+        ) {
+            // steps from a rounding width (the certified stops) up to the allowed fraction
+            let h = if tiny == 1 { frac * 16.0 * f64::EPSILON * t } else { frac * SHIFT_FRACTION * t };
+            let p = phi(mu, t);
+            if let Some(q) = p.shifted(mu, t, h) {
+                let r = phi(mu, t + h);
+                let close = |a: f64, b: f64| (a - b).abs() <= 8.0 * f64::EPSILON * b.abs();
+                // exp(-mu t) carries the rounding of mu t: relative error eps mu t in both
+                let decay_tol = 8.0 * f64::EPSILON * (1.0 + mu * t) * r.decay;
+                prop_assert!((q.decay - r.decay).abs() <= decay_tol || r.decay < 1e-300,
+                             "decay mu={mu} t={t} h={h}: {} {}", q.decay, r.decay);
+                prop_assert!(close(q.phi1, r.phi1), "phi1 mu={mu} t={t} h={h}: {} {}", q.phi1, r.phi1);
+                prop_assert!(close(q.phi2, r.phi2), "phi2 mu={mu} t={t} h={h}: {} {}", q.phi2, r.phi2);
+            } else {
+                prop_assert!((mu * h).abs() > SHIFT_SERIES_LIMIT);
+            }
         }
     }
 

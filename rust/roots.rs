@@ -373,7 +373,12 @@ impl Shape {
     /// `g = k phi2 - |d|` (the sign of H) and its derivative, for Newton.
     #[inline]
     fn g(&self, a: &Vec2, t: f64) -> (f64, f64) {
-        let p = phi(self.mu, t);
+        self.g_at(a, &phi(self.mu, t))
+    }
+
+    /// [`Shape::g`] from the kinematics `p` at t.
+    #[inline]
+    fn g_at(&self, a: &Vec2, p: &Phi) -> (f64, f64) {
         let d = a + self.b * p.phi1;
         let dn = d.norm();
         let ddot = if dn > 0.0 {
@@ -387,7 +392,12 @@ impl Shape {
     /// `k^2 phi1 phi2 - e^{-mu t} (a + b phi1) . b`: the sign of `H_s`, and its derivative.
     #[inline]
     fn g1(&self, ab: f64, t: f64) -> (f64, f64) {
-        let p = phi(self.mu, t);
+        self.g1_at(ab, &phi(self.mu, t))
+    }
+
+    /// [`Shape::g1`] from the kinematics `p` at t.
+    #[inline]
+    fn g1_at(&self, ab: f64, p: &Phi) -> (f64, f64) {
         let kk = self.k * self.k;
         let inner = ab + self.bb * p.phi1;
         (
@@ -406,7 +416,7 @@ impl Shape {
 
     /// The single root when H has one sign change on `[lo, inf)` with `H(lo) <= 0`.
     fn single(&self, a: &Vec2, lo: f64, guess: f64) -> f64 {
-        self.last_crossing(|t| self.g(a, t), lo, guess, a.norm(), true)
+        self.last_crossing(|p| self.g_at(a, p), lo, guess, a.norm(), true)
     }
 
     /// The zero of `f` on `[lo, inf)` where `f` has exactly one sign change, from - to +,
@@ -416,42 +426,50 @@ impl Shape {
     /// guess usually find the bracket without the horizon (a few evaluations of its own).
     fn last_crossing(
         &self,
-        f: impl Fn(f64) -> (f64, f64),
+        f_at: impl Fn(&Phi) -> (f64, f64),
         mut lo: f64,
         guess: f64,
         an: f64,
         past_horizon: bool,
     ) -> f64 {
+        let f = |t: f64| f_at(&phi(self.mu, t));
         let mut f_lo = f64::NAN;
+        let mut early = past_horizon;
         if guess.is_finite() && guess > lo {
             let mut t = guess;
             let mut d_old = f64::INFINITY;
             for _ in 0..3 {
-                let (v, dv) = f(t);
+                let p = phi(self.mu, t);
+                let (v, dv) = f_at(&p);
                 if v == 0.0 {
                     return t;
                 }
                 // the a-posteriori stop of `refine` (quadratic convergence, predicted
-                // error below a quarter ulp), for simple roots of H only
+                // error below a quarter ulp), for simple roots of H only; accepted only
+                // on a verified narrow bracket around it (docs/theory: Certified stops)
                 let d = (v / dv).abs();
                 let next = t - v / dv;
-                if past_horizon
+                if early
                     && next > lo
                     && d_old.is_finite()
                     && d < 1e-3 * d_old
                     && d * d * d <= 0.25 * EPS * next * d_old * d_old
                 {
-                    return next;
+                    if self.brackets(&f_at, next, (t, &p), v < 0.0) {
+                        return next;
+                    }
+                    early = false;
                 }
                 d_old = d;
                 if v > 0.0 {
-                    return refine_known(&f, (lo, f_lo), (t, v), -1.0, t - v / dv, past_horizon);
+                    return refine_known(&f, (lo, f_lo), (t, v), -1.0, t - v / dv, early);
                 }
                 lo = t;
                 f_lo = v;
                 if next - t <= 2.0 * EPS * t {
-                    // converged from the left (or g not increasing here: fall back)
-                    if next >= t {
+                    // converged from the left: f(t) < 0 is verified, the right side is
+                    // checked a rounding width away (or g not increasing here: fall back)
+                    if next >= t && self.brackets(&f_at, t, (t, &p), true) {
                         return t;
                     }
                     break;
@@ -471,14 +489,30 @@ impl Shape {
             }
         }
         // Cold start from the middle of the certified bracket.
-        refine_known(
-            &f,
-            (lo, f_lo),
-            (hi, f64::NAN),
-            -1.0,
-            0.5 * (lo + hi),
-            past_horizon,
-        )
+        refine_known(&f, (lo, f_lo), (hi, f64::NAN), -1.0, 0.5 * (lo + hi), early)
+    }
+
+    /// Whether `x` is certified as the zero of an increasing `f` (a sign change from - to
+    /// +): `f <= 0` a rounding width `4 eps x` to its left and `f >= 0` as far to its
+    /// right (docs/theory: Certified stops). `(t, p)` is an evaluated point and its
+    /// kinematics: the two neighbours are evaluated from `p` by [`Phi::shifted`] (no
+    /// exponential) where `x` is close to `t`. With `t_left` (`f(t) < 0` was seen) and `t`
+    /// within the width left of `x`, `t` itself is the left end.
+    #[inline]
+    fn brackets(
+        &self,
+        f: &impl Fn(&Phi) -> (f64, f64),
+        x: f64,
+        (t, p): (f64, &Phi),
+        t_left: bool,
+    ) -> bool {
+        let d = 4.0 * EPS * x.abs().max(f64::MIN_POSITIVE);
+        let at = |y: f64| match p.shifted(self.mu, t, y - t) {
+            Some(q) => f(&q).0,
+            None => f(&phi(self.mu, y)).0,
+        };
+        let left_ok = (t_left && t <= x && t >= x - d) || at(x - d) <= 0.0;
+        left_ok && at(x + d) >= 0.0
     }
 
     fn is_zero(e: &Eval) -> bool {
@@ -556,8 +590,15 @@ impl Shape {
         }
         // H_s is increasing on [t2, inf) and tends to +inf: the minimum c2 always exists.
         // When c2 lies past the horizon, H(c2) > 0 and only t1 is a root.
-        let c2 = self.last_crossing(|t| self.g1(ab, t), self.t2, hint.crit[1], a.norm(), false);
+        let c2 = self.last_crossing(
+            |p| self.g1_at(ab, p),
+            self.t2,
+            hint.crit[1],
+            a.norm(),
+            false,
+        );
         let g = |t| self.g(&a, t);
+        let g_at = |p: &Phi| self.g_at(&a, p);
         hint.crit[1] = c2;
         let e2 = self.eval(&a, c2);
         let zero1 = Self::is_zero(&e1);
@@ -566,7 +607,7 @@ impl Shape {
             (true, true) => Roots::three(c1, 0.5 * (c1 + c2), c2),
             (true, false) => {
                 // e2.h < e1.h ~ 0, so H(c2) < 0
-                let t3 = self.last_crossing(g, c2, hint.triple[2], a.norm(), true);
+                let t3 = self.last_crossing(g_at, c2, hint.triple[2], a.norm(), true);
                 Roots::three(c1, c1, t3)
             }
             (false, _) => {
@@ -578,7 +619,7 @@ impl Shape {
                     Roots::one(t1)
                 } else {
                     let t2 = refine(g, c1, c2, 1.0, hint.triple[1], false);
-                    let t3 = self.last_crossing(g, c2, hint.triple[2], a.norm(), true);
+                    let t3 = self.last_crossing(g_at, c2, hint.triple[2], a.norm(), true);
                     Roots::three(t1, t2, t3)
                 }
             }
