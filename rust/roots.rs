@@ -148,7 +148,8 @@ struct Eval {
 }
 
 /// Safeguarded Newton on a function with exactly one sign change in `[lo, hi]`.
-/// `f` returns `(value, derivative)`; `s_lo` is the sign of the value on the left.
+/// `f` returns `(value, derivative)` from the kinematics at t (of damping `mu`); `s_lo`
+/// is the sign of the value on the left.
 /// A Newton step that leaves the bracket is replaced by the secant of the bracket ends
 /// (an end whose value is unknown is evaluated first); every third step after the sixth
 /// is a bisection, so the bracket always shrinks geometrically.
@@ -157,23 +158,53 @@ struct Eval {
 /// roots of monotone pieces far from a double root) when two consecutive Newton steps
 /// `d_old`, `d` show quadratic convergence and the predicted error of the last one,
 /// `d^3 / d_old^2` (from `d ~ C d_old^2`), is below a quarter of an ulp of the result.
+/// Every stop but a narrow bracket is then checked by [`sign_change_around`].
 #[inline]
 fn refine(
-    f: impl FnMut(f64) -> (f64, f64),
+    mu: f64,
+    f: impl Fn(&Phi) -> (f64, f64),
     lo: f64,
     hi: f64,
     s_lo: f64,
     guess: f64,
     early: bool,
 ) -> f64 {
-    refine_known(f, (lo, f64::NAN), (hi, f64::NAN), s_lo, guess, early)
+    refine_known(mu, f, (lo, f64::NAN), (hi, f64::NAN), s_lo, guess, early)
+}
+
+/// Whether `f` changes sign around `x` (docs/theory: Certified stops): the sign `s_lo`
+/// (or zero) a rounding width `4 eps |x|` to the left of `x` and the other sign (or zero)
+/// as far to its right. `(t, p)` is an evaluated point and its kinematics: the two
+/// neighbours are evaluated from `p` by [`Phi::shifted`] (the exact addition formulas,
+/// no exponential) where `x` is close to `t`, directly otherwise. With `t_left` (the
+/// value at t had the sign `s_lo`) and `t` within the width left of `x`, `t` itself is the
+/// left end.
+#[inline]
+fn sign_change_around(
+    mu: f64,
+    f: &impl Fn(&Phi) -> (f64, f64),
+    x: f64,
+    (t, p): (f64, &Phi),
+    s_lo: f64,
+    t_left: bool,
+) -> bool {
+    let d = 4.0 * EPS * x.abs().max(f64::MIN_POSITIVE);
+    let at = |y: f64| match p.shifted(mu, t, y - t) {
+        Some(q) => f(&q).0,
+        None => f(&phi(mu, y)).0,
+    };
+    let left = |v: f64| v == 0.0 || (v > 0.0) == (s_lo > 0.0);
+    let right = |v: f64| v == 0.0 || (v > 0.0) != (s_lo > 0.0);
+    let left_ok = (t_left && t <= x && t >= x - d) || left(at(x - d));
+    left_ok && right(at(x + d))
 }
 
 /// [`refine`] with the function values at the bracket ends where known (NaN if not),
 /// so that the secant fallback is available from the first step.
 #[inline]
 fn refine_known(
-    mut f: impl FnMut(f64) -> (f64, f64),
+    mu: f64,
+    f: impl Fn(&Phi) -> (f64, f64),
     (mut lo, mut f_lo): (f64, f64),
     (mut hi, mut f_hi): (f64, f64),
     s_lo: f64,
@@ -182,14 +213,9 @@ fn refine_known(
 ) -> f64 {
     // A stop is accepted only when it is certified (docs/theory: Certified stops): a bracket of verified
     // signs at the rounding width, or a Newton result whose neighbours a few ulps away
-    // show the sign change (two evaluations). A Newton result that fails the check
-    // sends the iteration on, without the early stop.
+    // show the sign change. A Newton result that fails the check sends the iteration
+    // on, without the early stop.
     let left = |v: f64| (v > 0.0) == (s_lo > 0.0);
-    let verified = |x: f64, f: &mut dyn FnMut(f64) -> (f64, f64)| -> bool {
-        let d = 4.0 * EPS * x.abs().max(f64::MIN_POSITIVE);
-        let (a, b) = (f(x - d).0, f(x + d).0);
-        (a == 0.0 || left(a)) && (b == 0.0 || !left(b))
-    };
     let mut t = if guess >= lo && guess <= hi {
         guess
     } else {
@@ -197,11 +223,13 @@ fn refine_known(
     };
     let mut d_old = f64::INFINITY;
     for iter in 0..MAX_ITER {
-        let (v, dv) = f(t);
+        let p = phi(mu, t);
+        let (v, dv) = f(&p);
         if v == 0.0 {
             return t;
         }
-        if left(v) {
+        let t_left = left(v);
+        if t_left {
             lo = t;
             f_lo = v;
         } else {
@@ -211,6 +239,7 @@ fn refine_known(
         if hi - lo <= 4.0 * EPS * hi.abs() {
             return t; // an end of a bracket of verified signs at the rounding width
         }
+        let verified = |x: f64| sign_change_around(mu, &f, x, (t, &p), s_lo, t_left);
         let newton = t - v / dv;
         if (newton - t).abs() <= 2.0 * EPS * t.abs() {
             // the Newton correction is below rounding: t is the root to full precision
@@ -219,7 +248,7 @@ fn refine_known(
             } else {
                 t
             };
-            if verified(x, &mut f) {
+            if verified(x) {
                 return x;
             }
             early = false;
@@ -245,7 +274,7 @@ fn refine_known(
         };
         let d = (next - t).abs();
         if is_newton && d <= 4.0 * EPS * next.abs() {
-            if verified(next, &mut f) {
+            if verified(next) {
                 return next;
             }
             early = false;
@@ -255,7 +284,7 @@ fn refine_known(
                 && d < 1e-3 * d_old
                 && d * d * d <= 0.25 * EPS * next.abs() * d_old * d_old
             {
-                if verified(next, &mut f) {
+                if verified(next) {
                     return next;
                 }
                 early = false;
@@ -274,7 +303,7 @@ fn refine_known(
         if hi - lo <= 4.0 * EPS * hi.abs() || mid <= lo || mid >= hi {
             return mid;
         }
-        let v = f(mid).0;
+        let v = f(&phi(mu, mid)).0;
         if v == 0.0 {
             return mid;
         }
@@ -309,8 +338,7 @@ impl Shape {
     /// `k^2 (phi1^2 + phi2) - |b|^2 e^{-2 mu t}`: the sign of `H_ss`, increasing in t,
     /// with its t-derivative.
     #[inline]
-    fn g2(&self, t: f64) -> (f64, f64) {
-        let p = phi(self.mu, t);
+    fn g2(&self, p: &Phi) -> (f64, f64) {
         let kk = self.k * self.k;
         let ee = p.decay * p.decay;
         (
@@ -329,10 +357,10 @@ impl Shape {
             return t0;
         }
         let mut hi = t0;
-        while self.g2(hi).0 <= 0.0 {
+        while self.g2(&phi(self.mu, hi)).0 <= 0.0 {
             hi *= 2.0;
         }
-        refine(|t| self.g2(t), 0.0, hi, -1.0, t0, false)
+        refine(self.mu, |p| self.g2(p), 0.0, hi, -1.0, t0, false)
     }
 
     /// A time after which H > 0 for good: the certificate `k phi2 - |b| phi1 - |a| > 0`
@@ -370,13 +398,8 @@ impl Shape {
         }
     }
 
-    /// `g = k phi2 - |d|` (the sign of H) and its derivative, for Newton.
-    #[inline]
-    fn g(&self, a: &Vec2, t: f64) -> (f64, f64) {
-        self.g_at(a, &phi(self.mu, t))
-    }
-
-    /// [`Shape::g`] from the kinematics `p` at t.
+    /// `g = k phi2 - |d|` (the sign of H) and its t-derivative, for Newton, from the
+    /// kinematics `p` at t.
     #[inline]
     fn g_at(&self, a: &Vec2, p: &Phi) -> (f64, f64) {
         let d = a + self.b * p.phi1;
@@ -389,13 +412,8 @@ impl Shape {
         (self.k * p.phi2 - dn, self.k * p.phi1 - ddot * p.decay)
     }
 
-    /// `k^2 phi1 phi2 - e^{-mu t} (a + b phi1) . b`: the sign of `H_s`, and its derivative.
-    #[inline]
-    fn g1(&self, ab: f64, t: f64) -> (f64, f64) {
-        self.g1_at(ab, &phi(self.mu, t))
-    }
-
-    /// [`Shape::g1`] from the kinematics `p` at t.
+    /// `k^2 phi1 phi2 - e^{-mu t} (a + b phi1) . b`: the sign of `H_s`, and its
+    /// t-derivative, from the kinematics `p` at t.
     #[inline]
     fn g1_at(&self, ab: f64, p: &Phi) -> (f64, f64) {
         let kk = self.k * self.k;
@@ -455,21 +473,29 @@ impl Shape {
                     && d < 1e-3 * d_old
                     && d * d * d <= 0.25 * EPS * next * d_old * d_old
                 {
-                    if self.brackets(&f_at, next, (t, &p), v < 0.0) {
+                    if sign_change_around(self.mu, &f_at, next, (t, &p), -1.0, v < 0.0) {
                         return next;
                     }
                     early = false;
                 }
                 d_old = d;
                 if v > 0.0 {
-                    return refine_known(&f, (lo, f_lo), (t, v), -1.0, t - v / dv, early);
+                    return refine_known(
+                        self.mu,
+                        &f_at,
+                        (lo, f_lo),
+                        (t, v),
+                        -1.0,
+                        t - v / dv,
+                        early,
+                    );
                 }
                 lo = t;
                 f_lo = v;
                 if next - t <= 2.0 * EPS * t {
                     // converged from the left: f(t) < 0 is verified, the right side is
                     // checked a rounding width away (or g not increasing here: fall back)
-                    if next >= t && self.brackets(&f_at, t, (t, &p), true) {
+                    if next >= t && sign_change_around(self.mu, &f_at, t, (t, &p), -1.0, true) {
                         return t;
                     }
                     break;
@@ -489,30 +515,15 @@ impl Shape {
             }
         }
         // Cold start from the middle of the certified bracket.
-        refine_known(&f, (lo, f_lo), (hi, f64::NAN), -1.0, 0.5 * (lo + hi), early)
-    }
-
-    /// Whether `x` is certified as the zero of an increasing `f` (a sign change from - to
-    /// +): `f <= 0` a rounding width `4 eps x` to its left and `f >= 0` as far to its
-    /// right (docs/theory: Certified stops). `(t, p)` is an evaluated point and its
-    /// kinematics: the two neighbours are evaluated from `p` by [`Phi::shifted`] (no
-    /// exponential) where `x` is close to `t`. With `t_left` (`f(t) < 0` was seen) and `t`
-    /// within the width left of `x`, `t` itself is the left end.
-    #[inline]
-    fn brackets(
-        &self,
-        f: &impl Fn(&Phi) -> (f64, f64),
-        x: f64,
-        (t, p): (f64, &Phi),
-        t_left: bool,
-    ) -> bool {
-        let d = 4.0 * EPS * x.abs().max(f64::MIN_POSITIVE);
-        let at = |y: f64| match p.shifted(self.mu, t, y - t) {
-            Some(q) => f(&q).0,
-            None => f(&phi(self.mu, y)).0,
-        };
-        let left_ok = (t_left && t <= x && t >= x - d) || at(x - d) <= 0.0;
-        left_ok && at(x + d) >= 0.0
+        refine_known(
+            self.mu,
+            &f_at,
+            (lo, f_lo),
+            (hi, f64::NAN),
+            -1.0,
+            0.5 * (lo + hi),
+            early,
+        )
     }
 
     fn is_zero(e: &Eval) -> bool {
@@ -579,7 +590,15 @@ impl Shape {
             hint.set_single(t);
             return Roots::one(t);
         }
-        let c1 = refine(|t| self.g1(ab, t), 0.0, self.t2, 1.0, hint.crit[0], false);
+        let c1 = refine(
+            self.mu,
+            |p| self.g1_at(ab, p),
+            0.0,
+            self.t2,
+            1.0,
+            hint.crit[0],
+            false,
+        );
         hint.crit[0] = c1;
         let e1 = self.eval(&a, c1);
         if e1.h < 0.0 && !Self::is_zero(&e1) {
@@ -597,7 +616,6 @@ impl Shape {
             a.norm(),
             false,
         );
-        let g = |t| self.g(&a, t);
         let g_at = |p: &Phi| self.g_at(&a, p);
         hint.crit[1] = c2;
         let e2 = self.eval(&a, c2);
@@ -612,13 +630,13 @@ impl Shape {
             }
             (false, _) => {
                 // H(c1) > 0 here
-                let t1 = refine(g, 0.0, c1, -1.0, hint.triple[0], false);
+                let t1 = refine(self.mu, g_at, 0.0, c1, -1.0, hint.triple[0], false);
                 if zero2 {
                     Roots::three(t1, c2, c2)
                 } else if e2.h > 0.0 {
                     Roots::one(t1)
                 } else {
-                    let t2 = refine(g, c1, c2, 1.0, hint.triple[1], false);
+                    let t2 = refine(self.mu, g_at, c1, c2, 1.0, hint.triple[1], false);
                     let t3 = self.last_crossing(g_at, c2, hint.triple[2], a.norm(), true);
                     Roots::three(t1, t2, t3)
                 }
@@ -648,8 +666,9 @@ mod tests {
         // a derivative that misleads Newton (steps of 1e-300) on a bracket of 1e300: the
         // interleaved halvings of MAX_ITER cannot reach the root, the bisection tail does
         let r = 1.2345;
-        let f = |t: f64| ((t - r).cbrt(), 1e300);
-        let t = refine_known(f, (0.0, f64::NAN), (1e300, f64::NAN), -1.0, 5.0, false);
+        // mu = 0: phi1(t) = t exactly
+        let f = |p: &Phi| ((p.phi1 - r).cbrt(), 1e300);
+        let t = refine_known(0.0, f, (0.0, f64::NAN), (1e300, f64::NAN), -1.0, 5.0, false);
         assert!((t - r).abs() <= 8.0 * EPS * r, "{t}");
     }
 
@@ -753,8 +772,24 @@ mod tests {
     fn t2_solves_its_equation() {
         for &(mu, k) in &[(1.0, 1.0), (0.3, 2.0), (5.0, 0.5), (1e-9, 1.0)] {
             let s = Shape::new(Vec2::new(0.7, -1.3), k, mu);
-            let (v, _) = s.g2(s.t2);
+            let (v, _) = s.g2(&phi(mu, s.t2));
             assert!(v.abs() < 1e-14 * s.bb, "mu={mu} v={v}");
+        }
+    }
+
+    proptest! {
+        /// t2 is certified by the signs of H_ss on both sides (docs/theory: Certified
+        /// stops): the pair decision of every point rests on it.
+        #[test]
+        fn t2_has_verified_signs_on_both_sides(
+            bx in -1e6f64..1e6, by in -1e6f64..1e6, k in 1e-3f64..1e3,
+            mu in prop_oneof![Just(0.0), 1e-8f64..1e-2, 1e-2f64..50.0],
+        ) {
+            let s = Shape::new(Vec2::new(bx, by), k, mu);
+            prop_assume!(s.bb > 0.0);
+            let w = 8.0 * EPS * s.t2;
+            prop_assert!(s.g2(&phi(mu, s.t2 - w)).0 <= 0.0, "left of t2 = {}", s.t2);
+            prop_assert!(s.g2(&phi(mu, s.t2 + w)).0 >= 0.0, "right of t2 = {}", s.t2);
         }
     }
 

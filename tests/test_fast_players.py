@@ -7,7 +7,16 @@ high-precision Newton step from the known time. Every root the core returns is t
 certified by the reference: F changes sign across ``r (1 +- tol)`` with
 ``tol = 4e-15 * kappa`` (``kappa`` the root's condition number: the sensitivity of F to
 relative perturbations of ``a = x0 - x``, ``b = v0`` and ``k = u``, over ``t |F'(t)|``), and
-at most 1e-13 where the root is simple with ``kappa < 1e2``."""
+at most 1e-13 where the root is simple with ``kappa < 1e2``.
+
+Outside a band of relative width 1e-9 around the MRR boundary (``_band``: the relative
+move of the point that makes a critical value of F vanish) the root counts must agree
+with the reference. Inside it, the pair of near-double roots next to that critical point
+is exempt: it is decided by digits the input does not carry (the one-ulp neighbours of
+such a point have different true root counts, see ``test_pair_decided_below_the_input_rounding``),
+and near a double root the roots move like the square root of a perturbation, which the
+linear condition number ``kappa`` does not see. Near-double roots still come in pairs or
+not at all, and every other root must meet its tolerance."""
 
 from __future__ import annotations
 
@@ -95,9 +104,66 @@ def _build(rng, n, log_r=(0.0, 12.0)):
     return cases
 
 
+BAND = 1e-9
+_EXEMPT: list[float] = []  # band distances of the exempted roots, for the report
+
+
+def _critical_points(fam):
+    """The critical points of F in (0, inf) (none or two: c1 < t2 < c2, docs/theory), by
+    bisection on the signs of H_s and H_ss in the reference precision."""
+    a, b, k, mu = fam
+    ab = a[0] * b[0] + a[1] * b[1]
+    bb = b[0] ** 2 + b[1] ** 2
+
+    def h_s(t):
+        em, p1, p2 = O.phi_mp(t, mu)
+        return k * k * p1 * p2 - em * (ab + bb * p1)
+
+    def h_ss(t):
+        em, p1, p2 = O.phi_mp(t, mu)
+        return k * k * (p1 * p1 + p2) - bb * em * em
+
+    if bb == 0:
+        return []
+    hi = M.mpf(1)
+    while h_ss(hi) < 0:
+        hi *= 2
+    t2 = O.bisect_mp(h_ss, 0, hi)
+    if not (ab < 0 and h_s(t2) < 0):
+        return []
+    hi = 2 * t2
+    while h_s(hi) < 0:
+        hi *= 2
+    return [O.bisect_mp(h_s, 0, t2), O.bisect_mp(h_s, t2, hi)]
+
+
+def _band(fam):
+    """(relative distance of the point from the MRR boundary, the critical point nearest to
+    a double root): min over the critical points c of |F(c)| / (2 |d(c)| |a|), the relative
+    move of x = x0 - a that makes F(c) vanish. inf without critical points."""
+    a, b, k, mu = fam
+    an = M.sqrt(a[0] ** 2 + a[1] ** 2)
+    best = (math.inf, None)
+    for c in _critical_points(fam):
+        _, p1, p2 = O.phi_mp(c, mu)
+        d = [a[i] + b[i] * p1 for i in range(2)]
+        dn = M.sqrt(d[0] ** 2 + d[1] ** 2)
+        val = d[0] ** 2 + d[1] ** 2 - (k * p2) ** 2
+        rel = float(abs(val) / (2 * dn * an)) if dn > 0 else 0.0
+        best = min(best, (rel, c), key=lambda z: z[0])
+    return best
+
+
+def _exempt(fam, t, band):
+    """Whether time t belongs to the near-double pair of a point in the boundary band."""
+    rel, c = band
+    return rel < BAND and c is not None and abs(M.mpf(t) - c) <= 1e-6 * c
+
+
 def _check(cases):
     """Returns (roots checked, known roots found) after asserting every certificate."""
     checked = found = 0
+    exempt = _EXEMPT
     by_player = {}
     for i, c in enumerate(cases):
         by_player.setdefault((c[1], c[2], c[3]), []).append(i)
@@ -110,11 +176,16 @@ def _check(cases):
             fam = _family(x0, v0, u, mu, x)
             roots = row[np.isfinite(row)]
             assert len(roots) in (1, 3), (cases[i], row)
+            band = None  # computed only where a check fails
             for r in roots:
                 kappa = _kappa(fam, r)
                 if not math.isfinite(kappa) or kappa > 1e12:
                     continue  # a double root: no sign change to certify
-                assert _sign_change(fam, r, _tol(kappa)), (cases[i], row, r, kappa)
+                if not _sign_change(fam, r, _tol(kappa)):
+                    band = band or _band(fam)
+                    assert _exempt(fam, r, band), (cases[i], row, r, kappa, band)
+                    exempt.append(band[0])
+                    continue
                 checked += 1
             true = _true_root_near(fam, T)
             if true is None:
@@ -123,7 +194,11 @@ def _check(cases):
             if not math.isfinite(kappa) or kappa > 1e12:
                 continue
             err = np.min(np.abs(roots - float(true))) / float(true)
-            assert err <= _tol(kappa), (cases[i], row, float(true), kappa, err)
+            if err > _tol(kappa):
+                band = band or _band(fam)
+                assert _exempt(fam, true, band), (cases[i], row, float(true), kappa, err, band)
+                exempt.append(band[0])
+                continue
             found += 1
     return checked, found
 
@@ -136,30 +211,51 @@ def test_fast_players_default_tier():
 
 @pytest.mark.slow
 def test_fast_players_5000():
-    # R up to 1e9; beyond it see the known failures below
-    cases = _build(np.random.default_rng(11), 5000, log_r=(0.0, 9.0))
+    # R log-uniform over [1, 1e12]
+    _EXEMPT.clear()
+    cases = _build(np.random.default_rng(11), 5000, log_r=(0.0, 12.0))
     checked, found = _check(cases)
     assert checked >= 5000 and found >= 4000, (checked, found)
+    # the exempted pairs lie far inside the band, within a few ulps of the boundary
+    assert all(e < 1e-13 for e in _EXEMPT), sorted(_EXEMPT)[-5:]
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="known defect: for R > 1e9 a root can be lost or wrongly paired (16 of 5000 "
-                          "points over R in [1, 1e12]: 2 with R in [2e9, 7e9], 14 beyond 3e10)", strict=True)
 def test_fast_players_beyond_1e9():
+    _EXEMPT.clear()
     cases = _build(np.random.default_rng(11), 2000, log_r=(9.0, 12.0))
-    _check(cases)
+    checked, found = _check(cases)
+    assert checked >= 2000 and found >= 1600, (checked, found)
+    assert all(e < 1e-13 for e in _EXEMPT), sorted(_EXEMPT)[-5:]
 
 
-@pytest.mark.xfail(reason="known defect: t1 ~ 0.056 and t2 are lost for R = 3.2e10 (the core gives one "
-                          "root, 3.05e10: a wrong first reaching time)", strict=True)
-def test_lost_pair_at_r_3e10():
+def test_pair_decided_below_the_input_rounding():
+    # R = 3.2e10: the point lies on the Normal path at t = 0.0559246, 1.6e-17 (relative)
+    # from the MRR boundary. Its true roots are t1 < t2 within 1e-14 of each other and
+    # t3 = 3.05e10; among its one-ulp neighbours some have three roots and some one, so
+    # the pair is decided by digits below the rounding of the input.
     v0 = (22257430696.341995, -23325492191.055614)
-    x = (1210571459.5195417, -1268662834.9393964)  # on the Normal path at t = 0.0559246
-    t = dampedra.reaching_times(dampedra.Player((0.0, 0.0), v0, 1.0), 1.0, [x]).times[0]
+    x = (1210571459.5195417, -1268662834.9393964)
     fam = _family((0.0, 0.0), v0, 1.0, 1.0, x)
-    true = _true_root_near(fam, 0.05592457264452534)
-    assert true is not None
-    assert np.min(np.abs(t - float(true))) <= 1e-9 * float(true)
+    rel, c = _band(fam)
+    assert rel < 1e-16 and abs(float(c) - 0.05592457264452534) < 1e-12
+    counts = set()
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            xx = tuple(float(np.nextafter(x[i], math.copysign(math.inf, s))) if s else x[i]
+                       for i, s in enumerate((dx, dy)))
+            f_c = _f(_family((0.0, 0.0), v0, 1.0, 1.0, xx), c)[0]
+            counts.add(3 if f_c < 0 else 1)
+    assert counts == {1, 3}
+    # the core answers for a point of the band: the pair or nothing, and t3 to its tolerance
+    t = dampedra.reaching_times(dampedra.Player((0.0, 0.0), v0, 1.0), 1.0, [x]).times[0]
+    roots = t[np.isfinite(t)]
+    assert len(roots) in (1, 3)
+    t3 = _true_root_near(fam, roots[-1])
+    assert t3 is not None and float(t3) > 3e10
+    assert abs(roots[-1] - float(t3)) <= _tol(_kappa(fam, t3)) * float(t3)
+    if len(roots) == 3:
+        assert abs(roots[0] - float(c)) <= 1e-13 * float(c) and abs(roots[1] - float(c)) <= 1e-13 * float(c)
 
 
 # --------------------------------------------------------------------------------------
