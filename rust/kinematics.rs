@@ -93,9 +93,17 @@ impl Phi {
     }
 }
 
+#[cfg(test)]
+thread_local! {
+    /// Evaluations of [`phi`] on this thread (the tests count the cost of root finding).
+    pub static PHI_CALLS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
 /// Evaluates `exp(-mu t)`, `phi1(t)` and `phi2(t)` for `mu >= 0`, `t >= 0`.
 #[inline]
 pub fn phi(mu: f64, t: f64) -> Phi {
+    #[cfg(test)]
+    PHI_CALLS.with(|c| c.set(c.get() + 1));
     let x = mu * t;
     if x < PHI2_SERIES_LIMIT {
         let em1 = (-x).exp_m1();

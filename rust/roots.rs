@@ -434,7 +434,98 @@ impl Shape {
 
     /// The single root when H has one sign change on `[lo, inf)` with `H(lo) <= 0`.
     fn single(&self, a: &Vec2, lo: f64, guess: f64) -> f64 {
+        let guess = if guess.is_finite() {
+            guess
+        } else {
+            self.cold_guess(a, lo)
+        };
         self.last_crossing(|p| self.g_at(a, p), lo, guess, a.norm(), true)
+    }
+
+    /// A starting point for the last root of H after `lo` when no hint is known, from the
+    /// structure of the motion (only a guess: the root is still bracketed and certified).
+    /// A fast player (`R = mu |v0| / u` large) reaches the points near its coasting path
+    /// when the disk centre `x0 + v0 phi1` passes them, at `phi1 = -a.b / |b|^2`; far
+    /// points, after the centre has come to rest at `x0 + v0 / mu`, at the terminal-speed
+    /// asymptote `mu |a + b / mu| / k + 1 / mu`; `(|b| + sqrt(|b|^2 + 2 k |a|)) / k` bounds
+    /// the root of the undamped player. The midpoint of `[lo, horizon]` is about `R / mu`,
+    /// far from roots near `ln(R) / mu`.
+    fn cold_guess(&self, a: &Vec2, lo: f64) -> f64 {
+        let undamped = (self.bn + (self.bb + 2.0 * self.k * a.norm()).sqrt()) / self.k;
+        let mut guess = undamped;
+        if self.mu > 0.0 {
+            let far = self.mu * (a + self.b / self.mu).norm() / self.k + 1.0 / self.mu;
+            guess = guess.min(far);
+        }
+        let coast = self.coast_time(a.dot(&self.b));
+        if coast > lo {
+            guess = guess.min(coast);
+        }
+        if guess.is_finite() && guess > lo {
+            guess
+        } else {
+            f64::NAN
+        }
+    }
+
+    /// `sqrt(2 H(c) / |H''(c)|)`: the half distance between the two roots around a local
+    /// maximum `c` of H where `H(c) = h > 0`, from the quadratic model of H there (a guess).
+    fn half_width(&self, a: &Vec2, c: f64, h: f64) -> f64 {
+        let p = phi(self.mu, c);
+        let d = a + self.b * p.phi1;
+        let kk = self.k * self.k;
+        let h2 = 2.0 * kk * (p.phi1 * p.phi1 + p.phi2 * p.decay)
+            - 2.0 * self.bb * p.decay * p.decay
+            + 2.0 * self.mu * p.decay * d.dot(&self.b);
+        (2.0 * h / h2.abs()).sqrt()
+    }
+
+    /// When the coasting centre `x0 + v0 phi1(t)` passes nearest the point (`phi1 =
+    /// -a.b / |b|^2`), NaN if never: near the local maximum `c1` of H for a fast player.
+    fn coast_time(&self, ab: f64) -> f64 {
+        let s = -ab / self.bb;
+        if !(s > 0.0) {
+            return f64::NAN;
+        }
+        if self.mu == 0.0 {
+            return s;
+        }
+        if self.mu * s < 1.0 {
+            -(-self.mu * s).ln_1p() / self.mu
+        } else {
+            f64::NAN
+        }
+    }
+
+    /// A guess of the local minimum `c2 > t2` of H: the zero of `H_s` with `phi1` at its
+    /// limit `1 / mu`, `e^{mu t} (mu t - 1) = mu^3 (a.b + |b|^2 / mu) / k^2`, solved by
+    /// the asymptotic expansion of Lambert's W (for mu = 0, the cubic `k^2 t^3 / 2 =
+    /// a.b + |b|^2 t` by fixed-point steps). NaN where it is not after `t2`.
+    fn minimum_guess(&self, ab: f64) -> f64 {
+        let kk = self.k * self.k;
+        let t = if self.mu == 0.0 {
+            let mut t = self.t2;
+            for _ in 0..4 {
+                t = (2.0 * (ab + self.bb * t) / kk).max(0.0).cbrt();
+            }
+            t
+        } else {
+            let z = self.mu * self.mu * (self.mu * ab + self.bb) / (std::f64::consts::E * kk);
+            let w = if z > std::f64::consts::E {
+                let (l1, l2) = (z.ln(), z.ln().ln());
+                l1 - l2 + l2 / l1
+            } else if z > 0.0 {
+                z / (1.0 + z)
+            } else {
+                f64::NAN
+            };
+            (1.0 + w) / self.mu
+        };
+        if t.is_finite() && t > self.t2 {
+            t
+        } else {
+            f64::NAN
+        }
     }
 
     /// The zero of `f` on `[lo, inf)` where `f` has exactly one sign change, from - to +,
@@ -590,13 +681,18 @@ impl Shape {
             hint.set_single(t);
             return Roots::one(t);
         }
+        let c1_guess = if hint.crit[0].is_finite() {
+            hint.crit[0]
+        } else {
+            self.coast_time(ab)
+        };
         let c1 = refine(
             self.mu,
             |p| self.g1_at(ab, p),
             0.0,
             self.t2,
             1.0,
-            hint.crit[0],
+            c1_guess,
             false,
         );
         hint.crit[0] = c1;
@@ -609,15 +705,19 @@ impl Shape {
         }
         // H_s is increasing on [t2, inf) and tends to +inf: the minimum c2 always exists.
         // When c2 lies past the horizon, H(c2) > 0 and only t1 is a root.
-        let c2 = self.last_crossing(
-            |p| self.g1_at(ab, p),
-            self.t2,
-            hint.crit[1],
-            a.norm(),
-            false,
-        );
+        let c2_guess = if hint.crit[1].is_finite() {
+            hint.crit[1]
+        } else {
+            self.minimum_guess(ab)
+        };
+        let c2 = self.last_crossing(|p| self.g1_at(ab, p), self.t2, c2_guess, a.norm(), false);
         let g_at = |p: &Phi| self.g_at(&a, p);
         hint.crit[1] = c2;
+        let t3_guess = if hint.triple[2].is_finite() {
+            hint.triple[2]
+        } else {
+            self.cold_guess(&a, c2)
+        };
         let e2 = self.eval(&a, c2);
         let zero1 = Self::is_zero(&e1);
         let zero2 = Self::is_zero(&e2);
@@ -625,19 +725,26 @@ impl Shape {
             (true, true) => Roots::three(c1, 0.5 * (c1 + c2), c2),
             (true, false) => {
                 // e2.h < e1.h ~ 0, so H(c2) < 0
-                let t3 = self.last_crossing(g_at, c2, hint.triple[2], a.norm(), true);
+                let t3 = self.last_crossing(g_at, c2, t3_guess, a.norm(), true);
                 Roots::three(c1, c1, t3)
             }
             (false, _) => {
-                // H(c1) > 0 here
-                let t1 = refine(self.mu, g_at, 0.0, c1, -1.0, hint.triple[0], false);
+                // H(c1) > 0 here. Cold guesses: the pair around the maximum of H, from its
+                // curvature there (a tight pair for fast players).
+                let (t1_guess, t2_guess) = if hint.triple[0].is_finite() {
+                    (hint.triple[0], hint.triple[1])
+                } else {
+                    let half = self.half_width(&a, c1, e1.h);
+                    (c1 - half, c1 + half)
+                };
+                let t1 = refine(self.mu, g_at, 0.0, c1, -1.0, t1_guess, false);
                 if zero2 {
                     Roots::three(t1, c2, c2)
                 } else if e2.h > 0.0 {
                     Roots::one(t1)
                 } else {
-                    let t2 = refine(self.mu, g_at, c1, c2, 1.0, hint.triple[1], false);
-                    let t3 = self.last_crossing(g_at, c2, hint.triple[2], a.norm(), true);
+                    let t2 = refine(self.mu, g_at, c1, c2, 1.0, t2_guess, false);
+                    let t3 = self.last_crossing(g_at, c2, t3_guess, a.norm(), true);
                     Roots::three(t1, t2, t3)
                 }
             }
@@ -766,6 +873,56 @@ mod tests {
         assert_eq!(r.t[0], 0.0);
         assert_eq!(r.t[1], 0.0);
         assert!(r.t[2] > 0.0);
+    }
+
+    /// Evaluations of the kinematics per root of a cold root finding (no hint) for a fast
+    /// player, on points of three kinds: near the coasting path, around the MRR (on the
+    /// path before 2 t2, within the disk radius), far away.
+    fn cold_cost(r: f64) -> f64 {
+        use crate::kinematics::PHI_CALLS;
+        let mu = 1.0;
+        let s = Shape::new(Vec2::new(r, 0.0), 1.0, mu);
+        let mut rng = 0x9e3779b97f4a7c15u64;
+        let mut uniform = || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut calls, mut n) = (0u64, 0u64);
+        for i in 0..600 {
+            let x = match i % 3 {
+                0 => Vec2::new(r * uniform(), (uniform() - 0.5) * 2.0 * s.t2),
+                1 => {
+                    let p = phi(mu, s.t2 * 2.0 * uniform());
+                    Vec2::new(r * p.phi1, (uniform() - 0.5) * 2.0 * p.phi2)
+                }
+                _ => Vec2::new((uniform() - 0.5) * 4.0 * r, (uniform() - 0.5) * 4.0 * r),
+            };
+            PHI_CALLS.with(|c| c.set(0));
+            let roots = s.roots(-x, &mut Hint::default());
+            calls += PHI_CALLS.with(|c| c.get());
+            n += roots.count as u64;
+        }
+        calls as f64 / n as f64
+    }
+
+    /// Cold starts from the structure of the motion (coasting time, terminal-speed
+    /// asymptote, the curvature at c1, Lambert's W for c2), not at the midpoint of
+    /// `[lo, horizon]` (about R / mu away from roots near ln(R) / mu). Measured: 5.3, 7.5,
+    /// 10.3, 13.0, 16.2, 18.8 evaluations per root for R = 1e2 ... 1e12 (34.4 at 1e12 from
+    /// midpoints). What remains grows with log R: for fast players the roots near the
+    /// MRR are conditioned by |a| eps, and the bracket is narrowed through that band.
+    #[test]
+    fn cold_starts_of_fast_players_are_near_the_root() {
+        for r in [1e2, 1e4, 1e6, 1e8, 1e10, 1e12] {
+            let cost = cold_cost(r);
+            let bound = 4.0 + 1.5 * r.log10();
+            assert!(
+                cost <= bound,
+                "R = {r:e}: {cost:.1} evaluations per root (bound {bound})"
+            );
+        }
     }
 
     #[test]
