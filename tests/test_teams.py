@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
 import pytest
 
 import dampedra
+import oracle as O
+from dampedra import _core
 from dampedra.teams import TeamGame, assign, monte_carlo_teams, simulate_team
 
 
@@ -75,15 +78,79 @@ def test_one_by_one_equals_the_two_player_game():
             assert a.score == (1, s.value)
         r = simulate_team(tg, dt=0.005)
         r2 = dampedra.simulate(g, dt=0.005)
-        # the team loop steps in Python, the two-player game in the core: their controls
-        # differ in the last bit (the headings are normalised by different hypot
-        # implementations), and re-solving every step amplifies that in case 3 to 3e-9
+        # both step in the core with the same controls (one solve of the pair per step)
         assert r.times.shape == r2.times.shape
-        np.testing.assert_allclose(r.times, r2.times, rtol=0, atol=1e-7)
-        np.testing.assert_allclose(r.attacker_positions[:, 0], r2.attacker_positions, rtol=0, atol=1e-7)
-        np.testing.assert_allclose(r.defender_positions[:, 0], r2.defender_positions, rtol=0, atol=1e-7)
+        np.testing.assert_allclose(r.times, r2.times, rtol=0, atol=1e-12)
+        assert abs(r.fates[0].time - r2.end_time) <= 1e-12
+        np.testing.assert_allclose(r.attacker_positions[:, 0], r2.attacker_positions, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(r.defender_positions[:, 0], r2.defender_positions, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(r.attacker_velocities[:, 0], r2.attacker_velocities, rtol=0, atol=1e-12)
         status = {"capture": "captured", "target_reached": "target_reached", "timeout": "timeout"}[r2.ending]
         assert r.fates[0].status == status
+
+
+def _mp_state(row, u, mu, t):
+    """Closed form in mpmath (tests/oracle.py) of a player's state after t under the
+    constant thrust vector u."""
+    x, v = O.normal_state_mp(row[:2], row[2:4], math.hypot(*u), mu, math.atan2(u[1], u[0]), t)
+    return [float(c) for c in x + v]
+
+
+def _mp_gap(p, q, up, uq, radius, mu, t):
+    """|x_p(t) - x_q(t)| - radius in mpmath (q None: the fixed point in p's slot of uq)."""
+    xp = O.normal_state_mp(p[:2], p[2:4], math.hypot(*up), mu, math.atan2(up[1], up[0]), t)[0]
+    if q is None:
+        xq = [O.M.mpf(uq[0]), O.M.mpf(uq[1])]
+    else:
+        xq = O.normal_state_mp(q[:2], q[2:4], math.hypot(*uq), mu, math.atan2(uq[1], uq[0]), t)[0]
+    return O.M.sqrt((xp[0] - xq[0]) ** 2 + (xp[1] - xq[1]) ** 2) - radius
+
+
+def test_team_step_matches_the_mpmath_closed_form():
+    """`_core.team_step` against the closed form in mpmath: every player in the game moves
+    as the constant-control formula says (1e-12), held at the pair's optimal controls (the
+    two-player solve's), a free attacker thrusts fully at the target, a free defender
+    drifts, a player out of the game stays put; the step ends at the first capture, whose
+    time is a zero of the gap in mpmath with no earlier event (dense mpmath samples)."""
+    mu, target, R = 0.7, (0.3, -0.2), 0.05
+    A = np.array([[2.0, 1.0, -0.3, 0.2, 1.0], [-1.5, 2.0, 0.4, -0.1, 0.8], [0.5, -2.5, 0.0, 0.6, 1.0]])
+    D = np.array([[1.5, 0.8, 0.5, 0.3, 2.0], [0.0, 0.0, 0.1, 0.1, 1.5], [-3.0, -3.0, 0.0, 0.0, 2.0]])
+    parts_a, parts_d = [0, -1, -2], [0, -1, -2]
+    for h in (0.01, 0.5):
+        na, nd, ca, cd, h_taken, ev = _core.team_step(A, D, parts_a, parts_d, mu, target, h, R, R, 1)
+        # the controls
+        g = dampedra.Game(dampedra.Player(A[0, :2], A[0, 2:4], 1.0), dampedra.Player(D[0, :2], D[0, 2:4], 2.0),
+                          mu, target)
+        s = g.solve()
+        ha, hd = np.asarray(s.attacker_heading), np.asarray(s.defender_heading)
+        np.testing.assert_allclose(ca[0], s.attacker_thrust * ha / np.hypot(*ha), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(cd[0], s.defender_thrust * hd / np.hypot(*hd), rtol=0, atol=1e-15)
+        to_t = np.subtract(target, A[1, :2])
+        np.testing.assert_allclose(ca[1], 0.8 * to_t / np.hypot(*to_t), rtol=0, atol=1e-15)
+        assert np.all(cd[1] == 0.0) and np.all(ca[2] == 0.0) and np.all(cd[2] == 0.0)
+        # the states
+        for rows, new, ctl in ((A, na, ca), (D, nd, cd)):
+            for k in range(2):
+                np.testing.assert_allclose(new[k], _mp_state(rows[k], ctl[k], mu, h_taken), rtol=0, atol=1e-12)
+            assert np.array_equal(new[2], rows[2, :4])  # out of the game
+        if h == 0.01:
+            assert ev is None and h_taken == h
+            continue
+        # attacker 0 starts 0.54 from defender 0, which closes in: captured inside the step
+        assert ev == (0, 0, 0) and 0.0 < h_taken < h
+        gap = _mp_gap(A[0], D[0], ca[0], cd[0], R, mu, h_taken)
+        speed = np.hypot(*(nd[0, 2:] - na[0, 2:]))
+        assert abs(float(gap)) <= 1e-12 * speed + 1e-15
+        pairs = [(A[i], D[j], ca[i], cd[j]) for i in range(2) for j in range(2)]
+        pairs += [(A[i], None, ca[i], target) for i in range(2)]
+        for tau in np.linspace(0.0, h_taken, 200)[:-1]:
+            assert all(_mp_gap(p, q, up, uq, R, mu, tau) > 0 for p, q, up, uq in pairs), tau
+    with pytest.raises(ValueError, match=r"attacker_parts\[0\]"):
+        _core.team_step(A, D, [2, -1, -2], parts_d, mu, target, 0.01, R, R, 1)
+    with pytest.raises(ValueError, match=r"defender_parts"):
+        _core.team_step(A, D, parts_a, [0, -1], mu, target, 0.01, R, R, 1)
+    with pytest.raises(ValueError, match=r"defenders"):
+        _core.team_step(A, D[:, :4], parts_a, parts_d, mu, target, 0.01, R, R, 1)
 
 
 def test_faster_defenders_are_required():

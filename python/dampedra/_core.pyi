@@ -45,6 +45,7 @@ __all__ = [
     "strategy_control",
     "simulate",
     "simulate_plans",
+    "team_step",
 ]
 
 _Player = Tuple[Tuple[float, float], Tuple[float, float], float]
@@ -160,3 +161,15 @@ def simulate_plans(
     t_max: float,
     threads: int,
 ) -> _F64: ...
+def team_step(
+    attackers: _F64,
+    defenders: _F64,
+    attacker_parts: Sequence[int],
+    defender_parts: Sequence[int],
+    damping: float,
+    target: _Vec,
+    h: float,
+    capture_radius: float,
+    target_radius: float,
+    threads: int,
+) -> Tuple[_F64, _F64, _F64, _F64, float, Optional[Tuple[int, int, Optional[int]]]]: ...

@@ -22,7 +22,6 @@ import numpy as np
 from . import _core
 from ._validate import finite_scalar, nonnegative_int, positive_int, vector2
 from .game import Game, Player
-from .simulate import _control, _phis, _unit
 from .solve import OUTCOMES, caveat_names
 
 __all__ = [
@@ -403,11 +402,6 @@ def _animate(result: "TeamSimulationResult", path, fps: int = 30, duration: Opti
     return _write_animation(fig, draw, n_frames, path, kind, fps)
 
 
-def _step_state(x, v, u, e, p1, p2):
-    return ((x[0] + v[0] * p1 + u[0] * p2, x[1] + v[1] * p1 + u[1] * p2),
-            (v[0] * e + u[0] * p1, v[1] * e + u[1] * p1))
-
-
 def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float = 0.005, t_max: float = 20.0,
                   target_radius: Optional[float] = None, reassign_every: int = 20,
                   hysteresis: float = 0.05) -> TeamSimulationResult:
@@ -417,7 +411,9 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
     every guarded attacker plays the attacker's part of its pair against its defender, an
     unassigned defender plays its pair against the nearest attacker still in the game
     (who then plays that pair too, unless it is guarded), and an attacker nobody plays
-    against heads straight for the target at full thrust. Integration
+    against heads straight for the target at full thrust. Each step is one call of the
+    core (the pairs solved in parallel, the step and its event search as in
+    :func:`dampedra.simulate`). Integration
     is exact (zero-order hold) and captures (any defender within ``capture_radius`` of
     any attacker) and target arrivals are events inside the step; a captured attacker and
     its captor leave the game. Every ``reassign_every`` steps, and at once after an
@@ -446,7 +442,6 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
     n, m = len(A), len(D)
     alive_a, alive_d = [True] * n, [True] * m
     fates: list = [None] * n
-    e_dt, p1_dt, p2_dt = _phis(mu, dt)
 
     def current_pairwise():
         ia = [i for i in range(n) if alive_a[i]]
@@ -516,14 +511,6 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
     while any(alive_a) and step < nsteps:
         if step > 0 and step % reassign_every == 0:
             reassign(False)
-        solved: dict = {}
-
-        def pair(i, j):
-            if (i, j) not in solved:
-                solved[(i, j)] = _core.solve((A[i][0], A[i][1], ua[i]), (D[j][0], D[j][1], ud[j]), mu, target, True,
-                                             False)
-            return solved[(i, j)]
-
         # who plays against whom this step: assigned pairs; a free defender chases the
         # nearest attacker left, who then plays their pair too
         live = [k for k in range(n) if alive_a[k]]
@@ -537,57 +524,24 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
         a2d = {i: j for j, i in d2a.items() if i is not None and alive_d[j] and alive_a[i]}
         for j in sorted(opp_d):
             a2d.setdefault(opp_d[j], j)
-        uA: list = [(0.0, 0.0)] * n
-        uD: list = [(0.0, 0.0)] * m
-        for i in live:
-            if i in a2d:
-                s = pair(i, a2d[i])
-                uA[i] = _control((s["attacker_accel"], s["attacker_heading"]), ua[i], "attacker")
-            else:  # nobody plays against it: straight for the target
-                uA[i] = _control((ua[i], _unit(target[0] - A[i][0][0], target[1] - A[i][0][1])), ua[i], "attacker")
-        for j, i in opp_d.items():
-            s = pair(i, j)
-            uD[j] = _control((s["defender_accel"], s["defender_heading"]), ud[j], "defender")
+        # the step in the core: each pair solved once, the optimal controls held, the
+        # earliest capture or arrival inside the step (captures first on equal times)
+        parts_a = [(a2d.get(i, -1) if alive_a[i] else -2) for i in range(n)]
+        parts_d = [(opp_d[j] if alive_d[j] else -2) for j in range(m)]
         h = min(dt, t_max - t)
-        e_h, p1_h, p2_h = _phis(mu, h) if h < dt else (e_dt, p1_dt, p2_dt)
-        # the earliest event of the step: captures first on ties, as in simulate
-        ev: Optional[float] = None
-        what: Optional[tuple] = None
-        for i in range(n):
-            if not alive_a[i]:
-                continue
-            (xa, va), u_a = A[i], uA[i]
-            for j in range(m):
-                if not alive_d[j]:
-                    continue
-                (xd, vd), u_d = D[j], uD[j]
-                reach = math.hypot(xa[0] - xd[0], xa[1] - xd[1]) - capture_radius
-                speed = math.hypot(va[0] - vd[0], va[1] - vd[1]) + (ua[i] + ud[j]) * h
-                if reach > 2.0 * speed * h:
-                    continue  # cannot meet within this step
-                rel = ((xa[0] - xd[0], xa[1] - xd[1]), (va[0] - vd[0], va[1] - vd[1]), (u_a[0] - u_d[0], u_a[1] - u_d[1]))
-                tc = _core.first_event(*rel, capture_radius, mu, h)
-                if tc is not None and (ev is None or tc < ev or (tc == ev and what is not None and what[0] != "capture")):
-                    ev, what = tc, ("capture", i, j)
-            tgv = _core.first_event((xa[0] - target[0], xa[1] - target[1]), va, u_a, target_radius, mu, h)
-            if tgv is not None and (ev is None or tgv < ev):
-                ev, what = tgv, ("target", i, None)
-        if ev is not None:
-            e_h, p1_h, p2_h = _phis(mu, ev)
-            h = ev
-        for i in range(n):
-            if alive_a[i]:
-                A[i] = _step_state(A[i][0], A[i][1], uA[i], e_h, p1_h, p2_h)
-        for j in range(m):
-            if alive_d[j]:
-                D[j] = _step_state(D[j][0], D[j][1], uD[j], e_h, p1_h, p2_h)
+        ra = np.array([[*A[i][0], *A[i][1], ua[i]] for i in range(n)])
+        rd = np.array([[*D[j][0], *D[j][1], ud[j]] for j in range(m)])
+        na, nd, _, _, h, ev = _core.team_step(ra, rd, parts_a, parts_d, mu, target, h, capture_radius,
+                                               target_radius, 0)
+        A = [((r[0], r[1]), (r[2], r[3])) for r in na.tolist()]
+        D = [((r[0], r[1]), (r[2], r[3])) for r in nd.tolist()]
         step += 1
         t = step * dt if ev is None and h == dt else t + h
-        if what is not None:
-            kind, i, j = what
-            if kind == "capture":
-                fates[i] = AttackerFate("captured", t, A[i][0], j)
-                alive_a[i] = alive_d[j] = False
+        if ev is not None:
+            kind, i, captor = ev
+            if kind == 0 and captor is not None:  # captured by defender `captor`
+                fates[i] = AttackerFate("captured", t, A[i][0], captor)
+                alive_a[i] = alive_d[captor] = False
             else:
                 fates[i] = AttackerFate("target_reached", t, A[i][0])
                 alive_a[i] = False

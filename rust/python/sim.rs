@@ -11,8 +11,8 @@ use crate::error::{check_nonnegative, check_range, num, CoreError, ErrorKind};
 use crate::kinematics::{check_damping, Player, Vec2};
 use crate::regions::with_threads;
 use crate::sim::{
-    advance, control, first_event, objective, simulate, step_count, Control, Named, Role, Settings,
-    SolveCache, State, MAX_STEPS,
+    advance, control, first_event, objective, simulate, step_count, team_step, Control, Named,
+    Role, Settings, SolveCache, State, TeamPart, MAX_STEPS,
 };
 use crate::tangency::GameState;
 
@@ -348,12 +348,160 @@ fn simulate_plans_py<'py>(
     Ok(res.into_pyarray(py))
 }
 
+type TeamOut<'py> = (
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    f64,
+    Option<(u8, usize, Option<usize>)>,
+);
+
+/// Rows `(x, y, vx, vy, max_accel)` of one team, checked, as players.
+fn team_rows(name: &str, rows: &PyReadonlyArray2<'_, f64>) -> PyResult<Vec<Player>> {
+    if rows.shape()[1] != 5 {
+        return Err(CoreError::invalid(
+            ErrorKind::Shape,
+            name,
+            "of shape (n, 5) = (x, y, vx, vy, max_accel) per row",
+            format!("{:?}", rows.shape()),
+        )
+        .into());
+    }
+    super::contiguous(name, rows)?
+        .chunks(5)
+        .enumerate()
+        .map(|(k, r)| {
+            Player::try_new([r[0], r[1]], [r[2], r[3]], r[4])
+                .map_err(|e| e.within(&format!("{name}[{k}]")).into())
+        })
+        .collect()
+}
+
+/// Parts `>= 0` (the opponent's index, below `n_other`), -1 (free) or -2 (out).
+fn team_parts(name: &str, parts: &[i64], n: usize, n_other: usize) -> PyResult<Vec<TeamPart>> {
+    if parts.len() != n {
+        return Err(CoreError::invalid(
+            ErrorKind::Shape,
+            name,
+            format!("one entry per player ({n})"),
+            parts.len(),
+        )
+        .into());
+    }
+    parts
+        .iter()
+        .enumerate()
+        .map(|(k, &p)| match p {
+            -2 => Ok(TeamPart::Out),
+            -1 => Ok(TeamPart::Free),
+            p if p >= 0 && (p as usize) < n_other => Ok(TeamPart::Against(p as usize)),
+            p => Err(out_of_range(
+                &format!("{name}[{k}]"),
+                format!("an opponent index in [0, {n_other}), -1 (free) or -2 (out)"),
+                p,
+            )),
+        })
+        .collect()
+}
+
+/// One zero-order-hold step of a team game: every named pair solved once (in parallel),
+/// its players' optimal controls, and all players in the game advanced by `h`, stopped at
+/// the first capture or target arrival inside the step. `attacker_parts[i]` /
+/// `defender_parts[j]` is the opponent's index, -1 (free: an attacker heads for the
+/// target at full thrust, a defender drifts) or -2 (out of the game: not moved, in no
+/// event). Returns `(attackers (N, 4), defenders (M, 4), attacker controls (N, 2),
+/// defender controls (M, 2), h taken, event)`, the event None, `(0, i, j)` (defender j
+/// captured attacker i) or `(1, i, None)` (attacker i reached the target).
+#[pyfunction(name = "team_step")]
+#[allow(clippy::too_many_arguments)]
+fn team_step_py<'py>(
+    py: Python<'py>,
+    attackers: PyReadonlyArray2<'py, f64>,
+    defenders: PyReadonlyArray2<'py, f64>,
+    attacker_parts: Vec<i64>,
+    defender_parts: Vec<i64>,
+    damping: f64,
+    target: [f64; 2],
+    h: f64,
+    capture_radius: f64,
+    target_radius: f64,
+    threads: usize,
+) -> PyResult<TeamOut<'py>> {
+    let a = team_rows("attackers", &attackers)?;
+    let d = team_rows("defenders", &defenders)?;
+    let pa = team_parts("attacker_parts", &attacker_parts, a.len(), d.len())?;
+    let pd = team_parts("defender_parts", &defender_parts, d.len(), a.len())?;
+    let mu = check_damping(damping)?;
+    let t = vec2("target", target)?;
+    let h = nonneg("h", h)?;
+    let (cr, tr) = (
+        nonneg("capture_radius", capture_radius)?,
+        nonneg("target_radius", target_radius)?,
+    );
+    for (i, p) in pa.iter().enumerate() {
+        if let TeamPart::Against(j) = *p {
+            if pd[j] == TeamPart::Out {
+                return Err(out_of_range(
+                    &format!("attacker_parts[{i}]"),
+                    "a defender in the game",
+                    format!("defender {j}, out"),
+                ));
+            }
+            game(out5(&a[i]), out5(&d[j]), mu)
+                .map_err(|e| e.within(&format!("pair (attacker {i}, defender {j})")))?;
+        }
+    }
+    for (j, p) in pd.iter().enumerate() {
+        if let TeamPart::Against(i) = *p {
+            if pa[i] == TeamPart::Out {
+                return Err(out_of_range(
+                    &format!("defender_parts[{j}]"),
+                    "an attacker in the game",
+                    format!("attacker {i}, out"),
+                ));
+            }
+            game(out5(&a[i]), out5(&d[j]), mu)
+                .map_err(|e| e.within(&format!("pair (attacker {i}, defender {j})")))?;
+        }
+    }
+    let st = py.detach(|| with_threads(threads, || team_step(&a, &d, &pa, &pd, mu, t, h, cr, tr)));
+    let rows = |ps: &[Player]| {
+        let flat: Vec<f64> = ps
+            .iter()
+            .flat_map(|p| [p.position.x, p.position.y, p.velocity.x, p.velocity.y])
+            .collect();
+        Array2::from_shape_vec((ps.len(), 4), flat).expect("shape")
+    };
+    let ctl = |us: &[Vec2]| {
+        let flat: Vec<f64> = us.iter().flat_map(|u| [u.x, u.y]).collect();
+        Array2::from_shape_vec((us.len(), 2), flat).expect("shape")
+    };
+    Ok((
+        rows(&st.attackers).into_pyarray(py),
+        rows(&st.defenders).into_pyarray(py),
+        ctl(&st.attacker_controls).into_pyarray(py),
+        ctl(&st.defender_controls).into_pyarray(py),
+        st.h,
+        st.event,
+    ))
+}
+
+fn out5(p: &Player) -> PlayerArg {
+    (
+        [p.position.x, p.position.y],
+        [p.velocity.x, p.velocity.y],
+        p.max_accel,
+    )
+}
+
 pub(super) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(first_event_py, m)?)?;
     m.add_function(wrap_pyfunction!(advance_py, m)?)?;
     m.add_function(wrap_pyfunction!(strategy_control_py, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_py, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_plans_py, m)?)?;
+    m.add_function(wrap_pyfunction!(team_step_py, m)?)?;
     m.add("STRATEGY_NAMES", Named::NAMES.to_vec())?;
     Ok(())
 }
