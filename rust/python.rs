@@ -517,6 +517,50 @@ fn l_points_py<'py>(
     Ok(out.into_pyarray(py))
 }
 
+/// Curve (d) of the closure of R_III (docs/theory: Dominance regions): where `T*(u_hat)`
+/// jumps, the intersections of the attacker's isochrone with the flat thrust `g_m` of the
+/// tangency profile and the defender's, at `n` times spread over `[tau_m, tau_r]`.
+/// Returns `(g_m, times (n,), points (n, 2, 2))`, NaN where the circles do not meet, or
+/// None when the profile has no bump or `g_m <= 0` (no thrust at which T* jumps).
+#[pyfunction(name = "jump_curve")]
+fn jump_curve_py<'py>(
+    py: Python<'py>,
+    attacker: PlayerArg,
+    defender: PlayerArg,
+    damping: f64,
+    n: usize,
+) -> PyResult<JumpOut<'py>> {
+    let g = game(attacker, defender, damping)?;
+    if n < 2 {
+        return Err(CoreError::invalid(ErrorKind::OutOfRange, "n", ">= 2", n).into());
+    }
+    let Some(b) = g.full_profile().bump else {
+        return Ok(None);
+    };
+    let gm = b.g_m(g.defender.max_accel);
+    if !(gm > 0.0) {
+        return Ok(None);
+    }
+    let cl = Classifier::new(g);
+    let times: Vec<f64> = (0..n)
+        .map(|i| b.tau_m + (b.tau_r - b.tau_m) * i as f64 / (n - 1) as f64)
+        .collect();
+    let mut out = Array3::<f64>::zeros((n, 2, 2));
+    for (i, &t) in times.iter().enumerate() {
+        for (k, p) in cl.l_points_with(t, gm).iter().enumerate() {
+            out[[i, k, 0]] = p.x;
+            out[[i, k, 1]] = p.y;
+        }
+    }
+    Ok(Some((
+        gm,
+        Array1::from(times).into_pyarray(py),
+        out.into_pyarray(py),
+    )))
+}
+
+type JumpOut<'py> = Option<(f64, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray3<f64>>)>;
+
 fn solution_dict<'py>(py: Python<'py>, s: &Solution) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("outcome", s.outcome)?;
@@ -727,6 +771,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(classify_points_py, m)?)?;
     m.add_function(wrap_pyfunction!(classify_grid_py, m)?)?;
     m.add_function(wrap_pyfunction!(l_points_py, m)?)?;
+    m.add_function(wrap_pyfunction!(jump_curve_py, m)?)?;
     m.add_function(wrap_pyfunction!(solve_py, m)?)?;
     m.add_function(wrap_pyfunction!(solve_batch_py, m)?)?;
     m.add_function(wrap_pyfunction!(solve_pairs_py, m)?)?;

@@ -237,6 +237,72 @@ def test_change_r3_figure_legend_areas(plt):
     assert arrows and all(a.get_clip_on() for a in arrows)
 
 
+def test_change_r3_boundaries_are_exact_curves_on_the_r_iii_boundary(plt):
+    """The R_III outlines of the changeR3 figure are the core's exact curves, not label
+    contours: every drawn boundary line lies on the boundary of R_III of its u_A (at
+    sampled points the classifier gives R_III on exactly one side, a step of 2e-5 of the
+    view off the line along its normal, five times closer than the drawing's test), lies
+    on one of the closed-form curves (L, an MRR boundary, the jump curve), and together
+    they leave no R_III boundary cell of an independent 300-cell label map uncovered."""
+    cKDTree = pytest.importorskip("scipy.spatial").cKDTree
+    from dampedra.examples import example
+    from dampedra.reach import mrr_boundary
+    import dampedra.plot as P
+
+    ex = example("split_r_iii")
+    ax = P.r_iii_versus_accel(ex.game, ex.accels, ex.extent, resolution=120)
+    from matplotlib.contour import ContourSet
+
+    assert not any(isinstance(c, ContourSet) and not c.filled for c in ax.collections)  # no label contour lines
+    W = max(ex.extent[1] - ex.extent[0], ex.extent[3] - ex.extent[2])
+    step = 2e-5 * W
+    for u in ex.accels:
+        g = dampedra.Game(ex.game.attacker.with_accel(u), ex.game.defender, ex.game.damping, ex.game.target)
+        lines = [ln for ln in ax.get_lines() if ln.get_gid() == f"r_iii_boundary:{u:g}"]
+        assert lines
+        drawn = []
+        for ln in lines:
+            xy = np.column_stack([np.asarray(v, float) for v in ln.get_data()])
+            drawn.append(xy[np.all(np.isfinite(xy), axis=1)])
+            ok = np.nonzero(np.all(np.isfinite(xy[:-2]), axis=1) & np.all(np.isfinite(xy[2:]), axis=1)
+                            & np.all(np.isfinite(xy[1:-1]), axis=1))[0]
+            for i in ok[:: max(1, len(ok) // 15)]:
+                tan = xy[i + 2] - xy[i]
+                nrm = np.array([-tan[1], tan[0]]) / np.hypot(*tan)
+                p = xy[i + 1]
+                sides = g.classify(np.stack([p + step * nrm, p - step * nrm])) == dampedra.RegionLabel.R_III
+                assert sides[0] != sides[1], (u, p)
+        pts = np.concatenate(drawn)
+        # on the closed-form curves: L (isochrone intersections) or an MRR boundary, or
+        # the jump curve (none in this example)
+        assert _core_jump(g) is None
+        L = g.l_curve(4000).points.reshape(-1, 2)
+        curves = [L]
+        for pl in (g.attacker, g.defender):
+            b = mrr_boundary(pl, g.damping, 2000)
+            curves += [b.b_i.reshape(-1, 2), b.b_ii.reshape(-1, 2)]
+        ref = np.concatenate(curves)
+        ref = ref[np.all(np.isfinite(ref), axis=1)]
+        d_ref, _ = cKDTree(ref).query(pts)
+        assert np.all(d_ref == 0.0)  # the drawn points are points of those curves
+        # complete: every R_III boundary cell of an independent label map is near a drawn curve
+        m = g.region_map(ex.extent, 300, progress=False, masks=False)
+        r3 = m.labels == dampedra.RegionLabel.R_III
+        inner = r3.copy()
+        inner[1:-1, 1:-1] = r3[1:-1, 1:-1] & r3[:-2, 1:-1] & r3[2:, 1:-1] & r3[1:-1, :-2] & r3[1:-1, 2:]
+        X, Y = np.meshgrid(m.x, m.y)
+        edge = r3 & ~inner
+        cells = np.stack([X[edge], Y[edge]], axis=1)
+        d, _ = cKDTree(pts).query(cells)
+        assert d.max() < 3 * W / 300, (u, d.max() / (W / 300))
+
+
+def _core_jump(g):
+    from dampedra import _core
+
+    return _core.jump_curve(g.attacker._core(), g.defender._core(), g.damping, 16)
+
+
 def test_region_map_conventions_isochrone_families_and_inset(plt):
     import dampedra.plot as P
 
@@ -311,3 +377,42 @@ def test_cli_simulate_animate(tmp_path, capsys):
         main(["simulate", "--case", "3", "--animate", str(tmp_path / "a.avi")])
     assert e.value.code == 2
     assert "--animate" in capsys.readouterr().err
+
+
+def test_jump_curve_against_an_independent_profile():
+    """`_core.jump_curve`: rho(tau) = |c_A - c_D| / phi2 (numpy, here) has its local
+    minimum rho_m at the first time and is back at rho_m at the last, above it in between;
+    g_m = u_D - rho_m; every point lies on the attacker's g_m-isochrone and the
+    defender's full-thrust one (1e-12)."""
+    from dampedra import _core
+
+    xa, va, xd, vd = (-0.7920470714728687, -1.5243497534165193), (-0.8264075942407763, 0.5865970608104638), \
+        (-1.9209368655684318, -1.7746269662630638), (2.673126394313586, 1.6929010902466644)
+    gm, t, p = _core.jump_curve((xa, va, 1.0), (xd, vd, 2.0), 1.0, 400)
+
+    def rho(tau):
+        e = np.exp(-tau)
+        p1, p2 = 1 - e, tau - (1 - e)
+        ca = np.add(xa, np.multiply.outer(p1, va))
+        cd = np.add(xd, np.multiply.outer(p1, vd))
+        return np.hypot(*(ca - cd).T) / p2, ca, cd, p2
+
+    tm, tr = t[0], t[-1]
+    r_m = rho(np.array([tm]))[0][0]
+    assert abs(gm - (2.0 - r_m)) < 1e-12
+    assert rho(np.array([tm - 1e-4, tm + 1e-4]))[0].min() > r_m  # a local minimum
+    assert abs(rho(np.array([tr]))[0][0] - r_m) < 1e-10 * r_m
+    assert np.all(rho(np.linspace(tm, tr, 2000)[1:-1])[0] > r_m - 1e-12)
+    _, ca, cd, p2 = rho(t)
+    for k in range(2):
+        q = p[:, k]
+        ok = np.all(np.isfinite(q), axis=1)
+        assert ok.sum() > 100
+        dist = np.hypot(*(ca - cd).T)
+        meet = (dist <= (2.0 + gm) * p2 * (1 + 1e-9)) & (dist >= (2.0 - gm) * p2 * (1 - 1e-9))
+        assert np.all(ok <= meet) and np.count_nonzero(meet & ~ok) <= 2  # NaN where the circles do not meet
+        np.testing.assert_allclose(np.hypot(*(q - ca).T)[ok], gm * p2[ok], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(np.hypot(*(q - cd).T)[ok], 2.0 * p2[ok], rtol=0, atol=1e-12)
+    assert _core.jump_curve(((0.0, 0.0), (0.0, 0.0), 1.0), ((1.0, 0.0), (0.0, 0.0), 2.0), 1.0, 8) is None
+    with pytest.raises(ValueError, match="n"):
+        _core.jump_curve((xa, va, 1.0), (xd, vd, 2.0), 1.0, 1)

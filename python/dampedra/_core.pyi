@@ -26,6 +26,7 @@ __all__ = [
     "classify_points",
     "classify_grid",
     "l_points",
+    "jump_curve",
     "solve",
     "solve_batch",
     "solve_pairs",
@@ -91,6 +92,9 @@ def classify_grid(
     threads: int,
 ) -> Tuple[_U8, _Bool, _Bool]: ...
 def l_points(attacker: _Player, defender: _Player, damping: float, times: _F64) -> _F64: ...
+def jump_curve(
+    attacker: _Player, defender: _Player, damping: float, n: int
+) -> Optional[Tuple[float, _F64, _F64]]: ...
 def solve(
     attacker: _Player, defender: _Player, damping: float, target: Tuple[float, float], include_r_iii: bool,
     safe: bool

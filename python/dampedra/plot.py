@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any, Optional, Sequence
 
 import numpy as np
 
+from . import _core
 from .reach import isochrone, mrr_boundary, reaching_times
 from .regions import RegionLabel, RegionMap
 
@@ -625,13 +626,20 @@ def r_iii_versus_accel(
     """R_III for several attacker thrust bounds (paper Fig. "changeR3").
 
     The ADR at the largest ``u_A`` is yellow; the R_III of every ``u_A`` is pink (nested
-    fills, darker for smaller ``u_A``) with its outline (the contour of the exact labels)
-    in that ``u_A``'s colour; the exact curves over it are L of every ``u_A`` (colour
-    curves, thick where L bounds R_III: docs/theory: Dominance regions, curve (a), where the attacker arrives
-    exactly when the defender's disk leaves, found by classifying both sides of L) and
-    the defender's B_II (black dashed, curve (b)). The core gives no closed form for
-    curves (c) and (d) (where ``T*(u_hat)`` bounds R_III or jumps); those parts of the
-    outline are the label contour. Arrows show how each
+    fills of the exact labels, darker for smaller ``u_A``). Its boundary is drawn as exact
+    curves in that ``u_A``'s colour, the closure curves of docs/theory: Dominance regions
+    traced in closed form by the core: L of every ``u_A`` (thin; thick where L bounds
+    R_III, curve (a), where the attacker arrives exactly when the defender's disk leaves),
+    the defender's B_II (black dashed; thick dashed in the ``u_A``'s colour where it bounds
+    R_III, curve (b)), the curve where ``T*(u_hat)`` jumps (thick dotted where it bounds
+    R_III, curve (d); ``_core.jump_curve``) and, thick dash-dot, the other MRR boundaries
+    (the defender's B_I, the attacker's B_I and B_II) where R_III meets the ADR because an
+    attacker root appears or vanishes there (a boundary inside the attacker's winning
+    region, so no terminal point lies on it). Curve (c), ``tD2 = T*(u_hat)`` where that is
+    continuous, is only a slit inside the closure (the internal tangency point itself) and
+    bounds nothing. A piece of a curve bounds R_III where exactly one of the two points a
+    small step off it along its normal is R_III (:func:`bounding_part`, classified
+    exactly). Every boundary line carries the gid ``"r_iii_boundary:<u_A>"``. Arrows show how each
     part of R_III contracts as ``u_A`` decreases; the legend gives every ``u_A``'s R_III
     area (cell count times cell area) in length² and its number of parts.
 
@@ -658,30 +666,48 @@ def r_iii_versus_accel(
         handles.append(Patch(color=COLORS["R_I"], label=f"ADR at $u_A = {us[0]:g}$"))
     any_r3 = False
     pinks = [tuple(1.0 - (1.0 - np.array(COLORS["R_III"][:3])) * f) for f in np.linspace(0.45, 1.0, len(us))]
+    d = game.defender
+    b_d = mrr_boundary(d, game.damping, 2000) if d.speed > 0 else None
+    b_ii, b_i = (None, None) if b_d is None else (b_d.b_ii, b_d.b_i)
+    eps = 1e-4 * max(extent[1] - extent[0], extent[3] - extent[2])
     for (u, g, m), col, pink in zip(maps, colors, pinks):
         r3 = m.labels == RegionLabel.R_III
         _, parts = components(r3)
         if r3.any():
             any_r3 = True
             ax.contourf(m.x, m.y, r3.astype(float), levels=[0.5, 1.5], colors=[pink], zorder=2)
-            ax.contour(m.x, m.y, r3.astype(float), levels=[0.5], colors=[col], linewidths=0.8, zorder=3)
-        L = g.l_curve(1600)
+        L = g.l_curve(4000)
         lab = (rf"$u_A = {u:g}$: $\mathcal{{L}}$; $\mathcal{{R}}_{{III}}$ area {m.area(RegionLabel.R_III):.3g} "
                f"{AREA_UNIT} ({parts} part{'s' if parts != 1 else ''} in view)")
-        eps = 1e-4 * max(extent[1] - extent[0], extent[3] - extent[2])
         for k in range(2):
             ax.plot(L.points[k, :, 0], L.points[k, :, 1], color=col, lw=1.0, alpha=0.7, zorder=4,
                     label=lab if k == 0 else None)
             edge = bounding_part(g, L.points[k], RegionLabel.R_III, eps)
-            ax.plot(edge[:, 0], edge[:, 1], color=col, lw=2.6, zorder=5,
-                    label=r"thick: where $\mathcal{L}$ bounds $\mathcal{R}_{III}$ (exact)" if k == 0 else None)
+            ax.plot(edge[:, 0], edge[:, 1], color=col, lw=2.6, zorder=5, gid=f"r_iii_boundary:{u:g}",
+                    label=r"thick: where $\mathcal{L}$ bounds $\mathcal{R}_{III}$ (exact)")
+        # curve (b), the defender's B_II; the other MRR boundaries (where R_III meets the ADR
+        # as a root of the attacker appears or vanishes); curve (d), where T*(u_hat) jumps
+        jump = _core.jump_curve(g.attacker._core(), d._core(), g.damping, 1200)
+        b_a = mrr_boundary(g.attacker, g.damping, 2000) if g.attacker.speed > 0 else None
+        pieces = [("--", [] if b_ii is None else list(b_ii),
+                   r"thick dashed: where $\mathcal{B}_{II}^D$ bounds $\mathcal{R}_{III}$ (exact)"),
+                  ("-.", ([] if b_i is None else list(b_i)) + ([] if b_a is None else list(b_a.b_i) + list(b_a.b_ii)),
+                   r"thick dash-dot: where $\mathcal{B}_{I}^D$, $\mathcal{B}_{I}^A$ or $\mathcal{B}_{II}^A$ bound "
+                   r"$\mathcal{R}_{III}$ (exact)"),
+                  (":", [] if jump is None else [jump[2][:, 0], jump[2][:, 1]],
+                   r"thick dotted: where $T^*(\hat u_A)$ jumps and bounds $\mathcal{R}_{III}$ (exact)")]
+        for ls, curves, label in pieces:
+            for c in curves:
+                edge = bounding_part(g, c, RegionLabel.R_III, eps)
+                if np.isfinite(edge).any():
+                    # every piece labelled: the legend lists each kind once, if in view
+                    ax.plot(edge[:, 0], edge[:, 1], color=col, lw=2.6, ls=ls, zorder=5, gid=f"r_iii_boundary:{u:g}",
+                            label=label)
     if any_r3:
         handles.append(Patch(color=COLORS["R_III"], label=r"$\mathcal{R}_{III}$ (lighter: larger $u_A$)"))
-    d = game.defender
-    if d.speed > 0:
-        b = mrr_boundary(d, game.damping, 600)
+    if b_ii is not None:
         for k in range(2):
-            ax.plot(b.b_ii[k, :, 0], b.b_ii[k, :, 1], color="k", lw=1.2, ls="--", zorder=4,
+            ax.plot(b_ii[k, :, 0], b_ii[k, :, 1], color="k", lw=1.2, ls="--", zorder=4,
                     label=r"defender's $\mathcal{B}_{II}^D$" if k == 0 else None)
     if arrows and any_r3:
         _contraction_arrows(ax, [m.labels == RegionLabel.R_III for _, _, m in maps], m0)

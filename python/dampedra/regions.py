@@ -342,13 +342,37 @@ class LCurve:
 
 
 def l_curve(game: "Game", n: int = 512) -> LCurve:
-    """The curve L of ``game`` sampled at ``n`` times (see :class:`LCurve`)."""
+    """The curve L of ``game`` sampled at ``n`` times (see :class:`LCurve`).
+
+    Each piece on which the circles meet (between consecutive external tangencies before
+    ``T*``) is sampled densely near both of its ends, where the branches meet at the
+    tangency points and move fastest; one sample inside each gap between pieces is NaN, so
+    a polyline of a branch breaks there."""
     n = positive_int(n, "n", minimum=2)
-    te = float(game.tangency_times("external")[0])
+    ext = [float(t) for t in game.tangency_times("external")]
+    te = ext[0]
     ts = game.first_internal_tangency()
-    # denser near both ends, where the branches meet at the tangency points
-    s = 0.5 - 0.5 * np.cos(np.linspace(0.0, math.pi, int(n)))
-    times = te + (ts - te) * s
+    # the circles meet on [e0, e1], [e2, e3], ... (the last piece ends at T*)
+    cuts = [t for t in ext if te <= t < ts] + [ts]
+    pieces = [(cuts[k], cuts[k + 1]) for k in range(0, len(cuts) - 1, 2)]
+    if len(cuts) % 2:  # an odd count: the last meeting piece starts at the last external time
+        pieces = [(cuts[k], cuts[k + 1]) for k in range(0, len(cuts) - 2, 2)] + [(cuts[-2], ts)]
+    gaps = len(pieces) - 1
+    if n < 2 * len(pieces) + gaps:
+        pieces, gaps = [(te, ts)], 0
+    span = sum(b - a for a, b in pieces) or 1.0
+    sizes = [max(2, int(round((n - gaps) * (b - a) / span))) for a, b in pieces]
+    sizes[int(np.argmax(sizes))] += (n - gaps) - sum(sizes)
+    parts = []
+    for k, ((a, b), m) in enumerate(zip(pieces, sizes)):
+        # denser near both ends, where the branches meet at the tangency points
+        s = 0.5 - 0.5 * np.cos(np.linspace(0.0, math.pi, m))
+        piece = a + (b - a) * s
+        piece[0], piece[-1] = a, b
+        parts.append(piece)
+        if k < gaps:
+            parts.append(np.array([0.5 * (b + pieces[k + 1][0])]))
+    times = np.concatenate(parts)
     times[0], times[-1] = te, ts
     pts = _core.l_points(game.attacker._core(), game.defender._core(), game.damping, np.ascontiguousarray(times))
     return LCurve(times, np.ascontiguousarray(pts.transpose(1, 0, 2)), te, ts)

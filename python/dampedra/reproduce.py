@@ -290,8 +290,9 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
         plot.r_iii_versus_accel(ex.game, ex.accels, ex.extent, resolution=max(200, min(resolution, 500)), ax=ax)
         save(fig, "changeR3.png", "R_III of the named state split_r_iii (dampedra.examples) as the attacker's "
              "thrust bound u_A decreases (paper Fig. changeR3): the reader should see R_III split into two "
-             "parts at u_A = 0.9, the smaller part P1 vanish by u_A = 0.7 while P2 contracts (arrows), and L "
-             "of each u_A (colour curves) bounding them; the legend gives each R_III area in length^2. The "
+             "parts at u_A = 0.9, the smaller part P1 vanish by u_A = 0.7 while P2 contracts (arrows), and "
+             "each u_A's R_III outlined by exact curves in its colour (thick L; dash-dot where an attacker "
+             "root appears or vanishes on an MRR boundary); the legend gives each R_III area in length^2. The "
              "paper's figure shows the same split with its own (unpublished) state.")
         tick("R_III vs u_A")
 
