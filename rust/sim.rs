@@ -845,4 +845,88 @@ mod tests {
         );
         assert_eq!(first_event(Vec2::new(1.0, 0.0), z, z, 1e-2, 1.0, 1.0), None);
     }
+
+    fn player(x: [f64; 2], v: [f64; 2], u: f64) -> Player {
+        Player::new(x, v, u)
+    }
+
+    #[test]
+    fn team_step_of_one_pair_is_the_two_player_step() {
+        let (a, d) = (
+            player([-0.3457, 0.0517], [0.0862, 0.0338], 1.0),
+            player([-0.6728, -0.0455], [1.6534, 0.0907], 2.0),
+        );
+        let target = Vec2::zeros();
+        for h in [0.0025, 0.3] {
+            let st = team_step(
+                &[a],
+                &[d],
+                &[TeamPart::Against(0)],
+                &[TeamPart::Against(0)],
+                1.0,
+                target,
+                h,
+                0.005,
+                0.005,
+            );
+            let s = State {
+                t: 0.0,
+                game: GameState {
+                    attacker: a,
+                    defender: d,
+                    mu: 1.0,
+                },
+                target,
+            };
+            let mut cache = SolveCache::default();
+            let ua = named_control(Named::Optimal, Role::Attacker, &s, &mut cache);
+            let ud = named_control(Named::Optimal, Role::Defender, &s, &mut cache);
+            let adv = advance(&a, &d, ua, ud, 1.0, h, target, 0.005, 0.005);
+            assert_eq!(st.attacker_controls[0], ua);
+            assert_eq!(st.defender_controls[0], ud);
+            assert_eq!(st.h, adv.h);
+            assert_eq!(st.attackers[0].position, adv.attacker.position);
+            assert_eq!(st.defenders[0].velocity, adv.defender.velocity);
+            assert_eq!(st.event.map(|e| e.0), adv.event);
+        }
+    }
+
+    #[test]
+    fn team_step_ties_go_to_captures_then_low_indices() {
+        // two drifting defenders at the same distance from a drifting attacker, which
+        // sits on the target's circle: all three events at time 0
+        let a = player([0.0, 0.0], [0.0, 0.0], 1.0);
+        let d = [
+            player([0.01, 0.0], [0.0, 0.0], 2.0),
+            player([-0.01, 0.0], [0.0, 0.0], 2.0),
+        ];
+        let st = team_step(
+            &[a],
+            &d,
+            &[TeamPart::Out],
+            &[TeamPart::Free, TeamPart::Free],
+            1.0,
+            Vec2::new(0.0, 0.01),
+            0.1,
+            0.01,
+            0.01,
+        );
+        assert_eq!(st.event, None); // the attacker is out: no event
+        let st = team_step(
+            &[a],
+            &d,
+            &[TeamPart::Free],
+            &[TeamPart::Free, TeamPart::Free],
+            1.0,
+            Vec2::new(0.0, 0.01),
+            0.1,
+            0.01,
+            0.01,
+        );
+        assert_eq!(st.h, 0.0);
+        assert_eq!(st.event, Some((ENDING_CAPTURE, 0, Some(0))));
+        // a free attacker heads for the target at full thrust; free defenders drift
+        assert_eq!(st.attacker_controls[0], Vec2::new(0.0, 1.0));
+        assert_eq!(st.defender_controls[1], Vec2::zeros());
+    }
 }
