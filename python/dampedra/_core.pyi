@@ -26,6 +26,7 @@ __all__ = [
     "classify_points",
     "classify_grid",
     "l_points",
+    "jump_curve",
     "solve",
     "solve_batch",
     "solve_pairs",
@@ -45,6 +46,7 @@ __all__ = [
     "strategy_control",
     "simulate",
     "simulate_plans",
+    "team_step",
 ]
 
 _Player = Tuple[Tuple[float, float], Tuple[float, float], float]
@@ -90,6 +92,9 @@ def classify_grid(
     threads: int,
 ) -> Tuple[_U8, _Bool, _Bool]: ...
 def l_points(attacker: _Player, defender: _Player, damping: float, times: _F64) -> _F64: ...
+def jump_curve(
+    attacker: _Player, defender: _Player, damping: float, n: int
+) -> Optional[Tuple[float, _F64, _F64]]: ...
 def solve(
     attacker: _Player, defender: _Player, damping: float, target: Tuple[float, float], include_r_iii: bool,
     safe: bool
@@ -160,3 +165,15 @@ def simulate_plans(
     t_max: float,
     threads: int,
 ) -> _F64: ...
+def team_step(
+    attackers: _F64,
+    defenders: _F64,
+    attacker_parts: Sequence[int],
+    defender_parts: Sequence[int],
+    damping: float,
+    target: _Vec,
+    h: float,
+    capture_radius: float,
+    target_radius: float,
+    threads: int,
+) -> Tuple[_F64, _F64, _F64, _F64, float, Optional[Tuple[int, int, Optional[int]]]]: ...
