@@ -10,6 +10,11 @@ of the same size over its own MRR: throughput and the time per point in units of
 evaluation ("F evaluations per point"), for both cases side by side.
 
 Run:  python benches/bench_reaching_times.py [--n 2048] [--baseline-points 8192]
+
+The F evaluations need ``_core.f_values``, which only a build with the ``bench`` cargo
+feature has (``maturin develop --release --features bench``, or ``cargo build --release
+--features bench`` and the library copied to ``python/dampedra/_core.abi3.so``); without
+it those columns are left out, saying so.
 """
 
 from __future__ import annotations
@@ -26,6 +31,10 @@ from dampedra import _core
 TARGET_MPTS = 10.0
 TARGET_VS_NUMPY = 500.0
 TARGET_VS_F = 10.0
+#: one F evaluation per point: only in builds with the `bench` feature
+F_VALUES = getattr(_core, "f_values", None)
+NO_F = ("(one F evaluation per point not timed: _core.f_values needs the `bench` feature, "
+        "maturin develop --release --features bench)")
 
 
 def best_of(fn, repeat):
@@ -101,7 +110,7 @@ def main():
     dampedra.reaching_times(player, mu, pts[:4096])  # warm-up
     t_core, rt = best_of(lambda: _core.reaching_times(pl, mu, pts), args.repeat)
     t_first = np.ascontiguousarray(rt[0][:, 0])  # each point's first reaching time
-    t_f, _ = best_of(lambda: _core.f_values(pl, mu, pts, t_first), args.repeat)
+    t_f = best_of(lambda: F_VALUES(pl, mu, pts, t_first), args.repeat)[0] if F_VALUES else float("nan")
 
     rng = np.random.default_rng(0)
     sub = pts[rng.choice(pts.shape[0], args.baseline_points, replace=False)]
@@ -123,8 +132,11 @@ def main():
     print(f"{'core reaching times [Mpts/s]':34s}{mpts:14.2f}{'>= ' + str(TARGET_MPTS):>12s}")
     print(f"{'NumPy baseline [kpts/s]':34s}{1 / per_np / 1e3:14.2f}")
     print(f"{'speed-up vs NumPy':34s}{per_np / per_core:14.0f}{'>= ' + str(TARGET_VS_NUMPY):>12s}")
-    print(f"{'one F evaluation [Mpts/s]':34s}{1 / per_f / 1e6:14.2f}")
-    print(f"{'time per point / one F eval':34s}{per_core / per_f:14.2f}{'<= ' + str(TARGET_VS_F):>12s}")
+    if F_VALUES:
+        print(f"{'one F evaluation [Mpts/s]':34s}{1 / per_f / 1e6:14.2f}")
+        print(f"{'time per point / one F eval':34s}{per_core / per_f:14.2f}{'<= ' + str(TARGET_VS_F):>12s}")
+    else:
+        print(NO_F)
     print(f"baseline agreement: {same.mean():.2%} same root count, max rel diff {err:.1e}")
 
     # a fast player: R = mu |v0| / u = 1e4, the grid over the bounding box of its MRR (a
@@ -140,13 +152,15 @@ def main():
     _core.reaching_times(fpl, fmu, fpts[:4096])  # warm-up
     ft_core, frt = best_of(lambda: _core.reaching_times(fpl, fmu, fpts), args.repeat)
     ft_first = np.ascontiguousarray(frt[0][:, 0])
-    ft_f, _ = best_of(lambda: _core.f_values(fpl, fmu, fpts, ft_first), args.repeat)
+    ft_f = best_of(lambda: F_VALUES(fpl, fmu, fpts, ft_first), args.repeat)[0] if F_VALUES else float("nan")
     print()
     print(f"{'reaching times, same grid size':34s}{'Mpts/s':>10s}{'F evals/pt':>12s}{'in MRR':>9s}")
     r_case2 = mu * float(np.hypot(*v0)) / u
     for name, tc, tf, r in ((f"ordinary (case 2 defender, R={r_case2:.2f})", t_core, t_f, rt),
                             ("fast player (R = 1e4)", ft_core, ft_f, frt)):
         print(f"{name:34s}{npts / tc / 1e6:10.2f}{tc / tf:12.2f}{(r[1] == 3).mean():9.1%}")
+    if not F_VALUES:
+        print(NO_F)
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@
 // `!(x > y)` is deliberate throughout: it is true for NaN, which must take the safe branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+mod codes;
 pub mod error;
 pub mod kinematics;
 pub mod reach;

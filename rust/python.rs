@@ -17,13 +17,17 @@ use std::time::Duration;
 
 use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
 
 use crate::error::{check_range, CoreError, ErrorKind, Stop, MAX_MAGNITUDE, MIN_ACCEL};
 use crate::kinematics::{check_damping, phi, Player, Vec2};
-use crate::reach::{f_many, reaching_times_many, Reach};
+#[cfg(feature = "bench")]
+use crate::reach::f_many;
+use crate::reach::{reaching_times_many, Reach};
+use crate::regions::Label;
 use crate::regions::{classify_many, classify_rows, with_threads, Classifier, Grid};
-use crate::solve::{solve_many, solve_pairs, Solution, Solver, CAVEAT_NAMES};
+use crate::solve::{
+    solve_many, solve_pairs, Alternative, Caveat, Solution, Solver, Strategy, Winner,
+};
 use crate::tangency::{GameState, Tangency};
 
 mod sim;
@@ -261,7 +265,9 @@ fn reaching_times_py<'py>(
 }
 
 /// `F(t_i)` at each point (one evaluation per point: the cost floor of root isolation,
-/// for benchmarks). `t` has one time per point.
+/// for `benches/bench_reaching_times.py` only; built with the `bench` feature). `t` has
+/// one time per point.
+#[cfg(feature = "bench")]
 #[pyfunction(name = "f_values")]
 fn f_values_py<'py>(
     py: Python<'py>,
@@ -517,46 +523,156 @@ fn l_points_py<'py>(
     Ok(out.into_pyarray(py))
 }
 
-fn solution_dict<'py>(py: Python<'py>, s: &Solution) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("outcome", s.outcome)?;
-    d.set_item("strategy", s.strategy)?;
-    d.set_item("terminal_point", (s.terminal_point.x, s.terminal_point.y))?;
-    d.set_item("value", s.value)?;
-    d.set_item("terminal_time", s.terminal_time)?;
-    d.set_item(
-        "attacker_heading",
-        (s.attacker_heading.x, s.attacker_heading.y),
-    )?;
-    d.set_item(
-        "defender_heading",
-        (s.defender_heading.x, s.defender_heading.y),
-    )?;
-    d.set_item("attacker_accel", s.attacker_accel)?;
-    d.set_item("defender_accel", s.defender_accel)?;
-    d.set_item("index_pair", s.index_pair)?;
-    d.set_item("in_r_ii", s.in_r_ii)?;
-    d.set_item("hamiltonian", s.hamiltonian)?;
-    d.set_item("caveats", s.caveats)?;
-    d.set_item("safe", s.safe)?;
-    Ok(d)
+/// One solved game state, as the core computed it (`dampedra.Solution` is built from it):
+/// typed read-only fields, the winner and strategy by name, the caveats as names in their
+/// fixed order.
+#[pyclass(frozen, name = "SolutionRecord", module = "dampedra._core")]
+struct SolutionRecord {
+    s: Solution,
+    alternatives: Vec<Alternative>,
 }
 
-/// Solves one game state (docs/theory: Feasible terminal points); returns a dict of the solution's fields.
+/// Another terminal point tied with the reported one (see `SolutionRecord.alternatives`).
+#[pyclass(frozen, name = "AlternativeRecord", module = "dampedra._core")]
+struct AlternativeRecord {
+    a: Alternative,
+}
+
+fn pair(v: &Vec2) -> (f64, f64) {
+    (v.x, v.y)
+}
+
+#[pymethods]
+impl SolutionRecord {
+    /// `WINNER_NAMES[code]`: "attacker" or "defender".
+    #[getter]
+    fn winner(&self) -> &'static str {
+        self.s.winner.name()
+    }
+    /// `SOLUTION_STRATEGY_NAMES[code]`: "target", "ADR" or "MRR".
+    #[getter]
+    fn strategy(&self) -> &'static str {
+        self.s.strategy.name()
+    }
+    #[getter]
+    fn terminal_point(&self) -> (f64, f64) {
+        pair(&self.s.terminal_point)
+    }
+    #[getter]
+    fn value(&self) -> f64 {
+        self.s.value
+    }
+    #[getter]
+    fn terminal_time(&self) -> f64 {
+        self.s.terminal_time
+    }
+    #[getter]
+    fn attacker_heading(&self) -> (f64, f64) {
+        pair(&self.s.attacker_heading)
+    }
+    #[getter]
+    fn defender_heading(&self) -> (f64, f64) {
+        pair(&self.s.defender_heading)
+    }
+    #[getter]
+    fn attacker_thrust(&self) -> f64 {
+        self.s.attacker_accel
+    }
+    #[getter]
+    fn defender_thrust(&self) -> f64 {
+        self.s.defender_accel
+    }
+    #[getter]
+    fn index_pair(&self) -> (u8, u8) {
+        self.s.index_pair
+    }
+    #[getter]
+    fn in_r_ii(&self) -> bool {
+        self.s.in_r_ii
+    }
+    #[getter]
+    fn hamiltonian(&self) -> f64 {
+        self.s.hamiltonian
+    }
+    /// The caveats' names, in the order of `CAVEAT_NAMES` (empty when certified).
+    #[getter]
+    fn caveats(&self) -> Vec<&'static str> {
+        self.s.caveats.iter().map(Caveat::name).collect()
+    }
+    /// The caveats as a bit mask (bit `i`: `CAVEAT_NAMES[i]`), as in `solve_batch`.
+    #[getter]
+    fn caveat_mask(&self) -> u8 {
+        self.s.caveats.bits()
+    }
+    #[getter]
+    fn safe(&self) -> bool {
+        self.s.safe
+    }
+    #[getter]
+    fn alternatives(&self) -> Vec<AlternativeRecord> {
+        self.alternatives
+            .iter()
+            .map(|&a| AlternativeRecord { a })
+            .collect()
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "SolutionRecord(winner={:?}, strategy={:?}, value={}, terminal_time={})",
+            self.winner(),
+            self.strategy(),
+            self.s.value,
+            self.s.terminal_time
+        )
+    }
+}
+
+#[pymethods]
+impl AlternativeRecord {
+    #[getter]
+    fn terminal_point(&self) -> (f64, f64) {
+        pair(&self.a.terminal_point)
+    }
+    #[getter]
+    fn value(&self) -> f64 {
+        self.a.value
+    }
+    #[getter]
+    fn terminal_time(&self) -> f64 {
+        self.a.terminal_time
+    }
+    #[getter]
+    fn index_pair(&self) -> (u8, u8) {
+        self.a.index_pair
+    }
+    #[getter]
+    fn strategy(&self) -> &'static str {
+        self.a.strategy.name()
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "AlternativeRecord(strategy={:?}, value={}, terminal_time={})",
+            self.strategy(),
+            self.a.value,
+            self.a.terminal_time
+        )
+    }
+}
+
+/// Solves one game state (docs/theory: Feasible terminal points): a `SolutionRecord`.
 #[pyfunction(name = "solve")]
-fn solve_py<'py>(
-    py: Python<'py>,
+fn solve_py(
+    py: Python<'_>,
     attacker: PlayerArg,
     defender: PlayerArg,
     damping: f64,
     target: [f64; 2],
     include_r_iii: bool,
     safe: bool,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> PyResult<SolutionRecord> {
     let g = game(attacker, defender, damping)?;
     check_range("target", &target)?;
     let t = Vec2::new(target[0], target[1]);
-    let (s, alts) = py.detach(|| {
+    let (s, alternatives) = py.detach(|| {
         if safe {
             Solver::new_safe(g, t, include_r_iii)
         } else {
@@ -564,21 +680,7 @@ fn solve_py<'py>(
         }
         .solve_with_alternatives()
     });
-    let d = solution_dict(py, &s)?;
-    let alternatives: Vec<_> = alts
-        .iter()
-        .map(|a| {
-            (
-                (a.terminal_point.x, a.terminal_point.y),
-                a.value,
-                a.terminal_time,
-                a.index_pair,
-                a.strategy,
-            )
-        })
-        .collect();
-    d.set_item("alternatives", alternatives)?;
-    Ok(d)
+    Ok(SolutionRecord { s, alternatives })
 }
 
 type Batch<'py> = (
@@ -591,7 +693,8 @@ type Batch<'py> = (
 );
 
 /// Solves many states `(n, 8)`: `(outcome u8, strategy u8, value, terminal_point (n, 2),
-/// terminal_time, caveats u8)`, each row exactly as `solve`.
+/// terminal_time, caveats u8)`, each row exactly as `solve`; the codes are those of
+/// `WINNER_NAMES` and `SOLUTION_STRATEGY_NAMES`, the caveats bit masks of `CAVEAT_NAMES`.
 #[pyfunction(name = "solve_batch")]
 #[allow(clippy::too_many_arguments)]
 fn solve_batch_py<'py>(
@@ -645,11 +748,11 @@ fn solve_batch_py<'py>(
 /// The batch arrays of many solutions (see `solve_batch`).
 fn batch_arrays<'py>(py: Python<'py>, sols: &[Solution]) -> Batch<'py> {
     let n = sols.len();
-    let outcome: Vec<u8> = sols.iter().map(|x| x.outcome).collect();
-    let strategy: Vec<u8> = sols.iter().map(|x| x.strategy).collect();
+    let outcome: Vec<u8> = sols.iter().map(|x| x.winner.code()).collect();
+    let strategy: Vec<u8> = sols.iter().map(|x| x.strategy.code()).collect();
     let value: Vec<f64> = sols.iter().map(|x| x.value).collect();
     let time: Vec<f64> = sols.iter().map(|x| x.terminal_time).collect();
-    let caveats: Vec<u8> = sols.iter().map(|x| x.caveats).collect();
+    let caveats: Vec<u8> = sols.iter().map(|x| x.caveats.bits()).collect();
     let mut tp = Array2::<f64>::zeros((n, 2));
     for (i, x) in sols.iter().enumerate() {
         tp[[i, 0]] = x.terminal_point.x;
@@ -716,6 +819,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(check_game_py, m)?)?;
     m.add_function(wrap_pyfunction!(kinematics_py, m)?)?;
     m.add_function(wrap_pyfunction!(reaching_times_py, m)?)?;
+    #[cfg(feature = "bench")]
     m.add_function(wrap_pyfunction!(f_values_py, m)?)?;
     m.add_function(wrap_pyfunction!(reaching_time_gradient_py, m)?)?;
     m.add_function(wrap_pyfunction!(barrier_time_py, m)?)?;
@@ -743,7 +847,13 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MAX_MAGNITUDE", MAX_MAGNITUDE)?;
     m.add("MIN_ACCEL", MIN_ACCEL)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    m.add("CAVEAT_NAMES", CAVEAT_NAMES.to_vec())?;
+    m.add_class::<SolutionRecord>()?;
+    m.add_class::<AlternativeRecord>()?;
+    // the names of the codes in the uint8 arrays, indexed by code (see `crate::codes`)
+    m.add("REGION_LABEL_NAMES", Label::NAMES.to_vec())?;
+    m.add("WINNER_NAMES", Winner::NAMES.to_vec())?;
+    m.add("SOLUTION_STRATEGY_NAMES", Strategy::NAMES.to_vec())?;
+    m.add("CAVEAT_NAMES", Caveat::NAMES.to_vec())?;
     sim::register(m)?;
     Ok(())
 }

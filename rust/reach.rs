@@ -205,7 +205,8 @@ pub fn reaching_times_many(
 }
 
 /// One evaluation of F per point, at that point's own time `t[i]` (the cost floor the
-/// benchmark compares root isolation against).
+/// benchmark compares root isolation against; only with the `bench` feature).
+#[cfg(feature = "bench")]
 pub fn f_many(
     reach: &Reach,
     points: &[f64],

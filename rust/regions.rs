@@ -13,16 +13,27 @@
 
 use rayon::prelude::*;
 
+use crate::codes::coded_enum;
 use crate::error::{check_range, CoreError, ErrorKind, Stop};
 use crate::kinematics::{phi, Vec2};
 use crate::reach::{Reach, BLOCK};
 use crate::roots::{Hint, Roots};
 use crate::tangency::GameState;
 
-pub const CAPTURE: u8 = 0;
-pub const R_I: u8 = 1;
-pub const R_II: u8 = 2;
-pub const R_III: u8 = 3;
+coded_enum! {
+    /// The region label of a point (docs/theory: Dominance regions); the code is the entry
+    /// of the label arrays (`dampedra.RegionLabel`).
+    pub enum Label {
+        /// everything else: the defender captures the attacker before it gets there
+        Capture = 0 => "CAPTURE",
+        /// ADR, reached along a path certified safe
+        RI = 1 => "R_I",
+        /// ADR but not R_I
+        RII = 2 => "R_II",
+        /// reached through the defender's MRR (the conditions above)
+        RIII = 3 => "R_III",
+    }
+}
 
 /// Evaluations of the path distance allowed per root in the R_I check.
 const PATH_BUDGET: usize = 400;
@@ -31,7 +42,7 @@ const EPS: f64 = f64::EPSILON;
 /// Label and masks of one point.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Cell {
-    pub label: u8,
+    pub label: Label,
     pub in_mrr_attacker: bool,
     pub in_mrr_defender: bool,
 }
@@ -75,7 +86,7 @@ impl Classifier {
     }
 
     /// The label of `x` given both players' reaching times there.
-    pub fn label_from_roots(&self, x: &Vec2, ta: &Roots, td: &Roots) -> u8 {
+    pub fn label_from_roots(&self, x: &Vec2, ta: &Roots, td: &Roots) -> Label {
         let mut adr = false;
         for &t in ta.as_slice() {
             if !(t < self.t_star) {
@@ -84,17 +95,17 @@ impl Classifier {
             if self.defender.outside(x, t) {
                 adr = true;
                 if self.path_safe(x, t) {
-                    return R_I;
+                    return Label::RI;
                 }
             }
         }
         if adr {
-            return R_II;
+            return Label::RII;
         }
         if self.in_r_iii(x, ta, td) {
-            R_III
+            Label::RIII
         } else {
-            CAPTURE
+            Label::Capture
         }
     }
 
@@ -295,7 +306,7 @@ pub fn classify_many(
             let mut hints = Hints::default();
             for i in 0..lb.len() {
                 let c = cl.classify(Vec2::new(pb[2 * i], pb[2 * i + 1]), &mut hints);
-                lb[i] = c.label;
+                lb[i] = c.label.code();
                 ab[i] = c.in_mrr_attacker;
                 db[i] = c.in_mrr_defender;
             }
@@ -396,7 +407,7 @@ pub fn classify_rows(
                     for i in 0..lbk.len() {
                         let j = k * BLOCK + i;
                         let c = cl.classify(Vec2::new(grid.x(j), y), &mut hints);
-                        lbk[i] = c.label;
+                        lbk[i] = c.label.code();
                         abk[i] = c.in_mrr_attacker;
                         dbk[i] = c.in_mrr_defender;
                     }
@@ -473,8 +484,8 @@ mod tests {
         let (mut l, mut a, mut d) = (vec![0u8; n], vec![false; n], vec![false; n]);
         let go = Stop::default();
         classify_rows(&cl, &grid, 0, &mut l, &mut a, &mut d, &go).unwrap();
-        for label in [R_I, R_II, R_III, CAPTURE] {
-            assert!(l.contains(&label), "label {label} missing");
+        for label in Label::ALL {
+            assert!(l.contains(&label.code()), "label {label:?} missing");
         }
         // thread count does not change anything
         let (mut l1, mut a1, mut d1) = (vec![0u8; n], vec![false; n], vec![false; n]);

@@ -14,15 +14,25 @@
 //! The second derivative has a fixed direction and a decreasing length, which gives the
 //! certified event search of [`first_event`]: the first `tau` in `[0, h]` with `|r| <= R`.
 
+use crate::codes::coded_enum;
 use crate::error::{CoreError, Stop};
 use crate::kinematics::{phi, Player, Vec2};
-use crate::solve::{Solution, Solver, DEFENDER_WINS};
+use crate::solve::{Solution, Solver, Winner};
 use crate::tangency::{GameState, Tangency};
 
-/// How a simulated game ended.
-pub const ENDING_CAPTURE: u8 = 0;
-pub const ENDING_TARGET_REACHED: u8 = 1;
-pub const ENDING_TIMEOUT: u8 = 2;
+coded_enum! {
+    /// How a simulated game ended (`SimulationResult.ending`).
+    #[derive(Default)]
+    pub enum Ending {
+        /// the players came within the capture radius
+        Capture = 0 => "capture",
+        /// the attacker came within the target radius first
+        TargetReached = 1 => "target_reached",
+        /// neither before the horizon
+        #[default]
+        Timeout = 2 => "timeout",
+    }
+}
 
 /// Most steps one simulation may take.
 pub const MAX_STEPS: f64 = 5e7;
@@ -338,7 +348,8 @@ pub fn named_control(name: Named, role: Role, s: &State, cache: &mut SolveCache)
         Named::Robust => {
             let sol = cache.get(s, true, false);
             let tt = g.tangency_times(Tangency::Internal, g.attacker.max_accel);
-            if sol.outcome == DEFENDER_WINS && tt.count == 3 && tt.t.iter().all(|t| t.is_finite()) {
+            if sol.winner == Winner::Defender && tt.count == 3 && tt.t.iter().all(|t| t.is_finite())
+            {
                 // a brief internal tangency comes first: the attacker's disk lies inside
                 // the defender's at T* and leaves it again; capture there instead of
                 // heading for the far terminal point, which a jump of T* would take away
@@ -411,7 +422,7 @@ pub struct Advance {
     pub defender: Player,
     /// Length of the step taken (`h`, or the event time inside it).
     pub h: f64,
-    pub event: Option<u8>,
+    pub event: Option<Ending>,
 }
 
 /// Advances both players by `h` under the constant controls `ua`, `ud`, stopping at the
@@ -446,9 +457,9 @@ pub fn advance(
         h,
     );
     let (h, event) = match (tc, tg) {
-        (Some(c), Some(g)) if c <= g => (c, Some(ENDING_CAPTURE)),
-        (Some(c), None) => (c, Some(ENDING_CAPTURE)),
-        (_, Some(g)) => (g, Some(ENDING_TARGET_REACHED)),
+        (Some(c), Some(g)) if c <= g => (c, Some(Ending::Capture)),
+        (Some(c), None) => (c, Some(Ending::Capture)),
+        (_, Some(g)) => (g, Some(Ending::TargetReached)),
         (None, None) => (h, None),
     };
     let (xa, va) = attacker.state_under(mu, &ua, h);
@@ -482,7 +493,7 @@ pub struct Trajectory {
     /// Per step: the terminal point and the time to go of the solution the strategies
     /// used (NaN if none).
     pub planned: Vec<[f64; 3]>,
-    pub ending: u8,
+    pub ending: Ending,
     pub final_distance: f64,
     pub end_time: f64,
 }
@@ -519,7 +530,7 @@ pub fn simulate(
     let mu = game.mu;
     let mut g = game;
     let mut out = Trajectory {
-        ending: ENDING_TIMEOUT,
+        ending: Ending::Timeout,
         ..Default::default()
     };
     if record {
@@ -527,15 +538,15 @@ pub fn simulate(
         out.states.push(pack(&g));
     }
     if (g.attacker.position - g.defender.position).norm() <= st.capture_radius {
-        out.ending = ENDING_CAPTURE;
+        out.ending = Ending::Capture;
     } else if (g.attacker.position - target).norm() <= st.target_radius {
-        out.ending = ENDING_TARGET_REACHED;
+        out.ending = Ending::TargetReached;
     }
     let nsteps = step_count(st);
     let mut t = 0.0;
     let mut step = 0usize;
     let mut cache = SolveCache::default();
-    while out.ending == ENDING_TIMEOUT && step < nsteps {
+    while out.ending == Ending::Timeout && step < nsteps {
         stop.check()?;
         let s = State { t, game: g, target };
         cache.clear();
@@ -583,7 +594,7 @@ pub fn simulate(
 
 /// The judge's objective: the final distance to the target, 0 when it was reached.
 pub fn objective(tr: &Trajectory) -> f64 {
-    if tr.ending == ENDING_TARGET_REACHED {
+    if tr.ending == Ending::TargetReached {
         0.0
     } else {
         tr.final_distance

@@ -27,32 +27,102 @@
 
 use rayon::prelude::*;
 
+use crate::codes::coded_enum;
 use crate::error::{CoreError, Stop};
 use crate::kinematics::{phi, Player, Vec2};
-use crate::regions::{Classifier, Hints, R_I, R_II, R_III};
+use crate::regions::{Classifier, Hints, Label};
 use crate::roots::Roots;
 use crate::tangency::{GameState, Tangency, TangencyProfile};
 
-pub const DEFENDER_WINS: u8 = 0;
-pub const ATTACKER_WINS: u8 = 1;
+coded_enum! {
+    /// Who wins a game state (`Solution.winner`; the `outcome` arrays of batch solves).
+    #[derive(Default)]
+    pub enum Winner {
+        /// the defender captures the attacker (or keeps it farthest from the target)
+        #[default]
+        Defender = 0 => "defender",
+        /// the attacker reaches the target
+        Attacker = 1 => "attacker",
+    }
+}
 
-pub const TARGET: u8 = 0;
-pub const ADR: u8 = 1;
-pub const MRR: u8 = 2;
+coded_enum! {
+    /// The kind of the optimal strategy (docs/theory: Feasible terminal points).
+    #[derive(Default)]
+    pub enum Strategy {
+        /// the attacker wins: Normal paths to the target
+        #[default]
+        Target = 0 => "target",
+        /// the terminal point bounds the ADR (full thrust for both)
+        Adr = 1 => "ADR",
+        /// the terminal point is in the closure of R_III (the attacker's thrust `u_hat`)
+        Mrr = 2 => "MRR",
+    }
+}
 
-/// Caveats of the certificate (docs/theory: The certificate and its caveats), one bit each, in this fixed order.
-pub const CAVEAT_MIXED_INDEX_PAIR: u8 = 1 << 0;
-pub const CAVEAT_TERMINAL_POINT_IN_R_II: u8 = 1 << 1;
-pub const CAVEAT_TARGET_IN_R_II: u8 = 1 << 2;
-pub const CAVEAT_TIE: u8 = 1 << 3;
-pub const CAVEAT_NEAR_T_STAR_JUMP: u8 = 1 << 4;
-pub const CAVEAT_NAMES: [&str; 5] = [
-    "mixed_index_pair",
-    "terminal_point_in_r_ii",
-    "target_in_r_ii",
-    "tie",
-    "near_t_star_jump",
-];
+coded_enum! {
+    /// The caveats of the certificate (docs/theory: The certificate and its caveats). The
+    /// code of a caveat is its bit index in a [`Caveats`] mask.
+    pub enum Caveat {
+        MixedIndexPair = 0 => "mixed_index_pair",
+        TerminalPointInRII = 1 => "terminal_point_in_r_ii",
+        TargetInRII = 2 => "target_in_r_ii",
+        Tie = 3 => "tie",
+        NearTStarJump = 4 => "near_t_star_jump",
+    }
+}
+
+/// A set of [`Caveat`]s as a bit mask (bit `c.code()` for caveat c); certified when empty.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Caveats(u8);
+
+impl Caveats {
+    /// No caveat.
+    pub const NONE: Caveats = Caveats(0);
+
+    /// The set holding just `c`.
+    pub const fn of(c: Caveat) -> Caveats {
+        Caveats(1 << c.code())
+    }
+
+    /// The set holding `c` when `flag`, else empty.
+    pub const fn when(flag: bool, c: Caveat) -> Caveats {
+        if flag {
+            Caveats::of(c)
+        } else {
+            Caveats::NONE
+        }
+    }
+
+    pub fn insert(&mut self, c: Caveat) {
+        self.0 |= 1 << c.code();
+    }
+
+    pub const fn contains(self, c: Caveat) -> bool {
+        self.0 >> c.code() & 1 == 1
+    }
+
+    pub const fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+
+    /// The mask as stored in the `caveats` arrays.
+    pub const fn bits(self) -> u8 {
+        self.0
+    }
+
+    /// The caveats in the set, in code order.
+    pub fn iter(self) -> impl Iterator<Item = Caveat> {
+        Caveat::ALL.into_iter().filter(move |&c| self.contains(c))
+    }
+}
+
+impl std::ops::BitOr for Caveats {
+    type Output = Caveats;
+    fn bitor(self, o: Caveats) -> Caveats {
+        Caveats(self.0 | o.0)
+    }
+}
 
 /// Samples per piece of each traced curve before refinement.
 const L_SAMPLES: usize = 48;
@@ -68,8 +138,8 @@ const HAMILTONIAN_TOLERANCE: f64 = 1e-9;
 
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Solution {
-    pub outcome: u8,
-    pub strategy: u8,
+    pub winner: Winner,
+    pub strategy: Strategy,
     pub terminal_point: Vec2,
     pub value: f64,
     pub terminal_time: f64,
@@ -81,8 +151,8 @@ pub struct Solution {
     pub index_pair: (u8, u8),
     pub in_r_ii: bool,
     pub hamiltonian: f64,
-    /// Bit mask of the caveats ([`CAVEAT_NAMES`]); certified when 0.
-    pub caveats: u8,
+    /// The caveats of the certificate; certified when empty.
+    pub caveats: Caveats,
     /// Number of other terminal points within [`TIE_TOLERANCE`] of the value.
     pub alternatives: u8,
     /// Computed as the attacker's safe value (docs/theory: The safe value).
@@ -92,7 +162,7 @@ pub struct Solution {
 impl Solution {
     /// Whether the paper's theory vouches for this solution (no caveat).
     pub fn certified(&self) -> bool {
-        self.caveats == 0
+        self.caveats.is_empty()
     }
 }
 
@@ -103,7 +173,7 @@ pub struct Alternative {
     pub value: f64,
     pub terminal_time: f64,
     pub index_pair: (u8, u8),
-    pub strategy: u8,
+    pub strategy: Strategy,
 }
 
 /// What a point of a traced curve contributes to the feasible terminal points.
@@ -252,11 +322,11 @@ impl Solver {
     }
 
     /// Label of a point, R_III demoted to CAPTURE when excluded.
-    fn label(&self, x: &Vec2) -> u8 {
+    fn label(&self, x: &Vec2) -> Label {
         let mut h = Hints::default();
         let c = self.cl.classify(*x, &mut h);
-        if c.label == R_III && !self.include_r_iii {
-            0
+        if c.label == Label::RIII && !self.include_r_iii {
+            Label::Capture
         } else {
             c.label
         }
@@ -272,14 +342,14 @@ impl Solver {
         let n = if attacker_first { n } else { -n } / n.norm();
         if n.x.is_finite() && n.y.is_finite() {
             match self.label(&(x + n * r)) {
-                R_I => return true,
-                R_II => return false,
+                Label::RI => return true,
+                Label::RII => return false,
                 _ => {}
             }
         }
         (0..PROBE_DIRECTIONS).any(|k| {
             let th = std::f64::consts::TAU * (k as f64 + 0.5) / PROBE_DIRECTIONS as f64;
-            self.label(&(x + Vec2::new(th.cos(), th.sin()) * r)) == R_I
+            self.label(&(x + Vec2::new(th.cos(), th.sin()) * r)) == Label::RI
         })
     }
 
@@ -751,30 +821,34 @@ impl Solver {
     }
 
     /// The attacker wins at the target: Normal paths to it.
-    fn attacker_wins(&self, label: u8) -> Solution {
+    fn attacker_wins(&self, label: Label) -> Solution {
         let g = *self.game();
         let x = self.target;
         let mut h = Hints::default();
         let ta = self.cl.attacker.times(x, &mut h.attacker);
         let td = self.cl.defender.times(x, &mut h.defender);
         let (strategy, t, ua, j, in_r_ii) = match label {
-            R_III => {
+            Label::RIII => {
                 let t = td.t[1];
                 let u = self.cl.u_hat(&x, t).unwrap_or(g.attacker.max_accel);
                 let j = self.r3_with(&x, &ta, &td, None, false).unwrap_or(0);
-                (MRR, t, u, j, false)
+                (Strategy::Mrr, t, u, j, false)
             }
             _ => {
                 let (i, t) = self
-                    .first_adr_root(&x, &ta, label == R_I)
+                    .first_adr_root(&x, &ta, label == Label::RI)
                     .or_else(|| self.first_adr_root(&x, &ta, false))
                     .unwrap_or((0, ta.t[0]));
                 (
-                    if label == R_I { TARGET } else { ADR },
+                    if label == Label::RI {
+                        Strategy::Target
+                    } else {
+                        Strategy::Adr
+                    },
                     t,
                     g.attacker.max_accel,
                     ta.index(i),
-                    label == R_II,
+                    label == Label::RII,
                 )
             }
         };
@@ -783,21 +857,14 @@ impl Solver {
         let (ed, _) = self.normal(&g.defender, &x, tdf, g.defender.max_accel);
         // R_I is safe against any defender; elsewhere the answer rests on the theory
         let caveats = match label {
-            R_I => 0,
+            Label::RI => Caveats::NONE,
             _ => {
-                (if label == R_II {
-                    CAVEAT_TARGET_IN_R_II
-                } else {
-                    0
-                }) | if g.near_t_star_jump(&self.profile) {
-                    CAVEAT_NEAR_T_STAR_JUMP
-                } else {
-                    0
-                }
+                Caveats::when(label == Label::RII, Caveat::TargetInRII)
+                    | Caveats::when(g.near_t_star_jump(&self.profile), Caveat::NearTStarJump)
             }
         };
         Solution {
-            outcome: ATTACKER_WINS,
+            winner: Winner::Attacker,
             strategy,
             terminal_point: x,
             value: 0.0,
@@ -923,9 +990,9 @@ impl Solver {
     pub fn solve_with_alternatives(&self) -> (Solution, Vec<Alternative>) {
         let label = self.label(&self.target);
         let wins = match label {
-            R_I => true,
-            R_II => !self.safe,
-            R_III if self.include_r_iii => !self.safe || self.target_r_iii_safe(),
+            Label::RI => true,
+            Label::RII => !self.safe,
+            Label::RIII if self.include_r_iii => !self.safe || self.target_r_iii_safe(),
             _ => false,
         };
         if wins {
@@ -967,7 +1034,7 @@ impl Solver {
         sol.alternatives = alternatives.len().min(u8::MAX as usize) as u8;
         sol.safe = self.safe;
         if !alternatives.is_empty() {
-            sol.caveats |= CAVEAT_TIE;
+            sol.caveats.insert(Caveat::Tie);
         }
         (sol, alternatives)
     }
@@ -980,8 +1047,8 @@ impl Solver {
         let ud = g.defender.max_accel;
         let st = self.status(c.curve, t, &mut Hints::default());
         let (strategy, ua) = match c.kind {
-            Kind::Adr => (ADR, g.attacker.max_accel),
-            _ => (MRR, self.mrr_thrust(c.curve, &x, t)),
+            Kind::Adr => (Strategy::Adr, g.attacker.max_accel),
+            _ => (Strategy::Mrr, self.mrr_thrust(c.curve, &x, t)),
         };
         let in_r_ii = c.kind == Kind::Adr && !self.r_i_nearby(&x, t, st.adr_attacker_first);
         let (ea, _) = self.normal(&g.attacker, &x, t, ua);
@@ -989,20 +1056,20 @@ impl Solver {
         let (ham, ham_scale) = self.hamiltonian(&x, t, g.attacker.max_accel);
         let (j, k) = st.index_pair;
         let entering = |i: u8| i != 2;
-        let mut caveats = 0;
+        let mut caveats = Caveats::NONE;
         if !(ham.abs() <= HAMILTONIAN_TOLERANCE * ham_scale.max(f64::MIN_POSITIVE))
             || entering(j) != entering(k)
         {
-            caveats |= CAVEAT_MIXED_INDEX_PAIR;
+            caveats.insert(Caveat::MixedIndexPair);
         }
         if in_r_ii {
-            caveats |= CAVEAT_TERMINAL_POINT_IN_R_II;
+            caveats.insert(Caveat::TerminalPointInRII);
         }
         if g.near_t_star_jump(&self.profile) {
-            caveats |= CAVEAT_NEAR_T_STAR_JUMP;
+            caveats.insert(Caveat::NearTStarJump);
         }
         Solution {
-            outcome: DEFENDER_WINS,
+            winner: Winner::Defender,
             strategy,
             terminal_point: x,
             value: c.dist,
@@ -1026,8 +1093,8 @@ impl Solver {
         let g = self.game();
         let x = g.attacker.position;
         Solution {
-            outcome: DEFENDER_WINS,
-            strategy: ADR,
+            winner: Winner::Defender,
+            strategy: Strategy::Adr,
             terminal_point: x,
             value: (x - self.target).norm(),
             terminal_time: 0.0,
@@ -1038,7 +1105,7 @@ impl Solver {
             index_pair: (0, 0),
             in_r_ii: false,
             hamiltonian: f64::NAN,
-            caveats: CAVEAT_MIXED_INDEX_PAIR,
+            caveats: Caveats::of(Caveat::MixedIndexPair),
             alternatives: 0,
             safe: false,
         }
@@ -1132,8 +1199,8 @@ mod tests {
     #[test]
     fn case1_open_loop_value() {
         let s = solve(case(1), Vec2::zeros(), true);
-        assert_eq!(s.outcome, DEFENDER_WINS);
-        assert_eq!(s.strategy, ADR);
+        assert_eq!(s.winner, Winner::Defender);
+        assert_eq!(s.strategy, Strategy::Adr);
         assert!((s.value - 0.7789).abs() < 1e-4, "{}", s.value);
         assert!(s.hamiltonian.abs() < 1e-9, "{}", s.hamiltonian);
     }
@@ -1142,8 +1209,8 @@ mod tests {
     fn case2_mrr_beats_adr() {
         let with = solve(case(2), Vec2::zeros(), true);
         let without = solve(case(2), Vec2::zeros(), false);
-        assert_eq!(with.strategy, MRR, "{with:?}");
-        assert_eq!(without.strategy, ADR);
+        assert_eq!(with.strategy, Strategy::Mrr, "{with:?}");
+        assert_eq!(without.strategy, Strategy::Adr);
         assert!(
             with.value < without.value,
             "{} {}",

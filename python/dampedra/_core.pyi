@@ -1,7 +1,7 @@
 """Type stubs of the private native module (the Rust core). Players are passed as
 ``((x, y), (vx, vy), max_accel)`` tuples; every array is float64 and C-contiguous."""
 
-from typing import List, Optional, Sequence, Tuple, Union
+from typing import List, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -15,7 +15,6 @@ __all__ = [
     "check_game",
     "kinematics",
     "reaching_times",
-    "f_values",
     "reaching_time_gradient",
     "barrier_time",
     "cusp_time",
@@ -38,14 +37,21 @@ __all__ = [
     "MAX_MAGNITUDE",
     "MIN_ACCEL",
     "__version__",
+    "SolutionRecord",
+    "AlternativeRecord",
+    "REGION_LABEL_NAMES",
+    "WINNER_NAMES",
+    "SOLUTION_STRATEGY_NAMES",
     "CAVEAT_NAMES",
-    "STRATEGY_NAMES",
     "first_event",
     "advance",
     "strategy_control",
     "simulate",
     "simulate_plans",
+    "STRATEGY_NAMES",
+    "ENDING_NAMES",
 ]
+# (`f_values` exists only in builds with the `bench` cargo feature, for the benchmarks)
 
 _Player = Tuple[Tuple[float, float], Tuple[float, float], float]
 _F64 = npt.NDArray[np.float64]
@@ -63,7 +69,6 @@ def check_player(player: _Player) -> None: ...
 def check_game(attacker: _Player, defender: _Player, damping: float, target: Tuple[float, float]) -> None: ...
 def kinematics(t: _F64, damping: float) -> Tuple[_F64, _F64, _F64]: ...
 def reaching_times(player: _Player, damping: float, points: _F64) -> Tuple[_F64, _U8]: ...
-def f_values(player: _Player, damping: float, points: _F64, t: _F64) -> _F64: ...
 def reaching_time_gradient(player: _Player, damping: float, points: _F64) -> _F64: ...
 def barrier_time(player: _Player, damping: float) -> float: ...
 def cusp_time(player: _Player, damping: float) -> float: ...
@@ -93,7 +98,7 @@ def l_points(attacker: _Player, defender: _Player, damping: float, times: _F64) 
 def solve(
     attacker: _Player, defender: _Player, damping: float, target: Tuple[float, float], include_r_iii: bool,
     safe: bool
-) -> dict: ...
+) -> SolutionRecord: ...
 def solve_batch(
     states: _F64,
     attacker_accel: float,
@@ -104,7 +109,6 @@ def solve_batch(
     threads: int,
 ) -> Tuple[_U8, _U8, _F64, _F64, _F64, _U8]: ...
 
-CAVEAT_NAMES: List[str]
 def solve_pairs(
     attackers: _F64,
     defenders: _F64,
@@ -114,7 +118,66 @@ def solve_pairs(
     threads: int,
 ) -> Tuple[_U8, _U8, _F64, _F64, _F64, _U8]: ...
 
+# the names of the codes in the uint8 arrays and records, indexed by code
+REGION_LABEL_NAMES: List[str]
+WINNER_NAMES: List[str]
+SOLUTION_STRATEGY_NAMES: List[str]
+CAVEAT_NAMES: List[str]
 STRATEGY_NAMES: List[str]
+ENDING_NAMES: List[str]
+
+@final
+class SolutionRecord:
+    """One solved game state (read-only; ``dampedra.Solution`` is built from it)."""
+
+    @property
+    def winner(self) -> str: ...
+    @property
+    def strategy(self) -> str: ...
+    @property
+    def terminal_point(self) -> Tuple[float, float]: ...
+    @property
+    def value(self) -> float: ...
+    @property
+    def terminal_time(self) -> float: ...
+    @property
+    def attacker_heading(self) -> Tuple[float, float]: ...
+    @property
+    def defender_heading(self) -> Tuple[float, float]: ...
+    @property
+    def attacker_thrust(self) -> float: ...
+    @property
+    def defender_thrust(self) -> float: ...
+    @property
+    def index_pair(self) -> Tuple[int, int]: ...
+    @property
+    def in_r_ii(self) -> bool: ...
+    @property
+    def hamiltonian(self) -> float: ...
+    @property
+    def caveats(self) -> List[str]: ...
+    @property
+    def caveat_mask(self) -> int: ...
+    @property
+    def safe(self) -> bool: ...
+    @property
+    def alternatives(self) -> List[AlternativeRecord]: ...
+
+@final
+class AlternativeRecord:
+    """Another terminal point tied with the reported one (read-only)."""
+
+    @property
+    def terminal_point(self) -> Tuple[float, float]: ...
+    @property
+    def value(self) -> float: ...
+    @property
+    def terminal_time(self) -> float: ...
+    @property
+    def index_pair(self) -> Tuple[int, int]: ...
+    @property
+    def strategy(self) -> str: ...
+
 _Vec = Tuple[float, float]
 _Spec = Union[str, Tuple[Sequence[float], Sequence[float], float]]
 def first_event(a: _Vec, b: _Vec, c: _Vec, radius: float, damping: float, h: float) -> Optional[float]: ...

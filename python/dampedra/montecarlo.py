@@ -35,7 +35,7 @@ from ._validate import (
     positive_int,
     vector2,
 )
-from .solve import CAVEATS, OUTCOMES, STRATEGIES, caveat_names
+from .solve import CAVEATS, OUTCOMES, STRATEGIES, WINNER_CODES, WINNERS, caveat_names
 
 __all__ = [
     "BatchResult",
@@ -52,11 +52,18 @@ __all__ = [
 
 #: Rows per independently seeded block of samples.
 SAMPLE_BLOCK = 1 << 14
-#: Outcome and strategy code of a row that was not solved (its chunk failed); the
-#: core's codes are 0 and 1 (outcomes) and 0..3 (strategies).
+#: Outcome and strategy code of a row that was not solved (its chunk failed): a code
+#: the core gives no outcome or strategy (the core's codes are the indices of
+#: :data:`dampedra.solve.WINNERS` and :data:`dampedra.solve.STRATEGIES`).
 UNSOLVED = 255
 #: Default rows per chunk of work.
 DEFAULT_CHUNK = 1 << 15
+
+
+def _names(names: tuple[str, ...]) -> np.ndarray:
+    """``names`` indexed by code, with ``"failed"`` for every other ``uint8`` code (the rows
+    of failed chunks, :data:`UNSOLVED`)."""
+    return np.array(names + ("failed",) * (256 - len(names)), dtype=object)
 
 
 def _check_game_constants(attacker_accel: Any, defender_accel: Any, damping: Any, target: Any):
@@ -131,7 +138,7 @@ class BatchResult:
 
     @property
     def attacker_wins(self) -> np.ndarray:
-        return self.outcome == 1
+        return self.outcome == WINNER_CODES["attacker"]
 
     def outcome_names(self) -> np.ndarray:
         """``"attacker_wins"`` / ``"defender_wins"`` per row."""
@@ -140,18 +147,17 @@ class BatchResult:
     def winner_names(self) -> np.ndarray:
         """``"attacker"`` / ``"defender"`` per row (``"failed"`` for rows of failed chunks),
         the values of :attr:`dampedra.Solution.winner`."""
-        names = np.array(("defender", "attacker") + ("failed",) * 254, dtype=object)
-        return names[self.outcome]
+        return _names(WINNERS)[self.outcome]
 
     def strategy_names(self) -> np.ndarray:
         """``"target"`` / ``"ADR"`` / ``"MRR"`` per row (``"failed"`` for failed rows)."""
-        return np.array(STRATEGIES + ("failed",) * 253, dtype=object)[self.strategy]
+        return _names(STRATEGIES)[self.strategy]
 
     def __repr__(self) -> str:
         n = len(self)
-        ok = self.outcome != 255
+        ok = self.outcome != UNSOLVED
         m = int(ok.sum())
-        rate = float(np.mean(self.outcome[ok] == 1)) if m else float("nan")
+        rate = float(np.mean(self.outcome[ok] == WINNER_CODES["attacker"])) if m else float("nan")
         cert = float(np.mean(self.caveats[ok] == 0)) if m else float("nan")
         extra = "" if m == n else f", {n - m} failed"
         return (f"{type(self).__name__}({n:,} states: attacker win rate {rate:.4f}, certified {cert:.2%}"
@@ -470,7 +476,7 @@ class MonteCarloResult(BatchResult):
             raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
         ok = self.outcome != UNSOLVED
         n = int(ok.sum())
-        wins = int((self.outcome[ok] == 1).sum())
+        wins = int((self.outcome[ok] == WINNER_CODES["attacker"]).sum())
         z = NormalDist().inv_cdf(0.5 + confidence / 2)
         p = wins / n if n else float("nan")
         if n:
@@ -480,7 +486,7 @@ class MonteCarloResult(BatchResult):
             ci = (mid - half, mid + half)
         else:
             ci = (float("nan"), float("nan"))
-        dv = self.value[ok & (self.outcome == 0)]
+        dv = self.value[ok & (self.outcome == WINNER_CODES["defender"])]
         qs = (0.05, 0.25, 0.5, 0.75, 0.95)
         quant = {f"q{int(q * 100):02d}": float(np.quantile(dv, q)) for q in qs} if dv.size else {}
         mix = {name: float(np.mean(self.strategy[ok] == k)) if n else float("nan") for k, name in enumerate(STRATEGIES)}
@@ -529,7 +535,7 @@ class MonteCarloResult(BatchResult):
         plt = _plt()
         if ax is None:
             _, ax = plt.subplots(figsize=(6.4, 4.2))
-        v = self.value[self.outcome == 0]
+        v = self.value[self.outcome == WINNER_CODES["defender"]]
         ax.hist(v, bins=bins, color="tab:blue", alpha=0.8)
         ax.set_xlabel("value (distance from the terminal point to the target)")
         ax.set_ylabel("states")

@@ -37,12 +37,15 @@ MAX_CELLS = 1 << 32
 
 
 class RegionLabel(enum.IntEnum):
-    """Region label of a point (values as stored in :attr:`RegionMap.labels`)."""
+    """Region label of a point (values as stored in :attr:`RegionMap.labels`).
 
-    CAPTURE = 0
-    R_I = 1
-    R_II = 2
-    R_III = 3
+    The values are the core's codes, looked up by name in ``_core.REGION_LABEL_NAMES``
+    (the names of the core's label enum, indexed by code)."""
+
+    CAPTURE = _core.REGION_LABEL_NAMES.index("CAPTURE")
+    R_I = _core.REGION_LABEL_NAMES.index("R_I")
+    R_II = _core.REGION_LABEL_NAMES.index("R_II")
+    R_III = _core.REGION_LABEL_NAMES.index("R_III")
 
 
 def _threads(threads: Optional[int]) -> int:

@@ -43,9 +43,9 @@ from ._validate import finite_scalar
 
 __all__ = ["GameState", "SimulationResult", "simulate", "STRATEGY_NAMES", "strategy"]
 
-STRATEGY_NAMES = ("optimal", "adr", "safe", "intercept", "robust", "pure_pursuit", "optimal_pursuit")
+STRATEGY_NAMES: tuple[str, ...] = tuple(_core.STRATEGY_NAMES)
 #: Endings of a simulated game, by the core's code.
-ENDINGS = ("capture", "target_reached", "timeout")
+ENDINGS: tuple[str, ...] = tuple(_core.ENDING_NAMES)
 
 
 @dataclass(frozen=True)

@@ -19,14 +19,20 @@ from . import _core
 if TYPE_CHECKING:  # pragma: no cover
     from .game import Game
 
-__all__ = ["Alternative", "CAVEATS", "Solution", "caveat_names", "solve", "OUTCOMES", "STRATEGIES", "WINNERS"]
+__all__ = ["Alternative", "CAVEATS", "Solution", "caveat_names", "solve", "OUTCOMES", "STRATEGIES", "WINNERS",
+           "WINNER_CODES"]
 
-#: Outcome codes of the core (also the ``outcome`` arrays of batch results).
-OUTCOMES = ("defender_wins", "attacker_wins")
-#: Values of :attr:`Solution.winner`, indexed by the core's outcome code.
-WINNERS = ("defender", "attacker")
-#: Strategy codes of the core.
-STRATEGIES = ("target", "ADR", "MRR")
+# The names of the core's codes come from the core (its `#[repr(u8)]` enums), indexed by
+# code: this module writes none of them down again.
+#: Values of :attr:`Solution.winner`, indexed by the core's outcome code (the entries of
+#: the ``outcome`` arrays of batch results).
+WINNERS: tuple[str, ...] = tuple(_core.WINNER_NAMES)
+#: The same outcomes as ``"<winner>_wins"``, indexed by the same codes.
+OUTCOMES: tuple[str, ...] = tuple(f"{w}_wins" for w in WINNERS)
+#: The code of each winner (``WINNERS[WINNER_CODES[w]] == w``).
+WINNER_CODES: dict[str, int] = {w: code for code, w in enumerate(WINNERS)}
+#: Values of :attr:`Solution.strategy`, indexed by the core's strategy code.
+STRATEGIES: tuple[str, ...] = tuple(_core.SOLUTION_STRATEGY_NAMES)
 #: Caveat names of the certificate, in their fixed order: bit ``i`` of a caveat mask
 #: (``solve_batch``'s ``caveats``) stands for ``CAVEATS[i]``.
 CAVEATS: tuple[str, ...] = tuple(_core.CAVEAT_NAMES)
@@ -309,31 +315,31 @@ class Solution:
         write(path, "Solution", self.to_dict(), {})
 
 
-def _from_core(d: dict, game: Optional["Game"] = None, include_r_iii: bool = True) -> Solution:
+def _from_core(r: _core.SolutionRecord, game: Optional["Game"] = None, include_r_iii: bool = True) -> Solution:
     return Solution(
-        winner=WINNERS[d["outcome"]],
-        strategy=STRATEGIES[d["strategy"]],
-        terminal_point=(float(d["terminal_point"][0]), float(d["terminal_point"][1])),
-        value=float(d["value"]),
-        terminal_time=float(d["terminal_time"]),
-        attacker_heading=(float(d["attacker_heading"][0]), float(d["attacker_heading"][1])),
-        defender_heading=(float(d["defender_heading"][0]), float(d["defender_heading"][1])),
-        attacker_thrust=float(d["attacker_accel"]),
-        defender_thrust=float(d["defender_accel"]),
-        index_pair=(int(d["index_pair"][0]), int(d["index_pair"][1])),
-        in_r_ii=bool(d["in_r_ii"]),
-        hamiltonian=float(d["hamiltonian"]),
-        caveats=caveat_names(d["caveats"]),
-        safe=bool(d.get("safe", False)),
+        winner=r.winner,
+        strategy=r.strategy,
+        terminal_point=r.terminal_point,
+        value=r.value,
+        terminal_time=r.terminal_time,
+        attacker_heading=r.attacker_heading,
+        defender_heading=r.defender_heading,
+        attacker_thrust=r.attacker_thrust,
+        defender_thrust=r.defender_thrust,
+        index_pair=r.index_pair,
+        in_r_ii=r.in_r_ii,
+        hamiltonian=r.hamiltonian,
+        caveats=tuple(r.caveats),
+        safe=r.safe,
         alternatives=tuple(
             Alternative(
-                terminal_point=(float(p[0]), float(p[1])),
-                value=float(v),
-                terminal_time=float(t),
-                index_pair=(int(ij[0]), int(ij[1])),
-                strategy=STRATEGIES[st],
+                terminal_point=a.terminal_point,
+                value=a.value,
+                terminal_time=a.terminal_time,
+                index_pair=a.index_pair,
+                strategy=a.strategy,
             )
-            for (p, v, t, ij, st) in d.get("alternatives", ())
+            for a in r.alternatives
         ),
         include_r_iii=include_r_iii,
         game=game,
@@ -353,6 +359,6 @@ def solve(game: "Game", include_r_iii: bool = True, safe: bool = False) -> Solut
     for name, flag in (("include_r_iii", include_r_iii), ("safe", safe)):
         if not isinstance(flag, (bool, np.bool_)):
             raise TypeError(f"{name} must be a bool, got {type(flag).__name__}")
-    d = _core.solve(game.attacker._core(), game.defender._core(), game.damping, game.target, bool(include_r_iii),
+    r = _core.solve(game.attacker._core(), game.defender._core(), game.damping, game.target, bool(include_r_iii),
                     bool(safe))
-    return _from_core(d, game, bool(include_r_iii))
+    return _from_core(r, game, bool(include_r_iii))

@@ -23,7 +23,7 @@ from . import _core
 from ._validate import finite_scalar, nonnegative_int, positive_int, vector2
 from .game import Game, Player
 from .simulate import _control, _phis, _unit
-from .solve import OUTCOMES, caveat_names
+from .solve import OUTCOMES, WINNER_CODES, caveat_names
 
 __all__ = [
     "Assignment",
@@ -71,7 +71,7 @@ class Pairwise:
 
     @property
     def defender_wins(self) -> np.ndarray:
-        return self.outcome == 0
+        return self.outcome == WINNER_CODES["defender"]
 
     def outcome_names(self) -> np.ndarray:
         return np.array(OUTCOMES, dtype=object)[self.outcome]
@@ -542,12 +542,12 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
         for i in live:
             if i in a2d:
                 s = pair(i, a2d[i])
-                uA[i] = _control((s["attacker_accel"], s["attacker_heading"]), ua[i], "attacker")
+                uA[i] = _control((s.attacker_thrust, s.attacker_heading), ua[i], "attacker")
             else:  # nobody plays against it: straight for the target
                 uA[i] = _control((ua[i], _unit(target[0] - A[i][0][0], target[1] - A[i][0][1])), ua[i], "attacker")
         for j, i in opp_d.items():
             s = pair(i, j)
-            uD[j] = _control((s["defender_accel"], s["defender_heading"]), ud[j], "defender")
+            uD[j] = _control((s.defender_thrust, s.defender_heading), ud[j], "defender")
         h = min(dt, t_max - t)
         e_h, p1_h, p2_h = _phis(mu, h) if h < dt else (e_dt, p1_dt, p2_dt)
         # the earliest event of the step: captures first on ties, as in simulate

@@ -11,8 +11,8 @@ use crate::error::{check_nonnegative, check_range, num, CoreError, ErrorKind};
 use crate::kinematics::{check_damping, Player, Vec2};
 use crate::regions::with_threads;
 use crate::sim::{
-    advance, control, first_event, objective, simulate, step_count, Control, Named, Role, Settings,
-    SolveCache, State, MAX_STEPS,
+    advance, control, first_event, objective, simulate, step_count, Control, Ending, Named, Role,
+    Settings, SolveCache, State, MAX_STEPS,
 };
 use crate::tangency::GameState;
 
@@ -120,7 +120,8 @@ fn out(p: &Player) -> PlayerOut {
 
 /// One zero-order-hold step of both players under constant controls, stopped at the first
 /// capture or target arrival inside it: `(attacker (x, v), defender (x, v), h taken,
-/// event)` with event None, 0 (capture) or 1 (target reached).
+/// event)` with event None or the code of an ending (`ENDING_NAMES`: capture or
+/// target reached).
 #[pyfunction(name = "advance")]
 #[allow(clippy::too_many_arguments)]
 fn advance_py(
@@ -149,7 +150,12 @@ fn advance_py(
         nonneg("capture_radius", capture_radius)?,
         nonneg("target_radius", target_radius)?,
     );
-    Ok((out(&adv.attacker), out(&adv.defender), adv.h, adv.event))
+    Ok((
+        out(&adv.attacker),
+        out(&adv.defender),
+        adv.h,
+        adv.event.map(Ending::code),
+    ))
 }
 
 /// The control vector of a named strategy for `role` in one state.
@@ -265,7 +271,7 @@ fn simulate_py<'py>(
         states.into_pyarray(py),
         controls.into_pyarray(py),
         planned.into_pyarray(py),
-        tr.ending,
+        tr.ending.code(),
         tr.final_distance,
         tr.end_time,
     ))
@@ -355,5 +361,6 @@ pub(super) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate_py, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_plans_py, m)?)?;
     m.add("STRATEGY_NAMES", Named::NAMES.to_vec())?;
+    m.add("ENDING_NAMES", Ending::NAMES.to_vec())?;
     Ok(())
 }
