@@ -6,7 +6,7 @@
 
 /// Declares a coded enum: `Variant = code => "name"` per line, codes `0, 1, ...` in order
 /// (checked at compile time). Gives `ALL` (in code order), `NAMES` (indexed by code),
-/// `code()`, `name()` and `from_code()`.
+/// `code()`, `name()`, `from_code()` and `from_name()`.
 macro_rules! coded_enum {
     (
         $(#[$meta:meta])*
@@ -37,6 +37,14 @@ macro_rules! coded_enum {
             #[inline]
             pub const fn name(self) -> &'static str {
                 Self::NAMES[self as usize]
+            }
+
+            /// The value of a name, or `None` for a name that is none of `NAMES`.
+            pub fn from_name(name: &str) -> Option<$name> {
+                Self::NAMES
+                    .iter()
+                    .position(|&n| n == name)
+                    .map(|i| Self::ALL[i])
             }
 
             /// The value of a code, or `None` for a code that names none.
@@ -84,6 +92,8 @@ mod tests {
             assert_eq!(Three::from_code(v.code()), Some(v));
         }
         assert_eq!(Three::from_code(3), None);
+        assert_eq!(Three::from_name("two"), Some(Three::Two));
+        assert_eq!(Three::from_name("Two"), None);
         assert_eq!(Three::from_code(u8::MAX), None);
     }
 }

@@ -617,7 +617,7 @@ impl SolutionRecord {
     }
     fn __repr__(&self) -> String {
         format!(
-            "SolutionRecord(winner={:?}, strategy={:?}, value={}, terminal_time={})",
+            "SolutionRecord(winner='{}', strategy='{}', value={}, terminal_time={})",
             self.winner(),
             self.strategy(),
             self.s.value,
@@ -650,7 +650,7 @@ impl AlternativeRecord {
     }
     fn __repr__(&self) -> String {
         format!(
-            "AlternativeRecord(strategy={:?}, value={}, terminal_time={})",
+            "AlternativeRecord(strategy='{}', value={}, terminal_time={})",
             self.strategy(),
             self.a.value,
             self.a.terminal_time

@@ -145,44 +145,20 @@ fn bisect_crossing(mut lo: f64, mut hi: f64, q: &impl Fn(f64) -> f64) -> f64 {
     }
 }
 
-/// The named feedback strategies (see `dampedra.simulate`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[repr(u8)]
-pub enum Named {
-    Optimal = 0,
-    Adr = 1,
-    Safe = 2,
-    Intercept = 3,
-    Robust = 4,
-    PurePursuit = 5,
-    OptimalPursuit = 6,
+coded_enum! {
+    /// The named feedback strategies (see `dampedra.simulate`).
+    pub enum Named {
+        Optimal = 0 => "optimal",
+        Adr = 1 => "adr",
+        Safe = 2 => "safe",
+        Intercept = 3 => "intercept",
+        Robust = 4 => "robust",
+        PurePursuit = 5 => "pure_pursuit",
+        OptimalPursuit = 6 => "optimal_pursuit",
+    }
 }
 
 impl Named {
-    pub const NAMES: [&'static str; 7] = [
-        "optimal",
-        "adr",
-        "safe",
-        "intercept",
-        "robust",
-        "pure_pursuit",
-        "optimal_pursuit",
-    ];
-
-    pub fn from_name(name: &str) -> Option<Named> {
-        use Named::*;
-        Some(match name {
-            "optimal" => Optimal,
-            "adr" => Adr,
-            "safe" => Safe,
-            "intercept" => Intercept,
-            "robust" => Robust,
-            "pure_pursuit" => PurePursuit,
-            "optimal_pursuit" => OptimalPursuit,
-            _ => return None,
-        })
-    }
-
     /// Whether `role` may play it (`safe` is the attacker's, `intercept` and `robust` the
     /// defender's).
     pub fn allowed(self, role: Role) -> bool {

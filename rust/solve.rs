@@ -76,6 +76,9 @@ coded_enum! {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub struct Caveats(u8);
 
+// every caveat has its bit in the u8 mask
+const _: () = assert!(Caveat::ALL.len() <= u8::BITS as usize);
+
 impl Caveats {
     /// No caveat.
     pub const NONE: Caveats = Caveats(0);
@@ -1194,6 +1197,25 @@ mod tests {
             defender: Player::new(xd, vd, 2.0),
             mu: 1.0,
         }
+    }
+
+    #[test]
+    fn caveat_sets_are_bit_masks_of_the_codes() {
+        let mut c = Caveats::NONE;
+        assert!(c.is_empty() && c.bits() == 0);
+        c.insert(Caveat::Tie);
+        c.insert(Caveat::MixedIndexPair);
+        c.insert(Caveat::Tie);
+        assert_eq!(c.bits(), 0b01001);
+        assert!(c.contains(Caveat::Tie) && !c.contains(Caveat::TargetInRII));
+        assert_eq!(
+            c.iter().collect::<Vec<_>>(),
+            [Caveat::MixedIndexPair, Caveat::Tie]
+        );
+        assert_eq!(Caveats::when(false, Caveat::Tie), Caveats::NONE);
+        let two = Caveats::when(true, Caveat::NearTStarJump) | Caveats::of(Caveat::TargetInRII);
+        assert_eq!(two.bits(), 0b10100);
+        assert_eq!(Caveat::NAMES[4], "near_t_star_jump");
     }
 
     #[test]

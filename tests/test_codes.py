@@ -1,0 +1,144 @@
+"""The codes of the core's uint8 arrays and their names.
+
+The core defines each mapping once (a ``#[repr(u8)]`` enum and its names, exported as
+``_core.*_NAMES``) and the Python tables are derived from those names. These tests check
+that the two ways a value crosses the binding agree: by name (the solution record, whose
+names the core writes) and by code (the batch and label arrays, named through the Python
+tables), on states whose answer is known from the regions (docs/theory: Dominance
+regions): a target in R_I is won along Normal paths ("target"), one in R_II with the ADR
+strategy, one in R_III with the MRR strategy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import dampedra
+from dampedra import Game, Player, RegionLabel, _core
+from dampedra.montecarlo import UNSOLVED, solve_batch
+from dampedra.simulate import ENDINGS, STRATEGY_NAMES
+from dampedra.solve import CAVEATS, OUTCOMES, STRATEGIES, WINNER_CODES, WINNERS, caveat_names
+
+CASE2 = Game.paper_case(2)
+
+
+def _row(game):
+    a, d = game.attacker, game.defender
+    return [*a.position, *a.velocity, *d.position, *d.velocity]
+
+
+def _batch(game):
+    """The batch arrays of one state: (outcome, strategy, caveats) codes."""
+    b = solve_batch(np.array([_row(game)]), game.attacker.max_accel, game.defender.max_accel,
+                    game.damping, game.target)
+    return int(b.outcome[0]), int(b.strategy[0]), int(b.caveats[0])
+
+
+def _record(game):
+    return _core.solve(game.attacker._core(), game.defender._core(), game.damping, game.target, True, False)
+
+
+@pytest.fixture(scope="module")
+def labelled_points():
+    """One cell centre of each label of a coarse case 2 map: {RegionLabel: (x, y)}."""
+    m = CASE2.region_map((-1.0, 1.0, -1.0, 1.0), 48, progress=False, masks=False)
+    ny, nx = m.labels.shape
+    out = {}
+    for lab in RegionLabel:
+        cells = np.argwhere(m.labels == lab)
+        assert cells.size, f"case 2 has {lab.name} cells"
+        j, i = cells[len(cells) // 2]
+        out[lab] = (-1.0 + (i + 0.5) * 2.0 / nx, -1.0 + (j + 0.5) * 2.0 / ny)
+    return out
+
+
+def test_tables_are_the_cores_names_in_code_order():
+    assert [lab.name for lab in RegionLabel] == list(_core.REGION_LABEL_NAMES)
+    assert [int(lab) for lab in RegionLabel] == list(range(len(_core.REGION_LABEL_NAMES)))
+    assert WINNERS == tuple(_core.WINNER_NAMES) and set(WINNERS) == {"attacker", "defender"}
+    assert OUTCOMES == tuple(w + "_wins" for w in _core.WINNER_NAMES)
+    assert all(WINNERS[c] == w for w, c in WINNER_CODES.items()) and len(WINNER_CODES) == len(WINNERS)
+    assert STRATEGIES == tuple(_core.SOLUTION_STRATEGY_NAMES) and set(STRATEGIES) == {"target", "ADR", "MRR"}
+    assert CAVEATS == tuple(_core.CAVEAT_NAMES) and len(CAVEATS) == len(set(CAVEATS)) <= 8
+    assert ENDINGS == tuple(_core.ENDING_NAMES) and set(ENDINGS) == {"capture", "target_reached", "timeout"}
+    assert STRATEGY_NAMES == tuple(_core.STRATEGY_NAMES) and "optimal" in STRATEGY_NAMES
+    # the code of a failed Monte Carlo row names no outcome and no strategy
+    assert UNSOLVED >= max(len(WINNERS), len(STRATEGIES)) and UNSOLVED <= 255
+
+
+@pytest.mark.parametrize("label, winner, strategy", [
+    (RegionLabel.R_I, "attacker", "target"),
+    (RegionLabel.R_II, "attacker", "ADR"),
+    (RegionLabel.R_III, "attacker", "MRR"),
+])
+def test_the_targets_label_gives_the_answer_by_name_and_by_code(labelled_points, label, winner, strategy):
+    game = Game(CASE2.attacker, CASE2.defender, CASE2.damping, labelled_points[label])
+    # the label code of the target, named through RegionLabel
+    assert RegionLabel(int(dampedra.classify(game, [game.target])[0])) is label
+    rec = _record(game)
+    assert (rec.winner, rec.strategy) == (winner, strategy)
+    o, s, c = _batch(game)
+    assert (WINNERS[o], STRATEGIES[s]) == (winner, strategy)
+    assert OUTCOMES[o] == winner + "_wins"
+    assert c == rec.caveat_mask and caveat_names(c) == tuple(rec.caveats)
+    # R_I is certified; a target in R_II carries that caveat (docs/theory: The certificate)
+    assert ("target_in_r_ii" in rec.caveats) == (label is RegionLabel.R_II)
+    assert c == 0 or label is not RegionLabel.R_I
+
+
+@pytest.mark.parametrize("case, strategy", [(1, "ADR"), (2, "MRR")])
+def test_defender_wins_by_name_and_by_code(case, strategy):
+    game = Game.paper_case(case)
+    rec = _record(game)
+    assert (rec.winner, rec.strategy) == ("defender", strategy)
+    o, s, c = _batch(game)
+    assert (o, s) == (WINNER_CODES["defender"], STRATEGIES.index(strategy))
+    assert c == rec.caveat_mask == sum(1 << CAVEATS.index(n) for n in rec.caveats)
+    sol = game.solve()
+    assert (sol.winner, sol.strategy, sol.caveats) == (rec.winner, rec.strategy, tuple(rec.caveats))
+    assert sol.value == rec.value and sol.terminal_point == rec.terminal_point
+
+
+def test_a_tie_is_named_and_its_alternatives_are_records():
+    # a state symmetric about the y axis (both players on it, moving along it, the target
+    # on it) whose nearest feasible points lie off the axis: a mirror pair
+    game = Game(Player((0.0, -1.0), (0.0, -0.5), 1.0), Player((0.0, -2.0), (0.0, 1.5), 2.0), 1.0)
+    rec = _record(game)
+    assert rec.winner == "defender" and "tie" in rec.caveats
+    assert rec.caveat_mask >> CAVEATS.index("tie") & 1
+    assert len(rec.alternatives) >= 1
+    alt = rec.alternatives[0]
+    assert alt.strategy == rec.strategy == "ADR"
+    # the mirror image of the terminal point, at the same value
+    assert abs(rec.terminal_point[0]) > 1e-3
+    assert alt.terminal_point[0] == pytest.approx(-rec.terminal_point[0], abs=1e-9)
+    assert alt.terminal_point[1] == pytest.approx(rec.terminal_point[1], abs=1e-9)
+    assert alt.value == pytest.approx(rec.value, rel=1e-9)
+    assert alt.index_pair == rec.index_pair
+    sol = game.solve()
+    assert [a.terminal_point for a in sol.alternatives] == [a.terminal_point for a in rec.alternatives]
+
+
+def test_endings_by_code():
+    still = ((0.0, 0.0), (0.0, 0.0), 1.0)
+    # the defender sits on the attacker: captured at once
+    *_, ev = _core.advance(still, ((0.05, 0.0), (0.0, 0.0), 2.0), 1.0, (5.0, 0.0), (0.0, 0.0), (0.0, 0.0),
+                           0.1, 0.1, 0.01)
+    assert ENDINGS[ev] == "capture"
+    # the attacker sits on the target, the defender far away
+    *_, ev = _core.advance(still, ((9.0, 9.0), (0.0, 0.0), 2.0), 1.0, (0.0, 0.005), (0.0, 0.0), (0.0, 0.0),
+                           0.1, 0.1, 0.01)
+    assert ENDINGS[ev] == "target_reached"
+    *_, ev = _core.advance(still, ((9.0, 9.0), (0.0, 0.0), 2.0), 1.0, (5.0, 0.0), (0.0, 0.0), (0.0, 0.0),
+                           0.1, 0.1, 0.01)
+    assert ev is None
+
+
+def test_the_record_is_a_frozen_value():
+    rec = _record(CASE2)
+    with pytest.raises(AttributeError):
+        rec.winner = "attacker"  # type: ignore[misc]
+    with pytest.raises(TypeError):
+        _core.SolutionRecord()  # type: ignore[call-arg]
+    assert repr(rec).startswith("SolutionRecord(winner='defender', strategy='MRR'")
