@@ -4,8 +4,8 @@ The core defines each mapping once (a ``#[repr(u8)]`` enum and its names, export
 ``_core.*_NAMES``) and the Python tables are derived from those names. These tests check
 that the two ways a value crosses the binding agree: by name (the solution record, whose
 names the core writes) and by code (the batch and label arrays, named through the Python
-tables), on states whose answer is known from the regions (docs/theory: Dominance
-regions): a target in R_I is won along Normal paths ("target"), one in R_II with the ADR
+tables), on states whose answer is known from the regions
+(docs/theory: Dominance regions): a target in R_I is won along Normal paths ("target"), one in R_II with the ADR
 strategy, one in R_III with the MRR strategy.
 """
 
@@ -82,7 +82,8 @@ def test_the_targets_label_gives_the_answer_by_name_and_by_code(labelled_points,
     assert (WINNERS[o], STRATEGIES[s]) == (winner, strategy)
     assert OUTCOMES[o] == winner + "_wins"
     assert c == rec.caveat_mask and caveat_names(c) == tuple(rec.caveats)
-    # R_I is certified; a target in R_II carries that caveat (docs/theory: The certificate)
+    # R_I is certified; a target in R_II carries that caveat
+    # (docs/theory: The certificate and its caveats)
     assert ("target_in_r_ii" in rec.caveats) == (label is RegionLabel.R_II)
     assert c == 0 or label is not RegionLabel.R_I
 
