@@ -5,8 +5,8 @@ The core defines each mapping once (a ``#[repr(u8)]`` enum and its names, export
 that the two ways a value crosses the binding agree: by name (the solution record, whose
 names the core writes) and by code (the batch and label arrays, named through the Python
 tables), on states whose answer is known from the regions
-(docs/theory: Dominance regions): a target in R_I is won along Normal paths ("target"), one in R_II with the ADR
-strategy, one in R_III with the MRR strategy.
+(docs/theory: Dominance regions): a target in R_I is won along Normal paths ("target"),
+one in R_II with the ADR strategy, one in R_III with the MRR strategy.
 """
 
 from __future__ import annotations
