@@ -14,15 +14,25 @@
 //! The second derivative has a fixed direction and a decreasing length, which gives the
 //! certified event search of [`first_event`]: the first `tau` in `[0, h]` with `|r| <= R`.
 
+use crate::codes::coded_enum;
 use crate::error::{CoreError, Stop};
 use crate::kinematics::{phi, Player, Vec2};
-use crate::solve::{Solution, Solver, DEFENDER_WINS};
+use crate::solve::{Solution, Solver, Winner};
 use crate::tangency::{GameState, Tangency};
 
-/// How a simulated game ended.
-pub const ENDING_CAPTURE: u8 = 0;
-pub const ENDING_TARGET_REACHED: u8 = 1;
-pub const ENDING_TIMEOUT: u8 = 2;
+coded_enum! {
+    /// How a simulated game ended (`SimulationResult.ending`).
+    #[derive(Default)]
+    pub enum Ending {
+        /// the players came within the capture radius
+        Capture = 0 => "capture",
+        /// the attacker came within the target radius first
+        TargetReached = 1 => "target_reached",
+        /// neither before the horizon
+        #[default]
+        Timeout = 2 => "timeout",
+    }
+}
 
 /// Most steps one simulation may take.
 pub const MAX_STEPS: f64 = 5e7;
@@ -135,44 +145,20 @@ fn bisect_crossing(mut lo: f64, mut hi: f64, q: &impl Fn(f64) -> f64) -> f64 {
     }
 }
 
-/// The named feedback strategies (see `dampedra.simulate`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[repr(u8)]
-pub enum Named {
-    Optimal = 0,
-    Adr = 1,
-    Safe = 2,
-    Intercept = 3,
-    Robust = 4,
-    PurePursuit = 5,
-    OptimalPursuit = 6,
+coded_enum! {
+    /// The named feedback strategies (see `dampedra.simulate`).
+    pub enum Named {
+        Optimal = 0 => "optimal",
+        Adr = 1 => "adr",
+        Safe = 2 => "safe",
+        Intercept = 3 => "intercept",
+        Robust = 4 => "robust",
+        PurePursuit = 5 => "pure_pursuit",
+        OptimalPursuit = 6 => "optimal_pursuit",
+    }
 }
 
 impl Named {
-    pub const NAMES: [&'static str; 7] = [
-        "optimal",
-        "adr",
-        "safe",
-        "intercept",
-        "robust",
-        "pure_pursuit",
-        "optimal_pursuit",
-    ];
-
-    pub fn from_name(name: &str) -> Option<Named> {
-        use Named::*;
-        Some(match name {
-            "optimal" => Optimal,
-            "adr" => Adr,
-            "safe" => Safe,
-            "intercept" => Intercept,
-            "robust" => Robust,
-            "pure_pursuit" => PurePursuit,
-            "optimal_pursuit" => OptimalPursuit,
-            _ => return None,
-        })
-    }
-
     /// Whether `role` may play it (`safe` is the attacker's, `intercept` and `robust` the
     /// defender's).
     pub fn allowed(self, role: Role) -> bool {
@@ -338,7 +324,8 @@ pub fn named_control(name: Named, role: Role, s: &State, cache: &mut SolveCache)
         Named::Robust => {
             let sol = cache.get(s, true, false);
             let tt = g.tangency_times(Tangency::Internal, g.attacker.max_accel);
-            if sol.outcome == DEFENDER_WINS && tt.count == 3 && tt.t.iter().all(|t| t.is_finite()) {
+            if sol.winner == Winner::Defender && tt.count == 3 && tt.t.iter().all(|t| t.is_finite())
+            {
                 // a brief internal tangency comes first: the attacker's disk lies inside
                 // the defender's at T* and leaves it again; capture there instead of
                 // heading for the far terminal point, which a jump of T* would take away
@@ -411,7 +398,7 @@ pub struct Advance {
     pub defender: Player,
     /// Length of the step taken (`h`, or the event time inside it).
     pub h: f64,
-    pub event: Option<u8>,
+    pub event: Option<Ending>,
 }
 
 /// Advances both players by `h` under the constant controls `ua`, `ud`, stopping at the
@@ -446,9 +433,9 @@ pub fn advance(
         h,
     );
     let (h, event) = match (tc, tg) {
-        (Some(c), Some(g)) if c <= g => (c, Some(ENDING_CAPTURE)),
-        (Some(c), None) => (c, Some(ENDING_CAPTURE)),
-        (_, Some(g)) => (g, Some(ENDING_TARGET_REACHED)),
+        (Some(c), Some(g)) if c <= g => (c, Some(Ending::Capture)),
+        (Some(c), None) => (c, Some(Ending::Capture)),
+        (_, Some(g)) => (g, Some(Ending::TargetReached)),
         (None, None) => (h, None),
     };
     let (xa, va) = attacker.state_under(mu, &ua, h);
@@ -482,7 +469,7 @@ pub struct Trajectory {
     /// Per step: the terminal point and the time to go of the solution the strategies
     /// used (NaN if none).
     pub planned: Vec<[f64; 3]>,
-    pub ending: u8,
+    pub ending: Ending,
     pub final_distance: f64,
     pub end_time: f64,
 }
@@ -519,7 +506,7 @@ pub fn simulate(
     let mu = game.mu;
     let mut g = game;
     let mut out = Trajectory {
-        ending: ENDING_TIMEOUT,
+        ending: Ending::Timeout,
         ..Default::default()
     };
     if record {
@@ -527,15 +514,15 @@ pub fn simulate(
         out.states.push(pack(&g));
     }
     if (g.attacker.position - g.defender.position).norm() <= st.capture_radius {
-        out.ending = ENDING_CAPTURE;
+        out.ending = Ending::Capture;
     } else if (g.attacker.position - target).norm() <= st.target_radius {
-        out.ending = ENDING_TARGET_REACHED;
+        out.ending = Ending::TargetReached;
     }
     let nsteps = step_count(st);
     let mut t = 0.0;
     let mut step = 0usize;
     let mut cache = SolveCache::default();
-    while out.ending == ENDING_TIMEOUT && step < nsteps {
+    while out.ending == Ending::Timeout && step < nsteps {
         stop.check()?;
         let s = State { t, game: g, target };
         cache.clear();
@@ -583,7 +570,7 @@ pub fn simulate(
 
 /// The judge's objective: the final distance to the target, 0 when it was reached.
 pub fn objective(tr: &Trajectory) -> f64 {
-    if tr.ending == ENDING_TARGET_REACHED {
+    if tr.ending == Ending::TargetReached {
         0.0
     } else {
         tr.final_distance
@@ -603,8 +590,8 @@ pub enum TeamPart {
 }
 
 /// One team step: every player's new state and held control, the step length taken, and
-/// the event that ended it early (`(ENDING_CAPTURE, attacker, Some(defender))` or
-/// `(ENDING_TARGET_REACHED, attacker, None)`).
+/// the event that ended it early (`(Ending::Capture, attacker, Some(defender))` or
+/// `(Ending::TargetReached, attacker, None)`).
 #[derive(Clone, Debug)]
 pub struct TeamStep {
     pub attackers: Vec<Player>,
@@ -612,7 +599,7 @@ pub struct TeamStep {
     pub attacker_controls: Vec<Vec2>,
     pub defender_controls: Vec<Vec2>,
     pub h: f64,
-    pub event: Option<(u8, usize, Option<usize>)>,
+    pub event: Option<(Ending, usize, Option<usize>)>,
 }
 
 /// One zero-order-hold step of a team game (the teams page of the docs): each pair named
@@ -697,7 +684,7 @@ pub fn team_step(
         })
         .collect();
     // the earliest event of the step; captures first on equal times
-    let mut event: Option<(f64, u8, usize, Option<usize>)> = None;
+    let mut event: Option<(f64, Ending, usize, Option<usize>)> = None;
     for (i, a) in attackers.iter().enumerate() {
         if attacker_parts[i] == TeamPart::Out {
             continue;
@@ -718,16 +705,16 @@ pub fn team_step(
             if let Some(tc) = tc {
                 let earlier = match event {
                     None => true,
-                    Some((te, kind, _, _)) => tc < te || (tc == te && kind != ENDING_CAPTURE),
+                    Some((te, kind, _, _)) => tc < te || (tc == te && kind != Ending::Capture),
                 };
                 if earlier {
-                    event = Some((tc, ENDING_CAPTURE, i, Some(j)));
+                    event = Some((tc, Ending::Capture, i, Some(j)));
                 }
             }
         }
         if let Some(tg) = first_event(a.position - target, a.velocity, ua, target_radius, mu, h) {
             if event.is_none_or(|(te, _, _, _)| tg < te) {
-                event = Some((tg, ENDING_TARGET_REACHED, i, None));
+                event = Some((tg, Ending::TargetReached, i, None));
             }
         }
     }
@@ -924,7 +911,7 @@ mod tests {
             0.01,
         );
         assert_eq!(st.h, 0.0);
-        assert_eq!(st.event, Some((ENDING_CAPTURE, 0, Some(0))));
+        assert_eq!(st.event, Some((Ending::Capture, 0, Some(0))));
         // a free attacker heads for the target at full thrust; free defenders drift
         assert_eq!(st.attacker_controls[0], Vec2::new(0.0, 1.0));
         assert_eq!(st.defender_controls[1], Vec2::zeros());

@@ -22,7 +22,7 @@ import numpy as np
 from . import _core
 from ._validate import finite_scalar, nonnegative_int, positive_int, vector2
 from .game import Game, Player
-from .solve import OUTCOMES, caveat_names
+from .solve import OUTCOMES, WINNER_CODES, caveat_names
 
 __all__ = [
     "Assignment",
@@ -70,7 +70,7 @@ class Pairwise:
 
     @property
     def defender_wins(self) -> np.ndarray:
-        return self.outcome == 0
+        return self.outcome == WINNER_CODES["defender"]
 
     def outcome_names(self) -> np.ndarray:
         return np.array(OUTCOMES, dtype=object)[self.outcome]
@@ -539,7 +539,7 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
         t = step * dt if ev is None and h == dt else t + h
         if ev is not None:
             kind, i, captor = ev
-            if kind == 0 and captor is not None:  # captured by defender `captor`
+            if _core.ENDING_NAMES[kind] == "capture" and captor is not None:  # by defender `captor`
                 fates[i] = AttackerFate("captured", t, A[i][0], captor)
                 alive_a[i] = alive_d[captor] = False
             else:
