@@ -44,6 +44,11 @@ pub struct Classifier {
     pub defender: Reach,
     /// First internal tangency time with full thrust.
     pub t_star: f64,
+    /// Clearance the path check demands beyond the disk (0: strictly outside; see
+    /// [`Classifier::with_clearance`]).
+    pub clearance: f64,
+    /// The last part of a path (time before arrival) exempt from `clearance`.
+    pub clearance_window: f64,
 }
 
 /// Warm-start hints of both players (see [`Hint`]).
@@ -60,6 +65,20 @@ impl Classifier {
             attacker: Reach::new(game.attacker, game.mu),
             defender: Reach::new(game.defender, game.mu),
             t_star: game.t_star(),
+            clearance: 0.0,
+            clearance_window: 0.0,
+        }
+    }
+
+    /// A classifier whose path check (R_I, and the safe solver's paths) also demands
+    /// `|x_A(tau) - c_D(tau)| - r_D(tau) > clearance` for `tau <= t - window` on a path
+    /// arriving at t (the closed-loop safe attacker's margin: with a capture radius below
+    /// `clearance`, no defender can capture it before the last `window` of its path).
+    pub fn with_clearance(game: GameState, clearance: f64, window: f64) -> Classifier {
+        Classifier {
+            clearance,
+            clearance_window: window,
+            ..Classifier::new(game)
         }
     }
 
@@ -151,7 +170,19 @@ impl Classifier {
     /// [`Classifier::path_safe`] for the Normal path with thrust `ua` that arrives at x at
     /// t (a thrust with `|x - c_A(t)| = ua phi2(t)`), checked on `[0, t_stop]`
     /// (`t_stop <= t`; the end point included).
+    /// With a `clearance`, the path must also keep it on `[0, min(t_stop, t - window)]`.
     pub fn path_safe_with(&self, x: &Vec2, t: f64, ua: f64, t_stop: f64) -> bool {
+        if !self.path_clear(x, t, ua, t_stop, 0.0) {
+            return false;
+        }
+        let t_margin = t_stop.min(t - self.clearance_window);
+        !(self.clearance > 0.0 && t_margin > 0.0)
+            || self.path_clear(x, t, ua, t_margin, self.clearance)
+    }
+
+    /// Whether `g = |x_A - c_D| - r_D > extra` on `[0, t_stop]` (certified; see
+    /// [`Classifier::path_safe`]).
+    fn path_clear(&self, x: &Vec2, t: f64, ua: f64, t_stop: f64, extra: f64) -> bool {
         let gs = &self.game;
         let mu = gs.mu;
         let ud = gs.defender.max_accel;
@@ -165,7 +196,7 @@ impl Classifier {
         let c = e * ua;
         let bn = b.norm();
         let scale = a.norm() + bn * pt.phi1 + (ua + ud) * pt.phi2;
-        let margin = 64.0 * EPS * scale;
+        let margin = 64.0 * EPS * scale + extra;
         // (g, decay, phi1, |w|, g') at tau
         let eval = |tau: f64| -> (f64, f64, f64, f64, f64) {
             let p = phi(mu, tau);
@@ -431,6 +462,50 @@ mod tests {
             let (cd, rd) = gs.defender.isochrone(gs.mu, tau);
             (xa - cd).norm() > rd
         })
+    }
+
+    #[test]
+    fn path_check_with_clearance_keeps_it_on_dense_samples() {
+        // case 2 with a clearance of 0.02 until 0.05 before arrival: certified paths keep
+        // the clearance at every sample before the window, and some safe paths lose it
+        let plain = case2();
+        let (clearance, window) = (0.02, 0.05);
+        let cl = Classifier::with_clearance(plain.game, clearance, window);
+        let gs = &cl.game;
+        let mut hints = Hints::default();
+        let (mut kept, mut lost) = (0, 0);
+        for i in 0..40 {
+            for j in 0..40 {
+                let x = Vec2::new(
+                    -1.0 + 2.0 * (i as f64 + 0.5) / 40.0,
+                    -1.0 + 2.0 * (j as f64 + 0.5) / 40.0,
+                );
+                let ta = cl.attacker.times(x, &mut hints.attacker);
+                for &t in ta.as_slice() {
+                    if !(t < cl.t_star && cl.defender.outside(&x, t) && plain.path_safe(&x, t)) {
+                        continue;
+                    }
+                    let e = (x - gs.attacker.center(gs.mu, t)).normalize();
+                    let n = 4000;
+                    let worst = (0..=n)
+                        .map(|k| (t - window) * k as f64 / n as f64)
+                        .filter(|&tau| tau >= 0.0)
+                        .map(|tau| {
+                            let (xa, _) = gs.attacker.state_under(gs.mu, &(e * 1.0), tau);
+                            let (cd, rd) = gs.defender.isochrone(gs.mu, tau);
+                            (xa - cd).norm() - rd
+                        })
+                        .fold(f64::INFINITY, f64::min);
+                    if cl.path_safe(&x, t) {
+                        assert!(worst > clearance, "x={x:?} t={t} worst={worst}");
+                        kept += 1;
+                    } else {
+                        lost += 1;
+                    }
+                }
+            }
+        }
+        assert!(kept > 100 && lost > 10, "{kept} {lost}");
     }
 
     #[test]

@@ -222,17 +222,49 @@ fn unit(d: Vec2, fallback: Vec2) -> Vec2 {
     }
 }
 
+/// The closed-loop `safe` attacker keeps this many capture radii of clearance from the
+/// defender's disk (see [`SolveCache::for_settings`]).
+pub const SAFE_CLEARANCE_RADII: f64 = 2.0;
+/// ... until this many steps (at least [`SAFE_WINDOW_MIN`] time units) before arrival.
+pub const SAFE_WINDOW_STEPS: f64 = 5.0;
+pub const SAFE_WINDOW_MIN: f64 = 0.05;
+
 /// One solve per state, shared by both players' strategies.
 #[derive(Default)]
 pub struct SolveCache {
     key: Option<(bool, bool)>,
     solution: Solution,
+    /// Clearance and window of the `safe` strategy's paths (0: the safe value itself).
+    safe_clearance: f64,
+    safe_window: f64,
 }
 
 impl SolveCache {
+    /// The cache of a simulation with settings `st`. Its `safe` strategy solves with a
+    /// clearance of [`SAFE_CLEARANCE_RADII`] capture radii until the last
+    /// `max(SAFE_WINDOW_STEPS dt, SAFE_WINDOW_MIN)` of the path: the safe value is an
+    /// infimum whose path, where the restriction binds, touches the defender's disk before
+    /// arrival, and a defender heading for that point captures an attacker that rides it
+    /// with any positive capture radius (docs/theory: The safe value).
+    pub fn for_settings(st: &Settings) -> SolveCache {
+        SolveCache {
+            safe_clearance: SAFE_CLEARANCE_RADII * st.capture_radius,
+            safe_window: (SAFE_WINDOW_STEPS * st.dt).max(SAFE_WINDOW_MIN),
+            ..SolveCache::default()
+        }
+    }
+
     fn get(&mut self, s: &State, include_r_iii: bool, safe: bool) -> Solution {
         if self.key != Some((include_r_iii, safe)) {
-            let solver = if safe {
+            let solver = if safe && self.safe_clearance > 0.0 {
+                Solver::new_safe_with_clearance(
+                    s.game,
+                    s.target,
+                    include_r_iii,
+                    self.safe_clearance,
+                    self.safe_window,
+                )
+            } else if safe {
                 Solver::new_safe(s.game, s.target, include_r_iii)
             } else {
                 Solver::new(s.game, s.target, include_r_iii)
@@ -534,7 +566,7 @@ pub fn simulate(
     let nsteps = step_count(st);
     let mut t = 0.0;
     let mut step = 0usize;
-    let mut cache = SolveCache::default();
+    let mut cache = SolveCache::for_settings(st);
     while out.ending == ENDING_TIMEOUT && step < nsteps {
         stop.check()?;
         let s = State { t, game: g, target };

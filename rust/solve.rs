@@ -240,6 +240,22 @@ impl Solver {
         }
     }
 
+    /// The safe solver whose paths also keep `clearance` from the defender's disk until
+    /// `window` before arrival (see [`Classifier::with_clearance`]): the closed-loop safe
+    /// attacker's solver, so that a capture radius below `clearance` cannot catch it at a
+    /// point where the safe path only touches the disk (the safe value is an infimum).
+    pub fn new_safe_with_clearance(
+        game: GameState,
+        target: Vec2,
+        include_r_iii: bool,
+        clearance: f64,
+        window: f64,
+    ) -> Solver {
+        let mut s = Solver::new_safe(game, target, include_r_iii);
+        s.cl = Classifier::with_clearance(game, clearance, window);
+        s
+    }
+
     /// Whether the attacker's Normal path with thrust `u` that arrives at x at t stays
     /// strictly outside the defender's disk before t (certified; the last 1e-9 of the
     /// time, where both paths meet at x, excluded).

@@ -73,6 +73,102 @@ def test_case_3_safe_value_is_larger():
     assert _path_clear(st, s) < -1e-3  # the unrestricted path enters the disk
 
 
+def _mp_clearance(g, thrust_vector, tau):
+    """|x_A(tau) - c_D(tau)| - r_D(tau) for the attacker's constant thrust vector, in
+    mpmath at 30 digits (mu > 0): an independent check of the core's kinematics."""
+    import mpmath as mp
+
+    mp.mp.dps = 30
+    mu, tau = mp.mpf(g.damping), mp.mpf(tau)
+    p1 = (1 - mp.exp(-mu * tau)) / mu
+    p2 = (tau - p1) / mu
+    A, D = g.attacker, g.defender
+    x = [A.position[k] + A.velocity[k] * p1 + mp.mpf(thrust_vector[k]) * p2 for k in range(2)]
+    c = [D.position[k] + D.velocity[k] * p1 for k in range(2)]
+    return mp.sqrt((x[0] - c[0]) ** 2 + (x[1] - c[1]) ** 2) - D.max_accel * p2, x, c
+
+
+def _safe_window(dt):
+    """The last part of the closed-loop safe attacker's path exempt from its clearance
+    (the simulation module's docstring: max(5 dt, 0.05))."""
+    return max(5 * dt, 0.05)
+
+
+def _replayed_safe_value(s):
+    """The plain safe value's control, re-solved in Python every step (no clearance)."""
+    g = dampedra.Game(dampedra.Player(s.attacker_position, s.attacker_velocity, s.attacker_max_accel),
+                      dampedra.Player(s.defender_position, s.defender_velocity, s.defender_max_accel), s.damping,
+                      target=s.target)
+    so = g.solve(safe=True)
+    return so.attacker_thrust, tuple(so.attacker_heading)
+
+
+def test_safe_value_is_an_infimum_and_the_safe_strategy_keeps_a_clearance():
+    """Case 3: the safe value's path touches the defender's disk long before arrival
+    (clearance 0 to 1e-7 at an interior time tau*, computed in mpmath), so a defender
+    heading at full thrust for the touching point captures an attacker that re-solves
+    ``solve(safe=True)`` every step at tau*, even with a capture radius of 1e-6. The
+    ``"safe"`` strategy keeps a clearance of two capture radii: the same defender does
+    not capture it before the last window of its planned path."""
+    import mpmath as mp
+
+    g = dampedra.Game.paper_case(3)
+    safe = g.solve(safe=True)
+    u = np.array(safe.attacker_heading) * safe.attacker_thrust
+    # the clearance has two shallow minima 1e-3 apart near tau = 0.29: a dense scan first
+    taus = np.linspace(0.01, 0.99, 3000) * safe.terminal_time
+    k = int(np.argmin([float(_mp_clearance(g, u, t)[0]) for t in taus]))
+    tau = mp.findroot(lambda t: mp.diff(lambda x: _mp_clearance(g, u, x)[0], t), taus[k])
+    gap, x, c = _mp_clearance(g, u, tau)
+    assert abs(gap) < 1e-7 and 0.1 < tau < safe.terminal_time - 0.5, (gap, tau, safe.terminal_time)
+    heading = (float(x[0] - c[0]), float(x[1] - c[1]))
+
+    def touch(s):
+        return g.defender.max_accel, heading
+
+    for radius in (0.005, 1e-6):
+        kw = dict(dt=0.01, capture_radius=radius, t_max=2 * safe.terminal_time)
+        plain = dampedra.simulate(g, attacker=_replayed_safe_value, defender=touch, **kw)
+        assert plain.ending == "capture" and abs(plain.end_time - float(tau)) < 0.02, plain
+        r = dampedra.simulate(g, attacker="safe", defender=touch, **kw)
+        assert r.ending != "capture" or r.end_time > safe.terminal_time - _safe_window(0.01), r
+
+
+def _check_not_captured_early(g, br):
+    """The judge's check of the safe attacker: a capture by the defender's best response
+    comes only in the last window of the attacker's planned path (the time to go of the
+    plan re-solved at the capture step), and the final distance is at most the value the
+    strategy planned at t = 0 (plus what the attacker travels in that window)."""
+    sim, dt = br.simulation, br.settings["dt"]
+    planned = float(np.hypot(*(sim.terminal_points[0] - np.array(g.target))))
+    assert planned >= g.solve(safe=True).value - 1e-9  # the clearance costs, never gains
+    if sim.ending == "capture":
+        arrival = sim.times[-2] + sim.terminal_times[-1]
+        assert sim.end_time >= arrival - _safe_window(dt) - dt, (sim.end_time, arrival)
+    window = _safe_window(dt) + dt
+    assert br.best <= planned + g.attacker.max_accel * window * (window + 2 * np.hypot(*g.attacker.velocity)), (
+        br.best, planned)
+
+
+@pytest.mark.parametrize("case", [2, 3])
+def test_defender_best_response_does_not_capture_the_safe_attacker_early(case):
+    """Cases 2 and 3 (where, without the clearance, the defender's best response captured
+    the safe attacker at t = 0.27 and 0.28, long before its terminal time, and ended
+    0.30 and 4.97 from the target against safe values 0.224 and 4.336)."""
+    g = dampedra.Game.paper_case(case)
+    br = best_response(g, "defender", "safe", evaluations=80, restarts=1, progress=False)
+    _check_not_captured_early(g, br)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", [2, 3])
+@pytest.mark.parametrize("radius", [0.005, 1e-6])
+def test_defender_best_response_does_not_capture_the_safe_attacker_early_default_budget(case, radius):
+    g = dampedra.Game.paper_case(case)
+    br = best_response(g, "defender", "safe", capture_radius=radius, progress=False)
+    _check_not_captured_early(g, br)
+
+
 def test_safe_strategy_in_simulate():
     g = dampedra.Game.paper_case(3)
     r = dampedra.simulate(g, attacker="safe", defender="optimal", dt=0.01)

@@ -130,7 +130,15 @@ def advance(
     target_radius: float,
 ) -> Tuple[Tuple[_Vec, _Vec], Tuple[_Vec, _Vec], float, Optional[int]]: ...
 def strategy_control(
-    name: str, role: str, attacker: _Player, defender: _Player, damping: float, target: _Vec, t: float
+    name: str,
+    role: str,
+    attacker: _Player,
+    defender: _Player,
+    damping: float,
+    target: _Vec,
+    t: float,
+    dt: float = 0.0,
+    capture_radius: float = 0.0,
 ) -> _Vec: ...
 def simulate(
     attacker: _Player,

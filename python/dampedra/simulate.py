@@ -12,7 +12,11 @@ with ``heading`` an angle in radians or a 2-vector):
   attacker heads for the target as soon as the target is in R_I).
 * ``"adr"``: as ``"optimal"`` but ignoring R_III.
 * ``"safe"`` (attacker only): re-solve for the attacker's safe value each step and play
-  it (terminal points reached along certified-safe paths only).
+  it (terminal points reached along certified-safe paths only), with a margin: its paths
+  keep a clearance of two capture radii from the defender's disk until the last
+  ``max(5 dt, 0.05)`` before arrival. The safe value is an infimum: where the restriction
+  binds, its path touches the defender's disk before arrival, and a defender heading for
+  that point would capture an attacker riding it with any positive capture radius.
 * ``"intercept"`` (defender only): the paper's case 3 defender, who captures as early as
   possible: it predicts the attacker's path under the attacker's current open-loop plan
   (the solution's heading and thrust) and heads at full thrust for the earliest point of
@@ -115,14 +119,17 @@ def _unit(dx: float, dy: float, fallback: tuple[float, float] = (1.0, 0.0)) -> t
     return fallback
 
 
-def strategy(name: str, role: str, cache: Any = None) -> Strategy:
+def strategy(name: str, role: str, cache: Any = None, *, dt: float = 0.0, capture_radius: float = 0.0) -> Strategy:
     """The named strategy for ``role`` (``"attacker"`` or ``"defender"``) as a callable
     ``(GameState) -> (accel, heading)``.
 
     The strategies live in the Rust core (one implementation for both paths of
     :func:`simulate`); the callable evaluates the core's control for the state it is
     given. :func:`simulate` recognises these callables and runs the whole game in the
-    core. ``cache`` is accepted for compatibility and unused.
+    core. ``cache`` is accepted for compatibility and unused. ``dt`` and
+    ``capture_radius`` are the simulation's: the ``"safe"`` strategy keeps a clearance of
+    two capture radii from the defender's disk (see the module docstring); with the
+    default 0 it plays the safe value's own path.
     """
     if role not in ("attacker", "defender"):
         raise ValueError(f"role must be 'attacker' or 'defender', got {role!r}")
@@ -135,7 +142,7 @@ def strategy(name: str, role: str, cache: Any = None) -> Strategy:
 
     def named(s: GameState):
         a, d = s._core_players()
-        ux, uy = _core.strategy_control(name, role, a, d, s.damping, s.target, s.t)
+        ux, uy = _core.strategy_control(name, role, a, d, s.damping, s.target, s.t, dt, capture_radius)
         return math.hypot(ux, uy), (ux, uy)
 
     named.__name__ = f"{name}_{role}"
@@ -458,8 +465,9 @@ def simulate(
             final_distance=float(final), end_time=float(end), game=game, terminal_points=TP[:, 0:2],
             terminal_times=TP[:, 2], **params,
         )
-    fa: Strategy = attacker if sa is None else strategy(sa, "attacker")  # type: ignore[assignment]
-    fd: Strategy = defender if sd is None else strategy(sd, "defender")  # type: ignore[assignment]
+    kw = dict(dt=dt, capture_radius=capture_radius)  # the safe strategy's clearance, as in the core's loop
+    fa: Strategy = attacker if sa is None else strategy(sa, "attacker", **kw)  # type: ignore[assignment]
+    fd: Strategy = defender if sd is None else strategy(sd, "defender", **kw)  # type: ignore[assignment]
     ua, ud = game.attacker.max_accel, game.defender.max_accel
     xa, va = game.attacker.position, game.attacker.velocity
     xd, vd = game.defender.position, game.defender.velocity

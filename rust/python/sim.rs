@@ -152,8 +152,10 @@ fn advance_py(
     Ok((out(&adv.attacker), out(&adv.defender), adv.h, adv.event))
 }
 
-/// The control vector of a named strategy for `role` in one state.
+/// The control vector of a named strategy for `role` in one state; `dt` and
+/// `capture_radius` are the simulation's (the `safe` strategy's clearance; 0: none).
 #[pyfunction(name = "strategy_control")]
+#[pyo3(signature = (name, role, attacker, defender, damping, target, t, dt = 0.0, capture_radius = 0.0))]
 #[allow(clippy::too_many_arguments)]
 fn strategy_control_py(
     py: Python<'_>,
@@ -164,7 +166,15 @@ fn strategy_control_py(
     damping: f64,
     target: [f64; 2],
     t: f64,
+    dt: f64,
+    capture_radius: f64,
 ) -> PyResult<(f64, f64)> {
+    let mut cache = SolveCache::for_settings(&Settings {
+        dt: nonneg("dt", dt)?,
+        capture_radius: nonneg("capture_radius", capture_radius)?,
+        target_radius: 0.0,
+        t_max: 0.0,
+    });
     let r = parse_role(role)?;
     let n = named(name, r)?;
     let g = game(attacker, defender, damping)?;
@@ -173,7 +183,7 @@ fn strategy_control_py(
         game: g,
         target: vec2("target", target)?,
     };
-    let u = py.detach(|| control(&Control::Named(n), r, &s, &mut SolveCache::default()));
+    let u = py.detach(|| control(&Control::Named(n), r, &s, &mut cache));
     Ok((u.x, u.y))
 }
 
