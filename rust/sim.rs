@@ -256,7 +256,7 @@ impl SolveCache {
 
     fn get(&mut self, s: &State, include_r_iii: bool, safe: bool) -> Solution {
         if self.key != Some((include_r_iii, safe)) {
-            let solver = if safe && self.safe_clearance > 0.0 {
+            let mut solver = if safe && self.safe_clearance > 0.0 {
                 Solver::new_safe_with_clearance(
                     s.game,
                     s.target,
@@ -269,6 +269,8 @@ impl SolveCache {
             } else {
                 Solver::new(s.game, s.target, include_r_iii)
             };
+            // the strategies play the controls and the planned terminal point only
+            solver.controls_only = true;
             self.solution = solver.solve();
             self.key = Some((include_r_iii, safe));
         }

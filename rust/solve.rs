@@ -208,6 +208,12 @@ pub struct Solver {
     pub include_r_iii: bool,
     /// The safe value (docs/theory: The safe value): only terminal points reached along certified-safe paths.
     pub safe: bool,
+    /// Only what a strategy plays is needed (the closed-loop simulation): the nearest
+    /// terminal point, its time, the thrusts and headings, the outcome. The certificate
+    /// (caveats, index pair, `in_r_ii`, Theorem 4 residual) and the ties are then left
+    /// out (zero, NaN); the terminal point, time and controls are exactly those of the
+    /// full solve (see [`Solver::candidates`]).
+    pub controls_only: bool,
     scale: f64,
     profile: TangencyProfile,
 }
@@ -226,6 +232,7 @@ impl Solver {
             target,
             include_r_iii,
             safe: false,
+            controls_only: false,
             scale,
             profile: game.full_profile(),
         }
@@ -465,7 +472,11 @@ impl Solver {
     }
 
     fn status(&self, c: Curve, t: f64, h: &mut Hints) -> Status {
-        let x = self.point(c, t);
+        self.status_at(c, t, self.point(c, t), h)
+    }
+
+    /// [`Solver::status`] at `x = self.point(c, t)`, computed by the caller.
+    fn status_at(&self, c: Curve, t: f64, x: Vec2, h: &mut Hints) -> Status {
         if !(x.x.is_finite() && x.y.is_finite()) {
             return NO;
         }
@@ -620,7 +631,9 @@ impl Solver {
             if let Some(kd) = tr.kinds[k] {
                 return kd;
             }
-            let kd = self.status(curve, tr.ts[k], &mut tr.hints).kind;
+            let kd = self
+                .status_at(curve, tr.ts[k], tr.xs[k], &mut tr.hints)
+                .kind;
             tr.kinds[k] = Some(kd);
             kd
         };
@@ -646,14 +659,14 @@ impl Solver {
                     (t_end, t_in)
                 };
                 let (tg, dg) = Self::brent(dist, lo, hi);
-                let t =
-                    if dg < dist(t_in).min(dist(t_end)) && self.status(curve, tg, h).kind == kind {
-                        tg
-                    } else if dist(t_in) <= dist(t_end) {
-                        t_in
-                    } else {
-                        t_end
-                    };
+                let (d_in, d_end) = (dist(t_in), dist(t_end));
+                let t = if dg < d_in.min(d_end) && self.status(curve, tg, h).kind == kind {
+                    tg
+                } else if d_in <= d_end {
+                    t_in
+                } else {
+                    t_end
+                };
                 push(t, kind, out);
             };
         if ka == kb {
@@ -683,19 +696,21 @@ impl Solver {
         h: &mut Hints,
     ) -> f64 {
         let tol = 1e-11 * self.scale;
+        // the points at both ends, each computed once (a pure function of the time)
+        let (mut pa, mut pb) = (self.point(curve, t_in), self.point(curve, t_out));
         for _ in 0..80 {
             let m = 0.5 * (t_in + t_out);
             if m == t_in || m == t_out {
                 break;
             }
-            let (pa, pb) = (self.point(curve, t_in), self.point(curve, t_out));
             if (pa - pb).norm() <= tol {
                 break;
             }
-            if self.status(curve, m, h).kind == kind {
-                t_in = m;
+            let pm = self.point(curve, m);
+            if self.status_at(curve, m, pm, h).kind == kind {
+                (t_in, pa) = (m, pm);
             } else {
-                t_out = m;
+                (t_out, pb) = (m, pm);
             }
         }
         t_in
@@ -918,7 +933,15 @@ impl Solver {
         let mut cands: Vec<Candidate> = Vec::with_capacity(16);
         let mut best = f64::INFINITY;
         while let Some(Bound((lb, k, i))) = heap.pop() {
-            if lb > best + 2.0 * TIE_TOLERANCE * best {
+            // controls only: no ties are needed, and an interval whose bound exceeds the
+            // nearest candidate found holds only farther ones (the bounds come in
+            // ascending order and `best` only falls): the nearest candidate is the same
+            let done = if self.controls_only {
+                lb > best
+            } else {
+                lb > best + 2.0 * TIE_TOLERANCE * best
+            };
+            if done {
                 break;
             }
             let n0 = cands.len();
@@ -953,6 +976,11 @@ impl Solver {
         let Some(best) = cands.first().copied() else {
             return (self.degenerate(), Vec::new());
         };
+        if self.controls_only {
+            let mut sol = self.describe_controls(&best);
+            sol.safe = self.safe;
+            return (sol, Vec::new());
+        }
         // ties: other local minima within the tolerance, at distinct points
         let sep = 1e-7 * (self.scale + best.point.norm());
         let mut alts: Vec<Candidate> = Vec::new();
@@ -986,6 +1014,34 @@ impl Solver {
             sol.caveats |= CAVEAT_TIE;
         }
         (sol, alternatives)
+    }
+
+    /// The defender-win solution with terminal point `c`, without the certificate (see
+    /// [`Solver::controls_only`]): the same point, time, thrusts and headings as
+    /// [`Solver::describe`].
+    fn describe_controls(&self, c: &Candidate) -> Solution {
+        let g = *self.game();
+        let (x, t) = (c.point, c.time);
+        let ud = g.defender.max_accel;
+        let (strategy, ua) = match c.kind {
+            Kind::Adr => (ADR, g.attacker.max_accel),
+            _ => (MRR, self.mrr_thrust(c.curve, &x, t)),
+        };
+        let (ea, _) = self.normal(&g.attacker, &x, t, ua);
+        let (ed, _) = self.normal(&g.defender, &x, t, ud);
+        Solution {
+            outcome: DEFENDER_WINS,
+            strategy,
+            terminal_point: x,
+            value: c.dist,
+            terminal_time: t,
+            attacker_heading: ea,
+            defender_heading: ed,
+            attacker_accel: ua,
+            defender_accel: ud,
+            hamiltonian: f64::NAN,
+            ..Solution::default()
+        }
     }
 
     /// The defender-win solution with terminal point `c`.
@@ -1152,6 +1208,79 @@ mod tests {
         assert_eq!(s.strategy, ADR);
         assert!((s.value - 0.7789).abs() < 1e-4, "{}", s.value);
         assert!(s.hamiltonian.abs() < 1e-9, "{}", s.hamiltonian);
+    }
+
+    #[test]
+    fn controls_only_plays_exactly_the_full_solve() {
+        // random states (ties and R_III among them), plain and safe, with and without
+        // R_III: the same terminal point, time, thrusts, headings and outcome, bitwise
+        let mut seed = 987654321u64;
+        let mut rnd = |lo: f64, hi: f64| {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let mut states: Vec<(GameState, Vec2)> =
+            (1..=3).map(|n| (case(n), Vec2::zeros())).collect();
+        for i in 0..120 {
+            let g = GameState {
+                attacker: Player::new(
+                    [rnd(-2.0, 2.0), rnd(-2.0, 2.0)],
+                    [rnd(-1.5, 1.5), rnd(-1.5, 1.5)],
+                    1.0,
+                ),
+                defender: Player::new(
+                    [rnd(-2.0, 2.0), rnd(-2.0, 2.0)],
+                    [rnd(-1.5, 1.5), rnd(-1.5, 1.5)],
+                    2.0,
+                ),
+                mu: [0.0, 0.3, 1.0, 3.0][i % 4],
+            };
+            states.push((g, Vec2::new(rnd(-1.0, 1.0), rnd(-1.0, 1.0))));
+        }
+        let (mut defender_wins, mut ties) = (0, 0);
+        for (g, target) in states {
+            for include_r_iii in [true, false] {
+                for safe in [false, true] {
+                    let full = if safe {
+                        Solver::new_safe(g, target, include_r_iii)
+                    } else {
+                        Solver::new(g, target, include_r_iii)
+                    };
+                    let mut fast = if safe {
+                        Solver::new_safe(g, target, include_r_iii)
+                    } else {
+                        Solver::new(g, target, include_r_iii)
+                    };
+                    fast.controls_only = true;
+                    let (a, b) = (full.solve(), fast.solve());
+                    let key = |s: &Solution| {
+                        [
+                            s.terminal_point.x,
+                            s.terminal_point.y,
+                            s.terminal_time,
+                            s.value,
+                            s.attacker_accel,
+                            s.defender_accel,
+                            s.attacker_heading.x,
+                            s.attacker_heading.y,
+                            s.defender_heading.x,
+                            s.defender_heading.y,
+                        ]
+                        .map(f64::to_bits)
+                    };
+                    assert_eq!(key(&a), key(&b), "{g:?} {target:?} {a:?} {b:?}");
+                    assert_eq!(
+                        (a.outcome, a.strategy, a.safe),
+                        (b.outcome, b.strategy, b.safe)
+                    );
+                    defender_wins += usize::from(a.outcome == DEFENDER_WINS);
+                    ties += usize::from(a.alternatives > 0);
+                }
+            }
+        }
+        assert!(defender_wins > 300 && ties > 0, "{defender_wins} {ties}");
     }
 
     #[test]
