@@ -347,8 +347,11 @@ def solve(game: "Game", include_r_iii: bool = True, safe: bool = False) -> Solut
     paper's ADR-only answer, e.g. the case 2 contrast). With ``safe=True`` the answer is
     the attacker's safe value: only terminal points reached along certified-safe paths
     (the closure of R_I, and the R_III points whose MRR path stays outside the
-    defender's disk), a value the attacker can guarantee against any defender; never
-    below the unrestricted value.
+    defender's disk); never below the unrestricted value. It is an infimum: the attacker
+    can guarantee any distance above it against any defender, but where the restriction
+    binds the path to the reported point touches the defender's disk before arrival, so
+    the closed-loop ``"safe"`` strategy of :func:`dampedra.simulate` keeps a clearance of
+    two capture radii (docs/theory: The safe value).
     """
     for name, flag in (("include_r_iii", include_r_iii), ("safe", safe)):
         if not isinstance(flag, (bool, np.bool_)):
