@@ -771,7 +771,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_game_options(si)
     names = ("optimal", "adr", "pure_pursuit", "optimal_pursuit")
     si.add_argument("--attacker-strategy", choices=names + ("safe",), default="optimal",
-                    help="attacker's strategy (default optimal; safe: its guaranteed value)")
+                    help="attacker's strategy (default optimal; safe: its safe value, with a clearance of two capture radii)")
     si.add_argument("--defender-strategy", choices=names + ("robust", "intercept"), default="optimal",
                     help="defender's strategy (default optimal)")
     si.add_argument("--dt", type=chk.positive_float, default=0.0025,
