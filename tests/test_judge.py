@@ -212,6 +212,9 @@ def test_gains_are_zero_where_nobody_can_change_the_outcome():
     ex = exploitability(dampedra.Game(A, D, 1.0), evaluations=40, restarts=1, progress=False)
     assert ex.attacker.gain == 0.0 and ex.defender.gain == 0.0 and ex.nash_gap == 0.0
     assert ex.attacker.baseline == 0.0 and ex.discretisation == 0.0
+    # nothing beats reaching the target: the attacker's search stops at its own play,
+    # the defender's uses its budget
+    assert ex.attacker.evaluations == 1 and ex.defender.evaluations > 1
 
 
 def test_bad_arguments():

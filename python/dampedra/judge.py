@@ -199,7 +199,9 @@ def best_response(
         Simulations allowed in all: the responder's own play, up to 32 constant
         full-thrust headings (Normal plans), then CMA-ES coarse to fine: half of what is
         left over 8 long segments from the better of those, a quarter refining at
-        ``segments``, the rest shared by ``restarts`` random coarse starts.
+        ``segments``, the rest shared by ``restarts`` random coarse starts. The search
+        ends early once the attacker's plan reaches the target: no plan can do better
+        than 0 (``BestResponse.evaluations`` says how many were run).
     dt, capture_radius, target_radius
         Simulation settings (see :func:`dampedra.simulate`).
     seed : int
@@ -269,8 +271,13 @@ def best_response(
     best_x = _plan_from_controls(base, role, horizon, segments, u_max)
     best_f = evaluate([best_x])[0]
     used += 1
+
+    def optimal() -> bool:
+        # reaching the target (final distance 0) is the attacker's best possible outcome
+        return role == "attacker" and best_f <= 0.0
+
     # constant full-thrust headings (the Normal plans): a second structured start
-    n_const = min(32, max(0, evaluations - used) // 4)
+    n_const = 0 if optimal() else min(32, max(0, evaluations - used) // 4)
     const_xs = [np.tile([1.0, -math.pi + 2.0 * math.pi * k / n_const], segments) for k in range(n_const)]
     for x, f in zip(const_xs, evaluate(const_xs)):
         used += 1
@@ -315,7 +322,7 @@ def best_response(
         bar.update(used)
     try:
         for kind, x0, sigma, budget in stages:
-            if used >= evaluations or budget < 2:
+            if used >= evaluations or budget < 2 or optimal():
                 continue
             dim_seg = coarse if kind == "coarse" else segments
             lift = up if kind == "coarse" else (lambda x: x)
@@ -327,7 +334,7 @@ def best_response(
                  "tolfun": 1e-9, "tolx": 1e-9, "popsize": 12},
             )
             spent = 0
-            while not es.stop() and used < evaluations and spent < budget:
+            while not es.stop() and used < evaluations and spent < budget and not optimal():
                 xs = es.ask()
                 allowed = min(len(xs), evaluations - used, budget - spent)
                 xfs = [lift(np.asarray(x, dtype=float)) for x in xs[:allowed]]
