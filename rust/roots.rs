@@ -38,6 +38,9 @@ const MAX_ITER: usize = 200;
 /// Halvings after [`MAX_ITER`]: more than any bracket of doubles needs (2046 exponents and
 /// 53 mantissa bits).
 const BISECTION_LIMIT: usize = 2200;
+/// Below this, `|a|`, `|b| t` and `k t^2` (each at most 1e150 in the accepted range, or
+/// this) keep `F` and its squares far from overflow (see [`Shape::evaluable`]).
+const OVERFLOW_FREE: f64 = 1e153;
 /// Offsets `|x - x0|` below this are solved on a rescaled family (see [`Shape::roots`]).
 const TINY_OFFSET: f64 = 1e-140;
 
@@ -143,7 +146,9 @@ impl Hint {
 struct Eval {
     /// `H = (k phi2)^2 - |d|^2` with `d = a + b phi1`
     h: f64,
-    /// rounding scale of `h`
+    /// rounding scale of `h`: the squares, and the cancellation in `d = a + b phi1`
+    /// (its rounding is about `eps (|a| + |b| phi1)`, which for fast players is far above
+    /// `eps |d|`; docs/theory: What double precision can decide)
     scale: f64,
 }
 
@@ -392,9 +397,10 @@ impl Shape {
         let d = a + self.b * p.phi1;
         let r = self.k * p.phi2;
         let dd = d.norm_squared();
+        let cancel = 2.0 * dd.sqrt() * (a.norm() + self.bn * p.phi1);
         Eval {
             h: r * r - dd,
-            scale: r * r + dd,
+            scale: r * r + dd + cancel,
         }
     }
 
@@ -553,6 +559,9 @@ impl Shape {
                 if v == 0.0 {
                     return t;
                 }
+                if !(v.is_finite() && dv.is_finite()) {
+                    break; // overflow far from the root: the certified bracket below
+                }
                 // the a-posteriori stop of `refine` (quadratic convergence, predicted
                 // error below a quarter ulp), for simple roots of H only; accepted only
                 // on a verified narrow bracket around it (docs/theory: Certified stops)
@@ -623,6 +632,36 @@ impl Shape {
 
     /// All roots in `t >= 0` of `|a + b phi1|^2 - (k phi2)^2`, certified.
     pub fn roots(&self, a: Vec2, hint: &mut Hint) -> Roots {
+        let mut r = self.roots_in_range(a, hint);
+        for i in 0..r.count as usize {
+            if !self.evaluable(&a, r.t[i]) {
+                r.t[i] = f64::INFINITY;
+            }
+        }
+        r
+    }
+
+    /// Whether F is evaluated without overflow at the root t (`k phi2 = |a + b phi1|` and
+    /// their squares finite), so that its signs certify t. Beyond that range (roots above
+    /// about 1e154 time units for the slowest players of the accepted range) a root is
+    /// reported as inf, like a root beyond the doubles, never as a number the evaluation
+    /// could not check. Two multiplications for every ordinary root.
+    #[inline]
+    fn evaluable(&self, a: &Vec2, t: f64) -> bool {
+        if t.is_infinite()
+            || (t <= OVERFLOW_FREE
+                && self.bn * t <= OVERFLOW_FREE
+                && self.k * t * t <= OVERFLOW_FREE)
+        {
+            return true;
+        }
+        let p = phi(self.mu, t);
+        let e = self.eval(a, t);
+        e.scale.is_finite() && p.phi2.is_finite()
+    }
+
+    /// [`Shape::roots`] before the check of [`Shape::evaluable`].
+    fn roots_in_range(&self, a: Vec2, hint: &mut Hint) -> Roots {
         // exactly x = x0 (not `|a|^2 == 0`, which underflows for |a| < 1.5e-162)
         if a.x == 0.0 && a.y == 0.0 {
             if self.bb == 0.0 {
@@ -676,7 +715,8 @@ impl Shape {
         let s_min = (-ab / self.bb).max(0.0).min(self.p_t2.phi1); // NaN-safe, unlike clamp
         let d_min = (a + self.b * s_min).norm_squared();
         let r_max = self.k * self.p_t2.phi2;
-        if r_max * r_max < d_min * (1.0 - 8.0 * EPS) {
+        let noise = 8.0 * EPS * (d_min + 2.0 * d_min.sqrt() * (a.norm() + self.bn * s_min));
+        if r_max * r_max < d_min - noise {
             let t = self.single(&a, self.t2, hint.guess_single());
             hint.set_single(t);
             return Roots::one(t);

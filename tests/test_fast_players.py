@@ -317,6 +317,19 @@ def test_root_beyond_the_doubles_is_inf_never_zero():
     assert t[0] == math.inf or np.isnan(t[0]) is False and t[0] > 1e300
 
 
+def test_root_beyond_the_evaluable_range_is_inf():
+    # mu = 0, u = 1e-86, |v0| = 1.8e74: the root is about 2 |v0| / u = 3.6e160 time units,
+    # where phi2 = t^2 / 2 overflows: inf (as for a root beyond the doubles), never a
+    # number that F could not check (it was 1% off, and 1e234 for u = 3e-86)
+    v0 = (-1.7782794100389228e74, -1.0)
+    for u in (1e-86, 3e-86):
+        t = dampedra.reaching_times(dampedra.Player((0.0, 0.0), v0, u), 0.0, [[0.0, -1.0]]).times[0]
+        assert t[0] == math.inf and np.isnan(t[1]), (u, t)
+    # just inside the range the root is a checked number: 2 |v0| / u to rounding
+    t = dampedra.reaching_times(dampedra.Player((0.0, 0.0), (-1.0, 0.0), 1e-150), 0.0, [[0.0, -1.0]]).times[0]
+    assert t[0] == pytest.approx(2e150, rel=1e-12), t
+
+
 def test_barrier_time_without_underflow():
     got = dampedra.barrier_time(dampedra.Player((0.0, 0.0), (1e-30, 0.0), 1.0), 1e-300)
     want = float(O.barrier_time_mp((1e-30, 0.0), 1.0, 1e-300))
@@ -356,7 +369,25 @@ def _property(s):
         # Lemma t-change: a larger thrust bound reaches every point no later
         t2 = dampedra.reaching_times(p.with_accel(u2), mu, q).times[0]
         assert not np.isnan(t2[0])
-        assert t2[0] <= t[0] * (1 + 1e-12) or t[0] == np.inf, (s, t, t2)
+        # checked where the input determines both times: the rounding of the disk centre
+        # x0 + v0 phi1 (about eps (|x0 - x| + |v0| phi1)) small beside the radius u phi2
+        # at the root. Fast players far out along their path (R = 1e26, the point on the
+        # path) have centres rounded by more than the radius; their roots are decided by
+        # digits the input does not carry (docs/theory: What double precision can decide).
+        if t[0] < np.inf and _determined(p, mu, q[0], u, t[0]) and _determined(p, mu, q[0], u2, t2[0]):
+            assert t2[0] <= t[0] * (1 + 1e-12), (s, t, t2)
+
+
+def _determined(p, mu, x, u, t):
+    """Whether the disk centre at the root t is rounded by at most 1e-6 of the disk radius."""
+    t, mu, u = float(t), float(mu), float(u)  # Python floats: overflow to inf, no warning
+    if not math.isfinite(t) or t == 0.0:
+        return True
+    p1 = t if mu * t < 1e-12 else -math.expm1(-mu * t) / mu
+    p2 = t * t / 2 if mu * t < 1e-6 else (t - p1) / mu
+    a = math.hypot(float(p.position[0]) - float(x[0]), float(p.position[1]) - float(x[1]))
+    centre_rounding = 4e-16 * (a + math.hypot(float(p.velocity[0]), float(p.velocity[1])) * p1)
+    return centre_rounding <= 1e-6 * u * p2
 
 
 @settings(max_examples=5000)
