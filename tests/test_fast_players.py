@@ -1,5 +1,5 @@
 """Reaching times of fast players (R = mu |v0| / u from 1 to 1e12) and the edge cases of
-the accepted input range, against the 40-digit reference of oracle.py.
+the accepted input range, against the 40-digit reference of tests/reference.
 
 Points are built on the player's own Normal trajectories at known times, in mpmath, so a
 root is known by construction; each is rounded to doubles and its true root found by a
@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 import dampedra
-import oracle as O
+import reference as R
 
-M = O.M
+M = R.M
 
 
 def _family(x0, v0, u, mu, x):
@@ -32,7 +32,7 @@ def _f(fam, t):
     """F(t) = |a + b phi1|^2 - (k phi2)^2, its t-derivative, and its sensitivity to relative
     perturbations of the data: sum |dF/dp| |p| over the components of a, b and k."""
     a, b, k, mu = fam
-    em, p1, p2 = O.phi_mp(t, mu)
+    em, p1, p2 = R.phi_mp(t, mu)
     d = [a[i] + b[i] * p1 for i in range(2)]
     dd = d[0] ** 2 + d[1] ** 2
     r = k * p2
@@ -82,15 +82,15 @@ def _build(rng, n, log_r=(0.0, 12.0)):
     cases = []
     for _ in range(n):
         mu = float(rng.choice([0.0, 1e-8, 1.0, 50.0]))
-        R = 10.0 ** rng.uniform(*log_r)
-        speed = R / mu if mu > 0 else R  # mu = 0: R = |v0| / u with a unit time
+        ratio = 10.0 ** rng.uniform(*log_r)
+        speed = ratio / mu if mu > 0 else ratio  # mu = 0: R = |v0| / u with a unit time
         th0 = rng.uniform(-math.pi, math.pi)
         v0 = (speed * math.cos(th0), speed * math.sin(th0))
         u = 1.0
-        ts = float(O.barrier_time_mp(v0, u, mu))
+        ts = float(R.barrier_time_mp(v0, u, mu))
         T = ts * 10.0 ** rng.uniform(-3.0, 1.0)
         heading = rng.uniform(-math.pi, math.pi)
-        x, _ = O.normal_state_mp((0.0, 0.0), v0, u, mu, heading, T)
+        x, _ = R.normal_state_mp((0.0, 0.0), v0, u, mu, heading, T)
         cases.append(((0.0, 0.0), v0, u, mu, (float(x[0]), float(x[1])), T))
     return cases
 
@@ -177,7 +177,7 @@ def test_lost_pair_at_r_3e10():
 )
 def test_issue_reproducers(speed, heading, t, want):
     v0 = (speed, 0.0)
-    x, _ = O.normal_state_mp((0.0, 0.0), v0, 1.0, 1.0, heading, t)
+    x, _ = R.normal_state_mp((0.0, 0.0), v0, 1.0, 1.0, heading, t)
     pt = (float(x[0]), float(x[1]))
     row = dampedra.reaching_times(dampedra.Player((0.0, 0.0), v0, 1.0), 1.0, [pt]).times[0]
     roots = row[np.isfinite(row)]
@@ -192,7 +192,7 @@ def test_issue_reproducers(speed, heading, t, want):
 def test_cusp_time_of_a_fast_player():
     # t_u of Player((0,0),(1e10,0),1) at mu = 1: 21.492010303805434 (the issue's value)
     got = dampedra.cusp_time(dampedra.Player((0.0, 0.0), (1e10, 0.0), 1.0), 1.0)
-    want = float(O.cusp_time_mp((1e10, 0.0), 1.0, 1.0))
+    want = float(R.cusp_time_mp((1e10, 0.0), 1.0, 1.0))
     assert abs(want - 21.492010303805434) <= 1e-12 * want
     assert abs(got - want) <= 1e-13 * want, (got, want)
 
@@ -223,7 +223,7 @@ def test_root_beyond_the_doubles_is_inf_never_zero():
 
 def test_barrier_time_without_underflow():
     got = dampedra.barrier_time(dampedra.Player((0.0, 0.0), (1e-30, 0.0), 1.0), 1e-300)
-    want = float(O.barrier_time_mp((1e-30, 0.0), 1.0, 1e-300))
+    want = float(R.barrier_time_mp((1e-30, 0.0), 1.0, 1e-300))
     assert abs(got - want) <= 1e-15 * want, (got, want)
 
 

@@ -2,7 +2,7 @@
 force.
 
 The brute force never calls the solver: it marches rays from the target through the slow
-NumPy classifier of ``test_solve`` (docs/theory: Dominance regions, written out again, with its own root
+NumPy classifier of tests/reference (docs/theory: Dominance regions, written out again, with its own root
 finder), multisects the first point of the attacker's winning region W along each ray,
 and zooms in angle around the best ray. From a target in the capture region C, the first
 point of W along a ray is a point where C meets the ADR or a point of the closure of
@@ -22,22 +22,21 @@ import numpy as np
 import pytest
 
 import dampedra
-from test_solve import (
+from conftest import game_of
+from reference import (
     ADR,
     CAPTURE,
     R_III,
     describe,
-    game_of,
     hamiltonian_of,
     l_value,
-    behind_state,
-    near_case_2,
     probe_circle,
     scale_of,
     slow_labels,
     state,
     t_star_of,
 )
+from test_solve import behind_state, near_case_2
 
 # --------------------------------------------------------------------------------------
 # the brute force: rays from the target over the slow labels

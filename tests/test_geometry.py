@@ -1,8 +1,8 @@
 """One player's geometry (paper section 3.2, docs/theory: Dynamics and isochrones to The multiple reachable region and the barrier time) against computations written here.
 
-Every expected value is computed in this file, independently of the package: exact
-zero-order-hold integration and RK4 in NumPy, closed forms and finite differences in
-mpmath.  Nothing is a hard-coded expected output.
+Every expected value is computed independently of the package, here or in tests/reference:
+exact zero-order-hold integration and RK4 in NumPy, closed forms (tests/reference/kinematics.py)
+and finite differences in mpmath.  Nothing is a hard-coded expected output.
 
 - Lemma 1: the end point of any admissible control lies in the disk of
   ``dampedra.isochrone``; full-thrust constant-heading controls land on its circle.
@@ -20,126 +20,21 @@ from __future__ import annotations
 import functools
 import math
 
-import mpmath as mp
 import numpy as np
 import pytest
 
 import dampedra
+import reference as R
 from conftest import make_player
 
-DPS = 40
+DPS = R.DPS
 EPS = np.finfo(float).eps
+M = R.M
 
 
 # --------------------------------------------------------------------------------------
-# independent references
+# random players (the reference itself is tests/reference/kinematics.py)
 # --------------------------------------------------------------------------------------
-
-
-def np_phi(h, mu):
-    """(exp(-mu h), phi1(h), phi2(h)) in float64: expm1 plus a Taylor series for small mu h."""
-    h = np.asarray(h, dtype=float)
-    if mu == 0.0:
-        return np.ones_like(h), h.copy(), h * h / 2
-    x = mu * h
-    em1 = np.expm1(-x)
-    p1 = -em1 / mu
-    p2 = (h - p1) / mu
-    small = x < 1e-2
-    if np.any(small):
-        xs, hs = x[small], h[small]
-        s1 = np.zeros_like(xs)
-        s2 = np.zeros_like(xs)
-        for n in range(12, -1, -1):
-            s1 = s1 * (-xs) + 1.0 / math.factorial(n + 1)
-            s2 = s2 * (-xs) + 1.0 / math.factorial(n + 2)
-        p1[small] = hs * s1
-        p2[small] = hs * hs * s2
-    return em1 + 1.0, p1, p2
-
-
-def mp_phi(t, mu):
-    """(exp(-mu t), phi1, phi2) as mpf at the working precision (series for small mu t)."""
-    t = mp.mpf(t)
-    mu = mp.mpf(mu)
-    if mu == 0:
-        return mp.mpf(1), t, t * t / 2
-    x = mu * t
-    if x < mp.mpf("0.25"):
-        s1 = mp.mpf(0)
-        s2 = mp.mpf(0)
-        term = mp.mpf(1)  # (-x)^n / n!
-        n = 0
-        tiny = mp.mpf(10) ** (-mp.mp.dps - 5)
-        while True:
-            s1 += term / (n + 1)
-            s2 += term / ((n + 1) * (n + 2))
-            n += 1
-            term = term * (-x) / n
-            if abs(term) < tiny:
-                break
-        return mp.exp(-x), t * s1, t * t * s2
-    p1 = -mp.expm1(-x) / mu
-    return mp.exp(-x), p1, (t - p1) / mu
-
-
-def mp_F(a, b, k, mu, t):
-    """F(t) = |a + b phi1|^2 - (k phi2)^2 (docs/theory: Reaching times and the root family), a, b lists of mpf."""
-    _, p1, p2 = mp_phi(t, mu)
-    return (a[0] + b[0] * p1) ** 2 + (a[1] + b[1] * p1) ** 2 - (k * p2) ** 2
-
-
-def mp_arrival(x0, v0, u, mu, x, t):
-    """At a reaching time t of point x: heading e, arrival velocity v_f, v_f . e, radius."""
-    em, p1, p2 = mp_phi(t, mu)
-    c = [mp.mpf(x0[i]) + mp.mpf(v0[i]) * p1 for i in range(2)]
-    r = mp.mpf(u) * p2
-    d = [mp.mpf(x[i]) - c[i] for i in range(2)]
-    nd = mp.sqrt(d[0] ** 2 + d[1] ** 2)
-    e = [d[0] / nd, d[1] / nd]
-    vf = [mp.mpf(v0[i]) * em + mp.mpf(u) * e[i] * p1 for i in range(2)]
-    return e, vf, vf[0] * e[0] + vf[1] * e[1], r
-
-
-def mp_barrier(v0, u, mu):
-    s = mp.sqrt(mp.mpf(v0[0]) ** 2 + mp.mpf(v0[1]) ** 2)
-    if mu == 0:
-        return s / mp.mpf(u)
-    return mp.log1p(mp.mpf(mu) * s / mp.mpf(u)) / mp.mpf(mu)
-
-
-def mp_cusp(v0, u, mu):
-    """Root of u^2 e^{2 mu t} (phi1^2 + phi2) = |v0|^2 (increasing in t) by bisection."""
-    s2 = mp.mpf(v0[0]) ** 2 + mp.mpf(v0[1]) ** 2
-    u = mp.mpf(u)
-
-    def G(t):
-        em, p1, p2 = mp_phi(t, mu)
-        return u * u * (p1 * p1 + p2) - s2 * em * em
-
-    lo, hi = mp.mpf(0), mp_barrier(v0, u, mu)
-    assert G(hi) > 0
-    for _ in range(200):
-        mid = (lo + hi) / 2
-        if G(mid) < 0:
-            lo = mid
-        else:
-            hi = mid
-    return (lo + hi) / 2
-
-
-def mp_boundary_point(x0, v0, u, mu, t, branch):
-    """Paper eq. (boundary) + eq. (motion); branch 0 takes the upper signs."""
-    vx, vy = mp.mpf(v0[0]), mp.mpf(v0[1])
-    s2 = vx * vx + vy * vy
-    u = mp.mpf(u)
-    em, p1, p2 = mp_phi(t, mu)
-    q = u * p1 / em  # (u / mu)(e^{mu t} - 1)
-    m = mp.sqrt(max(s2 - q * q, mp.mpf(0)))
-    sg = 1 if branch == 0 else -1
-    sin = (-vy * q + sg * vx * m) / s2
-    cos = (-vx * q - sg * vy * m) / s2
-    return [mp.mpf(x0[0]) + vx * p1 + u * cos * p2, mp.mpf(x0[1]) + vy * p1 + u * sin * p2]
 
 
 def random_player(rng, mu_kind):
@@ -178,7 +73,7 @@ def zoh_integrate(x0, v0, mu, durations, controls):
     x = np.tile(np.asarray(x0, float), (n, 1))
     v = np.tile(np.asarray(v0, float), (n, 1))
     for k in range(durations.shape[1]):
-        em, p1, p2 = np_phi(durations[:, k], mu)
+        em, p1, p2 = R.phi_np(durations[:, k], mu)
         w = controls[:, k]
         x = x + v * p1[:, None] + w * p2[:, None]
         v = v * em[:, None] + w * p1[:, None]
@@ -288,7 +183,7 @@ def test_lemma1_every_disk_point_is_reachable(mu_kind):
         p = make_player(x0, v0, u)
         T = dampedra.barrier_time(p, mu) * rng.uniform(0.1, 3.0)
         c, r = dampedra.isochrone(p, mu, np.array([T]))
-        _, _, p2 = np_phi(np.array([T]), mu)
+        _, _, p2 = R.phi_np(np.array([T]), mu)
         m = 60
         rad = r[0] * np.sqrt(rng.uniform(0, 1, m))
         ang = rng.uniform(0, 2 * np.pi, m)
@@ -307,7 +202,7 @@ def test_lemma1_every_disk_point_is_reachable(mu_kind):
 @pytest.mark.parametrize("mu_kind", MU_KINDS)
 def test_isochrone_and_normal_trajectory_against_mpmath(mu_kind):
     rng = np.random.default_rng(404 + MU_KINDS.index(mu_kind))
-    with mp.workdps(DPS):
+    with M.workdps(DPS):
         for _ in range(3):
             x0, v0, u, mu = random_player(rng, mu_kind)
             p = make_player(x0, v0, u)
@@ -319,16 +214,16 @@ def test_isochrone_and_normal_trajectory_against_mpmath(mu_kind):
             xs, vs = dampedra.normal_trajectory(p, mu, th, times, accel=accel)
             xn, vn = dampedra.normal_trajectory(p, mu, th, times)
             for i, t in enumerate(times):
-                em, p1, p2 = mp_phi(t, mu)
-                cm = [mp.mpf(x0[j]) + mp.mpf(v0[j]) * p1 for j in range(2)]
+                em, p1, p2 = R.phi_mp(t, mu)
+                cm = [M.mpf(x0[j]) + M.mpf(v0[j]) * p1 for j in range(2)]
                 sc = float(abs(cm[0]) + abs(cm[1]) + u * p2)
                 assert abs(r[i] - float(u * p2)) <= 4 * EPS * float(u * p2)
                 for j in range(2):
                     assert abs(c[i, j] - float(cm[j])) <= 8 * EPS * sc
                 for acc, xx, vv in ((accel, xs, vs), (u, xn, vn)):
-                    e = [mp.cos(th), mp.sin(th)]
+                    e = [M.cos(th), M.sin(th)]
                     xm = [cm[j] + acc * e[j] * p2 for j in range(2)]
-                    vm = [mp.mpf(v0[j]) * em + acc * e[j] * p1 for j in range(2)]
+                    vm = [M.mpf(v0[j]) * em + acc * e[j] * p1 for j in range(2)]
                     vsc = float(abs(v0[0]) + abs(v0[1]) + acc * p1)
                     for j in range(2):
                         assert abs(xx[i, j] - float(xm[j])) <= 8 * EPS * (sc + acc * float(p2))
@@ -368,20 +263,20 @@ def test_lemma_tcrit_signs_and_dFdt():
     t-crit), and dF/dt by central differences equals -2 r (v_f . e): F goes + to - at an
     entering root and - to + at the leaving root t2 (the sign convention of docs/theory: Reaching times and the root family)."""
     checked = {0: 0, 1: 0, 2: 0, 3: 0}
-    with mp.workdps(DPS):
+    with M.workdps(DPS):
         for x0, v0, u, mu, p, pts, times, count in root_cases():
-            a0 = [mp.mpf(z) for z in x0]
-            b = [mp.mpf(z) for z in v0]
+            a0 = [M.mpf(z) for z in x0]
+            b = [M.mpf(z) for z in v0]
             for i in range(0, len(pts), 5):
                 x = pts[i]
-                a = [a0[0] - mp.mpf(x[0]), a0[1] - mp.mpf(x[1])]
+                a = [a0[0] - M.mpf(x[0]), a0[1] - M.mpf(x[1])]
                 js = [0] if count[i] == 1 else [1, 2, 3]
                 for col, j in enumerate(js):
                     t = times[i, col]
-                    e, vf, s, r = mp_arrival(x0, v0, u, mu, x, t)
+                    e, vf, s, r = R.arrival_mp(x0, v0, u, mu, x, t)
                     assert (s > 0) if j != 2 else (s < 0), (x0, v0, u, mu, x, j, t, float(s))
-                    h = mp.mpf(t) * mp.mpf(10) ** -12
-                    dF = (mp_F(a, b, u, mu, mp.mpf(t) + h) - mp_F(a, b, u, mu, mp.mpf(t) - h)) / (2 * h)
+                    h = M.mpf(t) * M.mpf(10) ** -12
+                    dF = (R.family_mp(a, b, u, mu, M.mpf(t) + h) - R.family_mp(a, b, u, mu, M.mpf(t) - h)) / (2 * h)
                     want = -2 * r * s
                     assert abs(dF - want) <= 1e-6 * abs(want), (j, float(dF), float(want))
                     assert (dF < 0) if j != 2 else (dF > 0)
@@ -439,7 +334,7 @@ def test_lemma_t_change_thrust_monotonicity():
 def _critical_points(a, b, k, mu, T, n=20001):
     """Sign changes of the forward differences of F(t) on a grid of [0, T] (float64)."""
     t = np.linspace(0, T, n)
-    _, p1, p2 = np_phi(t, mu)
+    _, p1, p2 = R.phi_np(t, mu)
     F = (a[0] + b[0] * p1) ** 2 + (a[1] + b[1] * p1) ** 2 - (k * p2) ** 2
     dF = np.diff(F)
     noise = 1e-12 * (np.abs(F).max())
@@ -497,25 +392,25 @@ def test_design3_cusp_time_is_inflection_of_H_in_s():
     positive after it, for any point (a = x0 - x drops out).  Second central differences
     in s, in mpmath."""
     rng = np.random.default_rng(606)
-    with mp.workdps(DPS):
+    with M.workdps(DPS):
         for i in range(12):
             x0, v0, u, mu = random_player(rng, MU_KINDS[i % 4])
             p = make_player(x0, v0, u)
             tu = dampedra.cusp_time(p, mu)
-            tu_mp = mp_cusp(v0, u, mu)
+            tu_mp = R.cusp_time_mp(v0, u, mu)
             assert abs(tu - float(tu_mp)) <= 1e-12 * float(tu_mp)
-            b = [mp.mpf(z) for z in v0]
-            mu_m = mp.mpf(mu)
+            b = [M.mpf(z) for z in v0]
+            mu_m = M.mpf(mu)
 
             def t_of_s(s):
-                return s if mu == 0 else -mp.log1p(-mu_m * s) / mu_m
+                return s if mu == 0 else -M.log1p(-mu_m * s) / mu_m
 
             for x in sample_points(p, mu, rng, 3):
-                a = [mp.mpf(x0[0] - x[0]), mp.mpf(x0[1] - x[1])]
+                a = [M.mpf(x0[0] - x[0]), M.mpf(x0[1] - x[1])]
                 for f in (0.3, 0.7, 0.95, 1.05, 1.4, 2.5):
-                    s = mp_phi(f * tu_mp, mu)[1]
-                    h = s * mp.mpf(10) ** -9
-                    H = [-mp_F(a, b, u, mu, t_of_s(s + d * h)) for d in (-1, 0, 1)]
+                    s = R.phi_mp(f * tu_mp, mu)[1]
+                    h = s * M.mpf(10) ** -9
+                    H = [-R.family_mp(a, b, u, mu, t_of_s(s + d * h)) for d in (-1, 0, 1)]
                     d2 = (H[0] - 2 * H[1] + H[2]) / (h * h)
                     assert (d2 < 0) if f < 1 else (d2 > 0), (x0, v0, u, mu, f, float(d2))
 
@@ -527,7 +422,7 @@ def test_design3_cusp_time_is_inflection_of_H_in_s():
 
 def test_gradient_matches_central_differences():
     checked = {0: 0, 1: 0, 2: 0, 3: 0}
-    with mp.workdps(DPS):
+    with M.workdps(DPS):
         for x0, v0, u, mu, p, pts, times, count in root_cases():
             sel = np.arange(0, len(pts), 9)
             P = pts[sel]
@@ -542,10 +437,10 @@ def test_gradient_matches_central_differences():
                 # guard against near-tangent arrivals where differences are ill-conditioned
                 ok = True
                 for col in range(len(js)):
-                    e, vf, s, r = mp_arrival(x0, v0, u, mu, pts[i], times[i, col])
+                    e, vf, s, r = R.arrival_mp(x0, v0, u, mu, pts[i], times[i, col])
                     want = [float(e[0] / s), float(e[1] / s)]
                     np.testing.assert_allclose(g[m, col], want, rtol=1e-9, atol=1e-9 * np.hypot(*want))
-                    if abs(s) < 0.05 * float(mp.sqrt(vf[0] ** 2 + vf[1] ** 2) + u * times[i, col]):
+                    if abs(s) < 0.05 * float(M.sqrt(vf[0] ** 2 + vf[1] ** 2) + u * times[i, col]):
                         ok = False
                 if not ok:
                     continue
@@ -576,17 +471,17 @@ def test_gradient_matches_central_differences():
 @pytest.mark.parametrize("mu_kind", MU_KINDS)
 def test_isochrones_nested_after_barrier_time(mu_kind):
     rng = np.random.default_rng(707 + MU_KINDS.index(mu_kind))
-    with mp.workdps(DPS):
+    with M.workdps(DPS):
         for _ in range(6):
             x0, v0, u, mu = random_player(rng, mu_kind)
             p = make_player(x0, v0, u)
             ts = dampedra.barrier_time(p, mu)
-            ts_mp = mp_barrier(v0, u, mu)
+            ts_mp = R.barrier_time_mp(v0, u, mu)
             assert abs(ts - float(ts_mp)) <= 4 * EPS * float(ts_mp)
             # at t_s the centre speed |v0| e^{-mu t} equals the radius growth u phi1
-            em, p1, _ = mp_phi(ts_mp, mu)
-            spd = mp.sqrt(mp.mpf(v0[0]) ** 2 + mp.mpf(v0[1]) ** 2)
-            assert abs(spd * em - u * p1) <= mp.mpf(10) ** -30 * spd
+            em, p1, _ = R.phi_mp(ts_mp, mu)
+            spd = M.sqrt(M.mpf(v0[0]) ** 2 + M.mpf(v0[1]) ** 2)
+            assert abs(spd * em - u * p1) <= M.mpf(10) ** -30 * spd
             # after t_s: every pair nested, |c2 - c1| <= r2 - r1
             t1 = ts * (1 + np.concatenate([[0.0], 10 ** rng.uniform(-8, 0.7, 60)]))
             t2 = t1 + ts * 10 ** rng.uniform(-8, 0.7, t1.size)
@@ -639,7 +534,7 @@ def boundary_cases():
 
 
 def test_mrr_boundary_layout_cusp_and_barrier():
-    with mp.workdps(DPS):
+    with M.workdps(DPS):
         for x0, v0, u, mu, p, L, b in boundary_cases():
             n = 40
             ts = dampedra.barrier_time(p, mu)
@@ -664,9 +559,9 @@ def test_mrr_boundary_layout_cusp_and_barrier():
             for T, B in ((b.times_i, b.b_i), (b.times_ii, b.b_ii)):
                 for k in range(0, n - 1, 3):
                     for br in range(2):
-                        want = mp_boundary_point(x0, v0, u, mu, T[k], br)
+                        want = R.mrr_boundary_mp(x0, v0, u, mu, T[k], br)
                         np.testing.assert_allclose(B[br, k], [float(w) for w in want], rtol=0, atol=1e-11 * (L + np.abs(x0).max()))
-            want = mp_boundary_point(x0, v0, u, mu, mp_barrier(v0, u, mu), 0)
+            want = R.mrr_boundary_mp(x0, v0, u, mu, R.barrier_time_mp(v0, u, mu), 0)
             np.testing.assert_allclose(b.barrier_point, [float(w) for w in want], rtol=0, atol=1e-6 * L)
             # reaching times at the cusp points (triple root ~ t_u, cube-root conditioned)
             # and at the barrier point (t2 = t3 = t_s, t1 < t_u)
@@ -739,12 +634,12 @@ def test_barrier_point_accuracy():
     """x_s = x0 + v0 phi1(t_s) - u phi2(t_s) v0 / |v0| (eq. boundary with M = 0) has no
     cancellation; both B_II branches end there (MRRBoundary docstring)."""
     bad = []
-    with mp.workdps(DPS):
+    with M.workdps(DPS):
         for x0, v0, u, mu, p, L, b in boundary_cases():
-            ts = mp_barrier(v0, u, mu)
-            _, p1, p2 = mp_phi(ts, mu)
-            s = mp.sqrt(mp.mpf(v0[0]) ** 2 + mp.mpf(v0[1]) ** 2)
-            want = np.array([float(mp.mpf(x0[j]) + mp.mpf(v0[j]) * (p1 - u * p2 / s)) for j in range(2)])
+            ts = R.barrier_time_mp(v0, u, mu)
+            _, p1, p2 = R.phi_mp(ts, mu)
+            s = M.sqrt(M.mpf(v0[0]) ** 2 + M.mpf(v0[1]) ** 2)
+            want = np.array([float(M.mpf(x0[j]) + M.mpf(v0[j]) * (p1 - u * p2 / s)) for j in range(2)])
             sc = L + np.abs(x0).max()
             for got in (b.barrier_point, b.b_ii[0, -1], b.b_ii[1, -1]):
                 err = np.abs(got - want).max() / sc
@@ -834,14 +729,14 @@ def _phi_grid():
 def test_phi_against_mpmath():
     rows = _phi_grid()
     assert len(rows) > 120
-    with mp.workdps(60):
+    with M.workdps(60):
         for mu in sorted({r[0] for r in rows}):
             t = np.array([r[1] for r in rows if r[0] == mu])
             p1 = dampedra.phi1(t, mu)
             p2 = dampedra.phi2(t, mu)
             assert p1.shape == t.shape and p2.shape == t.shape
             for i, ti in enumerate(t):
-                _, w1, w2 = mp_phi(ti, mu)
+                _, w1, w2 = R.phi_mp(ti, mu)
                 assert abs(p1[i] - float(w1)) <= 1e-15 * float(w1), (mu, ti, p1[i], w1)
                 assert abs(p2[i] - float(w2)) <= 1e-15 * float(w2), (mu, ti, p2[i], w2)
     # mu = 0 exactly: t and t^2 / 2

@@ -10,7 +10,9 @@ import pytest
 import dampedra
 from dampedra.judge import Plan, best_response, exploitability, exploitability_many
 
-from test_solve import centre, game_of, state
+from conftest import game_of
+from reference import centre_np as centre
+from reference import state
 
 
 def _box_states(seed, n):

@@ -6,9 +6,9 @@ each.  Three quarters of the points are put in or near the multiple reachable re
 purpose: on the MRR boundary of the paper's eq. (boundary) displaced by 1e-11 to 1e-1
 of the region's size, between the two branches, and around the cusp points.
 
-The oracle (tests/oracle.py) finds every root by dense sampling plus derivative
+The reference (tests/reference, ``solve_family``) finds every root by dense sampling plus derivative
 bracketing and polishes it in 40-digit mpmath.  Root counts must agree except within
-oracle.DEG_BAND (1e-9, relative) of a double or triple root.  Each root must agree to
+reference.DEG_BAND (1e-9, relative) of a double or triple root.  Each root must agree to
 1e-12 relative, or to the float64 conditioning bound of the oracle (C = 256 unit
 roundoffs in F) where that is larger, i.e. next to a double root or when the point is
 tiny compared with the coordinates.
@@ -16,64 +16,31 @@ tiny compared with the coordinates.
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
 import dampedra
-import oracle as O
+import reference as R
 from conftest import make_player
 
-N_PLAYERS = 120
-N_POINTS = 100
-
-
-@functools.lru_cache(maxsize=None)
-def cases():
-    rng = np.random.default_rng(11)
-    players = []
-    for i in range(N_PLAYERS):
-        # a fixed share of undamped and nearly undamped players
-        mu = None
-        if i % 10 == 0:
-            mu = 0.0
-        elif i % 10 == 1:
-            mu = "tiny"
-        pl = O.random_player(rng, mu=None if mu == "tiny" else mu)
-        if mu == "tiny":
-            pl["mu"] = float(10 ** rng.uniform(-12, -6)) / pl["tau"]
-        players.append(pl)
-    # extreme scales: the same geometry at 1e-7 and 1e7 (time scale 1)
-    for s in (1e-7, 1e7):
-        players.append(dict(x0=np.array([0.3, -1.1]) * s, v0=np.array([3.0, 1.5]) * s, u=1.7 * s, mu=0.8, L=s, tau=1.0))
-    pts, kinds, pid = [], [], []
-    for j, pl in enumerate(players):
-        p, k = O.points_near_mrr(rng, pl, N_POINTS)
-        pts.append(p)
-        kinds.append(k)
-        pid.append(np.full(N_POINTS, j))
-    pts = np.concatenate(pts)
-    kinds = np.concatenate(kinds)
-    pid = np.concatenate(pid)
-    x0 = np.array([players[j]["x0"] for j in pid])
-    v0 = np.array([players[j]["v0"] for j in pid])
-    u = np.array([players[j]["u"] for j in pid])
-    mu = np.array([players[j]["mu"] for j in pid])
-    ref = O.reaching_times(x0, v0, u, mu, pts)
-    # the package, one vectorised call per player
+@pytest.fixture(scope="module")
+def c(reaching_reference):
+    """The session's reference cases with the package's answers, one vectorised call per
+    player."""
+    r = reaching_reference
+    pts, pid = r["pts"], r["pid"]
     times = np.empty((pts.shape[0], 3))
     count = np.empty(pts.shape[0], dtype=int)
     indices = np.empty((pts.shape[0], 3), dtype=int)
-    for j, pl in enumerate(players):
+    for j, pl in enumerate(r["players"]):
         sel = pid == j
         rt = dampedra.reaching_times(make_player(pl["x0"], pl["v0"], pl["u"]), pl["mu"], pts[sel])
         times[sel] = rt.times
         count[sel] = rt.count
         indices[sel] = rt.indices
-    return dict(players=players, pts=pts, kinds=kinds, pid=pid, x0=x0, v0=v0, u=u, mu=mu, ref=ref, times=times, count=count, indices=indices)
+    return dict(r, times=times, count=count, indices=indices)
 
 
 def _describe(c, i):
@@ -85,8 +52,7 @@ def _describe(c, i):
     )
 
 
-def test_case_mix():
-    c = cases()
+def test_case_mix(c):
     ref = c["ref"]
     n = ref.count.size
     assert n >= 10_000
@@ -97,16 +63,14 @@ def test_case_mix():
     assert ((c["mu"] > 0) & (c["mu"] < 1e-5)).sum() >= 1000
 
 
-def test_root_counts():
-    c = cases()
+def test_root_counts(c):
     ref = c["ref"]
-    bad = np.nonzero((c["count"] != ref.count) & (ref.deg >= O.DEG_BAND))[0]
+    bad = np.nonzero((c["count"] != ref.count) & (ref.deg >= R.DEG_BAND))[0]
     msg = "\n".join(_describe(c, i) for i in bad[:10])
     assert bad.size == 0, f"{bad.size} root counts differ outside the degenerate band:\n{msg}"
 
 
-def test_root_values():
-    c = cases()
+def test_root_values(c):
     ref = c["ref"]
     same = c["count"] == ref.count
     tol = ref.tolerance()
@@ -126,11 +90,10 @@ def test_root_values():
     assert rel.max() <= 1e-12, f"worst relative error on well-conditioned roots {rel.max():.3e}"
 
 
-def test_band_cases_consistent():
+def test_band_cases_consistent(c):
     """Where the counts differ (only next to a double/triple root), the package's roots
     are still roots: each lies near an oracle root or near the oracle's near-double
     extremum, and the oracle's isolated root is found."""
-    c = cases()
     ref = c["ref"]
     diff = np.nonzero(c["count"] != ref.count)[0]
     for i in diff:
@@ -146,8 +109,7 @@ def test_band_cases_consistent():
                 assert np.min(np.abs(got - t)) <= 1e-9 * t, _describe(c, i)
 
 
-def test_layout_and_indices():
-    c = cases()
+def test_layout_and_indices(c):
     t = c["times"]
     cnt = c["count"]
     assert set(np.unique(cnt)) <= {1, 3}
@@ -189,8 +151,8 @@ def test_at_rest_closed_form(mu):
     assert np.all(rt.count == 1)
     d = np.hypot(*(pts - x0).T)
     for i in range(0, 200, 7):
-        dm = O.M.sqrt(sum((O.M.mpf(x0[j]) - O.M.mpf(pts[i, j])) ** 2 for j in range(2)))
-        want = O.bisect_mp(lambda t: 1.5 * O.phi2_mp(t, mu) - dm, 0, 1e7, rel=1e-20)
+        dm = R.M.sqrt(sum((R.M.mpf(x0[j]) - R.M.mpf(pts[i, j])) ** 2 for j in range(2)))
+        want = R.bisect_mp(lambda t: 1.5 * R.phi2_mp(t, mu) - dm, 0, 1e7, rel=1e-20)
         assert abs(rt.times[i, 0] - float(want)) <= 1e-12 * float(want)
     if mu == 0:
         np.testing.assert_allclose(rt.times[:, 0], np.sqrt(2 * d / 1.5), rtol=1e-13)
@@ -204,9 +166,9 @@ def test_at_rest_closed_form(mu):
 def test_hypothesis_points(x, y, vx, vy, u, mu, px, py):
     if np.hypot(px - x, py - y) < 1e-9:
         return
-    ref = O.reaching_times([x, y], [vx, vy], u, mu, [[px, py]])
+    ref = R.reaching_times([x, y], [vx, vy], u, mu, [[px, py]])
     rt = dampedra.reaching_times(make_player((x, y), (vx, vy), u), mu, [px, py])
-    if ref.deg[0] < O.DEG_BAND:
+    if ref.deg[0] < R.DEG_BAND:
         return
     assert int(rt.count) == ref.count[0]
     tol = ref.tolerance()[0]

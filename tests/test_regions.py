@@ -1,283 +1,52 @@
 """Region labels (docs/theory: Dominance regions), region maps, the curve L and the figures.
 
-The reference is a slow classifier written here from docs/theory.md (up to Dominance regions) with plain
-NumPy and dense sampling; it never calls the package:
+The reference is the slow classifier of tests/reference/regions.py, written from
+docs/theory.md (up to Dominance regions) with plain NumPy and dense sampling; it never
+calls the package:
 
-* reaching times of both players: F(t) = |x0 - x + v0 phi1(t)|^2 - (u phi2(t))^2 sampled
-  on a uniform grid of 4096 steps up to a horizon (the doubling search below), every
-  sign change refined by bisection; + to - is an entering root, - to + a leaving one;
-* T* and T*(u): the first sign change of the internal-tangency family
-  |a + b phi1|^2 - ((u_D - u) phi2)^2 (a = x_A0 - x_D0, b = v_A0 - v_D0), same method;
+* reaching times of both players: the float64 root family of tests/reference/roots.py
+  (``family_roots``: dF/dt sampled on 4096 uniform steps up to a horizon found by
+  doubling, every extremum and root refined by bisection); + to - is an entering root,
+  - to + a leaving one;
+* T* and T*(u): the first root of the internal-tangency family
+  |a + b phi1|^2 - ((u_D - u) phi2)^2 (a = x_A0 - x_D0, b = v_A0 - v_D0), 32768 steps;
 * the R_I path check: |x_A(tau) - c_D(tau)| - r_D(tau) at 2048 samples of [0, t) along
   the attacker's full-thrust Normal path to x arriving at the root t (the smallest
   sample then refined by golden section between its neighbours);
 * R_III exactly as docs/theory: Dominance regions, with u_hat = |x - c_A(tD2)| / phi2(tD2).
 
-Kinematics (phi1, phi2) come from tests/oracle.py (independent of the package).
+The slow labels of the 54 map-check states are built once per run (the session fixture
+``region_reference`` of tests/conftest.py); the 40-digit reference (``solve_family``)
+checks R_III and the L curve.
 """
 
 from __future__ import annotations
 
 import enum
-import functools
 import math
 
 import numpy as np
 import pytest
 
 import dampedra
-import oracle as O
-from conftest import assert_clean_error, make_player
+import reference as R
+from conftest import (
+    REGION_NT,
+    assert_clean_error,
+    game_of,
+    make_player,
+    paper_case_state,
+    region_slow_classify,
+    region_states,
+)
 
-CAPTURE, R_I, R_II, R_III = 0, 1, 2, 3
-
-NT = 4096  # time samples of a root family
-NPATH = 2048  # samples of the attacker's path in the R_I check
-BISECT = 64
-
-
-# --------------------------------------------------------------------------------------
-# the slow classifier
-# --------------------------------------------------------------------------------------
-
-
-def _phi(t, mu):
-    _, p1, p2 = O.phi_np(t, mu)
-    return p1, p2
-
-
-def _horizon(amax, bnorm, k, mu):
-    """A time T after which |a + b phi1| <= amax + bnorm phi1 < k phi2 (so F < 0 for good).
-
-    g(t) = k phi2 - bnorm phi1 - amax is convex with g(0) <= 0: once positive it stays so.
-    """
-    T = 1e-3
-    while True:
-        p1, p2 = _phi(np.array([T]), mu)
-        if k * p2[0] > amax + bnorm * p1[0]:
-            return T
-        T *= 2.0
-
-
-def _family_roots(a, b, k, mu, nt=NT, chunk=256):
-    """Roots in t > 0 of F(t) = |a + b phi1|^2 - (k phi2)^2 per row.
-
-    a: (n, 2); b: (2,) or (n, 2); k: scalar or (n,).  Returns (times (n, 3) NaN padded,
-    count (n,), entering (n, 3) bool).
-    """
-    a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
-    n = a.shape[0]
-    b = np.broadcast_to(np.asarray(b, dtype=np.float64), (n, 2))
-    k = np.broadcast_to(np.asarray(k, dtype=np.float64), (n,))
-    times = np.full((n, 3), np.nan)
-    entering = np.zeros((n, 3), dtype=bool)
-    count = np.zeros(n, dtype=np.int64)
-    if n == 0:
-        return times, count, entering
-    T = _horizon(float(np.max(np.hypot(a[:, 0], a[:, 1]))), float(np.max(np.hypot(b[:, 0], b[:, 1]))),
-                 float(np.min(k)), mu)
-    tg = np.linspace(0.0, T, nt + 1)
-    p1, p2 = _phi(tg, mu)
-
-    def F(rows, t):
-        q1, q2 = _phi(t, mu)
-        cx = a[rows, 0] + b[rows, 0] * q1
-        cy = a[rows, 1] + b[rows, 1] * q1
-        r = k[rows] * q2
-        return cx * cx + cy * cy - r * r
-
-    for s in range(0, n, chunk):
-        rows = np.arange(s, min(n, s + chunk))
-        cx = a[rows, 0, None] + b[rows, 0, None] * p1
-        cy = a[rows, 1, None] + b[rows, 1, None] * p1
-        r = k[rows, None] * p2
-        neg = cx * cx + cy * cy - r * r < 0
-        i, j = np.nonzero(neg[:, 1:] != neg[:, :-1])
-        if i.size == 0:
-            continue
-        gi = rows[i]
-        lo, hi = tg[j].copy(), tg[j + 1].copy()
-        slo = neg[i, j]
-        for _ in range(BISECT):
-            mid = 0.5 * (lo + hi)
-            same = (F(gi, mid) < 0) == slo
-            lo = np.where(same, mid, lo)
-            hi = np.where(same, hi, mid)
-        root = 0.5 * (lo + hi)
-        # rank of each root within its row (np.nonzero is row-major, so ascending)
-        first = np.searchsorted(i, i, side="left")
-        rank = np.arange(i.size) - first
-        assert rank.max() < 3, "more than three roots sampled: the oracle is broken"
-        times[gi, rank] = root
-        entering[gi, rank] = ~slo  # F >= 0 before, < 0 after: + to -
-        np.add.at(count, gi, 1)
-    return times, count, entering
-
-
-def _first_internal(st, u):
-    """T*(u) for an array of attacker thrusts u (first internal tangency)."""
-    u = np.atleast_1d(np.asarray(u, dtype=np.float64))
-    a = np.broadcast_to(st["xa"] - st["xd"], (u.size, 2))
-    t, c, _ = _family_roots(a, st["va"] - st["vd"], st["ud"] - u, st["mu"], nt=8 * NT)
-    assert np.all(c >= 1)
-    return t[:, 0]
-
-
-def _center(x0, v0, mu, t):
-    p1, _ = _phi(t, mu)
-    return x0 + v0 * p1[..., None]
-
-
-def _path_safe(st, pts, t, npath=NPATH, chunk=256):
-    """Dense-sampling R_I path check for points pts (m, 2) reached at times t (m,)."""
-    mu, ua, ud = st["mu"], st["ua"], st["ud"]
-    out = np.zeros(t.size, dtype=bool)
-    s = np.arange(npath) / npath  # [0, 1)
-    for c0 in range(0, t.size, chunk):
-        sl = slice(c0, min(t.size, c0 + chunk))
-        tt = t[sl]
-        d = pts[sl] - _center(st["xa"], st["va"], mu, tt)
-        e = d / np.hypot(d[:, 0], d[:, 1])[:, None]
-        tau = tt[:, None] * s
-        p1, p2 = _phi(tau, mu)
-        wx = (st["xa"][0] - st["xd"][0]) + (st["va"][0] - st["vd"][0]) * p1 + ua * e[:, 0, None] * p2
-        wy = (st["xa"][1] - st["xd"][1]) + (st["va"][1] - st["vd"][1]) * p1 + ua * e[:, 1, None] * p2
-        g = np.hypot(wx, wy) - ud * p2
-        safe = np.all(g > 0, axis=1)
-        # refine the sampled minimum (golden section between its neighbours), so a dip
-        # narrower than the sample step is still seen
-        k = np.argmin(g, axis=1)
-        lo = tt * np.maximum(k - 1, 0) / npath
-        hi = tt * np.minimum(k + 1, npath) / npath
-        a_ = st["xa"] - st["xd"]
-        b_ = st["va"] - st["vd"]
-
-        def gval(tau):
-            q1, q2 = _phi(tau, mu)
-            w = a_ + b_ * q1[:, None] + ua * e * q2[:, None]
-            return np.hypot(w[:, 0], w[:, 1]) - ud * q2
-
-        r = (math.sqrt(5) - 1) / 2
-        for _ in range(40):
-            m1 = hi - r * (hi - lo)
-            m2 = lo + r * (hi - lo)
-            left = gval(m1) < gval(m2)
-            hi = np.where(left, m2, hi)
-            lo = np.where(left, lo, m1)
-        out[sl] = safe & (gval(0.5 * (lo + hi)) > 0)
-    return out
-
-
-def slow_classify(st, pts):
-    """Labels, attacker root count and defender root count of pts (..., 2)."""
-    pts = np.asarray(pts, dtype=np.float64)
-    lead = pts.shape[:-1]
-    P = pts.reshape(-1, 2)
-    n = P.shape[0]
-    mu = st["mu"]
-    ta, na, ent_a = _family_roots(st["xa"] - P, st["va"], st["ua"], mu)
-    td, nd, _ = _family_roots(st["xd"] - P, st["vd"], st["ud"], mu)
-    tstar = _first_internal(st, st["ua"])[0]
-
-    # ADR / R_I candidates: attacker roots before T* with x strictly outside D's disk
-    with np.errstate(invalid="ignore"):
-        cand = ta < tstar
-    ii, jj = np.nonzero(cand)
-    tc = ta[ii, jj]
-    cdx = _center(st["xd"], st["vd"], mu, tc)
-    _, p2 = _phi(tc, mu)
-    outside = np.hypot(*(P[ii] - cdx).T) > st["ud"] * p2
-    ii, tc = ii[outside], tc[outside]
-    adr = np.zeros(n, dtype=bool)
-    adr[ii] = True
-    r1 = np.zeros(n, dtype=bool)
-    if ii.size:
-        r1[ii[_path_safe(st, P[ii], tc)]] = True
-
-    # R_III
-    r3 = np.zeros(n, dtype=bool)
-    m = np.nonzero(~adr & (nd == 3))[0]
-    if m.size:
-        d1, d2 = td[m, 0], td[m, 1]
-        with np.errstate(invalid="ignore"):
-            ok = np.any(ent_a[m] & (ta[m] > d1[:, None]) & (ta[m] < d2[:, None]), axis=1)
-        m, d2 = m[ok], d2[ok]
-        if m.size:
-            _, p2 = _phi(d2, mu)
-            ca = _center(st["xa"], st["va"], mu, d2)
-            uhat = np.hypot(*(P[m] - ca).T) / p2
-            ok = uhat <= st["ua"]
-            m, d2, uhat = m[ok], d2[ok], uhat[ok]
-            if m.size:
-                r3[m[d2 < _first_internal(st, uhat)]] = True
-
-    lab = np.full(n, CAPTURE, dtype=np.uint8)
-    lab[r3] = R_III
-    lab[adr] = R_II
-    lab[r1] = R_I
-    return lab.reshape(lead), na.reshape(lead), nd.reshape(lead)
+CAPTURE, R_I, R_II, R_III = R.CAPTURE, R.R_I, R.R_II, R.R_III
+NT = REGION_NT  # samples of the players' root families in the slow classifier
 
 
 # --------------------------------------------------------------------------------------
-# game states
+# the package against the slow classifier, on the states of conftest.region_all_states
 # --------------------------------------------------------------------------------------
-
-
-def _state(xa, va, ua, xd, vd, ud, mu):
-    return dict(xa=np.array(xa, float), va=np.array(va, float), ua=float(ua),
-                xd=np.array(xd, float), vd=np.array(vd, float), ud=float(ud), mu=float(mu))
-
-
-def _game(st):
-    return dampedra.Game(make_player(st["xa"], st["va"], st["ua"]), make_player(st["xd"], st["vd"], st["ud"]), st["mu"])
-
-
-def _case_state(case):
-    xa, va, xd, vd = dampedra.PAPER_CASES[case]
-    return _state(xa, va, 1.0, xd, vd, 2.0, 1.0)
-
-
-def _cell_centres(extent, n):
-    x0, x1, y0, y1 = extent
-    x = x0 + (x1 - x0) * (np.arange(n) + 0.5) / n
-    y = y0 + (y1 - y0) * (np.arange(n) + 0.5) / n
-    X, Y = np.meshgrid(x, y)
-    return np.stack([X, Y], axis=-1)
-
-
-def random_states(seed=7):
-    """(state, extent, resolution) triples: near paper case 2, a fast defender just behind
-    a slow attacker, and generic states."""
-    rng = np.random.default_rng(seed)
-    out = []
-    c2 = _case_state(2)
-    for _ in range(18):  # around case 2
-        st = _state(c2["xa"] + 0.05 * rng.normal(size=2), c2["va"] + 0.15 * rng.normal(size=2), 1.0,
-                    c2["xd"] + 0.05 * rng.normal(size=2), c2["vd"] + 0.25 * rng.normal(size=2),
-                    rng.uniform(1.6, 2.6), rng.uniform(0.6, 1.6))
-        h = rng.uniform(0.3, 0.6)
-        out.append((st, (st["xa"][0] - h, st["xa"][0] + h, st["xa"][1] - h, st["xa"][1] + h), 32))
-    for _ in range(20):  # fast defender just behind a slow attacker
-        ang = rng.uniform(0, 2 * np.pi)
-        n_ = np.array([np.cos(ang), np.sin(ang)])
-        perp = np.array([-n_[1], n_[0]])
-        xa = rng.normal(size=2)
-        va = 0.1 * rng.normal(size=2)
-        dist = rng.uniform(0.2, 0.5)
-        xd = xa - dist * n_ + rng.choice([-1.0, 1.0]) * rng.uniform(0.06, 0.2) * perp
-        vd = rng.uniform(1.0, 2.5) * n_ + 0.1 * rng.normal(size=2)
-        mu = 0.0 if rng.uniform() < 0.2 else rng.uniform(0.3, 2.0)
-        st = _state(xa, va, 1.0, xd, vd, rng.uniform(1.5, 2.6), mu)
-        h = rng.uniform(0.3, 0.6)
-        out.append((st, (xa[0] - h, xa[0] + h, xa[1] - h, xa[1] + h), 32))
-    for _ in range(14):  # generic
-        ua = rng.uniform(0.3, 1.0)
-        st = _state(rng.normal(size=2), rng.normal(size=2), ua, rng.normal(size=2), rng.normal(size=2),
-                    ua * rng.uniform(1.2, 3.0), 0.0 if rng.uniform() < 0.2 else rng.uniform(0.2, 2.0))
-        lo = np.minimum(st["xa"], st["xd"]) - 1.0
-        hi = np.maximum(st["xa"], st["xd"]) + 1.0
-        out.append((st, (lo[0], hi[0], lo[1], hi[1]), 24))
-    return out
 
 
 def _touches_boundary(lab):
@@ -296,33 +65,24 @@ def _boundary_nearby(st, game, x, h, m=7):
     sx = x[0] + h[0] * np.linspace(-1.0, 1.0, m)
     sy = x[1] + h[1] * np.linspace(-1.0, 1.0, m)
     P = np.stack(np.meshgrid(sx, sy), axis=-1)
-    a = slow_classify(st, P)[0]
+    a = region_slow_classify(st, P).labels
     b = game.classify(P)
     return np.unique(a).size > 1 or np.unique(b).size > 1
 
 
-def _all_states():
-    c2 = _case_state(2)
-    xa = c2["xa"]
-    return [
-        (c2, (xa[0] - 0.4, xa[0] + 0.4, xa[1] - 0.4, xa[1] + 0.4), 40),
-        (c2, (-1.0, 1.0, -1.0, 1.0), 40),
-    ] + random_states()
+@pytest.fixture(scope="module")
+def comparisons(region_reference):
+    """Package and slow labels on every state of region_all_states (tests 1-3 share it)."""
+    return _compare([(r["st"], r["ext"], r["n"]) for r in region_reference], region_reference)
 
 
-@functools.lru_cache(maxsize=None)
-def comparisons():
-    """Package and slow labels on every state of _all_states (cached: tests 1-3 share it)."""
-    return _compare(_all_states())
-
-
-def _compare(states):
+def _compare(states, reference=None):
     """Even states go through region_map, odd ones through classify(points, masks=True) on
-    the same cell centres."""
+    the same cell centres; the slow labels from ``reference`` (the session's) when given."""
     rows = []
     for k, (st, ext, n) in enumerate(states):
-        game = _game(st)
-        pts = _cell_centres(ext, n)
+        game = game_of(st)
+        pts = R.cell_centres(ext, n)
         if k % 2 == 0:
             m = game.region_map(ext, n, progress=False)
             np.testing.assert_allclose(m.x, pts[0, :, 0], rtol=0, atol=1e-15)
@@ -330,7 +90,11 @@ def _compare(states):
             lab, ma, md = m.labels, m.in_mrr_attacker, m.in_mrr_defender
         else:
             lab, ma, md = game.classify(pts, masks=True)
-        ref, na, nd = slow_classify(st, pts)
+        if reference is None:
+            c = region_slow_classify(st, pts)
+            ref, na, nd = c.labels, c.na, c.nd
+        else:
+            ref, na, nd = reference[k]["ref"], reference[k]["na"], reference[k]["nd"]
         rows.append(dict(st=st, ext=ext, n=n, game=game, pts=pts, lab=lab, ma=ma, md=md, ref=ref, na=na, nd=nd))
     return rows
 
@@ -381,26 +145,26 @@ def _check_agreement(rows, min_states):
     )
 
 
-def test_labels_match_slow_classifier():
+def test_labels_match_slow_classifier(comparisons):
     """54 game states (52 random), 24x24 to 40x40 cells each, against the slow classifier."""
-    _check_agreement(comparisons(), 50)
+    _check_agreement(comparisons, 50)
 
 
 @pytest.mark.slow
 def test_labels_match_slow_classifier_large():
     """A larger tier: 156 more random states at 40x40 and case 2 at 128x128."""
-    c2 = _case_state(2)
+    c2 = paper_case_state(2)
     xa = c2["xa"]
     states = [(c2, (xa[0] - 0.4, xa[0] + 0.4, xa[1] - 0.4, xa[1] + 0.4), 128)]
     for seed in (11, 12, 13):
-        states += [(st, ext, 40) for st, ext, _ in random_states(seed)]
+        states += [(st, ext, 40) for st, ext, _ in region_states(seed)]
     _check_agreement(_compare(states), 150)
 
 
-def test_mrr_masks_match_slow_root_counts():
+def test_mrr_masks_match_slow_root_counts(comparisons):
     total = differ = 0
     unexplained = []
-    for r in comparisons():
+    for r in comparisons:
         for mask, count, who in ((r["ma"], r["na"], "attacker"), (r["md"], r["nd"], "defender")):
             assert mask.dtype == np.bool_
             assert set(np.unique(count).tolist()) <= {1, 3}
@@ -451,16 +215,16 @@ def _rk4_safe_arrival(st, pts, tstar):
     """For each point: whether some oracle root t < T* of the attacker has its RK4 path
     strictly outside the defender's disk at every step before t, arrives at the point,
     and the point is strictly outside the disk at t."""
-    rt = O.reaching_times(st["xa"], st["va"], st["ua"], st["mu"], pts)
+    rt = R.reaching_times(st["xa"], st["va"], st["ua"], st["mu"], pts)
     ii, jj = np.nonzero(np.isfinite(rt.times))
     t = rt.times[ii, jj]
     P = pts[ii]
     # heading: towards x from the attacker's isochrone centre at t
-    _, p1, _ = O.phi_np(t, st["mu"])
+    _, p1, _ = R.phi_np(t, st["mu"])
     d = P - (st["xa"] + st["va"] * p1[:, None])
     e = d / np.hypot(d[:, 0], d[:, 1])[:, None]
     xs, taus = _rk4_paths(st, P, t, e)
-    _, q1, q2 = O.phi_np(taus, st["mu"])
+    _, q1, q2 = R.phi_np(taus, st["mu"])
     cd = st["xd"] + st["vd"] * q1[..., None]
     g = np.hypot(*(xs - cd).transpose(2, 0, 1)) - st["ud"] * q2
     arrive = np.hypot(*(xs[-1] - P).T)
@@ -470,9 +234,9 @@ def _rk4_safe_arrival(st, pts, tstar):
     return out, rt
 
 
-def test_r_i_points_are_safe_by_integration():
+def test_r_i_points_are_safe_by_integration(comparisons):
     rng = np.random.default_rng(5)
-    rows = comparisons()
+    rows = comparisons
     chosen = [rows[0]] + [r for r in rows[2:] if (r["lab"] == R_I).sum() >= 20 and (r["lab"] == R_II).any()][:3]
     assert len(chosen) == 4
     checked = 0
@@ -481,7 +245,7 @@ def test_r_i_points_are_safe_by_integration():
         idx = np.argwhere(r["lab"] == R_I)
         idx = idx[rng.choice(len(idx), size=min(len(idx), 60), replace=False)]
         pts = r["pts"][idx[:, 0], idx[:, 1]]
-        tstar = float(O.tangency(st["xa"], st["va"], st["ua"], st["xd"], st["vd"], st["ud"], st["mu"], "internal").times[0, 0])
+        tstar = float(R.tangency(st["xa"], st["va"], st["ua"], st["xd"], st["vd"], st["ud"], st["mu"], "internal").times[0, 0])
         ok, _ = _rk4_safe_arrival(st, pts, tstar)
         bad = pts[~ok]
         assert bad.size == 0, f"{_describe_state(st)}: R_I points not safe by integration: {bad[:5].tolist()}"
@@ -494,37 +258,37 @@ def test_r_i_points_are_safe_by_integration():
 # --------------------------------------------------------------------------------------
 
 
-def test_r_iii_points_are_in_defender_mrr():
-    c2 = _case_state(2)
+def test_r_iii_points_are_in_defender_mrr(comparisons):
+    c2 = paper_case_state(2)
     xa = c2["xa"]
-    game = _game(c2)
+    game = game_of(c2)
     ext = (xa[0] - 0.3, xa[0] + 0.3, xa[1] - 0.3, xa[1] + 0.3)
     m = game.region_map(ext, 64, progress=False)
-    sets = [(c2, m.labels, m.in_mrr_defender, _cell_centres(ext, 64))]
-    sets += [(r["st"], r["lab"], r["md"], r["pts"]) for r in comparisons() if (r["lab"] == R_III).any()]
+    sets = [(c2, m.labels, m.in_mrr_defender, R.cell_centres(ext, 64))]
+    sets += [(r["st"], r["lab"], r["md"], r["pts"]) for r in comparisons if (r["lab"] == R_III).any()]
     assert len(sets) >= 8
     n3 = 0
     for st, lab, md, pts in sets:
         sel = lab == R_III
         P = pts[sel]
         assert md[sel].all(), f"{_describe_state(st)}: R_III outside the defender's MRR mask"
-        lab2, ma2, md2 = _game(st).classify(P, masks=True)
+        lab2, ma2, md2 = game_of(st).classify(P, masks=True)
         assert (lab2 == R_III).all() and md2.all()
-        ref = O.reaching_times(st["xd"], st["vd"], st["ud"], st["mu"], P)
+        ref = R.reaching_times(st["xd"], st["vd"], st["ud"], st["mu"], P)
         assert (ref.count == 3).all(), f"{_describe_state(st)}: oracle root counts {ref.count.tolist()} at {P.tolist()}"
         # the rest of the R_III conditions with the mpmath oracle: an entering attacker
         # root in (tD1, tD2), u_hat <= u_A, tD2 < T*(u_hat)
-        ra = O.reaching_times(st["xa"], st["va"], st["ua"], st["mu"], P)
+        ra = R.reaching_times(st["xa"], st["va"], st["ua"], st["mu"], P)
         enter = np.where(ra.count[:, None] == 1, [True, False, False], [True, False, True])
         d1, d2 = ref.times[:, 0], ref.times[:, 1]
         with np.errstate(invalid="ignore"):
             between = enter & (ra.times > d1[:, None]) & (ra.times < d2[:, None])
         assert between.any(axis=1).all(), _describe_state(st)
-        _, p1, p2 = O.phi_np(d2, st["mu"])
+        _, p1, p2 = R.phi_np(d2, st["mu"])
         uhat = np.hypot(*(P - st["xa"] - st["va"] * p1[:, None]).T) / p2
         assert np.all(uhat <= st["ua"]), _describe_state(st)
         n = len(P)
-        tu = O.tangency(np.tile(st["xa"], (n, 1)), np.tile(st["va"], (n, 1)), uhat, np.tile(st["xd"], (n, 1)),
+        tu = R.tangency(np.tile(st["xa"], (n, 1)), np.tile(st["va"], (n, 1)), uhat, np.tile(st["xd"], (n, 1)),
                         np.tile(st["vd"], (n, 1)), np.full(n, st["ud"]), np.full(n, st["mu"]), "internal")
         assert np.all(d2 < tu.times[:, 0]), _describe_state(st)
         n3 += int(sel.sum())
@@ -541,8 +305,8 @@ def test_labels_invariant_to_threads_and_chunks(which):
     if which == "case2":
         game, ext = dampedra.Game.paper_case(2), (-1.0, 1.0, -1.0, 1.0)
     else:
-        st, ext, _ = random_states()[16]
-        game = _game(st)
+        st, ext, _ = region_states()[16]
+        game = game_of(st)
     res = (97, 83)
     ref = game.region_map(ext, res, progress=False)
     assert ref.labels.shape == (83, 97)
@@ -592,8 +356,8 @@ def test_paper_case_2_has_all_regions_near_attacker():
 
 
 def _mrr_box(x0, v0, u, mu, pad=0.2):
-    ts = float(O.barrier_time_mp(v0, u, mu))
-    pts, _ = O.mrr_boundary_np(x0, v0, u, mu, np.linspace(0.0, ts, 2001))
+    ts = float(R.barrier_time_mp(v0, u, mu))
+    pts, _ = R.mrr_boundary_np(x0, v0, u, mu, np.linspace(0.0, ts, 2001))
     lo, hi = pts.reshape(-1, 2).min(0), pts.reshape(-1, 2).max(0)
     w = pad * (hi - lo).max()
     return (lo[0] - w, hi[0] + w, lo[1] - w, hi[1] + w)
@@ -607,7 +371,7 @@ def test_paper_case_1_r_iii():
     it borders the ADR, and the slow classifier labels every one of its cells R_III; no
     other R_III exists on a wide grid.
     """
-    st = _case_state(1)
+    st = paper_case_state(1)
     game = dampedra.Game.paper_case(1)
     # R_III lies in the defender's MRR: a fine grid over it, and a wide one around the game
     box = _mrr_box(st["xd"], st["vd"], st["ud"], st["mu"])
@@ -616,15 +380,17 @@ def test_paper_case_1_r_iii():
     r3 = fine.labels == R_III
     assert fine.area(R_III) < 1e-3
     assert np.all(fine.in_mrr_defender[r3])
-    pts = _cell_centres(box, 512)
-    ref, _, nd = slow_classify(st, pts[r3])
+    pts = R.cell_centres(box, 512)
+    c = region_slow_classify(st, pts[r3])
+    ref, nd = c.labels, c.nd
     assert np.all(ref == R_III) and np.all(nd == 3)
     # it borders the ADR: some R_III cell has an R_I / R_II 8-neighbour
     adr = ((fine.labels == R_I) | (fine.labels == R_II)).astype(np.uint8)
     assert np.any(_touches_boundary(adr)[r3])
     # the slow classifier on a coarse grid over the MRR: R_III only where the package has it
-    coarse = _cell_centres(box, 48)
-    ref, _, nd = slow_classify(st, coarse)
+    coarse = R.cell_centres(box, 48)
+    c = region_slow_classify(st, coarse)
+    ref, nd = c.labels, c.nd
     assert (nd == 3).sum() > 50
     assert np.array_equal(ref == R_III, game.classify(coarse) == R_III)
     # nothing else: a wide grid has R_III only inside the sliver's bounding box
@@ -698,25 +464,25 @@ def test_classify_shape(shape):
 
 
 def _l_states():
-    return [_case_state(1), _case_state(2)] + [s for s, _, _ in random_states()[::9]]
+    return [paper_case_state(1), paper_case_state(2)] + [s for s, _, _ in region_states()[::9]]
 
 
 @pytest.mark.parametrize("k", range(len(_l_states())))
 def test_l_curve(k):
     st = _l_states()[k]
-    game = _game(st)
+    game = game_of(st)
     L = game.l_curve(301)
     assert isinstance(L, dampedra.LCurve)
     assert L.times.shape == (301,) and L.points.shape == (2, 301, 2)
-    te = _family_roots(st["xa"][None] - st["xd"], st["va"] - st["vd"], st["ud"] + st["ua"], st["mu"], nt=8 * NT)[0][0, 0]
-    ts = _first_internal(st, st["ua"])[0]
+    te = R.family_roots(st["xa"][None] - st["xd"], st["va"] - st["vd"], st["ud"] + st["ua"], st["mu"], nt=8 * NT)[0][0, 0]
+    ts = R.t_star_of(st, st["ua"], nt=8 * NT)[0]
     assert te < ts
     assert math.isclose(L.t_external, te, rel_tol=1e-9) and math.isclose(L.t_star, ts, rel_tol=1e-9)
     assert L.times[0] == L.t_external and L.times[-1] == L.t_star
     assert np.all(np.diff(L.times) >= 0)
     # independently computed isochrones at the sample times
     t = L.times
-    _, p1, p2 = O.phi_np(t, st["mu"])
+    _, p1, p2 = R.phi_np(t, st["mu"])
     ca = st["xa"] + st["va"] * p1[:, None]
     cd = st["xd"] + st["vd"] * p1[:, None]
     ra, rd = st["ua"] * p2, st["ud"] * p2

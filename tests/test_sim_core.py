@@ -1,7 +1,8 @@
 """The simulation's step and event search in the core, against independent references.
 
 * The step (`_core.advance` without events) against the closed form in mpmath (40 digits).
-* The event search (`_core.first_event`) against a slow mpmath reference written here:
+* The event search (`_core.first_event`) against a slow mpmath reference written here
+  (kinematics and bisection from tests/reference):
   the extrema of ``q(tau) = |a + b phi1 + c phi2|^2 - R^2`` bracketed by sign changes of
   ``q'`` on a dense grid and refined in mpmath, the first crossing of ``q`` refined by
   bisection in mpmath. Agreement to 1e-12 in time.
@@ -19,56 +20,44 @@ import math
 import os
 from typing import Callable, Optional
 
-import mpmath as mp
 import numpy as np
 import pytest
 
 import dampedra as dd
 from dampedra import _core
 from dampedra.simulate import strategy
+import reference as R
 
-mp.mp.dps = 40
+M = R.M
 
 
 def mp_phis(mu, t):
-    mu, t = mp.mpf(mu), mp.mpf(t)
-    if mu == 0:
-        return mp.mpf(1), t, t * t / 2
-    with mp.workdps(80):
-        e = mp.exp(-mu * t)
-        p1 = (1 - e) / mu
-        p2 = (t - p1) / mu
-    return e, p1, p2
+    return R.phi_mp(t, mu)
 
 
 def mp_r(a, b, c, mu, t):
     e, p1, p2 = mp_phis(mu, t)
-    return [mp.mpf(a[i]) + mp.mpf(b[i]) * p1 + mp.mpf(c[i]) * p2 for i in range(2)]
+    return [M.mpf(a[i]) + M.mpf(b[i]) * p1 + M.mpf(c[i]) * p2 for i in range(2)]
 
 
 def mp_q(a, b, c, radius, mu, t):
     r = mp_r(a, b, c, mu, t)
-    return r[0] ** 2 + r[1] ** 2 - mp.mpf(radius) ** 2
+    return r[0] ** 2 + r[1] ** 2 - M.mpf(radius) ** 2
 
 
 def mp_dq(a, b, c, mu, t):
     e, p1, _ = mp_phis(mu, t)
     r = mp_r(a, b, c, mu, t)
-    v = [mp.mpf(b[i]) * e + mp.mpf(c[i]) * p1 for i in range(2)]
+    v = [M.mpf(b[i]) * e + M.mpf(c[i]) * p1 for i in range(2)]
     return 2 * (r[0] * v[0] + r[1] * v[1])
 
 
-def mp_bisect(f: Callable, lo, hi, want_left_positive: bool = True):
-    lo, hi = mp.mpf(lo), mp.mpf(hi)
-    flo = f(lo)
-    for _ in range(120):
-        mid = (lo + hi) / 2
-        fm = f(mid)
-        if (fm > 0) == (flo > 0):
-            lo, flo = mid, fm
-        else:
-            hi = mid
-    return hi
+def mp_bisect(f: Callable, lo, hi):
+    """A root of f on [lo, hi] (a sign change, or f(hi) = 0) to 1e-30 relative, by mpmath
+    bisection."""
+    if f(M.mpf(hi)) == 0:
+        return M.mpf(hi)
+    return R.bisect_mp(f, lo, hi)
 
 
 def reference_first_event(a, b, c, radius, mu, h, n=1500) -> Optional[float]:
@@ -78,11 +67,11 @@ def reference_first_event(a, b, c, radius, mu, h, n=1500) -> Optional[float]:
         return 0.0
     ts = np.linspace(0.0, h, n + 1)
     dq = [mp_dq(a, b, c, mu, t) for t in ts]
-    ends = [mp.mpf(0)]
+    ends = [M.mpf(0)]
     for i in range(n):
         if (dq[i] > 0) != (dq[i + 1] > 0) and dq[i] != 0:
             ends.append(mp_bisect(lambda t: mp_dq(a, b, c, mu, t), ts[i], ts[i + 1]))
-    ends.append(mp.mpf(h))
+    ends.append(M.mpf(h))
     for lo, hi in zip(ends[:-1], ends[1:]):
         if mp_q(a, b, c, radius, mu, hi) <= 0:
             return float(mp_bisect(lambda t: mp_q(a, b, c, radius, mu, t), lo, hi))
@@ -122,7 +111,7 @@ def test_event_search_matches_the_mpmath_reference(steps):
         if got is not None:
             found += 1
             assert abs(got - want) <= 1e-12 * max(1.0, h), (got, want)
-            assert mp_q(a, b, c, radius, mu, got) <= mp.mpf(radius) ** 2 * 1e-12
+            assert mp_q(a, b, c, radius, mu, got) <= M.mpf(radius) ** 2 * 1e-12
     assert 15 <= found <= len(steps) - 10  # both kinds of step are tested
 
 

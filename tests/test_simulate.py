@@ -1,8 +1,8 @@
 """Closed-loop simulation (docs/theory: Closed-loop simulation).
 
 References are independent of the package: the paper's Table 1, closed-form kinematics
-in mpmath (tests/oracle.py), event times from dense sampling + mpmath bisection, and the
-NumPy L trace of tests/test_solve.py (to confirm value jumps the Nash check meets).
+in mpmath (tests/reference), event times from dense sampling + mpmath bisection, and the
+NumPy L trace of tests/reference/l_trace.py (to confirm value jumps the Nash check meets).
 """
 
 from __future__ import annotations
@@ -13,11 +13,10 @@ import numpy as np
 import pytest
 
 import dampedra
-import oracle as O
-import test_solve as TS
-from conftest import assert_clean_error, make_player
+import reference as R
+from conftest import assert_clean_error, game_of, make_player
 
-M = O.M
+M = R.M
 
 
 def payoff(r):
@@ -25,31 +24,23 @@ def payoff(r):
     return 0.0 if r.ending == "target_reached" else r.final_distance
 
 
-def closed_form_mp(x0, v0, acc, mu, t):
-    """Position and velocity under a constant acceleration vector acc, in mpmath."""
-    em, p1, p2 = O.phi_mp(t, mu)
-    x = [M.mpf(x0[i]) + M.mpf(v0[i]) * p1 + M.mpf(acc[i]) * p2 for i in range(2)]
-    v = [M.mpf(v0[i]) * em + M.mpf(acc[i]) * p1 for i in range(2)]
-    return x, v
-
-
 def first_event_mp(rel, radius, mu, t_hi, n=200001):
     """First t in (0, t_hi] with |rel(t)| = radius: dense float sampling, then mpmath
     bisection. rel(phi1, phi2) returns the relative position (2 components), for float
     arrays and for mpf alike."""
     t = np.linspace(0.0, t_hi, n)
-    _, p1, p2 = O.phi_np(t, mu)
+    _, p1, p2 = R.phi_np(t, mu)
     x, y = rel(p1, p2)
     q = x * x + y * y - radius * radius
     i = int(np.argmax(q <= 0))
     assert q[i] <= 0 < q[0], "no event on the sampled range"
 
     def f(tt):
-        _, m1, m2 = O.phi_mp(tt, mu)
+        _, m1, m2 = R.phi_mp(tt, mu)
         a, b = rel(m1, m2)
         return a * a + b * b - M.mpf(radius) ** 2
 
-    return O.bisect_mp(f, t[i - 1], t[i])
+    return R.bisect_mp(f, t[i - 1], t[i])
 
 
 # --------------------------------------------------------------------------------------
@@ -87,11 +78,11 @@ def test_table_1(pair, expected):
 TABLE_1_TOLERANCE = {("optimal", "optimal_pursuit"): 0.07}
 
 
-def test_table_1_optimal_play_keeps_the_open_loop_value():
+def test_table_1_optimal_play_keeps_the_open_loop_value(l_trace_case_1):
     """Under optimal play the closed-loop distance is the open-loop value of case 1 (the
     NumPy L trace, ~0.7789) up to the step and the capture radius."""
     r = dampedra.simulate(dampedra.Game.paper_case(1), dt=0.0025, capture_radius=0.005)
-    value = TS.l_value(TS.case_state(1))[0]
+    value = l_trace_case_1[0]
     assert abs(value - 0.7789) < 1e-4
     assert abs(r.final_distance - value) < 0.01
 
@@ -126,14 +117,14 @@ def nash_state(rng):
 
 
 def _state_at(game, r, k):
-    return TS.state(r.attacker_positions[k], r.attacker_velocities[k], game.attacker.max_accel,
+    return R.state(r.attacker_positions[k], r.attacker_velocities[k], game.attacker.max_accel,
                     r.defender_positions[k], r.defender_velocities[k], game.defender.max_accel, game.damping,
                     game.target)
 
 
 def _largest_value_jump(game, r):
     """(jump, k): the largest change of the solved value between consecutive steps."""
-    vals = [TS.game_of(_state_at(game, r, k)).solve().value for k in range(len(r.times) - 1)]
+    vals = [game_of(_state_at(game, r, k)).solve().value for k in range(len(r.times) - 1)]
     if len(vals) < 2:
         return 0.0, 0
     d = np.abs(np.diff(vals))
@@ -144,12 +135,12 @@ def _largest_value_jump(game, r):
 def _oracle_value(st):
     """Independent value of a state: 0 in the attacker's winning region, else the nearest
     ADR / R_III point (the L trace, or the zoomed search where R_III is nearer)."""
-    if int(TS.slow_labels(st, st["target"][None])[0][0]) != TS.CAPTURE:
+    if int(R.slow_labels(st, st["target"][None])[0][0]) != R.CAPTURE:
         return 0.0
-    v_l = TS.l_value(st)[0]
-    sol = TS.game_of(st).solve()
+    v_l = R.l_value(st)[0]
+    sol = game_of(st).solve()
     if sol.strategy == "MRR":
-        return TS.grid_value(st, 1.05 * v_l + 0.01)[0]
+        return R.grid_value(st, 1.05 * v_l + 0.01)[0]
     return v_l
 
 
@@ -245,7 +236,7 @@ def test_constant_control_matches_closed_form(mu):
     for k, t in enumerate(r.times):
         for x0, v0, acc, X, V in ((xa0, va0, a_acc, r.attacker_positions, r.attacker_velocities),
                                   (xd0, vd0, d_acc, r.defender_positions, r.defender_velocities)):
-            x, v = closed_form_mp(x0, v0, acc, mu, float(t))
+            x, v = R.closed_form_mp(x0, v0, acc, mu, float(t))
             err = max(abs(float(x[i]) - X[k, i]) for i in range(2))
             err = max(err, max(abs(float(v[i]) - V[k, i]) for i in range(2)))
             worst = max(worst, err)
@@ -282,19 +273,19 @@ def test_capture_inside_a_step(mu):
     """The defender approaches on a curved relative path (constant thrust toward the
     attacker's start, lateral drift); capture is where |relative position| = capture
     radius for the first time (dense sampling + mpmath bisection)."""
-    ua, ud, R, dt = 1.0, 2.0, 0.1, 0.01
+    ua, ud, rad, dt = 1.0, 2.0, 0.1, 0.01
     xa0, va0, xd0, vd0 = np.array([0.0, 0.0]), np.array([0.05, 0.0]), np.array([0.8, 0.6]), np.array([-0.2, -0.1])
     d_acc = -ud * xd0 / np.hypot(*xd0)
     game = dampedra.Game(make_player(xa0, va0, ua), make_player(xd0, vd0, ud), mu, (50.0, -50.0))
     r = dampedra.simulate(game, attacker=lambda s: (0.0, 0.0), defender=lambda s: (ud, tuple(-xd0)), dt=dt,
-                          capture_radius=R, t_max=5.0)
+                          capture_radius=rad, t_max=5.0)
 
     a, b, c = ([float(v) for v in w] for w in (xa0 - xd0, va0 - vd0, -d_acc))  # Python floats: mpf-safe
 
     def rel(p1, p2):
         return a[0] + b[0] * p1 + c[0] * p2, a[1] + b[1] * p1 + c[1] * p2
 
-    t_exact = first_event_mp(rel, R, mu, 3.0)
+    t_exact = first_event_mp(rel, rad, mu, 3.0)
     frac = float(t_exact / dt) % 1.0
     assert 1e-3 < frac < 1 - 1e-3  # strictly inside a step
     assert r.ending == "capture"
@@ -303,33 +294,33 @@ def test_capture_inside_a_step(mu):
     assert r.times[-1] == r.end_time
     np.testing.assert_allclose(r.times[:-1], dt * np.arange(len(r.times) - 1), rtol=0, atol=1e-12)
     dist = float(np.hypot(*(r.attacker_positions[-1] - r.defender_positions[-1])))
-    assert abs(dist - R) <= 1e-9
-    xd, _ = closed_form_mp(xd0, vd0, d_acc, mu, t_exact)
+    assert abs(dist - rad) <= 1e-9
+    xd, _ = R.closed_form_mp(xd0, vd0, d_acc, mu, t_exact)
     assert max(abs(float(xd[i]) - r.defender_positions[-1, i]) for i in range(2)) <= 1e-9
     assert r.final_distance == pytest.approx(float(np.hypot(*(r.attacker_positions[-1] - (50.0, -50.0)))), abs=1e-12)
 
 
 @pytest.mark.parametrize("mu", [0.0, 1.3])
 def test_target_arrival_inside_a_step(mu):
-    ua, ud, R, dt = 1.0, 2.0, 0.05, 0.01
+    ua, ud, rad, dt = 1.0, 2.0, 0.05, 0.01
     xa0, va0 = np.array([0.6, -0.8]), np.array([-0.11, 0.17])
     e = np.array([-0.6, 0.8])
     game = dampedra.Game(make_player(xa0, va0, ua), make_player((20.0, 20.0), (0.0, 0.0), ud), mu)
     r = dampedra.simulate(game, attacker=lambda s: (ua, tuple(e)), defender=lambda s: (0.0, 0.0), dt=dt,
-                          capture_radius=0.005, target_radius=R, t_max=5.0)
+                          capture_radius=0.005, target_radius=rad, t_max=5.0)
 
     a, b, c = ([float(v) for v in w] for w in (xa0, va0, ua * e))  # Python floats: mpf-safe
 
     def rel(p1, p2):
         return a[0] + b[0] * p1 + c[0] * p2, a[1] + b[1] * p1 + c[1] * p2
 
-    t_exact = first_event_mp(rel, R, mu, 4.0)
+    t_exact = first_event_mp(rel, rad, mu, 4.0)
     frac = float(t_exact / dt) % 1.0
     assert 1e-3 < frac < 1 - 1e-3
     assert r.ending == "target_reached"
     assert abs(r.end_time - float(t_exact)) <= 1e-9
-    assert abs(r.final_distance - R) <= 1e-9
-    assert abs(float(np.hypot(*r.attacker_positions[-1])) - R) <= 1e-9
+    assert abs(r.final_distance - rad) <= 1e-9
+    assert abs(float(np.hypot(*r.attacker_positions[-1])) - rad) <= 1e-9
 
 
 @pytest.mark.parametrize("which", ["capture", "target"])

@@ -8,77 +8,18 @@ a third of them with attacker_accel in (0, u_A].
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 import pytest
 
 import dampedra
-import oracle as O
+import reference as R
 from conftest import make_player
 
-N_RANDOM = 1200
-N_BUILT = 1200
-
-
-def _random_game(rng):
-    L = 10 ** rng.uniform(-2, 2)
-    tau = 10 ** rng.uniform(-0.5, 0.5)
-    ud = L / tau**2 * 10 ** rng.uniform(-0.3, 0.3)
-    ua = ud * rng.uniform(0.05, 0.95)
-    xa, xd = L * rng.normal(size=(2, 2))
-    va, vd = L / tau * rng.normal(size=(2, 2)) * 10 ** rng.uniform(-1, 1)
-    c = rng.uniform()
-    mu = 0.0 if c < 0.2 else (1e-12 if c < 0.3 else 10 ** rng.uniform(-2, 1.5) / tau)
-    return xa, va, ua, xd, vd, ud, mu
-
-
-def _built_game(rng, kind, with_accel):
-    pl = O.random_player(rng)
-    pl["x0"] = np.zeros(2)
-    pts, _ = O.points_near_mrr(rng, pl, 1)
-    a = -pts[0]  # a = x0 - x for the virtual player at the origin
-    b = pl["v0"]
-    k = pl["u"]
-    xd = pl["L"] * rng.normal(size=2)
-    vd = pl["L"] / pl["tau"] * rng.normal(size=2)
-    xa, va = xd + a, vd + b
-    if kind == "external":
-        u = k * rng.uniform(0.05, 0.45)
-        ud = k - u
-    else:
-        u = k * 10 ** rng.uniform(-1, 1)
-        ud = u + k
-    ua = rng.uniform(u, ud) if with_accel else u
-    if not ua < ud:
-        ua = u
-    return xa, va, ua, xd, vd, ud, pl["mu"], (u if with_accel else None)
-
-
-@functools.lru_cache(maxsize=None)
-def cases():
-    rng = np.random.default_rng(23)
-    rows = []
-    for i in range(N_RANDOM):
-        kind = ("external", "internal")[i % 2]
-        xa, va, ua, xd, vd, ud, mu = _random_game(rng)
-        accel = float(ua * rng.uniform(0.05, 1.0)) if i % 3 == 0 else None
-        rows.append((xa, va, ua, xd, vd, ud, mu, kind, accel))
-    for i in range(N_BUILT):
-        kind = ("external", "internal")[i % 2]
-        xa, va, ua, xd, vd, ud, mu, accel = _built_game(rng, kind, i % 3 == 0)
-        rows.append((xa, va, ua, xd, vd, ud, mu, kind, accel))
+@pytest.fixture(scope="module")
+def cases(tangency_reference):
+    """Per kind: (rows, reference roots, the package's tangency_times of each row)."""
     res = {}
-    for kind in ("external", "internal"):
-        sub = [r for r in rows if r[7] == kind]
-        xa = np.array([r[0] for r in sub])
-        va = np.array([r[1] for r in sub])
-        xd = np.array([r[3] for r in sub])
-        vd = np.array([r[4] for r in sub])
-        uae = np.array([r[2] if r[8] is None else r[8] for r in sub])
-        ud = np.array([r[5] for r in sub])
-        mu = np.array([r[6] for r in sub])
-        ref = O.tangency(xa, va, uae, xd, vd, ud, mu, kind)
+    for kind, (sub, ref) in tangency_reference.items():
         got = []
         for r in sub:
             g = dampedra.Game(make_player(r[0], r[1], r[2]), make_player(r[3], r[4], r[5]), r[6])
@@ -96,8 +37,8 @@ def _describe(row, ref, i, got):
     )
 
 
-def test_case_mix():
-    res = cases()
+def test_case_mix(cases):
+    res = cases
     total = sum(len(v[0]) for v in res.values())
     assert total >= 2000
     three = sum(int((v[1].count == 3).sum()) for v in res.values())
@@ -106,15 +47,15 @@ def test_case_mix():
 
 
 @pytest.mark.parametrize("kind", ["external", "internal"])
-def test_tangency_roots(kind):
-    sub, ref, got = cases()[kind]
+def test_tangency_roots(kind, cases):
+    sub, ref, got = cases[kind]
     tol = ref.tolerance()
     bad = []
     for i, g in enumerate(got):
         assert g.ndim == 1 and g.dtype == np.float64
         assert np.all(np.diff(g) >= 0) and np.all(g > 0)
         if len(g) != ref.count[i]:
-            if ref.deg[i] >= O.DEG_BAND:
+            if ref.deg[i] >= R.DEG_BAND:
                 bad.append(_describe(sub[i], ref, i, g))
             continue
         if not np.all(np.abs(g - ref.times[i, : len(g)]) <= tol[i, : len(g)]):
@@ -123,15 +64,15 @@ def test_tangency_roots(kind):
 
 
 @pytest.mark.parametrize("kind", ["external", "internal"])
-def test_game_method_against_the_oracle(kind):
+def test_game_method_against_the_oracle(kind, cases):
     """The Game method, checked against the reference itself (not against the function)."""
-    sub, ref, _ = cases()[kind]
+    sub, ref, _ = cases[kind]
     tol = ref.tolerance()
     checked = 0
     for i, row in enumerate(sub[:300]):
         game = dampedra.Game(make_player(row[0], row[1], row[2]), make_player(row[3], row[4], row[5]), row[6])
         g = game.tangency_times(kind, row[8])
-        if ref.deg[i] < O.DEG_BAND:
+        if ref.deg[i] < R.DEG_BAND:
             continue  # a near-double pair: the count is not decided by the reference
         assert len(g) == ref.count[i], _describe(row, ref, i, g)
         assert np.all(np.abs(g - ref.times[i, : len(g)]) <= tol[i, : len(g)]), _describe(row, ref, i, g)
@@ -139,15 +80,15 @@ def test_game_method_against_the_oracle(kind):
     assert checked >= 200
 
 
-def test_first_internal_tangency():
-    sub, ref, got = cases()["internal"]
+def test_first_internal_tangency(cases):
+    sub, ref, got = cases["internal"]
     bad = []
     for i, row in enumerate(sub):
         game = dampedra.Game(make_player(row[0], row[1], row[2]), make_player(row[3], row[4], row[5]), row[6])
         t = game.first_internal_tangency(attacker_accel=row[8])
         assert isinstance(t, float)
         want = ref.times[i, 0]
-        if ref.deg[i] < O.DEG_BAND:
+        if ref.deg[i] < R.DEG_BAND:
             # the first root may be the near-double pair or the isolated one
             ext = [e for e, _ in ref.extrema[i]]
             if min([abs(want - t)] + [abs(e - t) for e in ext]) <= 1e-4 * want or abs(t - want) <= ref.tolerance()[i, 0]:
@@ -157,10 +98,10 @@ def test_first_internal_tangency():
     assert not bad, "\n".join(bad[:10])
 
 
-def test_horizon_bound_of_design():
+def test_horizon_bound_of_design(tangency_reference):
     """The closed-form horizon of docs/theory: Horizon bounds every root (checked on the oracle's T)."""
     for kind in ("external", "internal"):
-        sub, ref, _ = cases()[kind]
+        sub, ref = tangency_reference[kind]
         for i, row in enumerate(sub):
             xa, va, ua, xd, vd, ud, mu, _, accel = row
             u = ua if accel is None else accel
@@ -178,7 +119,7 @@ def test_paper_case_1():
     D = make_player((1.2, 0.1), (-0.5, -1.0), 2.0)
     g = dampedra.Game(A, D, 1.0)
     for kind, k in (("external", 3.0), ("internal", 1.0)):
-        ref = O.tangency([1.0, -0.1], [0.0, 0.0], 1.0, [1.2, 0.1], [-0.5, -1.0], 2.0, 1.0, kind)
+        ref = R.tangency([1.0, -0.1], [0.0, 0.0], 1.0, [1.2, 0.1], [-0.5, -1.0], 2.0, 1.0, kind)
         got = dampedra.tangency_times(g, kind=kind)
         assert len(got) == ref.count[0]
         np.testing.assert_allclose(got, ref.times[0, : ref.count[0]], rtol=1e-12)

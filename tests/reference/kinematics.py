@@ -42,7 +42,7 @@ def phi_np(t, mu, dtype=np.float64):
     x = mu * t
     with np.errstate(all="ignore"):
         em1 = np.expm1(-x)
-        em = em1 + 1
+        em = np.exp(-x)  # not em1 + 1: that cancels to 0 for large x
         phi1 = -em1 / mu
         phi2 = (t - phi1) / mu
         small = x < 0.05
@@ -89,10 +89,9 @@ def phi_mp(t, mu):
                     break
             em, p1, p2 = M.exp(-x), t * s1, t * t * s2
         else:
-            em1 = M.expm1(-x)
-            p1 = -em1 / mu
+            p1 = -M.expm1(-x) / mu
             p2 = (t - p1) / mu
-            em = em1 + 1
+            em = M.exp(-x)  # not expm1 + 1: that cancels for large x
     return +em, +p1, +p2
 
 

@@ -466,12 +466,19 @@ def _bisect(fun, lo, hi, pos_lo, iters):
     return 0.5 * (lo + hi)
 
 
-def family_roots(a, b, k, mu, nt=NT, chunk=2048):
+def family_roots(a, b, k, mu, nt=NT, chunk=None):
     """Roots in t > 0 of F(t) = |a + b phi1(t)|^2 - (k phi2(t))^2, per row (float64).
 
+    The horizon and the grid are shared by all rows (from the largest |a| and |b| and the
+    smallest k): pass points of one scale (a map's cells, a probe circle, a ray), or a
+    near point's pair of extrema may fall inside one grid step of a far point's grid.
+
     a: (n, 2); b: (2,) or (n, 2); k: scalar or (n,); mu a scalar.  Returns (times (n, 3)
-    NaN padded, count (n,), entering (n, 3) bool).
+    NaN padded, count (n,), entering (n, 3) bool).  Rows are sampled ``chunk`` at a time
+    (default: about 2^20 grid values per chunk).
     """
+    if chunk is None:
+        chunk = max(64, 2**20 // nt)
     a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
     n = a.shape[0]
     b = np.ascontiguousarray(np.broadcast_to(np.asarray(b, dtype=np.float64), (n, 2)))
