@@ -71,12 +71,12 @@ def test_reference_sources_name_no_package_module():
 # --------------------------------------------------------------------------------------
 
 PHI_CASES = [(mu, x / mu if mu else x) for mu in (0.0, 1e-300, 1e-9, 0.3, 4.0, 1e6)
-             for x in (1e-150, 1e-12, 1e-3, 0.1, 0.2499, 0.25, 0.7, 5.0, 60.0, 700.0)]
+             for x in (1e-150, 1e-101, 1e-99, 1e-12, 1e-3, 0.1, 0.999, 1.0, 1.001, 5.0, 60.0, 700.0)]
 
 
 def test_phi_mp_against_the_direct_formulas_at_high_precision():
-    """The series (mu t < 0.25) and the direct branch against (1 - e^{-x}) / mu and
-    (t - phi1) / mu evaluated with enough digits to absorb the cancellation."""
+    """All three branches (series, expm1 with guard digits, exp) against (1 - e^{-x}) / mu
+    and (t - phi1) / mu evaluated with enough digits to absorb the cancellation."""
     n = 0
     for mu, t in PHI_CASES:
         if not 1e-150 <= t <= 1e150:

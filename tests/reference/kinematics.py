@@ -2,8 +2,9 @@
 eq. (motion)) in mpmath and NumPy.  Nothing here imports ``dampedra``.
 
 phi1(t) = (1 - e^{-mu t}) / mu and phi2(t) = (t - phi1(t)) / mu (t and t^2 / 2 when
-mu = 0).  Below mu t = 0.25 (mpmath) or 0.05 (NumPy) both come from their Taylor series
-t^k sum (-x)^n / (n + k)! (x = mu t), so t - phi1 never cancels.
+mu = 0).  In NumPy both come from their Taylor series t^k sum (-x)^n / (n + k)!
+(x = mu t) below x = 0.05, so t - phi1 never cancels; in mpmath guard digits absorb
+the cancellation (``phi_mp``).
 """
 
 from __future__ import annotations
@@ -65,33 +66,43 @@ def phi_mp(t, mu):
     """(exp(-mu t), phi1, phi2) as mpf at the context's working precision (M.dps, 40
     digits unless raised with ``M.workdps``); exact inputs are floats or mpf.
 
-    Series below mu t = 0.25 (summed until the terms fall below the working precision),
-    direct formulas with 10 guard digits above (t - phi1 then loses under one digit).
+    x = mu t below 1: expm1 with 10 + log10(1 / x) guard digits, which absorb the
+    cancellation of t - phi1 (the series t^2 sum (-x)^n / (n + 2)! where x < 1e-100);
+    x from 1 on: exp(-x) itself with 10 guard digits (1 - e^{-x} and t - phi1 then lose
+    under one digit, and e^{-x} is not formed as expm1 + 1, which cancels).
     """
     t = M.mpf(t)
     mu = M.mpf(mu)
     if mu == 0:
         return M.mpf(1), t, t * t / 2
-    x = mu * t
-    with M.extradps(10):
-        if abs(x) < M.mpf("0.25"):
+    xf = float(mu * t)
+    # x = mu t is formed inside each block, at the raised precision: rounded to the working
+    # precision it would cost t - phi1 all of its digits below 10^-dps / x
+    if xf < 1e-100:
+        with M.extradps(10):
+            x = mu * t
             s1 = M.mpf(0)
             s2 = M.mpf(0)
             term = M.mpf(1)  # (-x)^n / n!
             n = 0
             tiny = M.mpf(10) ** (-M.dps - 5)
-            while True:
+            while abs(term) >= tiny:
                 s1 += term / (n + 1)
                 s2 += term / ((n + 1) * (n + 2))
                 n += 1
                 term = term * (-x) / n
-                if abs(term) < tiny:
-                    break
             em, p1, p2 = M.exp(-x), t * s1, t * t * s2
-        else:
-            p1 = -M.expm1(-x) / mu
+    elif xf < 1:
+        with M.extradps(10 + int(-math.log10(xf))):
+            em1 = M.expm1(-(mu * t))
+            p1 = -em1 / mu
             p2 = (t - p1) / mu
-            em = M.exp(-x)  # not expm1 + 1: that cancels for large x
+            em = em1 + 1
+    else:
+        with M.extradps(10):
+            em = M.exp(-(mu * t))
+            p1 = (1 - em) / mu
+            p2 = (t - p1) / mu
     return +em, +p1, +p2
 
 
