@@ -612,27 +612,59 @@ mod tests {
         assert!((t - r).abs() <= 8.0 * EPS * r, "{t}");
     }
 
+    /// `(e^{-mu t}, phi1, phi2)` written here from the paper's definitions (Lemma 1), so
+    /// that the sampling oracle shares nothing with the kinematics under test: `exp` and
+    /// `expm1` where `mu t >= 0.05`, the Taylor series `t^k sum (-x)^n / (n + k)!` below
+    /// (sixteen terms: below 1e-21 at x = 0.05).
+    fn oracle_phi(mu: f64, t: f64) -> (f64, f64, f64) {
+        let x = mu * t;
+        if x < 0.05 {
+            let (mut s1, mut s2) = (0.0, 0.0);
+            for n in (0..16).rev() {
+                let f1: f64 = (1..=n + 1).map(|i| i as f64).product();
+                let f2 = f1 * (n + 2) as f64;
+                s1 = s1 * -x + 1.0 / f1;
+                s2 = s2 * -x + 1.0 / f2;
+            }
+            ((-x).exp(), t * s1, t * t * s2)
+        } else {
+            let p1 = -(-x).exp_m1() / mu;
+            ((-x).exp(), p1, (t - p1) / mu)
+        }
+    }
+
     /// Dense-sampling reference: sign changes of F on a fine grid up to the horizon, each
     /// refined by bisection. Misses nearly-double pairs, so tests avoid the near-boundary band.
     /// `k phi2 - |a + b phi1|` and its t-derivative, written here from the paper's
     /// definitions (Lemma 1) so that the sampling oracle shares nothing with `Shape`.
     fn distance_gap(s: &Shape, a: &Vec2, t: f64) -> (f64, f64) {
-        let p = phi(s.mu, t);
-        let d = a + s.b * p.phi1;
+        let (decay, phi1, phi2) = oracle_phi(s.mu, t);
+        let d = a + s.b * phi1;
         let dn = d.norm();
         // d/dt |d| = (d . b) e^{-mu t} / |d|; d/dt k phi2 = k phi1
         let dd = if dn > 0.0 { d.dot(&s.b) / dn } else { 0.0 };
-        (s.k * p.phi2 - dn, s.k * p.phi1 - dd * p.decay)
+        (s.k * phi2 - dn, s.k * phi1 - dd * decay)
     }
 
-    /// A time past every root, from the certificate of docs/theory: Horizon, evaluated here: doubling
-    /// from the undamped reaching time until `k phi2 - |b| phi1 - |a| > 0`.
+    /// A time past every root: doubling from the undamped reaching time until the
+    /// certificate `k phi2 - |b| phi1 - |a| > 0` of docs/theory: Horizon holds (it is
+    /// convex in t and <= 0 at 0, so it stays positive). The doubled time is at most
+    /// twice the closed-form bound of DESIGN 3.4, which is checked here too.
     fn oracle_horizon(s: &Shape, an: f64) -> f64 {
         let bn = s.b.norm();
+        let closed = if s.mu > 0.0 {
+            (s.mu / s.k) * (an + bn / s.mu) + 2.0 / s.mu
+        } else {
+            (bn + (bn * bn + 2.0 * s.k * an).sqrt()) / s.k
+        };
         let mut t = ((bn + (bn * bn + 2.0 * s.k * an).sqrt()) / s.k).max(1e-300);
         loop {
-            let p = phi(s.mu, t);
-            if s.k * p.phi2 - bn * p.phi1 - an > 0.0 {
+            let (_, phi1, phi2) = oracle_phi(s.mu, t);
+            if s.k * phi2 - bn * phi1 - an > 0.0 {
+                assert!(
+                    t <= 2.0 * closed * (1.0 + 1e-12),
+                    "horizon {t} beyond twice {closed}"
+                );
                 return t;
             }
             t *= 2.0;
@@ -652,7 +684,7 @@ mod tests {
             let ft = f(t);
             let slope = ft - fp;
             if i > 1 && slope * prev_slope < 0.0 {
-                min_abs_ext = min_abs_ext.min(fp.abs() / (1.0 + s.k * phi(s.mu, tp).phi2));
+                min_abs_ext = min_abs_ext.min(fp.abs() / (1.0 + s.k * oracle_phi(s.mu, tp).2));
             }
             prev_slope = slope;
             if (fp < 0.0 && ft >= 0.0) || (fp > 0.0 && ft <= 0.0) {
@@ -734,10 +766,10 @@ mod tests {
             for (x, y) in r.as_slice().iter().zip(&sampled) {
                 // relative 1e-12, widened by the float64 conditioning of the root: the
                 // rounding of g = k phi2 - |a + b phi1| over its slope, relative to t
-                let p = phi(s.mu, *y);
-                let d = (a + s.b * p.phi1).norm();
+                let (_, phi1, phi2) = oracle_phi(s.mu, *y);
+                let d = (a + s.b * phi1).norm();
                 let (_, dg) = distance_gap(&s, &a, *y);
-                let kappa = (s.k * p.phi2 + d) / (dg.abs() * y).max(1e-300);
+                let kappa = (s.k * phi2 + d) / (dg.abs() * y).max(1e-300);
                 let tol = y * (1e-12 + 64.0 * f64::EPSILON * kappa);
                 prop_assert!((x - y).abs() <= tol + 1e-300, "{} vs {} (condition {})", x, y, kappa);
             }
