@@ -27,38 +27,53 @@ EPS = float(np.finfo(np.float64).eps)
 # --------------------------------------------------------------------------------------
 
 
+_SERIES_TERMS = 16
+_INV_FACT = {
+    dt: (np.array([dt(1) / dt(math.factorial(n + 1)) for n in range(_SERIES_TERMS)], dtype=dt),
+         np.array([dt(1) / dt(math.factorial(n + 2)) for n in range(_SERIES_TERMS)], dtype=dt))
+    for dt in (np.float64, np.longdouble)
+}
+
+
 def phi_np(t, mu, dtype=np.float64):
     """exp(-mu t), phi1(t), phi2(t) in numpy (float64 or longdouble), elementwise.
 
     Direct formulas where mu t >= 0.05 (t - phi1 then loses at most 1.6 digits) and the
-    Taylor series t^2 sum (-x)^n / (n + 2)! (x = mu t) below; at x = 0.05 fourteen terms
+    Taylor series t^2 sum (-x)^n / (n + 2)! (x = mu t) below; at x = 0.05 sixteen terms
     are below 1e-21.  mu may be a scalar or an array broadcastable against t.
     """
-    if np.ndim(mu) == 0 and float(mu) == 0.0:
-        t = np.asarray(t, dtype=dtype)
-        return np.ones_like(t), t.copy(), t * t / dtype(2)
     t = np.asarray(t, dtype=dtype)
-    mu = np.asarray(mu, dtype=dtype)
-    t, mu = np.broadcast_arrays(t, mu)
-    x = mu * t
-    with np.errstate(all="ignore"):
+    if np.ndim(mu) == 0:
+        mu = dtype(mu)
+        if mu == 0:
+            return np.ones_like(t), t.copy(), t * t / dtype(2)
+        x = mu * t
         em1 = np.expm1(-x)
         em = np.exp(-x)  # not em1 + 1: that cancels to 0 for large x
         phi1 = -em1 / mu
         phi2 = (t - phi1) / mu
-        small = x < 0.05
-        if np.any(small):
-            xs = x[small]
-            ts = t[small]
-            s1 = np.zeros_like(xs)
-            s2 = np.zeros_like(xs)
-            for n in range(15, -1, -1):
-                s1 = s1 * (-xs) + dtype(1) / dtype(math.factorial(n + 1))
-                s2 = s2 * (-xs) + dtype(1) / dtype(math.factorial(n + 2))
-            phi1 = np.array(phi1)
-            phi2 = np.array(phi2)
-            phi1[small] = ts * s1
-            phi2[small] = ts * ts * s2
+    else:
+        t, mu = np.broadcast_arrays(t, np.asarray(mu, dtype=dtype))
+        x = mu * t
+        with np.errstate(all="ignore"):  # mu = 0 rows: the series below
+            em1 = np.expm1(-x)
+            em = np.exp(-x)
+            phi1 = -em1 / mu
+            phi2 = (t - phi1) / mu
+    small = x < 0.05
+    if np.any(small):
+        f1, f2 = _INV_FACT[dtype]
+        xs = -x[small]
+        ts = t[small]
+        s1 = np.zeros_like(xs)
+        s2 = np.zeros_like(xs)
+        for n in range(_SERIES_TERMS - 1, -1, -1):
+            s1 = s1 * xs + f1[n]
+            s2 = s2 * xs + f2[n]
+        phi1 = np.array(phi1)
+        phi2 = np.array(phi2)
+        phi1[small] = ts * s1
+        phi2[small] = ts * ts * s2
     return em, phi1, phi2
 
 
