@@ -1,17 +1,16 @@
-"""Slow, independent reference for the tests.
+"""The root family of docs/theory: Reaching times and the root family, solved two ways.
+Nothing here imports ``dampedra``.
 
-Nothing here imports ``dampedra``: the kinematics, the root family and the MRR
-geometry are re-derived from the paper and docs/theory.md (up to the multiple reachable region) with a different
-algorithm from the package's.
-
-Root family.  Every time the package computes is a root in t > 0 of
+Every time the package computes is a root in t > 0 of
 
     F(t) = |a + b phi1(t)|^2 - (k phi2(t))^2
 
 (reaching times: a = x0 - x, b = v0, k = u; tangency: a = xA0 - xD0, b = vA0 - vD0,
 k = uA + uD or uD - uA).  The package isolates the roots with the s = phi1(t)
-convexity argument of docs/theory: How the roots are isolated.  This module does not use that argument.  It samples
-densely instead and walks down the derivatives:
+convexity argument of docs/theory: How the roots are isolated.  Neither solver here uses
+that argument; both sample densely instead and walk down the derivatives.
+
+``solve_family`` (40-digit, slow; ``reaching_times``, ``tangency``):
 
 1. The horizon is the unique root T of the convex function
    g(t) = k phi2(t) - |b| phi1(t) - |a| (g(0) <= 0, g'(0) <= 0, g'' >= 0).  For
@@ -33,8 +32,8 @@ densely instead and walks down the derivatives:
    then polished in mpmath by a bracketed Newton iteration until the step is below
    1e-30 relative (far below the 1e-25 the tests need).
 
-Only the roots' final digits come from mpmath; mpmath's phi2 is evaluated with extra
-working digits when mu t is small, so its cancellation costs nothing.
+Only the roots' final digits come from mpmath; mpmath's phi2 is evaluated by its series
+when mu t is small, so its cancellation costs nothing.
 
 Distance to degeneracy.  For each case ``deg`` is the smallest of
   |F(t_c)| / S(t_c)                        over the extrema t_c of F in (0, T], and
@@ -52,22 +51,23 @@ float64 error in evaluating F at t from the original inputs,
 (p, q the two positions that a is the difference of; v1, v2 the velocities), so the
 root moves by at most min(C eps dfu / |F'|, sqrt(2 C eps dfu / |F''|)).  Tests use
 max(1e-12 t, that) with a fixed C; for well-conditioned roots that is 1e-12 t.
+
+``family_roots`` (float64, fast; the slow classifier of ``regions`` and the L trace):
+dF/dt sampled on a grid (geometric near 0, ``nt`` uniform steps up to a horizon found by
+doubling), each sign change bisected (the extrema of F), then F bisected on every
+monotone piece whose ends have opposite signs.  A pair of roots closer together than the
+grid step is therefore not missed either.  + to - is an entering root, - to + a leaving
+one.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
-from mpmath.ctx_mp import MPContext
 
-DPS = 40
-M = MPContext()
-M.dps = DPS
+from .kinematics import EPS, LD, M, phi_mp, phi_np
 
-LD = np.longdouble
-EPS = float(np.finfo(np.float64).eps)
 DEG_BAND = 1e-9
 
 # Grid on [0, 1] (scaled by the horizon): geometric near 0 to catch roots and
@@ -78,172 +78,7 @@ _GRID = np.unique(
 
 
 # --------------------------------------------------------------------------------------
-# kinematics
-# --------------------------------------------------------------------------------------
-
-
-def phi_np(t, mu, dtype=np.float64):
-    """exp(-mu t), phi1(t), phi2(t) in numpy (float64 or longdouble), elementwise.
-
-    Direct formulas where mu t >= 0.05 (t - phi1 then loses at most 1.6 digits) and the
-    Taylor series t^2 sum (-x)^n / (n + 2)! (x = mu t) below; at x = 0.05 fourteen terms
-    are below 1e-21.
-    """
-    t = np.asarray(t, dtype=dtype)
-    mu = np.asarray(mu, dtype=dtype)
-    t, mu = np.broadcast_arrays(t, mu)
-    x = mu * t
-    with np.errstate(all="ignore"):
-        em1 = np.expm1(-x)
-        em = em1 + 1
-        phi1 = -em1 / mu
-        phi2 = (t - phi1) / mu
-        small = x < 0.05
-        if np.any(small):
-            xs = x[small]
-            ts = t[small]
-            s1 = np.zeros_like(xs)
-            s2 = np.zeros_like(xs)
-            for n in range(15, -1, -1):
-                s1 = s1 * (-xs) + dtype(1) / dtype(math.factorial(n + 1))
-                s2 = s2 * (-xs) + dtype(1) / dtype(math.factorial(n + 2))
-            phi1 = np.array(phi1)
-            phi2 = np.array(phi2)
-            phi1[small] = ts * s1
-            phi2[small] = ts * ts * s2
-    return em, phi1, phi2
-
-
-def phi_mp(t, mu):
-    """(exp(-mu t), phi1, phi2) as mpf at DPS digits; exact inputs are floats or mpf."""
-    t = M.mpf(t)
-    mu = M.mpf(mu)
-    if mu == 0:
-        return M.mpf(1), t, t * t / 2
-    x = mu * t
-    xf = float(x)
-    extra = 10 + (int(-math.log10(xf)) if 0 < xf < 1 else 0)
-    with M.extradps(extra):
-        em1 = M.expm1(-x)
-        p1 = -em1 / mu
-        p2 = (t - p1) / mu
-        em = em1 + 1
-    return +em, +p1, +p2
-
-
-def phi1_mp(t, mu):
-    return phi_mp(t, mu)[1]
-
-
-def phi2_mp(t, mu):
-    return phi_mp(t, mu)[2]
-
-
-def isochrone_mp(x0, v0, u, mu, t):
-    """Centre (2 mpf) and radius (mpf) of the isochrone at t (paper Lemma 1)."""
-    _, p1, p2 = phi_mp(t, mu)
-    c = [M.mpf(x0[i]) + M.mpf(v0[i]) * p1 for i in range(2)]
-    return c, M.mpf(u) * p2
-
-
-def normal_state_mp(x0, v0, u, mu, heading, t):
-    """Position and velocity (lists of mpf) under a Normal strategy (constant heading)."""
-    em, p1, p2 = phi_mp(t, mu)
-    th = M.mpf(heading)
-    e = [M.cos(th), M.sin(th)]
-    u = M.mpf(u)
-    x = [M.mpf(x0[i]) + M.mpf(v0[i]) * p1 + u * e[i] * p2 for i in range(2)]
-    v = [M.mpf(v0[i]) * em + u * e[i] * p1 for i in range(2)]
-    return x, v
-
-
-def barrier_time_mp(v0, u, mu):
-    """t_s of paper eq. (ts); |v0| / u when mu = 0."""
-    s = M.sqrt(M.mpf(v0[0]) ** 2 + M.mpf(v0[1]) ** 2)
-    u = M.mpf(u)
-    mu = M.mpf(mu)
-    if mu == 0:
-        return s / u
-    return M.log1p(mu * s / u) / mu
-
-
-def cusp_time_mp(v0, u, mu):
-    """t_u from the paper's equation d x / d t = 0 on the boundary, solved by bisection.
-
-    (u / mu) (t - phi1) e^{mu t} u / M = M e^{-mu t},  M^2 = |v0|^2 - q^2,
-    q = (u / mu)(e^{mu t} - 1); i.e. G(t) = u^2 phi2 e^{2 mu t} - M^2 = 0, G increasing,
-    G(0) = -|v0|^2 < 0 and G(t_s) = u^2 phi2 e^{2 mu t_s} > 0.
-    """
-    s2 = M.mpf(v0[0]) ** 2 + M.mpf(v0[1]) ** 2
-    if s2 == 0:
-        return M.mpf(0)
-    u = M.mpf(u)
-    mu_ = M.mpf(mu)
-
-    def G(t):
-        em, p1, p2 = phi_mp(t, mu_)
-        if mu_ == 0:
-            q = u * t
-        else:
-            q = u * M.expm1(mu_ * t) / mu_
-        return u * u * p2 / (em * em) - (s2 - q * q)
-
-    lo, hi = M.mpf(0), barrier_time_mp(v0, u, mu)
-    for _ in range(400):
-        mid = (lo + hi) / 2
-        if G(mid) < 0:
-            lo = mid
-        else:
-            hi = mid
-        if hi - lo <= hi * M.mpf(10) ** (-DPS + 3):
-            break
-    return (lo + hi) / 2
-
-
-def mrr_boundary_np(x0, v0, u, mu, t):
-    """Both branches of the MRR boundary, paper eq. (boundary) + eq. (motion), float64.
-
-    Returns (points, headings) of shape (2, len(t), 2) for t in [0, t_s]; branch 0 takes
-    the upper signs (sin has +, cos has -), branch 1 the lower.
-    """
-    t = np.asarray(t, dtype=np.float64)
-    x0 = np.asarray(x0, dtype=np.float64)
-    v0 = np.asarray(v0, dtype=np.float64)
-    s2 = float(v0 @ v0)
-    em, p1, p2 = phi_np(t, mu)
-    with np.errstate(all="ignore"):
-        q = u * t if mu == 0 else u * np.expm1(mu * t) / mu
-    m = np.sqrt(np.maximum(s2 - q * q, 0.0))
-    pts = np.empty((2, t.size, 2))
-    hdg = np.empty((2, t.size, 2))
-    for br, sg in enumerate((1.0, -1.0)):
-        sin = (-v0[1] * q + sg * v0[0] * m) / s2
-        cos = (-v0[0] * q - sg * v0[1] * m) / s2
-        hdg[br, :, 0] = cos
-        hdg[br, :, 1] = sin
-        pts[br, :, 0] = x0[0] + v0[0] * p1 + u * cos * p2
-        pts[br, :, 1] = x0[1] + v0[1] * p1 + u * sin * p2
-    return pts, hdg
-
-
-def mrr_boundary_mp(x0, v0, u, mu, t, branch):
-    """One boundary point (2 mpf) of branch 0 (+) or 1 (-) at parameter t."""
-    s2 = M.mpf(v0[0]) ** 2 + M.mpf(v0[1]) ** 2
-    u_ = M.mpf(u)
-    mu_ = M.mpf(mu)
-    t = M.mpf(t)
-    q = u_ * t if mu_ == 0 else u_ * M.expm1(mu_ * t) / mu_
-    m = M.sqrt(max(s2 - q * q, M.mpf(0)))
-    sg = 1 if branch == 0 else -1
-    vx, vy = M.mpf(v0[0]), M.mpf(v0[1])
-    sin = (-vy * q + sg * vx * m) / s2
-    cos = (-vx * q - sg * vy * m) / s2
-    _, p1, p2 = phi_mp(t, mu_)
-    return [M.mpf(x0[0]) + vx * p1 + u_ * cos * p2, M.mpf(x0[1]) + vy * p1 + u_ * sin * p2]
-
-
-# --------------------------------------------------------------------------------------
-# the root family
+# solve_family: dense sampling, longdouble brackets, 40-digit polish
 # --------------------------------------------------------------------------------------
 
 
@@ -598,111 +433,109 @@ def tangency(xa, va, ua, xd, vd, ud, mu, kind):
     return solve_family(xa, xd, va, vd, ud, k2, mu)
 
 
-def reaching_time_brute(x0, v0, u, mu, x, n=200001):
-    """Plain dense sampling of F in mpmath-free float64 (only for self-checks)."""
-    x0 = np.asarray(x0, float)
-    v0 = np.asarray(v0, float)
-    a = x0 - np.asarray(x, float)
-    t = np.linspace(0, 50.0, n)
-    F = _derivs_np(a[0], a[1], v0[0], v0[1], u, mu, t, np.float64, 0)[0]
-    s = F >= 0
-    i = np.nonzero(s[1:] != s[:-1])[0]
-    return t[i]
 
 
 # --------------------------------------------------------------------------------------
-# random cases
+# family_roots: float64 dense sampling of dF/dt (fast, for the classifier)
 # --------------------------------------------------------------------------------------
 
-MU_CHOICES = (0.0, 1e-12, 1e-6, 1e-3)
+NT = 512  # default uniform samples of a root family up to its horizon
 
 
-def random_player(rng, mu=None):
-    """A random player and damping over a wide range of scales.
+def family_horizon(amax, bmax, kmin, mu):
+    """T with kmin phi2(T) > amax + bmax phi1(T): every root of every row lies below it
+    (k phi2 - |b| phi1 - |a| is convex in t and <= 0 at 0, so once positive it stays so).
+    Doubling from 1e-3 (1 + amax)."""
+    T = 1e-3 * (1.0 + amax)
+    while True:
+        _, p1, p2 = phi_np(np.array([T]), mu)
+        if kmin * p2[0] > amax + bmax * p1[0]:
+            return T
+        T *= 2.0
 
-    Length scale L in [1e-3, 1e3], time scale tau in [0.1, 10]; u ~ L / tau^2, speeds up to
-    30 u tau (large velocities, large MRRs); mu from {0, 1e-12, 1e-6, 1e-3} / tau or
-    log-uniform in [1e-2, 10] / tau or 50 / tau.
+
+def _bisect(fun, lo, hi, pos_lo, iters):
+    """Vectorised bisection of fun(rows-masked t) for brackets [lo, hi]; pos_lo: sign at lo."""
+    lo = lo.copy()
+    hi = hi.copy()
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        same = (fun(mid) > 0) == pos_lo
+        lo = np.where(same, mid, lo)
+        hi = np.where(same, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def family_roots(a, b, k, mu, nt=NT, chunk=None):
+    """Roots in t > 0 of F(t) = |a + b phi1(t)|^2 - (k phi2(t))^2, per row (float64).
+
+    The horizon and the grid are shared by all rows (from the largest |a| and |b| and the
+    smallest k): pass points of one scale (a map's cells, a probe circle, a ray), or a
+    near point's pair of extrema may fall inside one grid step of a far point's grid.
+
+    a: (n, 2); b: (2,) or (n, 2); k: scalar or (n,); mu a scalar.  Returns (times (n, 3)
+    NaN padded, count (n,), entering (n, 3) bool).  Rows are sampled ``chunk`` at a time
+    (default: about 2^20 grid values per chunk).
     """
-    L = 10 ** rng.uniform(-3, 3)
-    tau = 10 ** rng.uniform(-1, 1)
-    u = L / tau**2 * 10 ** rng.uniform(-0.3, 0.3)
-    speed = u * tau * 10 ** rng.uniform(-1.5, 1.5)
-    ang = rng.uniform(0, 2 * np.pi)
-    v0 = np.array([speed * np.cos(ang), speed * np.sin(ang)])
-    x0 = L * rng.normal(size=2) * rng.choice([0.0, 1.0, 10.0])
-    if mu is None:
-        c = rng.uniform()
-        if c < 0.3:
-            mu = MU_CHOICES[rng.integers(len(MU_CHOICES))] / tau
-        elif c < 0.9:
-            mu = 10 ** rng.uniform(-2, 1) / tau
-        else:
-            mu = 50.0 / tau
-    return dict(x0=x0, v0=v0, u=float(u), mu=float(mu), L=L, tau=tau)
+    if chunk is None:
+        chunk = max(64, 2**20 // nt)
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
+    n = a.shape[0]
+    b = np.ascontiguousarray(np.broadcast_to(np.asarray(b, dtype=np.float64), (n, 2)))
+    k = np.ascontiguousarray(np.broadcast_to(np.asarray(k, dtype=np.float64), (n,)))
+    times = np.full((n, 3), np.nan)
+    entering = np.zeros((n, 3), dtype=bool)
+    count = np.zeros(n, dtype=np.int64)
+    if n == 0:
+        return times, count, entering
+    T = family_horizon(float(np.max(np.hypot(a[:, 0], a[:, 1]))), float(np.max(np.hypot(b[:, 0], b[:, 1]))),
+                       float(np.min(k)), mu)
+    tg = np.unique(np.concatenate([[0.0], np.geomspace(1e-12 * T, 1e-2 * T, 48), np.linspace(0.0, T, nt + 1)]))
+    em, p1, p2 = phi_np(tg, mu)
 
+    def F(idx, t):
+        _, q1, q2 = phi_np(t, mu)
+        cx = a[idx, 0] + b[idx, 0] * q1
+        cy = a[idx, 1] + b[idx, 1] * q1
+        r = k[idx] * q2
+        return cx * cx + cy * cy - r * r
 
-def player_times(pl):
-    """(t_s, t_u) of a random_player dict, as floats."""
-    ts = float(barrier_time_mp(pl["v0"], pl["u"], pl["mu"]))
-    tu = float(cusp_time_mp(pl["v0"], pl["u"], pl["mu"]))
-    return ts, tu
+    def dF(idx, t):  # (dF/dt) / 2
+        e, q1, q2 = phi_np(t, mu)
+        cx = a[idx, 0] + b[idx, 0] * q1
+        cy = a[idx, 1] + b[idx, 1] * q1
+        return (cx * b[idx, 0] + cy * b[idx, 1]) * e - k[idx] ** 2 * q2 * q1
 
-
-def points_near_mrr(rng, pl, m):
-    """m points for one player, most of them in or near its MRR.
-
-    Returns (points (m, 2), kind (m,) with 0 generic, 1 near the boundary, 2 inside
-    between the branches, 3 near a cusp point, 4 far away).
-    """
-    x0, v0, u, mu = pl["x0"], pl["v0"], pl["u"], pl["mu"]
-    ts, tu = player_times(pl)
-    size = float(np.hypot(*v0)) * ts + u * ts * ts + pl["L"] * 1e-3
-    kinds = rng.choice(5, size=m, p=[0.25, 0.38, 0.25, 0.07, 0.05])
-    out = np.empty((m, 2))
-    for i, kd in enumerate(kinds):
-        if kd == 0:
-            t = rng.uniform(0, 2.5) * max(ts, pl["tau"])
-            _, p1, p2 = phi_np(t, mu)
-            th = rng.uniform(0, 2 * np.pi)
-            out[i] = x0 + v0 * p1 + rng.uniform(0, 1.3) * u * p2 * np.array([np.cos(th), np.sin(th)])
-        elif kd == 1:
-            t = rng.uniform(0, 1) * ts
-            pts, _ = mrr_boundary_np(x0, v0, u, mu, [t])
-            d = rng.normal(size=2)
-            d /= np.hypot(*d)
-            out[i] = pts[rng.integers(2), 0] + d * size * 10 ** rng.uniform(-11, -1)
-        elif kd == 2:
-            t = rng.uniform(0, 1) * ts
-            pts, _ = mrr_boundary_np(x0, v0, u, mu, [t])
-            w = rng.uniform(0, 1)
-            out[i] = w * pts[0, 0] + (1 - w) * pts[1, 0]
-        elif kd == 3:
-            pts, _ = mrr_boundary_np(x0, v0, u, mu, [tu])
-            d = rng.normal(size=2)
-            d /= np.hypot(*d)
-            out[i] = pts[rng.integers(2), 0] + d * size * 10 ** rng.uniform(-8, -1)
-        else:
-            th = rng.uniform(0, 2 * np.pi)
-            out[i] = x0 + size * 10 ** rng.uniform(0.5, 2) * np.array([np.cos(th), np.sin(th)])
-    return out, kinds
-
-
-def bisect_mp(f, lo, hi, rel=1e-30):
-    """Root of f on [lo, hi] (sign change required) by mpmath bisection."""
-    lo, hi = M.mpf(lo), M.mpf(hi)
-    flo = f(lo)
-    if flo == 0:
-        return lo
-    if (flo > 0) == (f(hi) > 0):
-        raise ValueError("bisect_mp: no sign change")
-    while hi - lo > rel * abs(hi):
-        mid = (lo + hi) / 2
-        fm = f(mid)
-        if fm == 0:
-            return mid
-        if (fm > 0) == (flo > 0):
-            lo = mid
-        else:
-            hi = mid
-    return (lo + hi) / 2
+    # 1. sign changes of dF/dt on the grid bracket the extrema of F
+    I, J, S = [], [], []
+    for s in range(0, n, chunk):
+        sl = slice(s, min(n, s + chunk))
+        ar, br, kr = a[sl], b[sl], k[sl]
+        cx = ar[:, 0, None] + br[:, 0, None] * p1
+        cy = ar[:, 1, None] + br[:, 1, None] * p1
+        pos = (cx * br[:, 0, None] + cy * br[:, 1, None]) * em > (kr ** 2)[:, None] * (p2 * p1)
+        i, j = np.nonzero(pos[:, 1:] != pos[:, :-1])
+        I.append(i + s)
+        J.append(j)
+        S.append(pos[i, j])
+    i, j, spos = np.concatenate(I), np.concatenate(J), np.concatenate(S)
+    tc = _bisect(lambda t: dF(i, t), tg[j], tg[j + 1], spos, 32) if i.size else np.zeros(0)
+    # 2. F is monotone between consecutive piece ends (0, the extrema, the horizon)
+    er = np.concatenate([np.arange(n), i, np.arange(n)])
+    et = np.concatenate([np.zeros(n), tc, np.full(n, T)])
+    order = np.lexsort((et, er))
+    er, et = er[order], et[order]
+    ef = F(er, et)
+    c = np.nonzero((er[1:] == er[:-1]) & ((ef[1:] > 0) != (ef[:-1] > 0)))[0]
+    if c.size == 0:
+        return times, count, entering
+    rr = er[c]
+    plo = ef[c] > 0
+    root = _bisect(lambda t: F(rr, t), et[c], et[c + 1], plo, 50)
+    first = np.searchsorted(rr, rr, side="left")
+    rank = np.arange(rr.size) - first
+    assert rank.max() < 3, "more than three roots: the reference is broken"
+    times[rr, rank] = root
+    entering[rr, rank] = plo
+    np.add.at(count, rr, 1)
+    return times, count, entering
