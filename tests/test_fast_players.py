@@ -116,11 +116,11 @@ def _critical_points(fam):
     bb = b[0] ** 2 + b[1] ** 2
 
     def h_s(t):
-        em, p1, p2 = O.phi_mp(t, mu)
+        em, p1, p2 = R.phi_mp(t, mu)
         return k * k * p1 * p2 - em * (ab + bb * p1)
 
     def h_ss(t):
-        em, p1, p2 = O.phi_mp(t, mu)
+        em, p1, p2 = R.phi_mp(t, mu)
         return k * k * (p1 * p1 + p2) - bb * em * em
 
     if bb == 0:
@@ -128,13 +128,13 @@ def _critical_points(fam):
     hi = M.mpf(1)
     while h_ss(hi) < 0:
         hi *= 2
-    t2 = O.bisect_mp(h_ss, 0, hi)
+    t2 = R.bisect_mp(h_ss, 0, hi)
     if not (ab < 0 and h_s(t2) < 0):
         return []
     hi = 2 * t2
     while h_s(hi) < 0:
         hi *= 2
-    return [O.bisect_mp(h_s, 0, t2), O.bisect_mp(h_s, t2, hi)]
+    return [R.bisect_mp(h_s, 0, t2), R.bisect_mp(h_s, t2, hi)]
 
 
 def _band(fam):
@@ -145,7 +145,7 @@ def _band(fam):
     an = M.sqrt(a[0] ** 2 + a[1] ** 2)
     best = (math.inf, None)
     for c in _critical_points(fam):
-        _, p1, p2 = O.phi_mp(c, mu)
+        _, p1, p2 = R.phi_mp(c, mu)
         d = [a[i] + b[i] * p1 for i in range(2)]
         dn = M.sqrt(d[0] ** 2 + d[1] ** 2)
         val = d[0] ** 2 + d[1] ** 2 - (k * p2) ** 2

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import dampedra
-import oracle as O
+import reference as R
 from dampedra import _core
 from dampedra.teams import TeamGame, assign, monte_carlo_teams, simulate_team
 
@@ -92,18 +92,18 @@ def test_one_by_one_equals_the_two_player_game():
 def _mp_state(row, u, mu, t):
     """Closed form in mpmath (tests/oracle.py) of a player's state after t under the
     constant thrust vector u."""
-    x, v = O.normal_state_mp(row[:2], row[2:4], math.hypot(*u), mu, math.atan2(u[1], u[0]), t)
+    x, v = R.normal_state_mp(row[:2], row[2:4], math.hypot(*u), mu, math.atan2(u[1], u[0]), t)
     return [float(c) for c in x + v]
 
 
 def _mp_gap(p, q, up, uq, radius, mu, t):
     """|x_p(t) - x_q(t)| - radius in mpmath (q None: the fixed point in p's slot of uq)."""
-    xp = O.normal_state_mp(p[:2], p[2:4], math.hypot(*up), mu, math.atan2(up[1], up[0]), t)[0]
+    xp = R.normal_state_mp(p[:2], p[2:4], math.hypot(*up), mu, math.atan2(up[1], up[0]), t)[0]
     if q is None:
-        xq = [O.M.mpf(uq[0]), O.M.mpf(uq[1])]
+        xq = [R.M.mpf(uq[0]), R.M.mpf(uq[1])]
     else:
-        xq = O.normal_state_mp(q[:2], q[2:4], math.hypot(*uq), mu, math.atan2(uq[1], uq[0]), t)[0]
-    return O.M.sqrt((xp[0] - xq[0]) ** 2 + (xp[1] - xq[1]) ** 2) - radius
+        xq = R.normal_state_mp(q[:2], q[2:4], math.hypot(*uq), mu, math.atan2(uq[1], uq[0]), t)[0]
+    return R.M.sqrt((xp[0] - xq[0]) ** 2 + (xp[1] - xq[1]) ** 2) - radius
 
 
 def test_team_step_matches_the_mpmath_closed_form():
