@@ -856,7 +856,7 @@ mod tests {
     /// A time past every root: doubling from the undamped reaching time until the
     /// certificate `k phi2 - |b| phi1 - |a| > 0` of docs/theory: Horizon holds (it is
     /// convex in t and <= 0 at 0, so it stays positive). The doubled time is at most
-    /// twice the closed-form bound of DESIGN 3.4, which is checked here too.
+    /// twice the closed-form bound of docs/theory: Horizon, which is checked here too.
     fn oracle_horizon(s: &Shape, an: f64) -> f64 {
         let bn = s.b.norm();
         let closed = if s.mu > 0.0 {

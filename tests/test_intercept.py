@@ -38,7 +38,7 @@ def test_intercept_is_the_defenders():
 # captures earlier in 48 and later in 2 (one capture at 1.634 against 1.304, and one
 # attacker that reaches the target where `optimal` captures it at 1.288); against an
 # attacker that holds its t = 0 plan open loop it is later in 28 of 50. The defender is
-# what DESIGN 7 says (its heading at t = 0 is the independent prediction's, below): the
+# what docs/theory: Strategies says (its heading at t = 0 is the independent prediction's, below): the
 # claim fails because the prediction is the attacker's plan *re-solved from the current
 # state*, and the defender's own deviation from `optimal` changes that plan. Closed loop,
 # the attacker's re-planning takes the predicted early point away (the terminal point
@@ -85,7 +85,7 @@ def predicted_hit(g, s):
 
 
 def test_intercept_heads_for_the_first_entering_point():
-    """DESIGN 7: full thrust toward the first point of the attacker's planned path inside
+    """docs/theory: Strategies: full thrust toward the first point of the attacker's planned path inside
     the defender's isochrone disk (heading to 1e-12 against the independent search)."""
     from dampedra.montecarlo import BoxSampler
 
