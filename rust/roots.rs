@@ -1007,8 +1007,8 @@ mod tests {
     }
 
     proptest! {
-        /// t2 is certified by the signs of H_ss on both sides (docs/theory: Certified
-        /// stops): the pair decision of every point rests on it.
+        /// t2 is certified by the signs of H_ss on both sides: the pair decision of every
+        /// point rests on it (docs/theory: Certified stops).
         #[test]
         fn t2_has_verified_signs_on_both_sides(
             bx in -1e6f64..1e6, by in -1e6f64..1e6, k in 1e-3f64..1e3,

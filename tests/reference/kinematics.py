@@ -174,8 +174,8 @@ def closed_form_mp(x0, v0, acc, mu, t):
 
 
 def family_mp(a, b, k, mu, t):
-    """F(t) = |a + b phi1|^2 - (k phi2)^2 (docs/theory: Reaching times and the root
-    family); a, b pairs of numbers or mpf."""
+    """F(t) = |a + b phi1|^2 - (k phi2)^2; a, b pairs of numbers or mpf
+    (docs/theory: Reaching times and the root family)."""
     _, p1, p2 = phi_mp(t, mu)
     a = [M.mpf(z) for z in a]
     b = [M.mpf(z) for z in b]
