@@ -288,8 +288,10 @@ def test_cli_serves_on_loopback_and_stops_on_ctrl_c():
     import urllib.request
 
     pytest.importorskip("bokeh")
+    from interrupting import default_sigint
+
     p = subprocess.Popen([sys.executable, "-m", "dampedra", "explore", "--no-browser", "--port", "0", "--case", "3"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint)
     try:
         line = p.stdout.readline()
         assert line.startswith("dampedra explore: serving http://127.0.0.1:"), line + p.stderr.read()

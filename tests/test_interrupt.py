@@ -17,6 +17,7 @@ import sys
 import time
 
 import pytest
+from interrupting import default_sigint
 
 SCRIPT = r"""
 import sys, time
@@ -54,7 +55,7 @@ BOUND_S = 1.0
 def test_ctrl_c_stops_soon_whatever_the_chunking(job):
     env = dict(os.environ, RAYON_NUM_THREADS="2")
     p = subprocess.Popen([sys.executable, "-c", SCRIPT, job], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True, env=env)
+                         text=True, env=env, preexec_fn=default_sigint)
     try:
         assert p.stdout is not None
         assert p.stdout.readline().strip() == "ready"
