@@ -187,7 +187,7 @@ fn refine(
 #[inline]
 fn sign_change_around(
     mu: f64,
-    f: &impl Fn(&Phi) -> (f64, f64),
+    sign: &impl Fn(&Phi) -> f64,
     x: f64,
     (t, p): (f64, &Phi),
     s_lo: f64,
@@ -195,8 +195,8 @@ fn sign_change_around(
 ) -> bool {
     let d = 4.0 * EPS * x.abs().max(f64::MIN_POSITIVE);
     let at = |y: f64| match p.shifted(mu, t, y - t) {
-        Some(q) => f(&q).0,
-        None => f(&phi(mu, y)).0,
+        Some(q) => sign(&q),
+        None => sign(&phi(mu, y)),
     };
     let left = |v: f64| v == 0.0 || (v > 0.0) == (s_lo > 0.0);
     let right = |v: f64| v == 0.0 || (v > 0.0) != (s_lo > 0.0);
@@ -244,7 +244,7 @@ fn refine_known(
         if hi - lo <= 4.0 * EPS * hi.abs() {
             return t; // an end of a bracket of verified signs at the rounding width
         }
-        let verified = |x: f64| sign_change_around(mu, &f, x, (t, &p), s_lo, t_left);
+        let verified = |x: f64| sign_change_around(mu, &|q: &Phi| f(q).0, x, (t, &p), s_lo, t_left);
         let newton = t - v / dv;
         if (newton - t).abs() <= 2.0 * EPS * t.abs() {
             // the Newton correction is below rounding: t is the root to full precision
@@ -418,6 +418,15 @@ impl Shape {
         (self.k * p.phi2 - dn, self.k * p.phi1 - ddot * p.decay)
     }
 
+    /// `(k phi2)^2 - |d|^2`: H itself, with the sign of [`Shape::g_at`] and no square root
+    /// (for the sign checks of the certified stops).
+    #[inline]
+    fn h_sign(&self, a: &Vec2, p: &Phi) -> f64 {
+        let d = a + self.b * p.phi1;
+        let r = self.k * p.phi2;
+        r * r - d.norm_squared()
+    }
+
     /// `k^2 phi1 phi2 - e^{-mu t} (a + b phi1) . b`: the sign of `H_s`, and its
     /// t-derivative, from the kinematics `p` at t.
     #[inline]
@@ -445,7 +454,14 @@ impl Shape {
         } else {
             self.cold_guess(a, lo)
         };
-        self.last_crossing(|p| self.g_at(a, p), lo, guess, a.norm(), true)
+        self.last_crossing(
+            |p| self.g_at(a, p),
+            |p| self.h_sign(a, p),
+            lo,
+            guess,
+            a.norm(),
+            true,
+        )
     }
 
     /// A starting point for the last root of H after `lo` when no hint is known, from the
@@ -542,6 +558,7 @@ impl Shape {
     fn last_crossing(
         &self,
         f_at: impl Fn(&Phi) -> (f64, f64),
+        sign_at: impl Fn(&Phi) -> f64,
         mut lo: f64,
         guess: f64,
         an: f64,
@@ -573,7 +590,7 @@ impl Shape {
                     && d < 1e-3 * d_old
                     && d * d * d <= 0.25 * EPS * next * d_old * d_old
                 {
-                    if sign_change_around(self.mu, &f_at, next, (t, &p), -1.0, v < 0.0) {
+                    if sign_change_around(self.mu, &sign_at, next, (t, &p), -1.0, v < 0.0) {
                         return next;
                     }
                     early = false;
@@ -595,7 +612,7 @@ impl Shape {
                 if next - t <= 2.0 * EPS * t {
                     // converged from the left: f(t) < 0 is verified, the right side is
                     // checked a rounding width away (or g not increasing here: fall back)
-                    if next >= t && sign_change_around(self.mu, &f_at, t, (t, &p), -1.0, true) {
+                    if next >= t && sign_change_around(self.mu, &sign_at, t, (t, &p), -1.0, true) {
                         return t;
                     }
                     break;
@@ -750,8 +767,16 @@ impl Shape {
         } else {
             self.minimum_guess(ab)
         };
-        let c2 = self.last_crossing(|p| self.g1_at(ab, p), self.t2, c2_guess, a.norm(), false);
+        let c2 = self.last_crossing(
+            |p| self.g1_at(ab, p),
+            |p| self.g1_at(ab, p).0,
+            self.t2,
+            c2_guess,
+            a.norm(),
+            false,
+        );
         let g_at = |p: &Phi| self.g_at(&a, p);
+        let h_sign = |p: &Phi| self.h_sign(&a, p);
         hint.crit[1] = c2;
         let t3_guess = if hint.triple[2].is_finite() {
             hint.triple[2]
@@ -765,7 +790,7 @@ impl Shape {
             (true, true) => Roots::three(c1, 0.5 * (c1 + c2), c2),
             (true, false) => {
                 // e2.h < e1.h ~ 0, so H(c2) < 0
-                let t3 = self.last_crossing(g_at, c2, t3_guess, a.norm(), true);
+                let t3 = self.last_crossing(g_at, h_sign, c2, t3_guess, a.norm(), true);
                 Roots::three(c1, c1, t3)
             }
             (false, _) => {
@@ -784,7 +809,7 @@ impl Shape {
                     Roots::one(t1)
                 } else {
                     let t2 = refine(self.mu, g_at, c1, c2, 1.0, t2_guess, false);
-                    let t3 = self.last_crossing(g_at, c2, t3_guess, a.norm(), true);
+                    let t3 = self.last_crossing(g_at, h_sign, c2, t3_guess, a.norm(), true);
                     Roots::three(t1, t2, t3)
                 }
             }
