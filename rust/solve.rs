@@ -1114,20 +1114,14 @@ impl Solver {
         }
     }
 
-    /// The defender-win solution with terminal point `c`.
+    /// The defender-win solution with terminal point `c`: [`Solver::describe_controls`]
+    /// with the certificate (index pair, R_II test, Theorem 4 Hamiltonian, caveats).
     fn describe(&self, c: &Candidate) -> Solution {
         let g = *self.game();
-        let x = c.point;
-        let t = c.time;
-        let ud = g.defender.max_accel;
+        let base = self.describe_controls(c);
+        let (x, t) = (c.point, c.time);
         let st = self.status(c.curve, t, &mut Hints::default());
-        let (strategy, ua) = match c.kind {
-            Kind::Adr => (Strategy::Adr, g.attacker.max_accel),
-            _ => (Strategy::Mrr, self.mrr_thrust(c.curve, &x, t)),
-        };
         let in_r_ii = c.kind == Kind::Adr && !self.r_i_nearby(&x, t, st.adr_attacker_first);
-        let (ea, _) = self.normal(&g.attacker, &x, t, ua);
-        let (ed, _) = self.normal(&g.defender, &x, t, ud);
         let (ham, ham_scale) = self.hamiltonian(&x, t, g.attacker.max_accel);
         let (j, k) = st.index_pair;
         let entering = |i: u8| i != 2;
@@ -1144,21 +1138,13 @@ impl Solver {
             caveats.insert(Caveat::NearTStarJump);
         }
         Solution {
-            winner: Winner::Defender,
-            strategy,
-            terminal_point: x,
-            value: c.dist,
-            terminal_time: t,
-            attacker_heading: ea,
-            defender_heading: ed,
-            attacker_accel: ua,
-            defender_accel: ud,
             index_pair: (j, k),
             in_r_ii,
             hamiltonian: ham,
             caveats,
             alternatives: 0,
             safe: false,
+            ..base
         }
     }
 
