@@ -813,22 +813,27 @@ impl Solver {
         let g = self.game();
         let (ea, va) = self.normal(&g.attacker, x, t, ua);
         let (ed, vd) = self.normal(&g.defender, x, t, g.defender.max_accel);
-        let ga = ea / va.dot(&ea);
-        let gd = ed / vd.dot(&ed);
+        // The gradients of the reaching times are g = e / (v . e); with s = v . e the
+        // multipliers are written over w = e_A s_D - e_D s_A (g_A - g_D = w / (s_A s_D)),
+        // which stays finite where one of the arrival speeds along the heading is zero
+        // (a terminal point on an MRR boundary, where t is a double root and its gradient
+        // is infinite) and has the limit of the formula there.
+        let (sa, sd) = (va.dot(&ea), vd.dot(&ed));
         let nv = x - self.target;
         let nn = nv.norm();
         if !(nn > 0.0) {
             return (0.0, 0.0);
         }
         let n = nv / nn;
-        let diff = ga - gd;
-        let dd = diff.norm_squared();
-        if !(dd > 0.0 && dd.is_finite()) {
+        let w = ea * sd - ed * sa;
+        let ww = w.norm_squared();
+        if !(ww > 0.0 && ww.is_finite()) {
             return (f64::NAN, 0.0);
         }
-        let sigma = -n.dot(&diff) / dd;
-        let lambda = gd * sigma;
-        let gamma = ga * (-sigma);
+        let nw = n.dot(&w) / ww;
+        // sigma = -(n . w) s_A s_D / |w|^2, lambda = g_D sigma, gamma = -g_A sigma
+        let lambda = ed * (-nw * sa);
+        let gamma = ea * (nw * sd);
         let mu = g.mu;
         let p1 = phi(mu, t).phi1;
         let (va0, vd0) = (g.attacker.velocity, g.defender.velocity);
