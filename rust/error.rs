@@ -120,6 +120,13 @@ pub fn check_finite(name: &str, values: &[f64]) -> Result<(), CoreError> {
 
 /// Checks that every value is finite and at most [`MAX_MAGNITUDE`] in magnitude.
 pub fn check_range(name: &str, values: &[f64]) -> Result<(), CoreError> {
+    // one vectorised pass for the usual case (NaN fails `<=`), the reasons only on failure
+    if values
+        .iter()
+        .fold(true, |ok, v| ok & (v.abs() <= MAX_MAGNITUDE))
+    {
+        return Ok(());
+    }
     check_finite(name, values)?;
     match values.iter().find(|v| v.abs() > MAX_MAGNITUDE) {
         None => Ok(()),

@@ -119,12 +119,15 @@ pub fn phi(mu: f64, t: f64) -> Phi {
             phi2: t * t * phi2_series(x),
         }
     } else {
-        let em1 = (-x).exp_m1();
-        let phi1 = -em1 / mu;
+        // exp(-x) itself: 1 + expm1(-x) has absolute error eps, i.e. relative error
+        // eps e^x, and is exactly 0 past x ~ 38 (docs/theory: Dynamics and isochrones).
+        // One exponential serves phi1 too: for x >= 1/2, e = exp(-x) <= 0.61 and 1 - e is
+        // computed without cancellation (exact by Sterbenz's lemma while e >= 1/2), so
+        // phi1 = (1 - e) / mu is within about one ulp, as -expm1(-x) / mu is.
+        let decay = (-x).exp();
+        let phi1 = (1.0 - decay) / mu;
         Phi {
-            // exp(-x) itself: 1 + expm1(-x) has absolute error eps, i.e. relative error
-            // eps e^x, and is exactly 0 past x ~ 38 (docs/theory: Dynamics and isochrones)
-            decay: (-x).exp(),
+            decay,
             phi1,
             phi2: (t - phi1) / mu,
         }
