@@ -155,6 +155,7 @@ coded_enum! {
         Robust = 4 => "robust",
         PurePursuit = 5 => "pure_pursuit",
         OptimalPursuit = 6 => "optimal_pursuit",
+        SafePath = 7 => "safe_path",
     }
 }
 
@@ -163,7 +164,7 @@ impl Named {
     /// defender's).
     pub fn allowed(self, role: Role) -> bool {
         match self {
-            Named::Safe => role == Role::Attacker,
+            Named::Safe | Named::SafePath => role == Role::Attacker,
             Named::Intercept | Named::Robust => role == Role::Defender,
             _ => true,
         }
@@ -223,6 +224,9 @@ pub struct SolveCache {
     /// Clearance and window of the `safe` strategy's paths (0: the safe value itself).
     safe_clearance: f64,
     safe_window: f64,
+    /// The control `safe_path` committed to, and the time of its planned arrival (kept by
+    /// [`SolveCache::clear`]).
+    committed: Option<(Vec2, f64)>,
 }
 
 impl SolveCache {
@@ -263,7 +267,7 @@ impl SolveCache {
         self.solution
     }
 
-    /// Forget the solution (the state changed).
+    /// Forget the solution (the state changed); a `safe_path` commitment stays.
     pub fn clear(&mut self) {
         self.key = None;
     }
@@ -354,6 +358,25 @@ pub fn named_control(name: Named, role: Role, s: &State, cache: &mut SolveCache)
         Named::Optimal | Named::Adr | Named::Safe => {
             let sol = cache.get(s, name != Named::Adr, name == Named::Safe);
             from_solution(&sol)
+        }
+        Named::SafePath => {
+            // the safe value's guarantee belongs to its open-loop path: solved once and
+            // held (a Normal path has constant thrust and heading) until its planned
+            // arrival, then solved again from the state there
+            match cache.committed {
+                Some((u, until)) if s.t < until => u,
+                _ => {
+                    let sol = cache.get(s, true, true);
+                    let u = from_solution(&sol);
+                    let tf = if sol.terminal_time > 0.0 {
+                        sol.terminal_time
+                    } else {
+                        0.0
+                    };
+                    cache.committed = Some((u, s.t + tf));
+                    u
+                }
+            }
         }
         Named::Robust => {
             let sol = cache.get(s, true, false);
@@ -949,5 +972,63 @@ mod tests {
         // a free attacker heads for the target at full thrust; free defenders drift
         assert_eq!(st.attacker_controls[0], Vec2::new(0.0, 1.0));
         assert_eq!(st.defender_controls[1], Vec2::zeros());
+    }
+
+    /// `safe_path` holds the thrust and heading of its first safe solve until that
+    /// solve's planned arrival, and solves again only then; `safe` re-plans every step.
+    /// Where no defender comes near (the paper's case 3 with the defender parked far
+    /// away), the first commitment is the whole path to the safe terminal point.
+    #[test]
+    fn safe_path_holds_its_control_until_the_planned_arrival() {
+        let g = GameState {
+            attacker: Player::new([0.0, -5.0], [0.0, 0.0], 1.0),
+            defender: Player::new([-0.5, -4.9], [2.0, 0.0], 2.0),
+            mu: 1.0,
+        };
+        let st = Settings {
+            dt: 0.01,
+            capture_radius: 0.005,
+            target_radius: 0.005,
+            t_max: 4.0,
+        };
+        let stop = Stop::default();
+        let run = |a: Named| {
+            simulate(
+                g,
+                Vec2::zeros(),
+                &Control::Named(a),
+                &Control::Named(Named::Optimal),
+                &st,
+                true,
+                &stop,
+            )
+            .unwrap()
+        };
+        let held = run(Named::SafePath);
+        let replanned = run(Named::Safe);
+        // the first step is the same solve
+        assert_eq!(held.controls[0][..2], replanned.controls[0][..2]);
+        let arrival = held.planned[0][2];
+        assert!(arrival > 10.0 * st.dt, "planned arrival {arrival}");
+        let mut changed = false;
+        for (k, c) in held.controls.iter().enumerate() {
+            let t = held.times[k];
+            if t < arrival - 1e-12 {
+                assert_eq!(c[..2], held.controls[0][..2], "step {k} at t = {t}");
+            } else if c[..2] != held.controls[0][..2] {
+                changed = true;
+            }
+        }
+        // the re-planning attacker changes its control before that arrival
+        let steps = (arrival / st.dt) as usize;
+        assert!(
+            replanned.controls[..steps.min(replanned.controls.len())]
+                .iter()
+                .any(|c| c[..2] != replanned.controls[0][..2]),
+            "safe never re-planned"
+        );
+        if held.end_time > arrival + st.dt {
+            assert!(changed, "no new solve after the planned arrival");
+        }
     }
 }

@@ -103,8 +103,9 @@ def test_intercept_heads_for_the_first_entering_point():
         c_d = np.asarray(g.defender.position) + np.asarray(g.defender.velocity) * _phis(t_hit)[1]
         want = 2.0 * (p - c_d) / np.hypot(*(p - c_d))
         a, d = (g.attacker.position, g.attacker.velocity, 1.0), (g.defender.position, g.defender.velocity, 2.0)
-        got = _core.strategy_control("intercept", "defender", a, d, 1.0, (0.0, 0.0), 0.0)
+        *got, to_go = _core.strategy_control("intercept", "defender", a, d, 1.0, (0.0, 0.0), 0.0)
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+        assert to_go == s.terminal_time  # the solution it planned from
         checked += 1
 
 

@@ -9,6 +9,7 @@ import pytest
 
 import dampedra
 from dampedra.judge import Plan, best_response, exploitability, exploitability_many
+from dampedra.simulate import strategy
 
 from conftest import game_of
 from reference import centre_np as centre
@@ -169,6 +170,61 @@ def test_defender_best_response_does_not_capture_the_safe_attacker_early_default
     g = dampedra.Game.paper_case(case)
     br = best_response(g, "defender", "safe", capture_radius=radius, progress=False)
     _check_not_captured_early(g, br)
+
+
+# random 15 of the judge's study (benches/bench_exploitability.py, seed 7): a defender
+# can hold the re-planning "safe" attacker off its safe terminal point
+HELD_OFF = dampedra.Game(
+    dampedra.Player((-1.2499866625761338, 0.2682232735415826), (-1.3830424769008638, 0.27116360350455526), 1.0),
+    dampedra.Player((-1.3359553878111319, 0.7114948342692378), (-1.4367739366683268, -0.5682894088404153), 2.0),
+    1.0, target=(0.8766825737292279, 0.07679275975448929))
+
+
+def _distance_at_first_arrival(g, sim):
+    """The attacker's distance to the target at the arrival its t = 0 plan planned."""
+    k = int(np.searchsorted(sim.times, sim.terminal_times[0]))
+    assert k < len(sim.times), "the play ended before the planned arrival"
+    return float(np.hypot(*(sim.attacker_positions[k] - np.asarray(g.target))))
+
+
+def test_safe_path_reaches_its_safe_value_whatever_the_defender_does():
+    """The safe value's guarantee belongs to the open-loop path. Against the defender's
+    best response, ``"safe_path"`` (held until its planned arrival) is at its safe
+    terminal point when it planned to be (within a step's travel of the safe value),
+    while ``"safe"``, re-planned every step, is pushed off it (measured at 2,000
+    evaluations: 2.604 against 2.691, safe value 2.598). The final distances are both
+    larger: the best response declines the capture and the attacker's momentum carries
+    it away from the target after its terminal point."""
+    g = HELD_OFF
+    safe = g.solve(safe=True)
+    dt = 0.01
+    br = best_response(g, "defender", "safe_path", own="optimal", evaluations=300, restarts=1, dt=dt,
+                       progress=False)
+    sim = br.simulation
+    if sim.ending == "capture":  # only in the last window of the committed path
+        assert sim.end_time >= sim.terminal_times[0] - _safe_window(dt) - dt, sim.end_time
+    speed = np.hypot(*sim.attacker_velocities.T).max()
+    held = _distance_at_first_arrival(g, sim)
+    assert abs(held - safe.value) <= speed * dt + 0.01, (held, safe.value)
+    # the committed control is held until the planned arrival
+    k = int(np.searchsorted(sim.times, sim.terminal_times[0] - 1e-12))
+    assert np.array_equal(sim.attacker_controls[:k], np.repeat(sim.attacker_controls[:1], k, axis=0))
+    replanned = best_response(g, "defender", "safe", own="optimal", evaluations=300, restarts=1, dt=dt,
+                              progress=False)
+    pushed = _distance_at_first_arrival(g, replanned.simulation)
+    assert pushed > held + 0.03, (pushed, held)
+
+
+def test_safe_path_callable_commits_like_the_core():
+    """The Python callable of ``"safe_path"`` holds its control as the core's loop does
+    (against a Python callable defender the game runs step by step in Python)."""
+    g = dampedra.Game.paper_case(3)
+    kw = dict(dt=0.01, capture_radius=0.005, t_max=1.0)
+    core = dampedra.simulate(g, attacker="safe_path", defender="optimal", **kw)
+    opt = strategy("optimal", "defender")
+    python = dampedra.simulate(g, attacker="safe_path", defender=lambda s: opt(s), **kw)
+    np.testing.assert_array_equal(core.attacker_controls, python.attacker_controls)
+    assert len(np.unique(core.attacker_controls, axis=0)) == 1  # one commitment within t_max
 
 
 def test_safe_strategy_in_simulate():

@@ -207,7 +207,7 @@ def strategy_control(
     t: float,
     dt: float = 0.0,
     capture_radius: float = 0.0,
-) -> _Vec: ...
+) -> Tuple[float, float, float]: ...
 def simulate(
     attacker: _Player,
     defender: _Player,

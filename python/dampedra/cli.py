@@ -770,8 +770,9 @@ def build_parser() -> argparse.ArgumentParser:
                                     "the step.")
     add_game_options(si)
     names = ("optimal", "adr", "pure_pursuit", "optimal_pursuit")
-    si.add_argument("--attacker-strategy", choices=names + ("safe",), default="optimal",
-                    help="attacker's strategy (default optimal; safe: its safe value, with a clearance of two capture radii)")
+    si.add_argument("--attacker-strategy", choices=names + ("safe", "safe_path"), default="optimal",
+                    help="attacker's strategy (default optimal; safe: its safe value re-solved each step, with a "
+                         "clearance of two capture radii; safe_path: that path solved once and held)")
     si.add_argument("--defender-strategy", choices=names + ("robust", "intercept"), default="optimal",
                     help="defender's strategy (default optimal)")
     si.add_argument("--dt", type=chk.positive_float, default=0.0025,
@@ -858,7 +859,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "radius halved). Prints the certificate of the solution at t = 0 beside them.",
     )
     add_game_options(ex)
-    ex.add_argument("--attacker-strategy", choices=("optimal", "adr", "safe", "pure_pursuit", "optimal_pursuit"),
+    ex.add_argument("--attacker-strategy", choices=("optimal", "adr", "safe", "safe_path", "pure_pursuit", "optimal_pursuit"),
                     default="optimal", help="the attacker's strategy (default optimal)")
     ex.add_argument("--defender-strategy",
                     choices=("optimal", "adr", "robust", "intercept", "pure_pursuit", "optimal_pursuit"),

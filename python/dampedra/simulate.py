@@ -17,6 +17,11 @@ with ``heading`` an angle in radians or a 2-vector):
   ``max(5 dt, 0.05)`` before arrival. The safe value is an infimum: where the restriction
   binds, its path touches the defender's disk before arrival, and a defender heading for
   that point would capture an attacker riding it with any positive capture radius.
+* ``"safe_path"`` (attacker only): solve as ``"safe"`` and hold that Normal path's thrust
+  and heading until its planned arrival, then solve again from there. The safe value's
+  guarantee belongs to this open-loop path: re-planning it every step (``"safe"``) lets a
+  defender keep moving the safe terminal point away and hold the attacker off until the
+  time limit (docs/theory: The safe value).
 * ``"intercept"`` (defender only): the paper's case 3 defender, who captures as early as
   possible: it predicts the attacker's path under the attacker's current open-loop plan
   (the solution's heading and thrust) and heads at full thrust for the earliest point of
@@ -129,20 +134,32 @@ def strategy(name: str, role: str, cache: Any = None, *, dt: float = 0.0, captur
     core. ``cache`` is accepted for compatibility and unused. ``dt`` and
     ``capture_radius`` are the simulation's: the ``"safe"`` strategy keeps a clearance of
     two capture radii from the defender's disk (see the module docstring); with the
-    default 0 it plays the safe value's own path.
+    default 0 it plays the safe value's own path. The ``"safe_path"`` callable holds the
+    control of a solve until that solve's planned arrival, while the time it is given
+    increases (a call at a time not later than the last one starts a new game).
     """
     if role not in ("attacker", "defender"):
         raise ValueError(f"role must be 'attacker' or 'defender', got {role!r}")
     if not isinstance(name, str) or name not in STRATEGY_NAMES:
         raise ValueError(f"unknown strategy {name!r}; expected one of {STRATEGY_NAMES} or a callable")
-    if name == "safe" and role != "attacker":
-        raise ValueError("the 'safe' strategy is the attacker's (its guaranteed value); the defender has none")
+    if name in ("safe", "safe_path") and role != "attacker":
+        raise ValueError(f"the {name!r} strategy is the attacker's (its guaranteed value); the defender has none")
     if name in ("robust", "intercept") and role != "defender":
         raise ValueError(f"the {name!r} strategy is the defender's")
 
+    held: list = []  # safe_path: [time of the last call, the committed control, arrival time]
+
     def named(s: GameState):
+        if held and held[0] < s.t < held[2]:
+            held[0] = s.t
+            ux, uy = held[1]
+            return math.hypot(ux, uy), (ux, uy)
         a, d = s._core_players()
-        ux, uy = _core.strategy_control(name, role, a, d, s.damping, s.target, s.t, dt, capture_radius)
+        ux, uy, to_go = _core.strategy_control(name, role, a, d, s.damping, s.target, s.t, dt, capture_radius)
+        if name == "safe_path":
+            # commits until the planned arrival, as in the core's loop; a call at a time not
+            # later than the last one starts a new game
+            held[:] = [s.t, (ux, uy), s.t + to_go if to_go > 0.0 else s.t]
         return math.hypot(ux, uy), (ux, uy)
 
     named.__name__ = f"{name}_{role}"

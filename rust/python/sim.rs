@@ -158,8 +158,9 @@ fn advance_py(
     ))
 }
 
-/// The control vector of a named strategy for `role` in one state; `dt` and
-/// `capture_radius` are the simulation's (the `safe` strategy's clearance; 0: none).
+/// The control vector of a named strategy for `role` in one state, and the time to go to
+/// the terminal point it planned (NaN where it solved nothing); `dt` and `capture_radius`
+/// are the simulation's (the `safe` strategy's clearance; 0: none).
 #[pyfunction(name = "strategy_control")]
 #[pyo3(signature = (name, role, attacker, defender, damping, target, t, dt = 0.0, capture_radius = 0.0))]
 #[allow(clippy::too_many_arguments)]
@@ -174,7 +175,7 @@ fn strategy_control_py(
     t: f64,
     dt: f64,
     capture_radius: f64,
-) -> PyResult<(f64, f64)> {
+) -> PyResult<(f64, f64, f64)> {
     let mut cache = SolveCache::for_settings(&Settings {
         dt: nonneg("dt", dt)?,
         capture_radius: nonneg("capture_radius", capture_radius)?,
@@ -190,7 +191,8 @@ fn strategy_control_py(
         target: vec2("target", target)?,
     };
     let u = py.detach(|| control(&Control::Named(n), r, &s, &mut cache));
-    Ok((u.x, u.y))
+    let to_go = cache.planned().map_or(f64::NAN, |p| p[2]);
+    Ok((u.x, u.y, to_go))
 }
 
 /// A strategy argument: a name, or a plan `(thrust (k,), heading (k,), horizon)`.

@@ -57,7 +57,7 @@ from . import (
 __all__ = ["Explorer", "ExplorerServer", "ATTACKER_STRATEGIES", "DEFENDER_STRATEGIES"]
 
 #: Strategies offered in the play drop-downs (see :mod:`dampedra.simulate`).
-ATTACKER_STRATEGIES = ("optimal", "adr", "safe", "pure_pursuit", "optimal_pursuit")
+ATTACKER_STRATEGIES = ("optimal", "adr", "safe", "safe_path", "pure_pursuit", "optimal_pursuit")
 DEFENDER_STRATEGIES = ("optimal", "adr", "intercept", "robust", "pure_pursuit", "optimal_pursuit")
 
 #: The velocity arrow of a player ends at ``position + VELOCITY_SCALE * velocity`` (as in
