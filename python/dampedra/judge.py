@@ -15,6 +15,7 @@ CMA-ES comes from the ``cma`` package (``pip install 'dampedra[analysis]'``).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 from dataclasses import dataclass, field
@@ -44,6 +45,19 @@ def _cma():
             "best responses need the 'cma' package (CMA-ES); install it with pip install 'dampedra[analysis]'"
         ) from None
     return cma
+
+
+def _one_blas_thread():
+    """A context in which BLAS runs on one thread, where ``threadpoolctl`` is installed
+    (it comes with the ``analysis`` extra). CMA-ES's linear algebra is on matrices of a
+    few dozen rows, and OpenBLAS's worker threads spin between its calls on the cores
+    the core's parallel simulations need (7 % of the samples of a profiled best
+    response)."""
+    try:
+        from threadpoolctl import threadpool_limits  # noqa: PLC0415
+    except ImportError:
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
 
 
 def _positive_int(value: Any, name: str) -> int:
@@ -320,7 +334,9 @@ def best_response(
 
         bar = tqdm(total=evaluations, desc=f"best response ({role})", unit="sim", leave=False)
         bar.update(used)
+    limits = contextlib.ExitStack()
     try:
+        limits.enter_context(_one_blas_thread())
         for kind, x0, sigma, budget in stages:
             if used >= evaluations or budget < 2 or optimal():
                 continue
@@ -352,6 +368,7 @@ def best_response(
                     bar.n = min(used, evaluations)
                     bar.refresh()
     finally:
+        limits.close()
         if bar is not None:
             bar.close()
     plan = plan_of(best_x)
