@@ -7,8 +7,10 @@
 //! phi1(t) = (1 - exp(-mu t)) / mu           phi2(t) = (t - phi1(t)) / mu
 //! ```
 //!
-//! `phi1` and `phi2` are evaluated without cancellation: `expm1` for `phi1`, and a
-//! Taylor series for `phi2` when `mu t` is small (`t - phi1` loses every digit there).
+//! `phi1` and `phi2` are evaluated without cancellation: `expm1` for `phi1` and a Taylor
+//! series for `phi2` when `mu t < 1/2` (`t - phi1` loses every digit for small `mu t`);
+//! beyond, one `exp(-mu t)` gives the decay and `phi1 = (1 - exp(-mu t)) / mu`, where the
+//! subtraction does not cancel.
 //! `mu = 0` (the undamped double integrator) is an ordinary input.
 
 use nalgebra::Vector2;

@@ -127,9 +127,11 @@ impl Default for Hint {
 }
 
 impl Hint {
-    /// Guess of the next single root: linear extrapolation of the last two (neighbouring
-    /// points of a grid row), or the last one. Only a starting point: every root is still
-    /// bracketed and certified, so a poor guess costs evaluations, never correctness.
+    /// Guess of the next single root (neighbouring points of a grid row): the quadratic
+    /// extrapolation of the last three where it agrees with the linear one of the last two
+    /// to 1 %, else the linear one, else the last root. Only a starting point: every root
+    /// is still bracketed and certified, so a poor guess costs evaluations, never
+    /// correctness.
     #[inline]
     fn guess_single(&self) -> f64 {
         let near =
@@ -210,8 +212,9 @@ fn sign_change_around(
         Some(q) => sign(&q),
         None => sign(&phi(mu, y)),
     };
-    let left = |v: f64| v == 0.0 || (v > 0.0) == (s_lo > 0.0);
-    let right = |v: f64| v == 0.0 || (v > 0.0) != (s_lo > 0.0);
+    // a NaN sign (an evaluation beyond the doubles) certifies nothing
+    let left = |v: f64| !v.is_nan() && (v == 0.0 || (v > 0.0) == (s_lo > 0.0));
+    let right = |v: f64| !v.is_nan() && (v == 0.0 || (v > 0.0) != (s_lo > 0.0));
     let left_ok = (t_left && t <= x && t >= x - d) || left(at(x - d));
     left_ok && right(at(x + d))
 }
@@ -602,11 +605,13 @@ impl Shape {
                 // a first step already below QUICK_TRY: a warm guess this close to a simple
                 // root leaves a Newton error near rounding, so the check is tried at once
                 // (a failed try costs two evaluations without exponentials, and goes on)
-                let quick = d_old.is_infinite() && d <= QUICK_TRY * next;
+                let quick = d_old.is_infinite() && next.is_finite() && d <= QUICK_TRY * next;
                 if early && next > lo && (quadratic || quick) {
                     if sign_change_around(self.mu, &sign_at, next, (t, &p), -1.0, v < 0.0) {
                         return next;
                     }
+                    // a failed quadratic test ends the early stops; a failed quick try only
+                    // skips itself (the later steps may still stop early, each checked)
                     early = quick;
                 }
                 d_old = d;
@@ -1079,6 +1084,33 @@ mod tests {
         }
         let per_point = calls as f64 / points as f64;
         assert!(per_point < 2.0, "{per_point:.3} exponentials per point");
+    }
+
+    /// A Newton step that overflows (g' = 0 at a warm guess) gives x = inf, where the
+    /// neighbours' width is inf and x - width is NaN: a NaN sign certifies nothing (before,
+    /// it counted as the left sign, and inf passed as a certified root).
+    #[test]
+    fn a_stop_at_infinity_is_not_certified() {
+        let s = Shape::new(Vec2::new(1.0, 0.0), 1.0, 1.0);
+        let a = Vec2::new(-0.5, 0.3);
+        let p = phi(1.0, 1.0);
+        let sign = |q: &Phi| s.h_sign(&a, q);
+        assert!(!sign_change_around(
+            1.0,
+            &sign,
+            f64::INFINITY,
+            (1.0, &p),
+            -1.0,
+            true
+        ));
+        assert!(!sign_change_around(
+            1.0,
+            &sign,
+            f64::NAN,
+            (1.0, &p),
+            -1.0,
+            true
+        ));
     }
 
     #[test]

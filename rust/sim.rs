@@ -976,8 +976,9 @@ mod tests {
 
     /// `safe_path` holds the thrust and heading of its first safe solve until that
     /// solve's planned arrival, and solves again only then; `safe` re-plans every step.
-    /// Where no defender comes near (the paper's case 3 with the defender parked far
-    /// away), the first commitment is the whole path to the safe terminal point.
+    /// The paper's case 3 (a defender win; the safe terminal point is reached at about
+    /// 1.95). The arrival is read where the attacker's solve is the only one (a defender
+    /// holding a plan): with a re-solving defender the recorded plan is the defender's.
     #[test]
     fn safe_path_holds_its_control_until_the_planned_arrival() {
         let g = GameState {
@@ -992,43 +993,42 @@ mod tests {
             t_max: 4.0,
         };
         let stop = Stop::default();
-        let run = |a: Named| {
-            simulate(
-                g,
-                Vec2::zeros(),
-                &Control::Named(a),
-                &Control::Named(Named::Optimal),
-                &st,
-                true,
-                &stop,
-            )
-            .unwrap()
+        let passive = Control::Plan {
+            thrust: &[0.0],
+            heading: &[0.0],
+            horizon: 1.0,
         };
-        let held = run(Named::SafePath);
-        let replanned = run(Named::Safe);
-        // the first step is the same solve
-        assert_eq!(held.controls[0][..2], replanned.controls[0][..2]);
-        let arrival = held.planned[0][2];
-        assert!(arrival > 10.0 * st.dt, "planned arrival {arrival}");
-        let mut changed = false;
-        for (k, c) in held.controls.iter().enumerate() {
-            let t = held.times[k];
-            if t < arrival - 1e-12 {
-                assert_eq!(c[..2], held.controls[0][..2], "step {k} at t = {t}");
-            } else if c[..2] != held.controls[0][..2] {
-                changed = true;
-            }
-        }
-        // the re-planning attacker changes its control before that arrival
-        let steps = (arrival / st.dt) as usize;
-        assert!(
-            replanned.controls[..steps.min(replanned.controls.len())]
+        let run = |a: Named, d: &Control| {
+            simulate(g, Vec2::zeros(), &Control::Named(a), d, &st, true, &stop).unwrap()
+        };
+        let optimal = Control::Named(Named::Optimal);
+        // the planned arrival of the first commitment, and its re-solve there
+        let alone = run(Named::SafePath, &passive);
+        let arrival = alone.planned[0][2];
+        assert!(arrival > 1.0 && arrival < 3.0, "planned arrival {arrival}");
+        let first_change = |tr: &Trajectory| {
+            tr.controls
                 .iter()
-                .any(|c| c[..2] != replanned.controls[0][..2]),
-            "safe never re-planned"
-        );
-        if held.end_time > arrival + st.dt {
-            assert!(changed, "no new solve after the planned arrival");
+                .position(|c| c[..2] != tr.controls[0][..2])
+        };
+        let k = first_change(&alone).expect("a new solve after the arrival");
+        assert!(alone.times[k] >= arrival && alone.times[k] < arrival + st.dt);
+        assert!(alone.planned[k][2].is_finite() && alone.planned[k - 1][2].is_nan());
+        // against the re-solving defender the same commitment is held up to the arrival
+        let held = run(Named::SafePath, &optimal);
+        assert_eq!(held.controls[0][..2], alone.controls[0][..2]);
+        if let Some(k) = first_change(&held) {
+            assert!(
+                held.times[k] >= arrival,
+                "changed at {} < {arrival}",
+                held.times[k]
+            );
         }
+        assert!(held.end_time > 1.0);
+        // the re-planning attacker changes its control well before that arrival
+        let replanned = run(Named::Safe, &optimal);
+        assert_eq!(replanned.controls[0][..2], alone.controls[0][..2]);
+        let k = first_change(&replanned).expect("safe never re-planned");
+        assert!(replanned.times[k] < 0.5 * arrival);
     }
 }

@@ -177,6 +177,25 @@ def test_fault_2_b_ii_point_inside_r_i_is_not_terminal():
     assert abs(H) <= 1e-9 * (1 + mag)
 
 
+# a random state of test_random_states_against_the_brute_force whose terminal point lies on
+# the defender's MRR boundary (its tD2 = tD3, the pair (0, 2)), where the defender's arrival
+# speed along its heading is 0 and the gradient of its time infinite
+ON_DEFENDER_MRR = state([-0.3157817765703875, 0.061980106481634836], [0.11911397524653694, 0.061953214162684345],
+                        1.0, [-0.6584186900441206, -0.06975954593283898], [1.6665929124364587, 0.12000469225541052],
+                        1.9319802457384574, 1.019154894147042)
+
+
+def test_theorem_4_residual_is_finite_on_the_defenders_mrr_boundary():
+    """The residual is written over ``e_A s_D - e_D s_A`` (docs/theory: The Theorem 4 check),
+    whose limit is finite where ``s_D = v_D . e_D`` is 0; over the gradients ``e / s`` it
+    was NaN here. It matches the test's own formula."""
+    sol = game_of(ON_DEFENDER_MRR).solve()
+    assert sol.index_pair == (0, 2) and sol.strategy == "MRR"
+    assert np.isfinite(sol.hamiltonian)
+    H, mag = hamiltonian_of(ON_DEFENDER_MRR, np.array(sol.terminal_point), sol.terminal_time)
+    assert abs(sol.hamiltonian - H) <= 1e-9 * (1 + mag), (sol.hamiltonian, H)
+
+
 def test_fault_3_r_iii_bounded_by_the_t_star_jump():
     """R_III bounded by neither L nor B_II: the value is the distance to the nearest point
     of R_III's closure (about 0.104), which ends where T*(u_hat) jumps."""

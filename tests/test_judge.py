@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import numpy as np
@@ -9,7 +10,7 @@ import pytest
 
 import dampedra
 from dampedra.judge import Plan, best_response, exploitability, exploitability_many
-from dampedra.simulate import strategy
+from dampedra.simulate import GameState, strategy
 
 from conftest import game_of
 from reference import centre_np as centre
@@ -200,9 +201,7 @@ def test_safe_path_reaches_its_safe_value_whatever_the_defender_does():
     dt = 0.01
     br = best_response(g, "defender", "safe_path", own="optimal", evaluations=300, restarts=1, dt=dt,
                        progress=False)
-    sim = br.simulation
-    if sim.ending == "capture":  # only in the last window of the committed path
-        assert sim.end_time >= sim.terminal_times[0] - _safe_window(dt) - dt, sim.end_time
+    sim = br.simulation  # the planned arrival is read from the attacker's own solve (the defender's is a plan)
     speed = np.hypot(*sim.attacker_velocities.T).max()
     held = _distance_at_first_arrival(g, sim)
     assert abs(held - safe.value) <= speed * dt + 0.01, (held, safe.value)
@@ -217,14 +216,27 @@ def test_safe_path_reaches_its_safe_value_whatever_the_defender_does():
 
 def test_safe_path_callable_commits_like_the_core():
     """The Python callable of ``"safe_path"`` holds its control as the core's loop does
-    (against a Python callable defender the game runs step by step in Python)."""
+    (against a Python callable defender the game runs step by step in Python), past the
+    first planned arrival (1.95 in case 3) where both solve again; one callable object
+    holds through repeated calls in one state and starts over in a new game."""
     g = dampedra.Game.paper_case(3)
-    kw = dict(dt=0.01, capture_radius=0.005, t_max=1.0)
+    kw = dict(dt=0.01, capture_radius=0.005, t_max=2.5)
     core = dampedra.simulate(g, attacker="safe_path", defender="optimal", **kw)
     opt = strategy("optimal", "defender")
     python = dampedra.simulate(g, attacker="safe_path", defender=lambda s: opt(s), **kw)
     np.testing.assert_array_equal(core.attacker_controls, python.attacker_controls)
-    assert len(np.unique(core.attacker_controls, axis=0)) == 1  # one commitment within t_max
+    assert len(np.unique(core.attacker_controls, axis=0)) > 1  # a second solve, at the arrival (captured at 1.97)
+    sp = strategy("safe_path", "attacker", dt=0.01, capture_radius=0.005)
+    first = GameState(0.0, g.attacker.position, g.attacker.velocity, g.defender.position, g.defender.velocity,
+                      1.0, 2.0, 1.0, g.target)
+    u0 = sp(first)
+    assert sp(first) == u0  # the same state again: held
+    moved = dataclasses.replace(first, t=0.5, defender_position=(9.0, 9.0))
+    assert sp(moved) == u0  # later, before the arrival: held whatever the state
+    other = dampedra.Game.paper_case(2)
+    second = GameState(0.0, other.attacker.position, other.attacker.velocity, other.defender.position,
+                       other.defender.velocity, 1.0, 2.0, 1.0, other.target)
+    assert sp(second) == strategy("safe_path", "attacker", dt=0.01, capture_radius=0.005)(second) != u0
 
 
 def test_safe_strategy_in_simulate():

@@ -136,7 +136,9 @@ def strategy(name: str, role: str, cache: Any = None, *, dt: float = 0.0, captur
     two capture radii from the defender's disk (see the module docstring); with the
     default 0 it plays the safe value's own path. The ``"safe_path"`` callable holds the
     control of a solve until that solve's planned arrival, while the time it is given
-    increases (a call at a time not later than the last one starts a new game).
+    increases or the state repeats (a call at an earlier time, or at the same time in
+    another state, starts a new game): it plays one game at a time, so give each game,
+    and each thread, a callable of its own.
     """
     if role not in ("attacker", "defender"):
         raise ValueError(f"role must be 'attacker' or 'defender', got {role!r}")
@@ -147,19 +149,22 @@ def strategy(name: str, role: str, cache: Any = None, *, dt: float = 0.0, captur
     if name in ("robust", "intercept") and role != "defender":
         raise ValueError(f"the {name!r} strategy is the defender's")
 
-    held: list = []  # safe_path: [time of the last call, the committed control, arrival time]
+    held: list = []  # safe_path: [the last state it was called with, the control, arrival time]
 
     def named(s: GameState):
-        if held and held[0] < s.t < held[2]:
-            held[0] = s.t
-            ux, uy = held[1]
-            return math.hypot(ux, uy), (ux, uy)
+        if held:
+            last, u, until = held
+            # the same state again (a second call in one step), or a later time before the
+            # planned arrival: the commitment holds
+            if s == last or last.t < s.t < until:
+                held[0] = s
+                return math.hypot(*u), u
         a, d = s._core_players()
         ux, uy, to_go = _core.strategy_control(name, role, a, d, s.damping, s.target, s.t, dt, capture_radius)
         if name == "safe_path":
             # commits until the planned arrival, as in the core's loop; a call at a time not
             # later than the last one starts a new game
-            held[:] = [s.t, (ux, uy), s.t + to_go if to_go > 0.0 else s.t]
+            held[:] = [s, (ux, uy), s.t + to_go if to_go > 0.0 else s.t]
         return math.hypot(ux, uy), (ux, uy)
 
     named.__name__ = f"{name}_{role}"
@@ -203,9 +208,11 @@ class SimulationResult:
         The simulation's parameters (None when unknown).
     terminal_points : ndarray (n - 1, 2) or None
         The terminal point of the game solved at each step by a re-solving strategy
-        (``"optimal"``, ``"adr"``, ``"safe"``, ``"intercept"``, ``"robust"``; the last solve
-        of the step where the players solve with different settings), NaN at steps where
-        no strategy solved, and throughout for games played by Python callables.
+        (``"optimal"``, ``"adr"``, ``"safe"``, ``"safe_path"`` at the steps where it solves,
+        ``"intercept"``, ``"robust"``; the last solve of the step where the players solve
+        with different settings, so the defender's against ``"safe"`` or ``"safe_path"``),
+        NaN at steps where no strategy solved, and throughout for games played by Python
+        callables.
     terminal_times : ndarray (n - 1,) or None
         The remaining time to that terminal point, NaN likewise.
     """
