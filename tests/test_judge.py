@@ -395,3 +395,38 @@ def test_exploitability_many_stops_on_ctrl_c():
 def test_exploitability_many_checks_processes():
     with pytest.raises(ValueError, match="processes"):
         exploitability_many([dampedra.Game.paper_case(1)], processes=0, evaluations=10)
+
+
+def _check_study_targets(rows):
+    """The targets of the judge's study (benches/bench_exploitability.py) on its rows."""
+    q = lambda v, p: float(np.quantile(v, p))  # noqa: E731
+    opt = [r["att_vs_optimal"]["gain_dt4"] for r in rows]
+    rob = [r["att_vs_robust"]["gain_dt4"] for r in rows]
+    reached_opt = sum(r["att_vs_optimal"]["reached"] for r in rows)
+    reached_rob = sum(r["att_vs_robust"]["reached"] for r in rows)
+    assert reached_rob <= reached_opt / 4, (reached_rob, reached_opt)
+    assert q(rob, 0.5) < q(opt, 0.5) and q(rob, 0.9) < q(opt, 0.9), (q(rob, 0.5), q(opt, 0.5), q(rob, 0.9), q(opt, 0.9))
+    case_1 = next(r for r in rows if r["name"] == "case 1")
+    assert case_1["att_vs_robust"]["gain"] <= 0.02, case_1
+    # neither safe attacker is captured before the last window of its planned path, and
+    # the committed one arrives where it planned
+    assert not any(r["def_vs_safe"]["early_capture"] or r["def_vs_safe_path"]["early_capture"] for r in rows)
+    off = [r["def_vs_safe_path"]["at_arrival"][0] - r["def_vs_safe_path"]["at_arrival"][1] for r in rows]
+    assert max(off) <= 0.01, max(off)
+    pair = [r["seconds"] / 2 for r in rows]
+    assert np.median(pair) <= 10.0, np.median(pair)
+
+
+@pytest.mark.slow
+def test_the_judges_study_meets_its_targets():
+    """The full study: the three cases and 100 random defender-win states at the default
+    budget (about 35 minutes on 2 quiet cores; the seconds per state are the target's, so
+    run it on a machine with nothing else running)."""
+    import sys  # noqa: PLC0415
+
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "benches"))
+    import bench_exploitability as study  # noqa: PLC0415
+
+    rows = [study.study(item, 2000) for item in study.states(100, 7)]
+    assert len(rows) == 103
+    _check_study_targets(rows)
