@@ -181,6 +181,27 @@ def test_adr_value_matches_l_trace():
     assert _check_l_trace(11, 200)[0] <= 1e-6
 
 
+# a state of test_adr_value_matches_l_trace_large where the attacker's B_I (its first two
+# roots merge) bounds the ADR next to L: within 1e-7 of L's points on t in (0.73641, 0.73660)
+# the labels show capture across B_I, and the nearest point of W's boundary lies there
+B_I_BOUNDS_ADR = state([0.1465549724619132, -0.4319477701495798], [-1.4010714334815604, 0.3169968189154452],
+                       0.6171778369607205, [-0.3491938766353314, -0.36104563798453765],
+                       [-0.9141816582113772, 0.5335076610520102], 1.1744357632378108, 0.4357353998226424,
+                       target=[0.19650311418342792, 0.8184473205886216])
+
+
+@pytest.mark.xfail(strict=True, reason="the attacker's B_I can bound the ADR, and the solver's candidate curves "
+                   "(L, the defender's B_II, the T* jump curves) leave it out: here it returns the corner where L "
+                   "meets B_I, 9.6e-8 farther from the target than the L trace's minimum and 1.47e-6 from it")
+def test_terminal_point_where_the_attackers_b_i_bounds_the_adr():
+    st = B_I_BOUNDS_ADR
+    sol = game_of(st).solve(include_r_iii=False)
+    value, t, x, clear, nxt, skipped = l_value(st)
+    assert clear and nxt > value + 1e-6
+    assert abs(sol.value - value) <= 1e-6  # the value agrees to the test's tolerance
+    assert np.hypot(*(np.array(sol.terminal_point) - x)) <= 1e-6 * scale_of(st)
+
+
 @pytest.mark.slow
 def test_adr_value_matches_l_trace_large():
     assert _check_l_trace(12, 1500)[0] <= 1e-6
