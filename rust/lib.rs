@@ -7,6 +7,7 @@
 
 mod codes;
 pub mod error;
+pub mod events;
 pub mod kinematics;
 pub mod reach;
 pub mod regions;

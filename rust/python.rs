@@ -26,7 +26,7 @@ use crate::reach::{reaching_times_many, Reach};
 use crate::regions::Label;
 use crate::regions::{classify_many, classify_rows, with_threads, Classifier, Grid};
 use crate::solve::{
-    solve_many, solve_pairs, Alternative, Caveat, Solution, Solver, Strategy, Winner,
+    solve_many, solve_pairs, Alternative, Caveat, Curve, Kind, Solution, Solver, Strategy, Winner,
 };
 use crate::tangency::{GameState, Tangency};
 
@@ -727,6 +727,46 @@ fn solve_py(
     Ok(SolutionRecord { s, alternatives })
 }
 
+/// The feasible runs of every traced curve (docs/theory: Events along the curves):
+/// `(runs, complete)`, each run `(curve, t0, t1, kind)` with curve one of "L0", "L1",
+/// "B_II+", "B_II-", "jump0", "jump1" and kind "ADR" or "MRR"; `complete` says whether
+/// every event search resolved its zones.
+#[pyfunction(name = "feasible_runs")]
+fn feasible_runs_py(
+    py: Python<'_>,
+    attacker: PlayerArg,
+    defender: PlayerArg,
+    damping: f64,
+    target: [f64; 2],
+    include_r_iii: bool,
+) -> PyResult<FeasibleRuns> {
+    let g = game(attacker, defender, damping)?;
+    check_range("target", &target)?;
+    let t = Vec2::new(target[0], target[1]);
+    let (runs, complete) = py.detach(|| Solver::new(g, t, include_r_iii).feasible_runs());
+    let runs = runs
+        .into_iter()
+        .map(|(c, a, b, k)| {
+            let name = match c {
+                Curve::L(0) => "L0",
+                Curve::L(_) => "L1",
+                Curve::DefenderBii(s) if s > 0.0 => "B_II+",
+                Curve::DefenderBii(_) => "B_II-",
+                Curve::Jump(0) => "jump0",
+                Curve::Jump(_) => "jump1",
+            };
+            let kind = match k {
+                Kind::Mrr => "MRR",
+                _ => "ADR",
+            };
+            (name, a, b, kind)
+        })
+        .collect();
+    Ok((runs, complete))
+}
+
+type FeasibleRuns = (Vec<(&'static str, f64, f64, &'static str)>, bool);
+
 type Batch<'py> = (
     Bound<'py, PyArray1<u8>>,
     Bound<'py, PyArray1<u8>>,
@@ -877,6 +917,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(l_points_py, m)?)?;
     m.add_function(wrap_pyfunction!(jump_curve_py, m)?)?;
     m.add_function(wrap_pyfunction!(solve_py, m)?)?;
+    m.add_function(wrap_pyfunction!(feasible_runs_py, m)?)?;
     m.add_function(wrap_pyfunction!(solve_batch_py, m)?)?;
     m.add_function(wrap_pyfunction!(solve_pairs_py, m)?)?;
     let py = m.py();

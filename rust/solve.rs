@@ -29,6 +29,7 @@ use rayon::prelude::*;
 
 use crate::codes::coded_enum;
 use crate::error::{CoreError, Stop};
+use crate::events::{Family, Pair as Players, Role, Shape, Tracer, Zones};
 use crate::kinematics::{phi, Player, Vec2};
 use crate::regions::{Classifier, Hints, Label};
 use crate::roots::Roots;
@@ -69,6 +70,7 @@ coded_enum! {
         TargetInRII = 2 => "target_in_r_ii",
         Tie = 3 => "tie",
         NearTStarJump = 4 => "near_t_star_jump",
+        UnresolvedEvent = 5 => "unresolved_event",
     }
 }
 
@@ -127,10 +129,20 @@ impl std::ops::BitOr for Caveats {
     }
 }
 
-/// Samples per piece of each traced curve before refinement.
+/// Samples per piece of each traced curve: they seed the search (the order in which the
+/// intervals between them are examined), every interval is searched for events.
 const L_SAMPLES: usize = 48;
 const B_SAMPLES: usize = 32;
 const JUMP_SAMPLES: usize = 32;
+/// Resolution of an event zone: relative in t, and relative to the length scale in
+/// the width of the points' enclosure (as fine as the corners' bisection).
+const ZONE_T_RES: f64 = 1e-12;
+const ZONE_X_RES: f64 = 1e-11;
+/// A zone the budget leaves unresolved decides the value to the width of its points'
+/// enclosure: up to this (relative to the length scale) it counts as resolved.
+const ZONE_V_RES: f64 = 1e-8;
+/// Boxes one event search may examine before it reports the rest unresolved.
+const ZONE_BUDGET: usize = 1_500;
 /// Offsets (relative to the local length scale) at which R_I labels are looked for.
 const PROBE: f64 = 1e-7;
 const PROBE_DIRECTIONS: usize = 8;
@@ -181,7 +193,7 @@ pub struct Alternative {
 
 /// What a point of a traced curve contributes to the feasible terminal points.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Kind {
+pub enum Kind {
     None,
     /// bounds the ADR against the capture region (ADR strategy)
     Adr,
@@ -191,7 +203,7 @@ enum Kind {
 
 /// The traced curves.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Curve {
+pub enum Curve {
     /// L with full thrust, branch 0 or 1
     L(usize),
     /// the defender's B_II, branch sign +1 / -1
@@ -237,9 +249,6 @@ const NO: Status = Status {
 struct Track {
     curve: Curve,
     ts: Vec<f64>,
-    xs: Vec<Vec2>,
-    ds: Vec<f64>,
-    kinds: Vec<Option<Kind>>,
     hints: Hints,
 }
 
@@ -289,6 +298,7 @@ pub struct Solver {
     pub controls_only: bool,
     scale: f64,
     profile: TangencyProfile,
+    pair: Players,
 }
 
 impl Solver {
@@ -308,6 +318,11 @@ impl Solver {
             controls_only: false,
             scale,
             profile: game.full_profile(),
+            pair: Players {
+                attacker: game.attacker,
+                defender: game.defender,
+                mu: game.mu,
+            },
         }
     }
 
@@ -414,6 +429,7 @@ impl Solver {
         td: &Roots,
         pair: Option<Pair>,
         jump_curve: bool,
+        tstar: Option<bool>,
     ) -> Option<u8> {
         if td.count != 3 || self.adr_with(ta, td, pair) {
             return None;
@@ -431,17 +447,24 @@ impl Solver {
         let d2 = td.t[1];
         let t_star_ok = jump_curve
             || matches!(pair, Some(p) if p.k == 1) // u_hat = u_A on L, where tD2 < T*
-            || {
+            || tstar.unwrap_or_else(|| {
                 let u = self.cl.u_hat_unclamped(x, d2).min(self.game().attacker.max_accel);
                 d2 < self.game().first_internal_tangency(u)
-            };
+            });
         t_star_ok.then(|| ta.index(entering))
     }
 
-    fn side(&self, x: &Vec2, ta: &Roots, td: &Roots, pair: Option<Pair>) -> Side {
+    fn side(
+        &self,
+        x: &Vec2,
+        ta: &Roots,
+        td: &Roots,
+        pair: Option<Pair>,
+        tstar: Option<bool>,
+    ) -> Side {
         if self.adr_with(ta, td, pair) {
             Side::Adr
-        } else if self.include_r_iii && self.r3_with(x, ta, td, pair, false).is_some() {
+        } else if self.include_r_iii && self.r3_with(x, ta, td, pair, false, tstar).is_some() {
             Side::RThree
         } else {
             Side::Capture
@@ -456,9 +479,8 @@ impl Solver {
     }
 
     /// A point of L at time t: the crossing test of docs/theory: Feasible terminal points, item 1.
-    fn status_l(&self, x: &Vec2, t: f64, h: &mut Hints) -> Status {
-        let ta = self.cl.attacker.times(*x, &mut h.attacker);
-        let td = self.cl.defender.times(*x, &mut h.defender);
+    fn status_l(&self, x: &Vec2, t: f64, ta: &Roots, td: &Roots, tstar: Option<bool>) -> Status {
+        let (ta, td) = (*ta, *td);
         let (j, k) = (Self::slot_near(&ta, t), Self::slot_near(&td, t));
         let index_pair = (ta.index(j), td.index(k));
         let pair = |attacker_first| {
@@ -468,8 +490,8 @@ impl Solver {
                 attacker_first,
             })
         };
-        let s1 = self.side(x, &ta, &td, pair(true));
-        let s2 = self.side(x, &ta, &td, pair(false));
+        let s1 = self.side(x, &ta, &td, pair(true), tstar);
+        let s2 = self.side(x, &ta, &td, pair(false), tstar);
         let kind = match (s1, s2) {
             (Side::Adr, Side::Capture) | (Side::Capture, Side::Adr) => Kind::Adr,
             (Side::RThree, _) | (_, Side::RThree) => Kind::Mrr,
@@ -484,8 +506,15 @@ impl Solver {
 
     /// The status of a point of the closure of R_III (MRR strategy, index pair `(j, 2)`),
     /// or NO (see [`Solver::r3_with`]).
-    fn r3_status(&self, x: &Vec2, ta: &Roots, td: &Roots, jump_curve: bool) -> Status {
-        match self.r3_with(x, ta, td, None, jump_curve) {
+    fn r3_status(
+        &self,
+        x: &Vec2,
+        ta: &Roots,
+        td: &Roots,
+        jump_curve: bool,
+        tstar: Option<bool>,
+    ) -> Status {
+        match self.r3_with(x, ta, td, None, jump_curve, tstar) {
             Some(j) => Status {
                 kind: Kind::Mrr,
                 index_pair: (j, 2),
@@ -497,13 +526,7 @@ impl Solver {
 
     /// A point of the defender's B_II formed at t (`tD2 = tD3 = t`): in the closure of
     /// R_III when the R_III conditions hold in the limit from inside M_D.
-    fn status_b2(&self, x: &Vec2, t: f64, h: &mut Hints) -> Status {
-        // u_hat <= u_A is necessary and costs no root
-        if !(self.cl.u_hat_unclamped(x, t) <= self.game().attacker.max_accel * (1.0 + 1e-9)) {
-            return NO;
-        }
-        let ta = self.cl.attacker.times(*x, &mut h.attacker);
-        let td = self.cl.defender.times(*x, &mut h.defender);
+    fn status_b2(&self, x: &Vec2, t: f64, ta: &Roots, td: &Roots, tstar: Option<bool>) -> Status {
         let d1 = td.t[0];
         if !(d1 < t * (1.0 - 1e-12)) {
             return NO;
@@ -512,14 +535,12 @@ impl Solver {
             t: [d1, t, t],
             count: 3,
         };
-        self.r3_status(x, &ta, &td, false)
+        self.r3_status(x, ta, &td, false, tstar)
     }
 
     /// A point where `T*(u_hat)` jumps, with `tD2 = t`: in the closure of R_III when the
     /// other R_III conditions hold there.
-    fn status_jump(&self, x: &Vec2, t: f64, h: &mut Hints) -> Status {
-        let ta = self.cl.attacker.times(*x, &mut h.attacker);
-        let td = self.cl.defender.times(*x, &mut h.defender);
+    fn status_jump(&self, x: &Vec2, t: f64, ta: &Roots, td: &Roots) -> Status {
         if td.count != 3 || !((td.t[1] - t).abs() <= 1e-9 * t) {
             return NO; // t is not this point's leaving root
         }
@@ -527,7 +548,7 @@ impl Solver {
             t: [td.t[0], t, td.t[2]],
             count: 3,
         };
-        self.r3_status(x, &ta, &td, true)
+        self.r3_status(x, ta, &td, true, None)
     }
 
     fn point(&self, c: Curve, t: f64) -> Vec2 {
@@ -550,14 +571,63 @@ impl Solver {
 
     /// [`Solver::status`] at `x = self.point(c, t)`, computed by the caller.
     fn status_at(&self, c: Curve, t: f64, x: Vec2, h: &mut Hints) -> Status {
-        if !(x.x.is_finite() && x.y.is_finite()) {
+        if !self.prefilter(c, t, &x) {
             return NO;
         }
-        let st = match c {
-            Curve::L(_) => self.status_l(&x, t, h),
-            Curve::DefenderBii(_) => self.status_b2(&x, t, h),
-            Curve::Jump(_) => self.status_jump(&x, t, h),
-        };
+        let ta = self.cl.attacker.times(x, &mut h.attacker);
+        let td = self.cl.defender.times(x, &mut h.defender);
+        let st = self.status_roots(c, t, &x, &ta, &td, None);
+        self.safe_filter(c, t, &x, st)
+    }
+
+    /// Whether the point x of curve c (time t) can be feasible before its roots are
+    /// computed: on the defender's B_II, `u_hat <= u_A` is necessary and costs no root.
+    fn prefilter(&self, c: Curve, t: f64, x: &Vec2) -> bool {
+        x.x.is_finite()
+            && x.y.is_finite()
+            && (!matches!(c, Curve::DefenderBii(_))
+                || self.cl.u_hat_unclamped(x, t) <= self.game().attacker.max_accel * (1.0 + 1e-9))
+    }
+
+    /// The test from the roots, with the condition `tD2 < T*(u_hat)` of R_III computed
+    /// (`tstar` None) or taken as given.
+    fn status_roots(
+        &self,
+        c: Curve,
+        t: f64,
+        x: &Vec2,
+        ta: &Roots,
+        td: &Roots,
+        tstar: Option<bool>,
+    ) -> Status {
+        match c {
+            Curve::L(_) => self.status_l(x, t, ta, td, tstar),
+            Curve::DefenderBii(_) => self.status_b2(x, t, ta, td, tstar),
+            Curve::Jump(_) => self.status_jump(x, t, ta, td),
+        }
+    }
+
+    /// [`Solver::status_at`], and whether the answer also reads more than the
+    /// configuration of the roots (docs/theory: Events along the curves): the condition
+    /// `tD2 < T*(u_hat)` (the kind differs with it taken true and false) or, for the safe
+    /// value, the safe paths.
+    fn status_sensitivity(&self, c: Curve, t: f64, x: Vec2, h: &mut Hints) -> (Status, bool) {
+        if !self.prefilter(c, t, &x) {
+            return (NO, self.safe);
+        }
+        let ta = self.cl.attacker.times(x, &mut h.attacker);
+        let td = self.cl.defender.times(x, &mut h.defender);
+        let st = self.status_roots(c, t, &x, &ta, &td, None);
+        // with R_III, the event search covers only the ADR's events on L (see
+        // [`Solver::runs`]): the rest is decided by the test at the piece's ends
+        let sensitive = self.safe || self.include_r_iii || !matches!(c, Curve::L(_));
+        (self.safe_filter(c, t, &x, st), sensitive)
+    }
+
+    /// For the safe value: the status where the point is reached along a certified-safe
+    /// path, NO elsewhere.
+    fn safe_filter(&self, c: Curve, t: f64, x: &Vec2, st: Status) -> Status {
+        let x = *x;
         if !self.safe || st.kind == Kind::None {
             return st;
         }
@@ -668,7 +738,8 @@ impl Solver {
     }
 
     /// Samples `curve` on `[t0, t1]` (denser towards both ends, where L starts and ends
-    /// at tangencies); the tests are evaluated later, only where needed.
+    /// at tangencies). The samples only seed the search: every interval between two of
+    /// them is searched for events (docs/theory: Events along the curves).
     fn track(&self, curve: Curve, t0: f64, t1: f64, n: usize, out: &mut Vec<Track>) {
         if !(t1 > t0) {
             return;
@@ -683,35 +754,241 @@ impl Solver {
                 }
             })
             .collect();
-        let xs: Vec<Vec2> = ts.iter().map(|&t| self.point(curve, t)).collect();
-        let ds = xs.iter().map(|x| self.dist_of(x)).collect();
         out.push(Track {
             curve,
             ts,
-            xs,
-            ds,
-            kinds: vec![None; n],
             hints: Hints::default(),
         });
     }
 
-    /// The candidates of the interval `[ts[i], ts[i + 1]]` of a track: the refined
-    /// minimum of the distance over each feasible part, and the refined ends of the
-    /// feasible parts (where the test changes).
-    fn interval_candidates(&self, tr: &mut Track, i: usize, out: &mut Vec<Candidate>) {
-        let curve = tr.curve;
-        let kind_at = |tr: &mut Track, k: usize| -> Kind {
-            if let Some(kd) = tr.kinds[k] {
-                return kd;
-            }
-            let kd = self
-                .status_at(curve, tr.ts[k], tr.xs[k], &mut tr.hints)
-                .kind;
-            tr.kinds[k] = Some(kd);
-            kd
+    /// The enclosure shape and the players' roles of a curve for the event search.
+    fn tracer(&self, curve: Curve) -> Tracer<'_> {
+        let g = self.game();
+        let fa = Family::of(&g.attacker, g.mu);
+        let fd = Family::of(&g.defender, g.mu);
+        let side = |b: usize| if b == 0 { 1.0 } else { -1.0 };
+        let (shape, own_a, own_d, d_alone) = match curve {
+            Curve::L(b) => (
+                Shape::Intersections {
+                    u: g.attacker.max_accel,
+                    sign: side(b),
+                },
+                1,
+                1,
+                false,
+            ),
+            Curve::DefenderBii(sign) => (Shape::Boundary { sign }, 0, 2, true),
+            Curve::Jump(b) => (
+                Shape::Intersections {
+                    u: self.jump_thrust(),
+                    sign: side(b),
+                },
+                0,
+                1,
+                true,
+            ),
         };
-        let (ka, kb) = (kind_at(tr, i), kind_at(tr, i + 1));
+        Tracer {
+            pair: &self.pair,
+            shape,
+            roles: [
+                Role {
+                    family: fa,
+                    own: own_a,
+                    alone: true,
+                },
+                Role {
+                    family: fd,
+                    own: own_d,
+                    alone: d_alone,
+                },
+            ],
+            top: self.cl.t_star,
+            t_res: ZONE_T_RES,
+            x_res: ZONE_X_RES * self.scale,
+            v_res: ZONE_V_RES * self.scale,
+            budget: ZONE_BUDGET,
+        }
+    }
+
+    /// The attacker's thrust along the jump curve (`g_m`).
+    fn jump_thrust(&self) -> f64 {
+        self.profile
+            .bump
+            .map_or(f64::NAN, |b| b.g_m(self.game().defender.max_accel))
+    }
+
+    /// A certified lower bound of the distance to the target over the points of the
+    /// interval `[ts[i], ts[i + 1]]` of a track, from the circles they lie on: a point of
+    /// L at t is on both players' isochrones (the attacker's with the curve's thrust), a
+    /// point of the defender's B_II on the defender's. The centre `x0 + v0 phi1(t)` moves
+    /// along a segment and the radius `u phi2(t)` grows, so the distance is at least
+    /// `dist(target, segment) - r(t1)` and `r(t0) - max distance to the segment`.
+    fn ring_bound(&self, curve: Curve, t0: f64, t1: f64) -> f64 {
+        let g = self.game();
+        let (p0, p1) = (phi(g.mu, t0), phi(g.mu, t1));
+        let ring = |pl: &Player, u: f64| {
+            let (c0, c1) = (
+                pl.position + pl.velocity * p0.phi1,
+                pl.position + pl.velocity * p1.phi1,
+            );
+            let d = c1 - c0;
+            let dd = d.norm_squared();
+            let s = if dd > 0.0 {
+                ((self.target - c0).dot(&d) / dd).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let dmin = (c0 + d * s - self.target).norm();
+            let dmax = (c0 - self.target).norm().max((c1 - self.target).norm());
+            let (r0, r1) = (u * p0.phi2, u * p1.phi2);
+            (dmin - r1).max(r0 - dmax)
+        };
+        let lb =
+            match curve {
+                Curve::L(_) => ring(&g.attacker, g.attacker.max_accel)
+                    .max(ring(&g.defender, g.defender.max_accel)),
+                Curve::Jump(_) => ring(&g.attacker, self.jump_thrust())
+                    .max(ring(&g.defender, g.defender.max_accel)),
+                Curve::DefenderBii(_) => ring(&g.defender, g.defender.max_accel),
+            };
+        // a margin for the rounding of the few operations above
+        let lb = lb - 1e-13 * (self.scale + self.target.norm() + lb.abs());
+        if lb > 0.0 {
+            lb
+        } else {
+            0.0
+        }
+    }
+
+    /// The feasible runs of the interval `[ts[i], ts[i + 1]]` of a track, ascending:
+    /// `(t0, t1, kind)`. The interval is cut at the event zones of [`Tracer::zones`];
+    /// between them the configuration of the roots is constant and the test is evaluated
+    /// once, inside. Where the test also reads `tD2 < T*(u_hat)` or the safe paths (see
+    /// [`Solver::status_sensitivity`]), the piece is split further by the test at its
+    /// ends and bisection where it changes. Returns whether the event search was complete.
+    fn runs(&self, tr: &mut Track, i: usize, out: &mut Vec<(f64, f64, Kind)>) -> bool {
+        let curve = tr.curve;
         let (ta, tb) = (tr.ts[i], tr.ts[i + 1]);
+        let z = match curve {
+            Curve::L(_) => self.tracer(curve).zones(ta, tb),
+            // the defender's B_II and the jump curve: by the test at the ends (see above)
+            _ => Zones {
+                complete: true,
+                ..Zones::default()
+            },
+        };
+        // pieces between the zones: (start, end, joined to the previous one through a zone)
+        let mut cuts: Vec<(f64, f64)> = Vec::with_capacity(z.zones.len() + 1);
+        let mut lo = ta;
+        for &(z0, z1) in &z.zones {
+            cuts.push((lo, z0.max(lo)));
+            lo = z1.min(tb).max(lo);
+        }
+        cuts.push((lo, tb));
+        let mut pieces: Vec<(f64, f64, Kind, bool)> = Vec::with_capacity(cuts.len() + 2);
+        for (n, &(s0, s1)) in cuts.iter().enumerate() {
+            if !(s1 > s0) {
+                continue;
+            }
+            let mid = 0.5 * (s0 + s1);
+            let (st, sensitive) =
+                self.status_sensitivity(curve, mid, self.point(curve, mid), &mut tr.hints);
+            let joined = n > 0;
+            if !sensitive {
+                pieces.push((s0, s1, st.kind, joined));
+                continue;
+            }
+            let k0 = self.status(curve, s0, &mut tr.hints).kind;
+            let k1 = self.status(curve, s1, &mut tr.hints).kind;
+            self.split_by_ends(
+                curve,
+                (s0, k0),
+                (mid, st.kind),
+                joined,
+                &mut pieces,
+                &mut tr.hints,
+            );
+            self.split_by_ends(
+                curve,
+                (mid, st.kind),
+                (s1, k1),
+                true,
+                &mut pieces,
+                &mut tr.hints,
+            );
+        }
+        // a feasible point inside a zone between two pieces of other kinds (an isolated
+        // point of the feasible set, or a zone the budget left) is a run of its own
+        for &(z0, z1) in &z.zones {
+            let zm = 0.5 * (z0 + z1);
+            let kind = self.status(curve, zm, &mut tr.hints).kind;
+            if kind == Kind::None {
+                continue;
+            }
+            let at = pieces.partition_point(|p| p.1 <= zm);
+            let before = at.checked_sub(1).map(|k| pieces[k].2);
+            let after = pieces.get(at).map(|p| p.2);
+            if before != Some(kind) && after != Some(kind) {
+                pieces.insert(at, (zm, zm, kind, false));
+                if let Some(p) = pieces.get_mut(at + 1) {
+                    p.3 = false;
+                }
+            }
+        }
+        // maximal runs of one feasible kind: neighbours joined through a zone merge
+        let n0 = out.len();
+        let mut open = false;
+        for (s0, s1, kind, joined) in pieces {
+            if kind == Kind::None {
+                open = false;
+                continue;
+            }
+            match out[n0..].last_mut() {
+                Some(last) if open && joined && last.2 == kind => last.1 = s1,
+                _ => out.push((s0, s1, kind)),
+            }
+            open = true;
+        }
+        z.complete
+    }
+
+    /// The pieces of `[a, b]` from the test at both ends (the fallback of
+    /// [`Solver::runs`]): one piece where they agree, else the feasible part at each end,
+    /// found by bisection on the test.
+    fn split_by_ends(
+        &self,
+        curve: Curve,
+        (a, ka): (f64, Kind),
+        (b, kb): (f64, Kind),
+        joined: bool,
+        out: &mut Vec<(f64, f64, Kind, bool)>,
+        h: &mut Hints,
+    ) {
+        if ka == kb {
+            out.push((a, b, ka, joined));
+            return;
+        }
+        let ea = if ka != Kind::None {
+            self.transition(curve, a, b, ka, h)
+        } else {
+            a
+        };
+        out.push((a, ea, ka, joined));
+        out.push((ea, b, Kind::None, false));
+        if kb != Kind::None {
+            let eb = self.transition(curve, b, a, kb, h);
+            out.push((eb, b, kb, false));
+        }
+    }
+
+    /// The candidates of the interval `[ts[i], ts[i + 1]]` of a track: on each feasible run
+    /// of [`Solver::runs`], its two ends (the corners, where another boundary curve meets
+    /// this one) and the refined minimum of the distance inside (Brent).
+    fn interval_candidates(&self, tr: &mut Track, i: usize, out: &mut Vec<Candidate>) -> bool {
+        let curve = tr.curve;
+        let mut runs = Vec::with_capacity(4);
+        let complete = self.runs(tr, i, &mut runs);
         let dist = |t: f64| self.dist_of(&self.point(curve, t));
         let push = |t: f64, kind: Kind, out: &mut Vec<Candidate>| {
             let point = self.point(curve, t);
@@ -723,37 +1000,23 @@ impl Solver {
                 curve,
             })
         };
-        // the minimum over a feasible part [t_in, t_end] (t_end the part's far end)
-        let minimum =
-            |h: &mut Hints, t_in: f64, t_end: f64, kind: Kind, out: &mut Vec<Candidate>| {
-                let (lo, hi) = if t_in < t_end {
-                    (t_in, t_end)
-                } else {
-                    (t_end, t_in)
-                };
-                let (tg, dg) = Self::brent(dist, lo, hi);
-                let (d_in, d_end) = (dist(t_in), dist(t_end));
-                let t = if dg < d_in.min(d_end) && self.status(curve, tg, h).kind == kind {
+        for (r0, r1, kind) in runs {
+            let (d0, d1) = (dist(r0), dist(r1));
+            let t = if r1 > r0 {
+                let (tg, dg) = Self::brent(dist, r0, r1);
+                if dg < d0.min(d1) {
                     tg
-                } else if d_in <= d_end {
-                    t_in
+                } else if d0 <= d1 {
+                    r0
                 } else {
-                    t_end
-                };
-                push(t, kind, out);
+                    r1
+                }
+            } else {
+                r0
             };
-        if ka == kb {
-            if ka != Kind::None {
-                minimum(&mut tr.hints, ta, tb, ka, out);
-            }
-            return;
+            push(t, kind, out);
         }
-        for (t_in, t_out, kind) in [(ta, tb, ka), (tb, ta, kb)] {
-            if kind != Kind::None {
-                let te = self.transition(curve, t_in, t_out, kind, &mut tr.hints);
-                minimum(&mut tr.hints, t_in, te, kind, out);
-            }
-        }
+        complete
     }
 
     /// The end of a feasible run between `t_in` (status `kind`) and `t_out` (another
@@ -870,7 +1133,7 @@ impl Solver {
             Label::RIII => {
                 let t = td.t[1];
                 let u = self.cl.u_hat(&x, t).unwrap_or(g.attacker.max_accel);
-                let j = self.r3_with(&x, &ta, &td, None, false).unwrap_or(0);
+                let j = self.r3_with(&x, &ta, &td, None, false, None).unwrap_or(0);
                 (Strategy::Mrr, t, u, j, false)
             }
             _ => {
@@ -932,15 +1195,9 @@ impl Solver {
                 .is_some_and(|u| self.safe_path(&x, td.t[1], u))
     }
 
-    /// The feasible terminal-point candidates, nearest first: every candidate within the
-    /// tie tolerance of the nearest one, and possibly others.
-    ///
-    /// Intervals between samples are examined in the order of a lower bound of the
-    /// distance over them: the distance to the chord less half its length (the arc
-    /// between two close samples of a smooth curve stays within that of its chord), and
-    /// the search stops once the bound exceeds the nearest candidate found: the tests,
-    /// which need the roots, are evaluated only where the answer can be.
-    fn candidates(&self) -> Vec<Candidate> {
+    /// The traced curve pieces (docs/theory: Feasible terminal points): L's two branches
+    /// on each piece where the circles meet, the defender's B_II and the jump curve.
+    fn tracks(&self) -> Vec<Track> {
         let g = *self.game();
         let mut tracks: Vec<Track> = Vec::with_capacity(10);
         // L lives where the circles meet: from the first external tangency to T*, except
@@ -980,34 +1237,34 @@ impl Solver {
                 }
             }
         }
-        // (lower bound, track, interval)
-        let mut order: Vec<(f64, usize, usize)> = Vec::with_capacity(256);
+        tracks
+    }
+
+    /// The feasible terminal-point candidates, nearest first: every candidate within the
+    /// tie tolerance of the nearest one, and possibly others; and whether every event
+    /// search met on the way was complete.
+    ///
+    /// Intervals between samples are examined in the order of a certified lower bound of
+    /// the distance over them ([`Solver::ring_bound`], sharpened by the interval
+    /// enclosure of the points when the interval comes up), and the search stops once the
+    /// bound exceeds the nearest candidate found: the tests, which need the roots, are
+    /// evaluated only where the answer can be, and no interval that could hold a nearer
+    /// feasible point is left out.
+    fn candidates(&self) -> (Vec<Candidate>, bool) {
+        let mut tracks = self.tracks();
+        let mut heap: std::collections::BinaryHeap<Bound> =
+            std::collections::BinaryHeap::with_capacity(256);
         for (k, tr) in tracks.iter().enumerate() {
             for i in 0..tr.ts.len() - 1 {
-                let (da, db) = (tr.ds[i], tr.ds[i + 1]);
-                let lb = match (da.is_finite(), db.is_finite()) {
-                    (true, true) => {
-                        let (p, q) = (tr.xs[i], tr.xs[i + 1]);
-                        let chord = q - p;
-                        let cc = chord.norm_squared();
-                        let s = if cc > 0.0 {
-                            ((self.target - p).dot(&chord) / cc).clamp(0.0, 1.0)
-                        } else {
-                            0.0
-                        };
-                        (p + chord * s - self.target).norm() - 0.5 * cc.sqrt()
-                    }
-                    (false, false) => continue,
-                    _ => 0.0, // a piece where the circles do not meet: no bound
-                };
-                order.push((lb, k, i));
+                let lb = self.ring_bound(tr.curve, tr.ts[i], tr.ts[i + 1]);
+                heap.push(Bound((lb, k, 2 * i)));
             }
         }
-        // a binary heap on the bound: only the intervals examined are ever ordered
-        let mut heap: std::collections::BinaryHeap<Bound> = order.into_iter().map(Bound).collect();
         let mut cands: Vec<Candidate> = Vec::with_capacity(16);
         let mut best = f64::INFINITY;
-        while let Some(Bound((lb, k, i))) = heap.pop() {
+        let mut complete = true;
+        let target = self.target;
+        while let Some(Bound((lb, k, code))) = heap.pop() {
             // controls only: no ties are needed, and an interval whose bound exceeds the
             // nearest candidate found holds only farther ones (the bounds come in
             // ascending order and `best` only falls): the nearest candidate is the same
@@ -1019,14 +1276,51 @@ impl Solver {
             if done {
                 break;
             }
+            let i = code / 2;
+            let tr = &mut tracks[k];
+            if code % 2 == 0 {
+                // sharpen the bound by the enclosure of the points, and come back to it
+                let (t0, t1) = (tr.ts[i], tr.ts[i + 1]);
+                let Some(bx) = self.pair.enclose(self.tracer(tr.curve).shape, t0, t1) else {
+                    continue; // no point of the curve in this interval
+                };
+                let lb2 = bx.distance_lower(&target);
+                if lb2 > lb {
+                    heap.push(Bound((lb2, k, code + 1)));
+                    continue;
+                }
+            }
             let n0 = cands.len();
-            self.interval_candidates(&mut tracks[k], i, &mut cands);
+            complete &= self.interval_candidates(tr, i, &mut cands);
             for c in &cands[n0..] {
                 best = best.min(c.dist);
             }
         }
         cands.sort_by(|a, b| a.dist.total_cmp(&b.dist));
-        cands
+        (cands, complete)
+    }
+
+    /// The feasible runs of every traced curve piece, in the order of the pieces: `(curve,
+    /// t0, t1, kind)`; runs that meet at a sample of the trace are joined. The second
+    /// value says whether every event search was complete.
+    pub fn feasible_runs(&self) -> (Vec<(Curve, f64, f64, Kind)>, bool) {
+        let mut tracks = self.tracks();
+        let mut out: Vec<(Curve, f64, f64, Kind)> = Vec::new();
+        let mut complete = true;
+        for tr in tracks.iter_mut() {
+            let n0 = out.len();
+            for i in 0..tr.ts.len() - 1 {
+                let mut runs = Vec::new();
+                complete &= self.runs(tr, i, &mut runs);
+                for (a, b, kind) in runs {
+                    match out[n0..].last_mut() {
+                        Some(last) if last.3 == kind && last.2 == a => last.2 = b,
+                        _ => out.push((tr.curve, a, b, kind)),
+                    }
+                }
+            }
+        }
+        (out, complete)
     }
 
     pub fn solve(&self) -> Solution {
@@ -1047,7 +1341,7 @@ impl Solver {
             s.safe = self.safe;
             return (s, Vec::new());
         }
-        let cands = self.candidates();
+        let (cands, complete) = self.candidates();
         let Some(best) = cands.first().copied() else {
             return (self.degenerate(), Vec::new());
         };
@@ -1087,6 +1381,9 @@ impl Solver {
         sol.safe = self.safe;
         if !alternatives.is_empty() {
             sol.caveats.insert(Caveat::Tie);
+        }
+        if !complete {
+            sol.caveats.insert(Caveat::UnresolvedEvent);
         }
         (sol, alternatives)
     }

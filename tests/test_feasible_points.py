@@ -391,10 +391,10 @@ def test_solve_batch_equals_solve_with_caveats(mu):
 
 def test_caveat_names_and_masks():
     assert dampedra.CAVEATS == ("mixed_index_pair", "terminal_point_in_r_ii", "target_in_r_ii", "tie",
-                                "near_t_star_jump")
+                                "near_t_star_jump", "unresolved_event")
     assert dampedra.caveat_names(0) == ()
     assert dampedra.caveat_names(0b10101) == ("mixed_index_pair", "target_in_r_ii", "near_t_star_jump")
-    for bad in (-1, 32, 1 << 10):
+    for bad in (-1, 64, 1 << 10):
         with pytest.raises(ValueError, match="mask"):
             dampedra.caveat_names(bad)
 

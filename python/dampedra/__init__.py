@@ -16,7 +16,7 @@ from ._core import (
     __version__,
 )
 from .game import PAPER_CASES, Game, Player
-from .solve import CAVEATS, Alternative, Solution, caveat_names, solve
+from .solve import CAVEATS, Alternative, FeasibleRun, Solution, caveat_names, feasible_runs, solve
 from .simulate import GameState, SimulationResult, simulate
 from .montecarlo import (
     BatchResult,
@@ -81,6 +81,8 @@ __all__ = [
     "Alternative",
     "CAVEATS",
     "Solution",
+    "FeasibleRun",
+    "feasible_runs",
     "caveat_names",
     "solve",
     "BatchResult",

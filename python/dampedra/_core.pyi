@@ -104,6 +104,9 @@ def solve(
     attacker: _Player, defender: _Player, damping: float, target: Tuple[float, float], include_r_iii: bool,
     safe: bool
 ) -> SolutionRecord: ...
+def feasible_runs(
+    attacker: _Player, defender: _Player, damping: float, target: Tuple[float, float], include_r_iii: bool
+) -> Tuple[List[Tuple[str, float, float, str]], bool]: ...
 def solve_batch(
     states: _F64,
     attacker_accel: float,

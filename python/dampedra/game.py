@@ -12,7 +12,7 @@ from ._validate import OutOfRangeError, pair, real
 
 if TYPE_CHECKING:  # the result types live in modules that import this one
     from .regions import LCurve, RegionMap
-    from .solve import Solution
+    from .solve import FeasibleRun, Solution
 
 __all__ = ["Player", "Game"]
 
@@ -151,6 +151,14 @@ class Game:
         from .solve import solve
 
         return solve(self, include_r_iii, safe)
+
+    def feasible_runs(self, include_r_iii: bool = True) -> "list[FeasibleRun]":
+        """The feasible parts of the curves the solver traces (L, the defender's B_II, the
+        jump curve of T*), found between certified events (docs/theory: Events along the
+        curves): a list of :class:`dampedra.FeasibleRun`."""
+        from .solve import feasible_runs
+
+        return feasible_runs(self, include_r_iii)
 
     @classmethod
     def paper_case(cls, case: int) -> "Game":

@@ -50,6 +50,8 @@ CAVEAT_TEXT = {
     "play may switch between them (the paper's open problem 3)",
     "near_t_star_jump": "a pair of internal tangencies is about to appear or vanish "
     "(within 5% of the attacker's thrust): T* and the value can jump along play",
+    "unresolved_event": "the event search along a curve near the answer did not resolve "
+    "every event within its budget: feasibility there is not proven",
 }
 
 
@@ -123,7 +125,8 @@ class Solution:
     caveats : tuple of str
         Why the paper's theory does not vouch for this answer, in the fixed order of
         :data:`CAVEATS` (empty when certified): ``mixed_index_pair``,
-        ``terminal_point_in_r_ii``, ``target_in_r_ii``, ``tie``, ``near_t_star_jump``.
+        ``terminal_point_in_r_ii``, ``target_in_r_ii``, ``tie``, ``near_t_star_jump``,
+        ``unresolved_event``.
     alternatives : tuple of Alternative
         Other terminal points within 1e-6 (relative) of the value (a tie).
     safe : bool
@@ -365,3 +368,31 @@ def solve(game: "Game", include_r_iii: bool = True, safe: bool = False) -> Solut
     r = _core.solve(game.attacker._core(), game.defender._core(), game.damping, game.target, bool(include_r_iii),
                     bool(safe))
     return _from_core(r, game, bool(include_r_iii))
+
+
+@dataclass(frozen=True)
+class FeasibleRun:
+    """A maximal feasible part of one of the solver's traced curves (docs/theory: Events
+    along the curves).
+
+    ``curve`` is ``"L0"`` or ``"L1"`` (the branches of L, as :meth:`dampedra.Game.l_curve`
+    numbers them), ``"B_II+"``/``"B_II-"`` (the defender's B_II) or ``"jump0"``/``"jump1"``
+    (where ``T*(u_hat)`` jumps); ``t0`` and ``t1`` are its ends in the curve's parameter,
+    the time; ``kind`` is ``"ADR"`` (the point bounds the ADR) or ``"MRR"`` (it is in the
+    closure of R_III). A run end that is not the end of a traced piece is an event.
+    """
+
+    curve: str
+    t0: float
+    t1: float
+    kind: str
+
+
+def feasible_runs(game: "Game", include_r_iii: bool = True) -> list[FeasibleRun]:
+    """The feasible runs of every curve the solver traces, in the order of the curves;
+    see :class:`FeasibleRun` and :meth:`dampedra.Game.feasible_runs`."""
+    if not isinstance(include_r_iii, (bool, np.bool_)):
+        raise TypeError(f"include_r_iii must be a bool, got {type(include_r_iii).__name__}")
+    runs, _complete = _core.feasible_runs(game.attacker._core(), game.defender._core(), game.damping, game.target,
+                                          bool(include_r_iii))
+    return [FeasibleRun(c, float(a), float(b), k) for c, a, b, k in runs]

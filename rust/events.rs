@@ -1,0 +1,724 @@
+//! Certified events along the solver's curves (docs/theory: Events along the curves).
+//!
+//! A point of a traced curve (L, the defender's B_II, the curve where `T*(u_hat)` jumps)
+//! at time t is feasible or not by a test that reads only the *configuration* of the two
+//! players' roots at the point below `T*`: how many there are, in which order, which of
+//! them is the curve's own root, and on which side of `T*` each lies. With x(t) the
+//! point, the roots are the zero set of `F_P(sigma; x(t))` (P = A, D) in the rectangle
+//! `[t0, t1] x [0, T*]` of the (t, sigma) plane; the curve's own root is the diagonal
+//! `sigma = t` (simple for both players on L, double for the defender on its B_II, simple
+//! for the defender on the jump curve). The configuration can change only where
+//!
+//! * a strand of zeros folds (`F = dF/dsigma = 0`: a pair of roots is born or dies, the
+//!   point crosses that player's B_I or B_II),
+//! * a strand of one player meets a strand of the other (`F_A = F_D = 0`: the order of an
+//!   attacker root and a defender root flips, the point is on L at another time),
+//! * a strand meets the diagonal (another root equals the curve's own root), or
+//! * a strand crosses `sigma = T*`.
+//!
+//! [`Tracer::zones`] covers the rectangle by boxes and proves, box by box with interval
+//! arithmetic, that none of these happens inside: a box is *clean* when neither player
+//! has a zero in it (away from the diagonal `F` excludes 0; near it the divided
+//! difference `F / (sigma - t)^m`, enclosed by `d^m F / dsigma^m / m!` over the hull of
+//! the box, excludes 0), or when only one player's zeros can be in it, that player's
+//! `dF/dsigma` excludes 0 there (its zeros form graphs sigma(t): no fold), the other
+//! player's `F` has one sign, the box is off the diagonal and, at the top, `F(T*)`
+//! excludes 0. Boxes that are not clean are split; what is left unresolved when the time
+//! interval is below the resolution is an event zone. Between zones the configuration,
+//! and with it the test, is constant: no sampling decides it.
+//!
+//! Interval arithmetic rounds outwards by one ulp per operation (the basic operations
+//! are correctly rounded); the kinematics at the ends of an interval (phi1 and phi2 are
+//! increasing, the decay decreasing) are widened by a relative 1e-14, far above their
+//! few-ulp error.
+
+use crate::kinematics::{grow, phi, Player, Vec2};
+
+/// A closed interval `[lo, hi]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Iv {
+    pub lo: f64,
+    pub hi: f64,
+}
+
+/// The next float above x (x itself for NaN and +inf).
+#[inline]
+fn up(x: f64) -> f64 {
+    if x.is_nan() || x == f64::INFINITY {
+        x
+    } else if x == 0.0 {
+        f64::from_bits(1)
+    } else if x > 0.0 {
+        f64::from_bits(x.to_bits() + 1)
+    } else {
+        f64::from_bits(x.to_bits() - 1)
+    }
+}
+/// The next float below x.
+#[inline]
+fn down(x: f64) -> f64 {
+    -up(-x)
+}
+
+#[allow(clippy::should_implement_trait)]
+impl Iv {
+    #[inline]
+    pub fn new(lo: f64, hi: f64) -> Iv {
+        Iv { lo, hi }
+    }
+    #[inline]
+    pub fn point(x: f64) -> Iv {
+        Iv { lo: x, hi: x }
+    }
+    /// Whether 0 lies outside (NaN ends count as holding 0).
+    #[inline]
+    pub fn excludes_zero(self) -> bool {
+        self.lo > 0.0 || self.hi < 0.0
+    }
+    #[inline]
+    pub fn add(self, o: Iv) -> Iv {
+        Iv::new(down(self.lo + o.lo), up(self.hi + o.hi))
+    }
+    #[inline]
+    pub fn sub(self, o: Iv) -> Iv {
+        Iv::new(down(self.lo - o.hi), up(self.hi - o.lo))
+    }
+    #[inline]
+    pub fn add_f(self, c: f64) -> Iv {
+        Iv::new(down(self.lo + c), up(self.hi + c))
+    }
+    #[inline]
+    pub fn scale(self, c: f64) -> Iv {
+        if c >= 0.0 {
+            Iv::new(down(self.lo * c), up(self.hi * c))
+        } else {
+            Iv::new(down(self.hi * c), up(self.lo * c))
+        }
+    }
+    #[inline]
+    pub fn mul(self, o: Iv) -> Iv {
+        let p = [
+            self.lo * o.lo,
+            self.lo * o.hi,
+            self.hi * o.lo,
+            self.hi * o.hi,
+        ];
+        let (mut lo, mut hi) = (p[0], p[0]);
+        for v in &p[1..] {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
+        }
+        if p.iter().any(|v| v.is_nan()) {
+            return Iv::new(f64::NEG_INFINITY, f64::INFINITY);
+        }
+        Iv::new(down(lo), up(hi))
+    }
+    #[inline]
+    pub fn sqr(self) -> Iv {
+        let (a, b) = (self.lo.abs(), self.hi.abs());
+        let hi = up(a.max(b) * a.max(b));
+        if self.lo <= 0.0 && self.hi >= 0.0 {
+            Iv::new(0.0, hi)
+        } else {
+            Iv::new(down(a.min(b) * a.min(b)).max(0.0), hi)
+        }
+    }
+    /// Square root of the non-negative part (empty parts clipped at 0).
+    #[inline]
+    pub fn sqrt(self) -> Iv {
+        Iv::new(
+            down(self.lo.max(0.0).sqrt()).max(0.0),
+            up(self.hi.max(0.0).sqrt()),
+        )
+    }
+    /// `self / o` for `o` of one sign; the whole line otherwise.
+    #[inline]
+    pub fn div(self, o: Iv) -> Iv {
+        if !o.excludes_zero() {
+            return Iv::new(f64::NEG_INFINITY, f64::INFINITY);
+        }
+        let r = Iv::new(down(1.0 / o.hi), up(1.0 / o.lo));
+        self.mul(r)
+    }
+    #[inline]
+    pub fn hull(self, o: Iv) -> Iv {
+        Iv::new(self.lo.min(o.lo), self.hi.max(o.hi))
+    }
+    #[inline]
+    pub fn width(self) -> f64 {
+        self.hi - self.lo
+    }
+}
+
+/// An interval vector (a box in the plane).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IvVec {
+    pub x: Iv,
+    pub y: Iv,
+}
+
+impl IvVec {
+    #[inline]
+    pub fn point(v: &Vec2) -> IvVec {
+        IvVec {
+            x: Iv::point(v.x),
+            y: Iv::point(v.y),
+        }
+    }
+    #[inline]
+    fn add(self, o: IvVec) -> IvVec {
+        IvVec {
+            x: self.x.add(o.x),
+            y: self.y.add(o.y),
+        }
+    }
+    #[inline]
+    fn sub(self, o: IvVec) -> IvVec {
+        IvVec {
+            x: self.x.sub(o.x),
+            y: self.y.sub(o.y),
+        }
+    }
+    /// `v * s` for a point vector v and an interval scalar s.
+    #[inline]
+    fn of(v: &Vec2, s: Iv) -> IvVec {
+        IvVec {
+            x: s.scale(v.x),
+            y: s.scale(v.y),
+        }
+    }
+    #[inline]
+    fn times(self, s: Iv) -> IvVec {
+        IvVec {
+            x: self.x.mul(s),
+            y: self.y.mul(s),
+        }
+    }
+    #[inline]
+    fn dot_f(self, v: &Vec2) -> Iv {
+        self.x.scale(v.x).add(self.y.scale(v.y))
+    }
+    #[inline]
+    fn norm_sq(self) -> Iv {
+        self.x.sqr().add(self.y.sqr())
+    }
+    /// The distance from `p` to the box (0 inside).
+    pub fn distance_lower(&self, p: &Vec2) -> f64 {
+        let gap = |iv: Iv, c: f64| {
+            if c < iv.lo {
+                iv.lo - c
+            } else if c > iv.hi {
+                c - iv.hi
+            } else {
+                0.0
+            }
+        };
+        let (gx, gy) = (gap(self.x, p.x), gap(self.y, p.y));
+        let d = (gx * gx + gy * gy).sqrt();
+        if d.is_nan() {
+            0.0
+        } else {
+            down(down(d)).max(0.0)
+        }
+    }
+    pub fn is_finite(&self) -> bool {
+        self.x.lo.is_finite()
+            && self.x.hi.is_finite()
+            && self.y.lo.is_finite()
+            && self.y.hi.is_finite()
+    }
+}
+
+/// Relative widening of the kinematics at an interval's ends.
+const PHI_WIDEN: f64 = 1e-14;
+
+/// Enclosures of `exp(-mu t)`, `phi1` and `phi2` over `[t0, t1]` (`0 <= t0 <= t1`).
+#[derive(Clone, Copy, Debug)]
+pub struct PhiIv {
+    pub decay: Iv,
+    pub phi1: Iv,
+    pub phi2: Iv,
+}
+
+fn widen_pos(lo: f64, hi: f64) -> Iv {
+    Iv::new(
+        down((lo * (1.0 - PHI_WIDEN)).max(0.0)),
+        up(hi * (1.0 + PHI_WIDEN)),
+    )
+}
+
+pub fn phi_iv(mu: f64, t0: f64, t1: f64) -> PhiIv {
+    let (a, b) = (phi(mu, t0), phi(mu, t1));
+    PhiIv {
+        decay: widen_pos(b.decay, a.decay).meet_unit(),
+        phi1: widen_pos(a.phi1, b.phi1),
+        phi2: widen_pos(a.phi2, b.phi2),
+    }
+}
+
+impl Iv {
+    /// The decay lies in `[0, 1]`.
+    fn meet_unit(self) -> Iv {
+        Iv::new(self.lo, self.hi.min(1.0))
+    }
+}
+
+/// One player's root family at a box of points: `F`, `dF/dsigma` and `d2F/dsigma2` of
+/// `F(sigma; x) = |x0 - x + v0 phi1(sigma)|^2 - (u phi2(sigma))^2`.
+#[derive(Clone, Copy, Debug)]
+pub struct Family {
+    pub x0: Vec2,
+    pub v0: Vec2,
+    pub k: f64,
+    pub mu: f64,
+}
+
+impl Family {
+    pub fn of(p: &Player, mu: f64) -> Family {
+        Family {
+            x0: p.position,
+            v0: p.velocity,
+            k: p.max_accel,
+            mu,
+        }
+    }
+
+    #[inline]
+    fn c(&self, xs: &IvVec, p: &PhiIv) -> IvVec {
+        IvVec::point(&self.x0)
+            .sub(*xs)
+            .add(IvVec::of(&self.v0, p.phi1))
+    }
+
+    #[inline]
+    pub fn f(&self, xs: &IvVec, p: &PhiIv) -> Iv {
+        let c = self.c(xs, p);
+        c.norm_sq().sub(p.phi2.scale(self.k).sqr())
+    }
+
+    /// `dF/dsigma = 2 (c . v0) e^{-mu sigma} - 2 k^2 phi2 phi1`.
+    #[inline]
+    pub fn fs(&self, xs: &IvVec, p: &PhiIv) -> Iv {
+        let c = self.c(xs, p);
+        let cv = c.dot_f(&self.v0);
+        cv.mul(p.decay)
+            .sub(p.phi2.mul(p.phi1).scale(self.k * self.k))
+            .scale(2.0)
+    }
+
+    /// `d2F/dsigma2 = 2 |v0|^2 e^{-2 mu sigma} - 2 mu (c . v0) e^{-mu sigma}
+    /// - 2 k^2 (phi1^2 + phi2 e^{-mu sigma})`.
+    #[inline]
+    pub fn fss(&self, xs: &IvVec, p: &PhiIv) -> Iv {
+        let c = self.c(xs, p);
+        let cv = c.dot_f(&self.v0);
+        p.decay
+            .sqr()
+            .scale(self.v0.norm_squared())
+            .sub(cv.mul(p.decay).scale(self.mu))
+            .sub(p.phi1.sqr().add(p.phi2.mul(p.decay)).scale(self.k * self.k))
+            .scale(2.0)
+    }
+
+    /// `d3F/dsigma3 = -6 mu |v0|^2 e^{-2 mu sigma} + 2 mu^2 (c . v0) e^{-mu sigma}
+    /// - 2 k^2 e^{-mu sigma} (3 phi1 - mu phi2)`.
+    #[inline]
+    pub fn fsss(&self, xs: &IvVec, p: &PhiIv) -> Iv {
+        let c = self.c(xs, p);
+        let cv = c.dot_f(&self.v0);
+        let mu = self.mu;
+        p.decay
+            .sqr()
+            .scale(-6.0 * mu * self.v0.norm_squared())
+            .add(cv.mul(p.decay).scale(2.0 * mu * mu))
+            .sub(
+                p.decay
+                    .mul(p.phi1.scale(3.0).sub(p.phi2.scale(mu)))
+                    .scale(2.0 * self.k * self.k),
+            )
+    }
+
+    /// The m-th derivative divided by m! (m = 1, 2, 3).
+    #[inline]
+    fn taylor(&self, m: u8, xs: &IvVec, p: &PhiIv) -> Iv {
+        match m {
+            1 => self.fs(xs, p),
+            2 => self.fss(xs, p).scale(0.5),
+            _ => self.fsss(xs, p).scale(1.0 / 6.0),
+        }
+    }
+
+    /// An enclosure of `F(sigma; x(t)) / (sigma - t)^m` for sigma in `s`, t in `t`, x(t)
+    /// in `xs`, where `t` is a root of multiplicity m of the point's own family (the
+    /// curve's own root): the intersection of two Taylor forms with remainder, the m-th
+    /// derivative over the hull of `s` and `t`, and the m-th derivative at the root plus
+    /// `(sigma - t)` times the next one over the hull.
+    fn divided(&self, m: u8, xs: &IvVec, s: Iv, t: Iv, pt: &PhiIv, hull: &PhiIv) -> Iv {
+        let a = self.taylor(m, xs, hull);
+        let b = self
+            .taylor(m, xs, pt)
+            .add(self.taylor(m + 1, xs, hull).mul(s.sub(t)));
+        Iv::new(a.lo.max(b.lo), a.hi.min(b.hi))
+    }
+}
+
+/// The kinds of traced curve, as the enclosures need them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shape {
+    /// Intersections of the attacker's isochrone with thrust `u` and the defender's
+    /// full-thrust isochrone, branch +1 (left of the line from c_A to c_D) or -1.
+    Intersections { u: f64, sign: f64 },
+    /// The defender's MRR boundary, branch sign +1 / -1 (its eq. boundary).
+    Boundary { sign: f64 },
+}
+
+/// The geometry the enclosures need: the two players and the damping.
+#[derive(Clone, Copy, Debug)]
+pub struct Pair {
+    pub attacker: Player,
+    pub defender: Player,
+    pub mu: f64,
+}
+
+impl Pair {
+    /// An enclosure of the curve's points for t in `[t0, t1]`; None where the curve has
+    /// no point there (the circles do not meet).
+    pub fn enclose(&self, shape: Shape, t0: f64, t1: f64) -> Option<IvVec> {
+        let p = phi_iv(self.mu, t0, t1);
+        match shape {
+            Shape::Intersections { u, sign } => {
+                let (a, d) = (&self.attacker, &self.defender);
+                let dv = IvVec::point(&(d.position - a.position))
+                    .add(IvVec::of(&(d.velocity - a.velocity), p.phi1));
+                let d2 = dv.norm_sq();
+                let dn = d2.sqrt();
+                if !(dn.lo > 0.0) {
+                    return Some(unbounded());
+                }
+                let ra = p.phi2.scale(u);
+                let p22 = p.phi2.sqr();
+                // along = (ra^2 - rd^2 + d^2) / (2 d)
+                let along = p22
+                    .scale(u * u - d.max_accel * d.max_accel)
+                    .add(d2)
+                    .div(dn.scale(2.0));
+                let h2 = ra.sqr().sub(along.sqr());
+                if h2.hi < 0.0 {
+                    return None;
+                }
+                let h = h2.sqrt();
+                let e = IvVec {
+                    x: dv.x.div(dn),
+                    y: dv.y.div(dn),
+                };
+                let perp = IvVec {
+                    x: Iv::new(-e.y.hi, -e.y.lo),
+                    y: e.x,
+                };
+                let ca = IvVec::point(&a.position).add(IvVec::of(&a.velocity, p.phi1));
+                let base = ca.add(e.times(along));
+                let off = perp.times(h.scale(sign));
+                Some(base.add(off))
+            }
+            Shape::Boundary { sign } => {
+                let d = &self.defender;
+                let v0 = d.velocity;
+                let vv = v0.norm_squared();
+                if vv == 0.0 {
+                    return Some(IvVec::point(&d.position));
+                }
+                let g = widen_pos(grow(self.mu, t0), grow(self.mu, t1));
+                let q = g.scale(d.max_accel);
+                let m = Iv::point(vv).sub(q.sqr()).sqrt();
+                let perp = Vec2::new(-v0.y, v0.x);
+                // e = (-q v0 + sign m perp) / |v0|^2
+                let e = IvVec::of(&(v0 * (-1.0 / vv)), q).add(IvVec::of(&(perp * (sign / vv)), m));
+                Some(
+                    IvVec::point(&d.position)
+                        .add(IvVec::of(&v0, p.phi1))
+                        .add(e.times(p.phi2.scale(d.max_accel))),
+                )
+            }
+        }
+    }
+}
+
+fn unbounded() -> IvVec {
+    let all = Iv::new(f64::NEG_INFINITY, f64::INFINITY);
+    IvVec { x: all, y: all }
+}
+
+/// What the configuration test needs of one player on a curve.
+#[derive(Clone, Copy, Debug)]
+pub struct Role {
+    pub family: Family,
+    /// Multiplicity of the curve's own root `sigma = t` (0: none).
+    pub own: u8,
+    /// Whether this player's strands matter on their own (false: only where they meet
+    /// the other player's; the ADR-only test on L reads the defender's family only through
+    /// its sign at the attacker's roots).
+    pub alone: bool,
+}
+
+/// The outcome of [`Tracer::zones`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Zones {
+    /// Disjoint, ascending time intervals that may hold an event (each below the
+    /// resolution); the configuration is constant between them.
+    pub zones: Vec<(f64, f64)>,
+    /// Boxes examined.
+    pub boxes: usize,
+    /// False when a zone's points spread beyond the value resolution (the box budget ran
+    /// out far from the resolution).
+    pub complete: bool,
+}
+
+/// The event search on one curve piece.
+pub struct Tracer<'a> {
+    pub pair: &'a Pair,
+    pub shape: Shape,
+    pub roles: [Role; 2],
+    /// The top of the rectangle: `T*`.
+    pub top: f64,
+    /// Time resolution of a zone.
+    pub t_res: f64,
+    /// Position resolution of a zone (the enclosure's width).
+    pub x_res: f64,
+    /// Width of the points' enclosure up to which a zone left by the budget still counts
+    /// as resolved (the value is then decided to that width).
+    pub v_res: f64,
+    pub budget: usize,
+}
+
+/// A time interval of the breadth-first search with its unresolved sigma boxes.
+type Pending = (f64, f64, Vec<(f64, f64)>);
+
+#[derive(Clone, Copy)]
+enum Verdict {
+    Clean,
+    Split,
+}
+
+impl Tracer<'_> {
+    /// The event zones in `[t0, t1]`.
+    pub fn zones(&self, t0: f64, t1: f64) -> Zones {
+        let mut out = Zones {
+            complete: true,
+            ..Zones::default()
+        };
+        if !(t1 > t0) || !(self.top > 0.0) {
+            return out;
+        }
+        // the sigma range [0, top] in equal parts to start with
+        let n = 8;
+        let s: Vec<(f64, f64)> = (0..n)
+            .map(|i| {
+                (
+                    self.top * i as f64 / n as f64,
+                    if i + 1 == n {
+                        self.top
+                    } else {
+                        self.top * (i + 1) as f64 / n as f64
+                    },
+                )
+            })
+            .collect();
+        // breadth first: every time interval of one depth before the next depth, so that
+        // a budget spent near a degenerate point (a cusp, where three roots meet) leaves
+        // the smallest unresolved intervals, next to that point
+        let mut budget = self.budget;
+        let mut queue: std::collections::VecDeque<Pending> =
+            std::collections::VecDeque::from([(t0, t1, s)]);
+        while let Some((a, b, sb)) = queue.pop_front() {
+            if budget == 0 {
+                out.zones.push((a, b));
+                continue;
+            }
+            self.step(a, b, sb, &mut out, &mut budget, &mut queue);
+        }
+        out.zones.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // merge touching zones
+        let mut merged: Vec<(f64, f64)> = Vec::with_capacity(out.zones.len());
+        for z in out.zones.drain(..) {
+            match merged.last_mut() {
+                Some(m) if z.0 <= m.1 => m.1 = m.1.max(z.1),
+                _ => merged.push(z),
+            }
+        }
+        // a zone is resolved when its points lie within `v_res` of each other
+        out.complete = merged.iter().all(|&(a, b)| {
+            self.pair
+                .enclose(self.shape, a, b)
+                .is_none_or(|x| x.x.width().max(x.y.width()) <= self.v_res)
+        });
+        out.zones = merged;
+        out
+    }
+
+    /// One time interval of the breadth-first search: its sigma boxes checked (split in
+    /// sigma while sigma is the wider side), the unresolved ones passed on to both halves
+    /// of the interval, or the interval reported as a zone at the resolution.
+    fn step(
+        &self,
+        t0: f64,
+        t1: f64,
+        sboxes: Vec<(f64, f64)>,
+        out: &mut Zones,
+        budget: &mut usize,
+        queue: &mut std::collections::VecDeque<Pending>,
+    ) {
+        let Some(xs) = self.pair.enclose(self.shape, t0, t1) else {
+            return; // no point of the curve here
+        };
+        let tiv = Iv::new(t0, t1);
+        let mut pending: Vec<(f64, f64)> = Vec::new();
+        let mut work = sboxes;
+        let t_final = t1 - t0 <= self.t_res || xs.x.width().max(xs.y.width()) <= self.x_res;
+        while let Some((s0, s1)) = work.pop() {
+            if *budget == 0 {
+                out.zones.push((t0, t1));
+                return;
+            }
+            *budget -= 1;
+            out.boxes += 1;
+            match self.check(&xs, tiv, Iv::new(s0, s1)) {
+                Verdict::Clean => {}
+                Verdict::Split => {
+                    if (t_final || s1 - s0 > 2.0 * (t1 - t0)) && s1 - s0 > self.t_res {
+                        let m = 0.5 * (s0 + s1);
+                        work.push((s0, m));
+                        work.push((m, s1));
+                    } else {
+                        pending.push((s0, s1));
+                    }
+                }
+            }
+        }
+        if pending.is_empty() {
+            return;
+        }
+        let m = 0.5 * (t0 + t1);
+        if t_final || m <= t0 || m >= t1 {
+            out.zones.push((t0, t1));
+            return;
+        }
+        queue.push_back((t0, m, pending.clone()));
+        queue.push_back((m, t1, pending));
+    }
+
+    fn check(&self, xs: &IvVec, t: Iv, s: Iv) -> Verdict {
+        if !xs.is_finite() {
+            return Verdict::Split;
+        }
+        let near_diag = s.lo <= t.hi && s.hi >= t.lo;
+        let ps = phi_iv(self.pair.mu, s.lo, s.hi);
+        let mut hull_phi: Option<(PhiIv, PhiIv)> = None;
+        // per player: may it have a strand (other than its own root) in the box?
+        let mut present = [false; 2];
+        for (i, r) in self.roles.iter().enumerate() {
+            if r.family.f(xs, &ps).excludes_zero() {
+                continue;
+            }
+            if r.own > 0 {
+                let h = s.hull(t);
+                let (pt, hp) = *hull_phi.get_or_insert_with(|| {
+                    (
+                        phi_iv(self.pair.mu, t.lo, t.hi),
+                        phi_iv(self.pair.mu, h.lo, h.hi),
+                    )
+                });
+                let q = r.family.divided(r.own, xs, s, t, &pt, &hp);
+                if q.excludes_zero() {
+                    continue;
+                }
+            }
+            present[i] = true;
+        }
+        let alone = |i: usize| self.roles[i].alone;
+        match present {
+            [false, false] => Verdict::Clean,
+            [true, true] => Verdict::Split,
+            _ => {
+                let i = if present[0] { 0 } else { 1 };
+                if !alone(i) && !self.roles[1 - i].alone {
+                    // neither matters alone: cannot happen (one of them always does)
+                    return Verdict::Split;
+                }
+                if !alone(i) {
+                    // this player's strands matter only where they meet the other's
+                    return Verdict::Clean;
+                }
+                if near_diag {
+                    return Verdict::Split;
+                }
+                let r = &self.roles[i];
+                if !r.family.fs(xs, &ps).excludes_zero() {
+                    return Verdict::Split;
+                }
+                if s.hi >= self.top {
+                    let pt = phi_iv(self.pair.mu, self.top, self.top);
+                    if !r.family.f(xs, &pt).excludes_zero() {
+                        return Verdict::Split;
+                    }
+                }
+                Verdict::Clean
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn interval_operations_enclose_their_results() {
+        let a = Iv::new(-1.0, 2.0);
+        let b = Iv::new(3.0, 4.0);
+        let m = a.mul(b);
+        assert!(m.lo <= -4.0 && m.hi >= 8.0);
+        let q = a.sqr();
+        assert!(q.lo == 0.0 && q.hi >= 4.0);
+        let d = b.div(Iv::new(2.0, 4.0));
+        assert!(d.lo <= 0.75 && d.hi >= 2.0);
+        assert!(!a.div(a).excludes_zero());
+        let r = Iv::new(0.25, 4.0).sqrt();
+        assert!(r.lo <= 0.5 && r.hi >= 2.0);
+    }
+
+    #[test]
+    fn curve_enclosures_hold_the_curve() {
+        let pair = Pair {
+            attacker: Player::new([0.3, -0.2], [0.9, 0.4], 1.0),
+            defender: Player::new([-0.5, 0.1], [1.6, -0.7], 2.0),
+            mu: 0.7,
+        };
+        let cl = crate::regions::Classifier::new(crate::tangency::GameState {
+            attacker: pair.attacker,
+            defender: pair.defender,
+            mu: pair.mu,
+        });
+        let d = &cl.defender;
+        for (t0, t1) in [(0.2, 0.3), (0.5, 0.9), (1.0, 1.0001)] {
+            for (b, sign) in [(0, 1.0), (1, -1.0)] {
+                let bx = pair.enclose(Shape::Intersections { u: 1.0, sign }, t0, t1);
+                for k in 0..=50 {
+                    let t = t0 + (t1 - t0) * k as f64 / 50.0;
+                    let x = cl.l_points(t)[b];
+                    if x.x.is_finite() {
+                        let bx = bx.expect("the curve has points here");
+                        assert!(bx.distance_lower(&x) == 0.0, "{t} {x:?} {bx:?}");
+                    }
+                }
+                let bb = pair.enclose(Shape::Boundary { sign }, t0, t1).unwrap();
+                for k in 0..=50 {
+                    let t = t0 + (t1 - t0) * k as f64 / 50.0;
+                    if t <= d.barrier_time() {
+                        let x = d.boundary_point(t, sign);
+                        assert!(bb.distance_lower(&x) == 0.0, "{t} {x:?} {bb:?}");
+                    }
+                }
+            }
+        }
+    }
+}
