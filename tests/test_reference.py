@@ -341,3 +341,75 @@ def test_l_trace_of_players_at_rest_is_the_apollonius_circle():
     assert abs(value - want) <= 1e-9 * r, (value, want)
     assert abs(np.hypot(*(x - c)) - r) <= 1e-9 * r
     assert math.isclose(t, math.sqrt(2 * np.hypot(*(x - st["xa"]))), rel_tol=1e-9)
+
+
+# --------------------------------------------------------------------------------------
+# the Theorem 4 Hamiltonian
+# --------------------------------------------------------------------------------------
+
+
+def _hamiltonian_gradient_form_mp(st, x, t):
+    """H of docs/theory: The Theorem 4 check over the gradients g = e / (v_f . e), in
+    mpmath (the form that divides by the arrival speeds)."""
+    mu = M.mpf(st["mu"])
+    em, p1, _ = R.phi_mp(t, mu)
+    x = [M.mpf(float(c)) for c in x]
+
+    def grad(x0, v0, u):
+        d = [x[i] - (M.mpf(x0[i]) + M.mpf(v0[i]) * p1) for i in range(2)]
+        nd = M.sqrt(d[0] ** 2 + d[1] ** 2)
+        e = [d[0] / nd, d[1] / nd]
+        vf = [M.mpf(v0[i]) * em + M.mpf(u) * e[i] * p1 for i in range(2)]
+        s = vf[0] * e[0] + vf[1] * e[1]
+        return [e[0] / s, e[1] / s]
+
+    ga = grad(st["xa"], st["va"], st["ua"])
+    gd = grad(st["xd"], st["vd"], st["ud"])
+    nv = [x[i] - M.mpf(st["target"][i]) for i in range(2)]
+    nn = M.sqrt(nv[0] ** 2 + nv[1] ** 2)
+    n = [nv[0] / nn, nv[1] / nn]
+    diff = [ga[i] - gd[i] for i in range(2)]
+    sigma = -(n[0] * diff[0] + n[1] * diff[1]) / (diff[0] ** 2 + diff[1] ** 2)
+    lam = [sigma * gd[i] for i in range(2)]
+    gam = [-sigma * ga[i] for i in range(2)]
+    lv = lam[0] * st["vd"][0] + lam[1] * st["vd"][1]
+    gv = gam[0] * st["va"][0] + gam[1] * st["va"][1]
+    nl, ng = M.sqrt(lam[0] ** 2 + lam[1] ** 2), M.sqrt(gam[0] ** 2 + gam[1] ** 2)
+    return float(lv + gv + p1 * (-mu * lv - mu * gv + st["ud"] * nl - st["ua"] * ng))
+
+
+def test_hamiltonian_limit_form_matches_the_gradient_form():
+    """``hamiltonian_of`` (written over w = e_A s_D - e_D s_A) equals the gradient form at
+    points of L of random states, to 1e-12 of its magnitude."""
+    rng = np.random.default_rng(41)
+    checked = 0
+    for _ in range(12):
+        st = R.state(rng.normal(size=2), rng.normal(size=2), 1.0, rng.normal(size=2), rng.normal(size=2),
+                     rng.uniform(1.3, 3.0), float(rng.choice([0.0, 0.5, 1.5])), target=rng.normal(size=2))
+        cands, _ = R.l_candidates(st, n=200)
+        for _, t, x in cands[:3]:
+            H, mag = R.hamiltonian_of(st, x, t)
+            want = _hamiltonian_gradient_form_mp(st, x, t)
+            assert abs(H - want) <= 1e-12 * (1.0 + mag), (H, want, mag)
+            checked += 1
+    assert checked >= 12
+
+
+def test_hamiltonian_is_finite_where_an_arrival_speed_is_exactly_zero():
+    """mu = 0, the defender at the origin with velocity (-1, 0) and thrust 1 reaches
+    x = (-0.5, 0) at t = 1 heading (1, 0) with velocity exactly 0 (a point of its MRR
+    boundary, where its reaching time is a double root and its gradient infinite); the
+    attacker at rest at (-0.5, 0.25) with thrust 1/2 reaches x at t = 1 too.  The
+    reference divides by nothing that is zero there (every floating-point error raises
+    here), and its value is the limit of the gradient form as the defender's speed
+    along the heading tends to 0."""
+    st = R.state((-0.5, 0.25), (0.0, 0.0), 0.5, (0.0, 0.0), (-1.0, 0.0), 1.0, 0.0, target=(0.3, -0.7))
+    x = np.array([-0.5, 0.0])
+    with np.errstate(all="raise"):
+        H, mag = R.hamiltonian_of(st, x, 1.0)
+    assert np.isfinite(H) and mag > 0
+    errs = []
+    for eps in (1e-5, 1e-7, 1e-9):
+        near = dict(st, vd=np.array([-1.0 + eps, 0.0]))
+        errs.append(abs(_hamiltonian_gradient_form_mp(near, x, 1.0) - H))
+    assert errs[-1] <= 1e-8 * (1.0 + mag) and errs[0] > errs[-1], errs

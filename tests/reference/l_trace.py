@@ -208,25 +208,42 @@ def grid_value(st, rho_max, n0=144, nr0=64, levels=6, nz=33, nrz=24):
 def hamiltonian_of(st, x, t):
     """H at t = 0 with the co-states guessed from the Lagrange condition at x (reached
     by both full-thrust Normal paths at t), attacker minimising, defender maximising;
-    also returns a magnitude of its terms (for tolerances)."""
+    also returns a magnitude of its terms (for tolerances).
+
+    The gradients of the reaching times are g = e / s with s = v_f . e, infinite where x
+    lies on a player's MRR boundary (s = 0 there by the paper's Lemma 6). So the
+    multipliers are written in their limit form over w = e_A s_D - e_D s_A, for which
+    g_A - g_D = w / (s_A s_D):
+
+        sigma = -(n . w) s_A s_D / |w|^2,  lambda = sigma g_D = -e_D (n . w) s_A / |w|^2,
+        gamma = -sigma g_A = e_A (n . w) s_D / |w|^2,
+
+    and nothing is divided by a quantity that is zero by construction (|w| = 0 only when
+    both headings and both speeds vanish together). NaN where |w| is 0."""
     mu = st["mu"]
     em, p1, _ = (float(v) for v in phi_np(np.array(t), mu))
     x = np.asarray(x, float)
 
-    def grad(x0, v0, u):
+    def heading_speed(x0, v0, u):
         d = x - (x0 + v0 * p1)
         e = d / np.hypot(*d)
         vf = v0 * em + u * e * p1
-        return e / (vf @ e)
+        return e, float(vf @ e)
 
-    ga = grad(st["xa"], st["va"], st["ua"])
-    gd = grad(st["xd"], st["vd"], st["ud"])
+    ea, sa = heading_speed(st["xa"], st["va"], st["ua"])
+    ed, sd = heading_speed(st["xd"], st["vd"], st["ud"])
     nv = x - st["target"]
-    n = nv / np.hypot(*nv)
-    diff = ga - gd
-    sigma = -(n @ diff) / (diff @ diff)
-    lam = sigma * gd
-    gam = -sigma * ga
+    nn = float(np.hypot(*nv))
+    if not nn > 0.0:
+        return 0.0, 0.0  # the attacker at the target: no constraint to price
+    n = nv / nn
+    w = ea * sd - ed * sa
+    ww = float(w @ w)
+    if not (ww > 0.0 and np.isfinite(ww)):
+        return float("nan"), 0.0
+    nw = float(n @ w) / ww
+    lam = ed * (-nw * sa)
+    gam = ea * (nw * sd)
     va0, vd0 = st["va"], st["vd"]
     lv, gv = lam @ vd0, gam @ va0
     nl, ng = np.hypot(*lam), np.hypot(*gam)
