@@ -154,8 +154,8 @@ class Game:
 
     def feasible_runs(self, include_r_iii: bool = True) -> "list[FeasibleRun]":
         """The feasible parts of the curves the solver traces (L, the defender's B_II, the
-        jump curve of T*), found between certified events (docs/theory: Events along the
-        curves): a list of :class:`dampedra.FeasibleRun`."""
+        jump curve of T*), found between certified events: a list of
+        :class:`dampedra.FeasibleRun` (docs/theory: Events along the curves)."""
         from .solve import feasible_runs
 
         return feasible_runs(self, include_r_iii)

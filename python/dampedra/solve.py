@@ -372,8 +372,9 @@ def solve(game: "Game", include_r_iii: bool = True, safe: bool = False) -> Solut
 
 @dataclass(frozen=True)
 class FeasibleRun:
-    """A maximal feasible part of one of the solver's traced curves (docs/theory: Events
-    along the curves).
+    """A maximal feasible part of one of the solver's traced curves.
+
+    See docs/theory: Events along the curves.
 
     ``curve`` is ``"L0"`` or ``"L1"`` (the branches of L, as :meth:`dampedra.Game.l_curve`
     numbers them), ``"B_II+"``/``"B_II-"`` (the defender's B_II) or ``"jump0"``/``"jump1"``
