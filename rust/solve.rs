@@ -878,16 +878,21 @@ impl Solver {
                 ..Zones::default()
             },
         };
-        // pieces between the zones: (start, end, joined to the previous one through a zone)
-        let mut cuts: Vec<(f64, f64)> = Vec::with_capacity(z.zones.len() + 1);
+        // pieces between the zones, and the zones the budget left wide (searched as
+        // before the event search, by the test at their ends): (start, end, wide zone)
+        let mut cuts: Vec<(f64, f64, bool)> = Vec::with_capacity(2 * z.zones.len() + 1);
         let mut lo = ta;
         for &(z0, z1) in &z.zones {
-            cuts.push((lo, z0.max(lo)));
-            lo = z1.min(tb).max(lo);
+            cuts.push((lo, z0.max(lo), false));
+            let hi = z1.min(tb).max(lo);
+            if hi - z0.max(lo) > 1e-9 * hi.max(1.0) {
+                cuts.push((z0.max(lo), hi, true));
+            }
+            lo = hi;
         }
-        cuts.push((lo, tb));
+        cuts.push((lo, tb, false));
         let mut pieces: Vec<(f64, f64, Kind, bool)> = Vec::with_capacity(cuts.len() + 2);
-        for (n, &(s0, s1)) in cuts.iter().enumerate() {
+        for (n, &(s0, s1, wide)) in cuts.iter().enumerate() {
             if !(s1 > s0) {
                 continue;
             }
@@ -895,7 +900,7 @@ impl Solver {
             let (st, sensitive) =
                 self.status_sensitivity(curve, mid, self.point(curve, mid), &mut tr.hints);
             let joined = n > 0;
-            if !sensitive {
+            if !sensitive && !wide {
                 pieces.push((s0, s1, st.kind, joined));
                 continue;
             }
