@@ -35,7 +35,7 @@ def test_importing_the_reference_does_not_import_the_package():
         "import sys\n"
         f"sys.path.insert(0, {HERE!r})\n"
         "import reference, reference.kinematics, reference.roots, reference.regions, "
-        "reference.l_trace, reference.cases\n"
+        "reference.l_trace, reference.cases, reference.pair_flip\n"
         "bad = sorted(m for m in sys.modules if m == 'dampedra' or m.startswith('dampedra.'))\n"
         "print('modules:', bad)\n"
         "import dampedra  # the package is importable here, so the check above can fail\n"
@@ -51,7 +51,7 @@ def test_importing_the_reference_does_not_import_the_package():
 def test_reference_sources_name_no_package_module():
     """No import statement of tests/reference names dampedra (or a test module)."""
     files = sorted(f for f in os.listdir(REF_DIR) if f.endswith(".py"))
-    assert {"__init__.py", "kinematics.py", "roots.py", "regions.py", "l_trace.py"} <= set(files)
+    assert {"__init__.py", "kinematics.py", "roots.py", "regions.py", "l_trace.py", "pair_flip.py"} <= set(files)
     for f in files:
         with open(os.path.join(REF_DIR, f), encoding="utf-8") as fh:
             tree = ast.parse(fh.read())
@@ -413,3 +413,170 @@ def test_hamiltonian_is_finite_where_an_arrival_speed_is_exactly_zero():
         near = dict(st, vd=np.array([-1.0 + eps, 0.0]))
         errs.append(abs(_hamiltonian_gradient_form_mp(near, x, 1.0) - H))
     assert errs[-1] <= 1e-8 * (1.0 + mag) and errs[0] > errs[-1], errs
+
+
+# --------------------------------------------------------------------------------------
+# the exact pair-flip trace of L (reference/pair_flip.py)
+# --------------------------------------------------------------------------------------
+
+PF = R.pair_flip
+
+
+def test_structured_roots_against_solve_family():
+    """The roots per row of ``pair_flip.structured_roots`` (critical points on both
+    sides of t_u, a root on each monotone piece) against the 40-digit ``solve_family``
+    at points in and near the MRR of ordinary and fast players (mu = 0 or in [0.2, 2]):
+    the same counts outside the 1e-9 band, every root within the reference's
+    conditioning tolerance, the entering pattern of docs/theory."""
+    rng = np.random.default_rng(5)
+    checked = three = 0
+    for j in range(12):
+        pl = dict(x0=rng.normal(size=2), v0=0.7 * rng.normal(size=2) * (8.0 if j % 3 == 0 else 1.0),
+                  u=float(rng.uniform(0.3, 3.0)), mu=0.0 if j % 4 == 0 else float(rng.uniform(0.2, 2.0)), L=1.0,
+                  tau=1.0)
+        pts, _ = R.points_near_mrr(rng, pl, 40)
+        ref = R.reaching_times(pl["x0"], pl["v0"], pl["u"], pl["mu"], pts)
+        tol = ref.tolerance()
+        t, c, ent = PF.player_roots(pl["x0"], pl["v0"], pl["u"], pl["mu"], pts)
+        for i in range(len(pts)):
+            if ref.deg[i] < R.DEG_BAND:
+                continue
+            assert c[i] == ref.count[i], (pl, pts[i], t[i], ref.times[i])
+            assert np.all(np.abs(t[i, : c[i]] - ref.times[i, : c[i]]) <= tol[i, : c[i]]), (t[i], ref.times[i])
+            assert ent[i, : c[i]].tolist() == ([True] if c[i] == 1 else [True, False, True])
+            checked += 1
+            three += int(c[i] == 3)
+    assert checked >= 300 and three >= 60, (checked, three)
+
+
+def test_structured_tangencies_against_the_40_digit_tangency():
+    """Tangency times (both kinds, all of them) and T*(u) of random games against
+    ``roots.tangency``: the same counts outside the 1e-9 band, within its tolerance."""
+    rng = np.random.default_rng(12)
+    checked = 0
+    for _ in range(30):
+        xa, va, ua, xd, vd, ud, mu = R.random_game(rng)
+        st = R.state(xa, va, ua, xd, vd, ud, mu)
+        for kind in ("external", "internal"):
+            ref = R.tangency(xa, va, ua, xd, vd, ud, mu, kind)
+            if ref.deg[0] < R.DEG_BAND:
+                continue
+            got = PF.tangency_roots(st, kind)
+            assert got.size == ref.count[0], (kind, got, ref.times[0])
+            assert np.all(np.abs(got - ref.times[0, : got.size]) <= ref.tolerance()[0, : got.size]), (got, ref.times)
+            if kind == "internal":
+                assert PF.t_star_u(st, [ua])[0] == got[0]
+            checked += 1
+    assert checked >= 50
+
+
+def test_the_near_pair_at_a_point_of_its_own_isochrone():
+    """A point x on the isochrone of time t just beside the MRR boundary point of the
+    same heading: t is a root with a partner near it.  ``pair_roots`` places the
+    partner from F'(t), F''(t) when it is nearer than 1e-7 t and takes the solver's
+    otherwise; either way three roots, t among them with the role of the sign of
+    s = v_f . e, and the 40-digit roots of x within 1e-7 t (x carries the isochrone
+    only to rounding, which moves a pair this close by ~1e-9 t, and decides the
+    reference's pair below a distance 1e-17 to the double root); t itself is exact
+    where the pair was placed, within 1e-9 t where the solver found it."""
+    x0, v0, u = np.array([0.2, 0.1]), np.array([2.0, -1.0]), 1.0
+    placed = found = 0
+    for mu in (0.0, 0.8):
+        ts = float(R.barrier_time_mp(v0, u, mu))
+        for f in (0.2, 0.5, 0.8):
+            tb = f * ts
+            pts, hdg = R.mrr_boundary_np(x0, v0, u, mu, [tb])
+            for br in (0, 1):
+                for h in (1e-4, 3e-6, -3e-6, 3e-7, -3e-7):
+                    t = tb * (1 + h)
+                    em, p1, p2 = (float(v[0]) for v in R.phi_np(np.array([t]), mu))
+                    e = hdg[br, 0]
+                    x = x0 + v0 * p1 + u * p2 * e
+                    times, count, ent, j, _, made = PF.pair_roots(x0, v0, u, mu, x[None], np.array([t]))
+                    ref = R.reaching_times(x0, v0, u, mu, x[None])
+                    assert count[0] == 3
+                    if ref.deg[0] < 1e-17:
+                        continue  # the rounding of x decides the reference's pair
+                    assert ref.count[0] == 3, (mu, f, br, h, times, ref.times)
+                    assert np.all(np.abs(times[0] - ref.times[0]) <= 1e-7 * t), (times, ref.times)
+                    assert times[0, j[0]] == t if made[0] else abs(times[0, j[0]] - t) <= 1e-9 * t
+                    s = (v0 * em + u * e * p1) @ e
+                    assert ent[0, j[0]] == (s > 0)
+                    placed += int(made[0])
+                    found += int(not made[0])
+    assert placed >= 6 and found >= 6, (placed, found)
+
+
+def test_pair_flip_trace_of_players_at_rest_is_the_apollonius_circle():
+    """Both at rest, mu = 0 (test_l_trace_of_players_at_rest_is_the_apollonius_circle):
+    every point of L bounds the ADR, so both traces give the distance from the target
+    to the Apollonius circle, with no events."""
+    st = R.state((0.0, 0.0), (0.0, 0.0), 1.0, (2.0, 0.5), (0.0, 0.0), 2.0, 0.0, target=(-7.0, 1.0))
+    c, r = _apollonius(st["xa"], st["xd"], 0.5)
+    full, adr = PF.trace_both(st, n=400)
+    want = np.hypot(*(st["target"] - c)) - r
+    for tr in (full, adr):
+        assert abs(tr.value - want) <= 1e-12 * r and tr.kind == "ADR" and not tr.events
+        assert len(tr.runs) == 2 and all(not (ru.start_is_event or ru.end_is_event) for ru in tr.runs)
+
+
+def test_pair_flip_trace_against_the_l_value_oracle():
+    """On random states (tests/test_exact_l.py's generator) where ``l_trace.l_value`` (local
+    minima of the distance along L, ADR on one side of a probe circle) is clear, the
+    ADR-only trace is never farther, equal to 1e-12 where its nearest point is not a run
+    end, and its nearer corners lie on the ADR's boundary by the slow labels."""
+    same = corners = 0
+    for st in R.exact_l_states(8, 24):
+        lv = R.l_value(st)
+        tr = PF.trace(st, include_r_iii=False, n=1000)
+        if lv is None or not lv[3]:
+            continue
+        value = lv[0]
+        assert tr.value <= value + 1e-12 * R.scale_of(st), (R.describe(st), tr.value, value)
+        corner = any(tr.t in (ru.t0, ru.t1) and ru.branch == tr.branch for ru in tr.runs)
+        if not corner:
+            assert abs(tr.value - value) <= 1e-12 * R.scale_of(st), (R.describe(st), tr.value, value)
+            same += 1
+        else:
+            assert R.on_adr_boundary(st, tr.point), R.describe(st)
+            corners += 1
+    assert same >= 10 and corners >= 1, (same, corners)
+
+
+def _probe_agreement(states, n_points=40):
+    """Kinds of the pair-flip rule at points of L against the slow labels on a probe
+    circle (radius 1e-7 times the scale) around each: counts of (kind ADR-only, kind,
+    agrees), points within 1e-5 (relative) of an event skipped."""
+    out = {}
+    for st in states:
+        full, adr = PF.trace_both(st, n=400)
+        sc = R.scale_of(st)
+        for a, b in full.pieces:
+            for br in (0, 1):
+                evs = [e[1] for e in full.events + adr.events if e[0] == br]
+                tt = np.array([x for x in np.linspace(a, b, n_points + 2)[1:-1] if all(abs(x - e) > 1e-5 * x for e in evs)])
+                if tt.size == 0:
+                    continue
+                info = PF.point_info(st, PF.l_point(st, tt, br), tt, full.t_star)
+                circ = np.stack([R.probe_circle(p, 1e-7 * sc) for p in PF.l_point(st, tt, br)])
+                lab_a = R.slow_labels(st, circ, r_iii=False, tstar=full.t_star)[0]
+                lab_f = R.slow_labels(st, circ, r_iii=True, tstar=full.t_star)[0]
+                for q in range(tt.size):
+                    ka, kf = int(info.kind_adr_only[q]), int(info.kind[q])
+                    mixed = 0 < (lab_a[q] == R.ADR).sum() < lab_a[q].size
+                    has3 = bool((lab_f[q] == R.R_III).any())
+                    bounds = bool((lab_f[q] == R.ADR).any() and (lab_f[q] == R.CAPTURE).any())
+                    ok = ((ka == 1) == mixed) and ((kf == 2) == has3) and ((kf == 1) == (bounds and not has3))
+                    out[(ka, kf, ok)] = out.get((ka, kf, ok), 0) + 1
+    return out
+
+
+def test_pair_flip_kinds_match_the_probe_labels():
+    """At points of L away from events, the kind of the pair-flip rule is what the slow
+    classifier sees on a small circle around the point: ADR (ADR-only rule) exactly
+    where the circle holds ADR and non-ADR points; MRR exactly where it holds R_III;
+    ADR (full rule) where it holds ADR and capture and no R_III.  On generic states and
+    on states rich in R_III (a fast defender behind a slow attacker)."""
+    got = _probe_agreement(R.exact_l_states(3, 8) + R.behind_states(4, 8))
+    assert all(ok for (_, _, ok) in got), got
+    assert got.get((1, 1, True), 0) > 100 and got.get((1, 2, True), 0) > 50, got

@@ -12,6 +12,9 @@ Modules:
 * ``regions``: the slow classifier of docs/theory: Dominance regions;
 * ``l_trace``: the curve L traced in closed form, the ADR-only value from it, the
   zooming search for the full value, the Theorem 4 Hamiltonian;
+* ``pair_flip``: the feasible terminal points along L by the exact pair-flip rule,
+  traced densely with every change of kind refined (the events), and the roots of the
+  family per row from the structure of docs/theory: How the roots are isolated;
 * ``cases``: random players, points and game states.
 
 The expensive results shared by several tests are built once per run by the
@@ -80,10 +83,13 @@ from .l_trace import (
     ray_hits,
     root_index,
 )
+from . import pair_flip
 from .cases import (
     MU_CHOICES,
+    behind_states,
     built_game,
     cell_centres,
+    exact_l_states,
     player_times,
     points_near_mrr,
     random_game,
@@ -103,6 +109,6 @@ __all__ = [
     "t_star_of", "tangencies",
     "grid_value", "hamiltonian_of", "l_candidates", "l_points", "l_value", "on_adr_boundary", "ray_hits",
     "root_index",
-    "MU_CHOICES", "built_game", "cell_centres", "player_times", "points_near_mrr", "random_game",
-    "random_player", "reaching_players", "region_states",
+    "MU_CHOICES", "behind_states", "built_game", "cell_centres", "exact_l_states", "player_times", "points_near_mrr", "random_game",
+    "random_player", "reaching_players", "region_states", "pair_flip",
 ]

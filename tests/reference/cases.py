@@ -184,3 +184,44 @@ def cell_centres(extent, n):
     y = y0 + (y1 - y0) * (np.arange(n) + 0.5) / n
     X, Y = np.meshgrid(x, y)
     return np.stack([X, Y], axis=-1)
+
+
+def exact_l_states(seed, n):
+    """n game states for the exact L checks (tests/test_exact_l.py): u_A = 1, u_D cycling
+    over {1.5, 2, 3}, mu over {0, 0.5, 1, 2}, positions N(0, 1), the defender's velocity
+    N(0, 0.8^2); the attacker ordinary (velocity N(0, 0.8^2)) or fast (|v_A| log-uniform
+    in [1 / mu, 15 / mu], in [1, 15] when mu = 0) in alternating blocks of twelve; the
+    target uniform in [-1.5, 1.5]^2."""
+    rng = np.random.default_rng(seed)
+    mus, uds = (0.0, 0.5, 1.0, 2.0), (1.5, 2.0, 3.0)
+    out = []
+    for i in range(n):
+        mu, ud = mus[i % 4], uds[(i // 4) % 3]
+        xa, xd = rng.normal(size=2), rng.normal(size=2)
+        if (i // 12) % 2 == 0:
+            va = 0.8 * rng.normal(size=2)
+        else:
+            m = mu if mu > 0 else 1.0
+            speed = 10 ** rng.uniform(0.0, np.log10(15.0)) / m
+            ang = rng.uniform(0, 2 * np.pi)
+            va = speed * np.array([np.cos(ang), np.sin(ang)])
+        vd = 0.8 * rng.normal(size=2)
+        out.append(state(xa, va, 1.0, xd, vd, ud, mu, target=rng.uniform(-1.5, 1.5, 2)))
+    return out
+
+
+def behind_states(seed, n):
+    """n states rich in R_III: a fast defender just behind a slow attacker, the target
+    ahead of both (the setting of the paper's case 2)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        ang = rng.uniform(0, 2 * np.pi)
+        n_ = np.array([np.cos(ang), np.sin(ang)])
+        perp = np.array([-n_[1], n_[0]])
+        xa = -rng.uniform(0.2, 0.6) * n_ + rng.uniform(-0.1, 0.1) * perp
+        va = rng.uniform(0.0, 0.15) * n_ + 0.03 * rng.normal(size=2)
+        xd = xa - rng.uniform(0.2, 0.45) * n_ + rng.uniform(-0.15, 0.15) * perp
+        vd = rng.uniform(1.2, 2.0) * n_ + 0.1 * rng.normal(size=2)
+        out.append(state(xa, va, 1.0, xd, vd, rng.uniform(1.8, 2.4), rng.uniform(0.6, 1.4)))
+    return out
