@@ -39,6 +39,7 @@ from reference import (
     l_points,
     l_value,
     on_adr_boundary,
+    pair_flip,
     path_margin,
     phi_np,
     probe_circle,
@@ -182,24 +183,36 @@ def test_adr_value_matches_l_trace():
 
 
 # a state of test_adr_value_matches_l_trace_large where the attacker's B_I (its first two
-# roots merge) bounds the ADR next to L: within 1e-7 of L's points on t in (0.73641, 0.73660)
-# the labels show capture across B_I, and the nearest point of W's boundary lies there
+# roots merge) seemed to bound the ADR next to L: within 1e-7 of L's points on
+# t in (0.73641, 0.73660) the labels show capture across B_I, and the l_value oracle's
+# minimum lay there, 9.6e-8 nearer than the solver's corner.  That was an artefact of the
+# probe oracle (issue 20): L touches the attacker's MRR boundary to second order at the
+# corner (t = 0.7366018192, where t itself is the attacker's double root: an event
+# 'attacker_b_i_at_t' of reference.pair_flip), so a probe circle of radius r around L's
+# points straddles B_I over a stretch of L that shrinks with r.  Measured with the slow
+# labels (16 points) along branch 1: the nearest point of L whose probe circle is mixed is
+# 9.56e-8, 6.54e-8 and 2.46e-8 nearer than the solver's at radii 2e-7, 2e-8 and 2e-9.  The
+# exact pair-flip trace has no such stretch: its nearest feasible point is the corner,
+# 1.2553193860154097 (t = 0.7366018191886, branch 1), 3.0e-13 from the first release's
+# ADR-only value (1.2553193860157128; its value with R_III, 1.25543378, was farther).
 B_I_BOUNDS_ADR = state([0.1465549724619132, -0.4319477701495798], [-1.4010714334815604, 0.3169968189154452],
                        0.6171778369607205, [-0.3491938766353314, -0.36104563798453765],
                        [-0.9141816582113772, 0.5335076610520102], 1.1744357632378108, 0.4357353998226424,
                        target=[0.19650311418342792, 0.8184473205886216])
 
 
-@pytest.mark.xfail(strict=True, reason="the attacker's B_I can bound the ADR, and the solver's candidate curves "
-                   "(L, the defender's B_II, the T* jump curves) leave it out: here it returns the corner where L "
-                   "meets B_I, 9.6e-8 farther from the target than the L trace's minimum and 1.47e-6 from it")
-def test_terminal_point_where_the_attackers_b_i_bounds_the_adr():
+@pytest.mark.parametrize("r_iii", [False, True], ids=["adr_only", "with_r_iii"])
+def test_terminal_point_where_the_attackers_b_i_bounds_the_adr(r_iii):
+    """The package against the exact pair-flip trace of L (reference.pair_flip) on
+    B_I_BOUNDS_ADR: the value within 1e-9, the terminal point within 1e-9 of the
+    state's scale (the trace's corner where L meets the attacker's B_I)."""
     st = B_I_BOUNDS_ADR
-    sol = game_of(st).solve(include_r_iii=False)
-    value, t, x, clear, nxt, skipped = l_value(st)
-    assert clear and nxt > value + 1e-6
-    assert abs(sol.value - value) <= 1e-6  # the value agrees to the test's tolerance
-    assert np.hypot(*(np.array(sol.terminal_point) - x)) <= 1e-6 * scale_of(st)
+    full, adr = pair_flip.trace_both(st)
+    tr = full if r_iii else adr
+    assert abs(tr.value - 1.2553193860154097) <= 1e-12 and tr.branch == 1 and tr.kind == "ADR"
+    sol = game_of(st).solve(include_r_iii=r_iii)
+    assert abs(sol.value - tr.value) <= 1e-9, (sol.value, tr.value)
+    assert np.hypot(*(np.array(sol.terminal_point) - tr.point)) <= 1e-9 * scale_of(st)
 
 
 @pytest.mark.slow

@@ -62,6 +62,7 @@ import numpy as np
 from .kinematics import phi_np
 from .l_trace import l_points
 from .regions import scale_of
+from .roots import family_roots
 
 ADR_KIND, MRR_KIND = "ADR", "MRR"
 SIDE_CAPTURE, SIDE_ADR, SIDE_R_III = 0, 1, 3
@@ -390,7 +391,46 @@ def point_info(st, P, t, tstar=None, r_iii=True):
     return PointInfo(_kind(s1, s2), kind_adr, s1, s2, ta, na, td, nd, j, k, gap)
 
 
-PAIR_NEAR = 1e-7  # a partner root within this (relative) of t is placed from F'(t), F''(t)
+PAIR_NEAR = 1e-5  # a partner root within this (relative) of t is found from the deflated F
+
+
+def _phi_signed(h, mu):
+    """(phi1(h) / h, phi2(h) / h) for h of either sign (series below |mu h| = 0.05)."""
+    h = np.asarray(h, dtype=np.float64)
+    if mu == 0:
+        return np.ones_like(h), 0.5 * h
+    x = mu * h
+    with np.errstate(all="ignore"):
+        q1 = -np.expm1(-x) / x
+        q2 = (1.0 - q1) / mu
+    small = np.abs(x) < 0.05
+    if np.any(small):
+        xs = -x[small]
+        s1 = np.zeros_like(xs)
+        s2 = np.zeros_like(xs)
+        for n in range(17, -1, -1):
+            s1 = s1 * xs + 1.0 / math.factorial(n + 1)
+            s2 = s2 * xs + 1.0 / math.factorial(n + 2)
+        q1 = np.array(q1)
+        q2 = np.array(q2)
+        q1[small] = s1
+        q2[small] = h[small] * s2
+    return q1, q2
+
+
+def _deflated(x0v0, u, mu, t, e, h):
+    """F(t + h) / h for the point x = c(t) + u phi2(t) e of the isochrone of time t
+    (F(t) = 0 exactly), from the addition formulas phi1(t + h) = phi1(t) + e^{-mu t}
+    phi1(h), phi2(t + h) = phi2(t) + phi1(t) h + e^{-mu t} phi2(h): no term cancels
+    against F(t).  x0v0 = (v0 (m, 2) or (2,)); t, h (m,), e (m, 2)."""
+    v0 = x0v0
+    em, p1, p2 = phi_np(t, mu)
+    q1, q2 = _phi_signed(h, mu)
+    vv = float(v0 @ v0)
+    ve = e @ v0
+    ph1 = q1 * h  # phi1(h)
+    d2 = p1 + em * q2  # (phi2(t + h) - phi2(t)) / h
+    return vv * em * em * ph1 * q1 - 2.0 * u * p2 * em * q1 * ve - u * u * d2 * (2.0 * p2 + d2 * h)
 
 
 def pair_roots(x0, v0, u, mu, P, t):
@@ -400,15 +440,18 @@ def pair_roots(x0, v0, u, mu, P, t):
 
     At such a point F(t) = 0 exactly, and F'(t) = -2 u phi2(t) s with s = v_f . e the
     arrival speed along the heading (t is entering where s > 0).  Where s is small the
-    root t has a partner near it, on the side of -F'(t) / F''(t): F is locally
-    F'(t) (tau - t) + F''(t) (tau - t)^2 / 2, whose other zero is
-    t' = t - 2 F'(t) / F''(t), and since F(t) = 0 the extremum between them has the
-    other sign, so the pair exists.  A root solver cannot tell such a pair from
-    nothing once it is closer than about sqrt(eps) t (the extremum's value is
-    -F'^2 / 2 F'', of the order of rounding): there the pair is placed as {t, t'} in
-    place of the two adjacent roots the solver found nearer t, or beside the one root
-    it found.  The role of t in the pair
-    (entering or leaving) is the sign of s, which is well conditioned."""
+    root t has a partner near it, near t - 2 F'(t) / F''(t) (the other zero of the
+    local quadratic), and since F(t) = 0 the extremum between them has the other sign,
+    so the pair exists.  A root solver working on F cannot resolve such a pair once it
+    is closer than about sqrt(eps) t (the extremum's value is -F'^2 / 2 F'', of the
+    order of rounding), nor near the cusp where F'' is small too.  So where the
+    quadratic's partner is within 1e-5 t, the partner is found as the zero of the
+    deflated G(h) = F(t + h) / h (``_deflated``, no cancellation against F(t)) by
+    bisection from the sign change nearest 0 on h = delta {1/4, ..., 16}, and the pair
+    {t, t'} replaces the two roots the solver found nearer t (or joins the one root it
+    found away from t; where the solver's only root is t itself, the third root is
+    taken from the dense ``roots.family_roots``).  The role of t (entering or leaving)
+    is the sign of s, which is well conditioned."""
     P = np.asarray(P, dtype=np.float64).reshape(-1, 2)
     t = np.asarray(t, dtype=np.float64).reshape(-1)
     m = t.size
@@ -420,39 +463,62 @@ def pair_roots(x0, v0, u, mu, P, t):
     e = d / np.hypot(d[:, 0], d[:, 1])[:, None]
     vf = v0 * em[:, None] + u * e * p1[:, None]
     s = vf[:, 0] * e[:, 0] + vf[:, 1] * e[:, 1]
-    c = x0 - P + v0 * p1[:, None]
+    c = -u * p2[:, None] * e  # x0 - x + v0 phi1(t) on the exact isochrone
     cb = c @ v0
     f1 = -2.0 * u * p2 * s
     f2 = 2.0 * ((v0 @ v0) * em * em - mu * cb * em - u * u * (p1 * p1 + p2 * em))
     with np.errstate(divide="ignore", invalid="ignore"):
         delta = -2.0 * f1 / f2
-    near = np.abs(delta) < PAIR_NEAR * t
     with np.errstate(invalid="ignore"):
         dist = np.where(np.isfinite(times), np.abs(times - t[:, None]), np.inf)
     j = np.argmin(dist, axis=1)
     r = np.arange(m)
     gap = dist[r, j] / np.maximum(t, 1e-300)
-    i = np.nonzero(near)[0]
-    if i.size:
-        tn, dn, cn = t[i], delta[i], count[i]
-        new = np.full((i.size, 3), np.nan)
-        # three roots found: the adjacent two nearer t are the pair; one found: it is the
-        # third root (unless it lies at t itself: a triple root, kept as found)
-        m01 = np.abs(0.5 * (times[i, 0] + times[i, 1]) - tn)
-        m12 = np.abs(0.5 * (times[i, 1] + times[i, 2]) - tn)
-        other = np.where(m01 <= m12, times[i, 2], times[i, 0])
-        other = np.where(cn == 3, other, times[i, 0])
-        lone_at_t = (cn == 1) & (np.abs(times[i, 0] - tn) <= 1e-6 * tn)
-        new = np.stack([other, tn, tn + dn], axis=1)
-        new.sort(axis=1)
-        ii = i[~lone_at_t]
-        times[ii] = new[~lone_at_t]
-        count[ii] = 3
-        ent[ii] = [True, False, True]
-        with np.errstate(invalid="ignore"):
-            j[ii] = np.argmin(np.abs(times[ii] - t[ii, None]), axis=1)
     constructed = np.zeros(m, dtype=bool)
-    constructed[i] = True
+    i = np.nonzero(np.abs(delta) < PAIR_NEAR * t)[0]
+    if i.size:
+        # the partner: a sign change of G between 0 and delta * f
+        g0 = _deflated(v0, u, mu, t[i], e[i], np.zeros(i.size))
+        fs = np.array([0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0])
+        hs = delta[i, None] * fs[None, :]
+        gs = _deflated(v0, u, mu, np.repeat(t[i], fs.size), np.repeat(e[i], fs.size, axis=0),
+                       hs.reshape(-1)).reshape(hs.shape)
+        flip = (gs > 0) != (g0[:, None] > 0)
+        has = flip.any(axis=1) & (delta[i] != 0)
+        first = np.argmax(flip, axis=1)
+        rr = np.arange(i.size)
+        lo = np.where(first > 0, hs[rr, np.maximum(first - 1, 0)], 0.0)
+        hi = hs[rr, first]
+        glo_pos = np.where(first > 0, gs[rr, np.maximum(first - 1, 0)], g0) > 0
+        i, lo, hi, glo_pos = i[has], lo[has], hi[has], glo_pos[has]
+        for _ in range(64):
+            mid = 0.5 * (lo + hi)
+            gm = _deflated(v0, u, mu, t[i], e[i], mid) > 0
+            same = gm == glo_pos
+            lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+        h = 0.5 * (lo + hi)
+        tn, cn = t[i], count[i]
+        # the third root: the solver's farthest from t (three found), its only one if
+        # away from t, else the dense solver's farthest from t
+        far = np.nanargmax(np.where(np.isfinite(times[i]), np.abs(times[i] - tn[:, None]), -1.0), axis=1)
+        other = times[i, far]
+        lone = (cn == 1) & (np.abs(other - tn) <= 8.0 * np.abs(h) + 1e-7 * tn)
+        if lone.any():
+            q = i[lone]
+            td, cd, _ = family_roots(x0 - P[q], v0, u, mu, nt=4096)
+            fd = np.nanargmax(np.where(np.isfinite(td), np.abs(td - t[q, None]), -1.0), axis=1)
+            cand = td[np.arange(q.size), fd]
+            ok = (cd == 3) & (np.abs(cand - t[q]) > 8.0 * np.abs(h[lone]) + 1e-7 * t[q])
+            other[lone] = np.where(ok, cand, np.nan)
+        good = np.isfinite(other)
+        i, h, other, tn = i[good], h[good], other[good], tn[good]
+        new = np.stack([other, tn, tn + h], axis=1)
+        new.sort(axis=1)
+        times[i] = new
+        count[i] = 3
+        ent[i] = [True, False, True]
+        j[i] = np.argmin(np.abs(new - tn[:, None]), axis=1)
+        constructed[i] = True
     return times, count, ent, j, gap, constructed
 
 
@@ -492,7 +558,9 @@ class Trace(NamedTuple):
     where L has none); events: [(branch, t, kind before, kind after)], ascending t per
     branch; runs: the feasible runs (``Run``), ascending per branch; pieces: [(t0, t1)];
     t_star: T*; worst_pair_gap: the largest relative miss of the known root t among the
-    sampled points' roots; samples: the number of points of L whose kind was computed."""
+    sampled points' roots; samples: the number of points of L whose kind was computed;
+    noisy: [(branch, lo, hi)], stretches where the kind flickered (each also counted as
+    one event, at its middle)."""
 
     value: float
     t: float | None
@@ -505,6 +573,7 @@ class Trace(NamedTuple):
     t_star: float
     worst_pair_gap: float
     samples: int
+    noisy: list
 
 
 def _golden(f, a, b, iters=80):
@@ -529,9 +598,11 @@ def _golden(f, a, b, iters=80):
 def _refine(st, brackets, tstar, rel):
     """Multisection of brackets [(variant, branch, lo, hi, k_lo, k_hi)] (variant: with
     R_III or not) with k_lo != k_hi until their width is below rel * hi; changes seen
-    inside a bracket are refined as well.  Returns the final brackets, ascending per
-    variant and branch, and the number of points evaluated."""
-    done = []
+    inside a bracket are refined as well, unless a round shows more than 8 of them in one
+    bracket (the kind flickers there: such a bracket is set aside, ``noisy``).  Returns
+    the final brackets, ascending per variant and branch, the number of points
+    evaluated and the noisy brackets."""
+    done, noisy = [], []
     frac = np.arange(1, _SECT) / _SECT
     work = list(brackets)
     evaluated = 0
@@ -551,7 +622,11 @@ def _refine(st, brackets, tstar, rel):
         for w, row, ks in zip(work, mid, kk):
             tt = np.concatenate([[w[2]], row, [w[3]]])
             kv = np.concatenate([[w[4]], ks, [w[5]]])
-            for i in np.nonzero(kv[1:] != kv[:-1])[0]:
+            changes = np.nonzero(kv[1:] != kv[:-1])[0]
+            if changes.size > 8:  # the kind flickers: rounding decides it here
+                noisy.append(w)
+                continue
+            for i in changes:
                 b = (w[0], w[1], float(tt[i]), float(tt[i + 1]), int(kv[i]), int(kv[i + 1]))
                 if not (b[3] - b[2] > rel * max(abs(b[3]), 1e-300)):
                     done.append(b)
@@ -560,7 +635,7 @@ def _refine(st, brackets, tstar, rel):
         work = nxt
     done.extend(work)
     done.sort(key=lambda b: (not b[0], b[1], b[2]))
-    return done, evaluated
+    return done, evaluated, noisy
 
 
 def branch_samples(st, a, b, branch, n, floor=0.01):
@@ -613,8 +688,9 @@ def trace_both(st, n=N_TRACE, rel=EVENT_REL, r_iii=True):
             for (p, br), tt, kk in zip(segs, *seg[v]):
                 for i in np.nonzero(kk[1:] != kk[:-1])[0]:
                     brackets.append((v, br, float(tt[i]), float(tt[i + 1]), int(kk[i]), int(kk[i + 1])))
-        fine, ne = _refine(st, brackets, tstar, rel) if brackets else ([], 0)
+        fine, ne, noisy = _refine(st, brackets, tstar, rel) if brackets else ([], 0, [])
         evaluated += ne
+        fine = sorted(fine + noisy, key=lambda b: (not b[0], b[1], b[2]))  # a flickering stretch: one change
         checks = []
         for v in todo:
             mine = [e[1:] for e in fine if e[0] == v]
@@ -623,7 +699,7 @@ def trace_both(st, n=N_TRACE, rel=EVENT_REL, r_iii=True):
             # (a stretch of another kind narrower than the sample step would hide there)
             best_corner = min([c[0] for c in cands if not c[4]], default=np.inf)
             checks += [(v, c) for c in cands if c[4] and c[0] < best_corner]
-            result[v] = (runs, cands, mine)
+            result[v] = (runs, cands, mine, [b[1:4] for b in noisy if b[0] == v])
         bad = []
         if checks:
             tc = np.array([c[1] for _, c in checks])
@@ -649,15 +725,16 @@ def trace_both(st, n=N_TRACE, rel=EVENT_REL, r_iii=True):
             ts_[g], ks_[g] = allt[o], allk[o]
     out = []
     for v in variants:
-        runs, cands, fine = result[v]
+        runs, cands, fine, noisy_v = result[v]
         events = [(e[0], 0.5 * (e[1] + e[2]), KIND_CODES[e[3]], KIND_CODES[e[4]]) for e in fine]
         runs.sort(key=lambda r: (r.branch, r.t0))
         if cands:
             dv, tv, br, kind, _ = cands[0]
             out.append(Trace(float(dv), float(tv), l_point(st, [tv], br)[0], KIND_CODES[kind], int(br), events,
-                             runs, pieces, tstar, worst_gap, evaluated))
+                             runs, pieces, tstar, worst_gap, evaluated, noisy_v))
         else:
-            out.append(Trace(np.inf, None, None, None, None, events, runs, pieces, tstar, worst_gap, evaluated))
+            out.append(Trace(np.inf, None, None, None, None, events, runs, pieces, tstar, worst_gap, evaluated,
+                             noisy_v))
     return (out[0], out[1]) if r_iii else (None, out[0])
 
 
@@ -712,8 +789,9 @@ def event_cause(st, branch, t, rel=1e-9, tstar=None):
     * 'attacker_b_i' / 'attacker_b_ii' (and 'defender_...'): a pair of that player's
       roots other than t appears or vanishes, the first two (B_I) or the last two
       (B_II) of its three: L crosses that branch of its MRR boundary;
-    * 'attacker_pair_role' / 'defender_pair_role': t itself is that player's double
-      root (its s changes sign: L meets its MRR boundary at t);
+    * 'attacker_b_i_at_t' / 'attacker_b_ii_at_t' (and 'defender_...'): t itself is that
+      player's double root, t_1 = t_2 or t_2 = t_3 (its s changes sign: L meets that
+      branch of its MRR boundary at t);
     * 't_star_jump': T*(u_hat) jumps (curve (d) of docs/theory: Dominance regions);
     * 't_star_cross': t_D2 - T*(u_hat) changes sign continuously (curve (c));
     * 'order': none of these (two other roots change order, or a root crosses T*)."""
@@ -752,7 +830,7 @@ def event_cause(st, branch, t, rel=1e-9, tstar=None):
             # the two roots other than t
             causes.append(f"{who}_b_i" if pos[three] == 2 else f"{who}_b_ii" if pos[three] == 0 else f"{who}_count")
         elif pos[0] != pos[1]:
-            causes.append(f"{who}_pair_role")
+            causes.append(f"{who}_b_i_at_t" if min(pos) == 0 else f"{who}_b_ii_at_t")
     if ok.all():
         if abs(tsu[0] - tsu[1]) > 1e-6 * max(tsu):
             causes.append("t_star_jump")
