@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 
 from conftest import game_of
-from reference import ADR, CAPTURE, R_III, describe, probe_circle, scale_of, slow_labels, state
+from reference import ADR, CAPTURE, R_III, describe, probe_circle, reaching_times, scale_of, slow_labels, state
 from reference import pair_flip as PF
 from reference.cases import behind_states, exact_l_states
 
@@ -49,7 +49,7 @@ R1_VALUE, R1_T = 1.5507204807253772, 2.1326787645639618
 # the old package: 1.000670 (certified); the nearest feasible point is the corner at
 # 0.8132735350 (branch 0, t = 6.8645924), next to a stretch of L interior to W,
 # t in (6.8645924, 6.8665905) (the issue quoted (6.86432, 6.86656); the slow labels on
-# circles of radius 1e-6 around L's points confirm the trace's ends: mixed ADR/capture
+# circles of radius 1e-6 x scale around L's points confirm the trace's ends: mixed ADR/capture
 # at 6.86458 and 6.8666, all ADR at 6.8646 and 6.86656), where L crosses the attacker's
 # B_I twice (an early pair of its roots near t = 0.0585)
 R2 = state([-0.6081893480642423, 0.8530132662108162], [-6.348256524760433, 2.2746771182725087], 1.0,
@@ -109,10 +109,13 @@ def _compare(args):
     """Both solves of one state against both traces (runs in a worker)."""
     st, n = args
     game = game_of(st)
+    sols = {r_iii: game.solve(include_r_iii=r_iii) for r_iii in (True, False)}
+    if not any(s.winner == "defender" and s.certified for s in sols.values()):
+        return []  # nothing to compare: the trace is skipped
     full, adr = PF.trace_both(st, n=n)
     rows = []
     for r_iii, tr in ((True, full), (False, adr)):
-        sol = game.solve(include_r_iii=r_iii)
+        sol = sols[r_iii]
         rows.append(dict(r_iii=r_iii, winner=sol.winner, certified=bool(sol.certified), value=float(sol.value),
                          trace=tr.value, t=tr.t, noisy=bool(tr.noisy), caveats=sol.caveats, state=describe(st)))
     return rows
@@ -126,7 +129,7 @@ def _run(states, n):
 
 def _check_random(states, n, min_compared):
     rows = _run(states, n)
-    report = {}
+    report, failures = {}, []
     for r_iii in (True, False):
         sel = [r for r in rows if r["r_iii"] == r_iii and r["winner"] == "defender" and r["certified"]
                and not r["noisy"]]
@@ -135,12 +138,15 @@ def _check_random(states, n, min_compared):
         # L (R_III bounded elsewhere, or a feasible stretch of L the trace's samples missed)
         below = [r for r in sel if r["value"] < r["trace"] - 1e-6]
         worst = max((r["value"] - r["trace"] for r in sel if np.isfinite(r["trace"])), default=-np.inf)
+        noisy = sum(r["noisy"] for r in rows if r["r_iii"] == r_iii)
         report["with_r_iii" if r_iii else "adr_only"] = dict(compared=len(sel), worst_above=worst, above=len(above),
-                                                             below=len(below))
+                                                             below=len(below), noisy_traces=noisy)
+        failures += [(r_iii, r) for r in above]
         assert len(sel) >= min_compared, (r_iii, len(sel))
-        assert not above, "certified values above the exact trace of L:\n" + "\n".join(
-            f"{r['state']}: package {r['value']!r}, trace {r['trace']!r} (t = {r['t']})" for r in above[:10])
     print("exact L comparison:", report)
+    assert not failures, "certified values above the exact trace of L:\n" + "\n".join(
+        f"{r['state']} (include_r_iii={r_iii}): package {r['value']!r}, trace {r['trace']!r} (t = {r['t']})"
+        for r_iii, r in failures[:10])
     return report
 
 
@@ -179,6 +185,38 @@ OLD_ERRORS = {
                        target=[0.6114639669674693, 1.1619837150811798]),
 }
 OLD_ERROR_TRACE = {"seed0_36": 1.1081355027825688, "seed0_781": 36.51023533521762, "seed0_782": 2.2879984413147634}
+
+
+# a state of the slow tier (exact_l_states(1, 5000)) with a fast attacker (|v_A| = 21.4,
+# mu = 0.5): the nearest feasible point is the corner 7.6e-6 after the start of L's only
+# piece (the external tangency at t = 9.1892088095), where the branch moves like the
+# square root of the time from the tangency, so the value changes 150 times faster than
+# t there.  The corner is where an early pair of the attacker's roots (t = 2.1718,
+# 2.1719) vanishes (L crosses its B_I), at t = 9.1892164320767: the 40-digit reference
+# has three attacker roots at t (1 - 1e-12) and one at t (1 + 1e-12).  (A solver whose
+# event lies 1.5e-9 later, 1.7e-10 relative, is 2.4e-7 farther from the target.)
+NEAR_TANGENCY = state([0.6382443992780076, 2.360999491452696], [21.387347052536352, -0.48150668794523716], 1.0,
+                      [0.39541835965380134, -1.0002513335594003], [-0.2482051850813158, -0.7743543645102613], 2.0,
+                      0.5, target=[-1.1342384927138678, -0.27712309665547963])
+
+
+def test_corner_next_to_a_tangency():
+    """NEAR_TANGENCY: the trace's corner (value 29.7606348176, t = 9.1892164320768) is
+    confirmed by the 40-digit roots on both sides, and the package's value, certified or
+    not, is within 1e-7 of it."""
+    st = NEAR_TANGENCY
+    full, adr = PF.trace_both(st)
+    t = full.t
+    assert abs(full.value - 29.760634817634937) <= 1e-9 and abs(t - 9.189216432076984) <= 1e-12 * t
+    assert adr.value == full.value and full.pieces[0][0] < t < full.pieces[0][0] * (1 + 1e-6)
+    counts = []
+    for tt in (t * (1 - 1e-12), t * (1 + 1e-12)):
+        x = PF.l_point(st, [tt], 0)[0]
+        counts.append(int(reaching_times(st["xa"], st["va"], st["ua"], st["mu"], x[None]).count[0]))
+    assert counts == [3, 1], counts
+    for r_iii in (True, False):
+        sol = game_of(st).solve(include_r_iii=r_iii)
+        assert abs(sol.value - full.value) <= 1e-7, (r_iii, sol.value, full.value, sol.terminal_time)
 
 
 @pytest.mark.parametrize("name", sorted(OLD_ERRORS))

@@ -545,8 +545,11 @@ def test_pair_flip_trace_against_the_l_value_oracle():
 
 def _probe_agreement(states, n_points=40):
     """Kinds of the pair-flip rule at points of L against the slow labels on a probe
-    circle (radius 1e-7 times the scale) around each: counts of (kind ADR-only, kind,
-    agrees), points within 1e-5 (relative) of an event skipped."""
+    circle around each: counts of (kind ADR-only, kind, agrees), points within 1e-5
+    (relative) of an event skipped.  The radius is min(1e-7, 1e-3 d^2) times the scale,
+    d the point's relative distance to the nearest event: where L meets an MRR boundary
+    at its own double root it touches that boundary to second order, and a larger
+    circle would straddle the boundary instead of L."""
     out = {}
     for st in states:
         full, adr = PF.trace_both(st, n=400)
@@ -558,7 +561,9 @@ def _probe_agreement(states, n_points=40):
                 if tt.size == 0:
                     continue
                 info = PF.point_info(st, PF.l_point(st, tt, br), tt, full.t_star)
-                circ = np.stack([R.probe_circle(p, 1e-7 * sc) for p in PF.l_point(st, tt, br)])
+                d = np.array([min([abs(x - e) / x for e in evs], default=1.0) for x in tt])
+                rad = np.minimum(1e-7, 1e-3 * d * d) * sc
+                circ = np.stack([R.probe_circle(p, r) for p, r in zip(PF.l_point(st, tt, br), rad)])
                 lab_a = R.slow_labels(st, circ, r_iii=False, tstar=full.t_star)[0]
                 lab_f = R.slow_labels(st, circ, r_iii=True, tstar=full.t_star)[0]
                 for q in range(tt.size):
