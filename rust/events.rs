@@ -353,11 +353,26 @@ impl Family {
     /// curve's own root): the intersection of two Taylor forms with remainder, the m-th
     /// derivative over the hull of `s` and `t`, and the m-th derivative at the root plus
     /// `(sigma - t)` times the next one over the hull.
-    fn divided(&self, m: u8, xs: &IvVec, s: Iv, t: Iv, pt: &PhiIv, hull: &PhiIv) -> Iv {
+    #[allow(clippy::too_many_arguments)]
+    fn divided(
+        &self,
+        m: u8,
+        xs: &IvVec,
+        s: Iv,
+        t: Iv,
+        pt: &PhiIv,
+        hull: &PhiIv,
+        own: Option<Iv>,
+    ) -> Iv {
         let a = self.taylor(m, xs, hull);
-        let b = self
-            .taylor(m, xs, pt)
-            .add(self.taylor(m + 1, xs, hull).mul(s.sub(t)));
+        let at_root = match own {
+            Some(o) if m == 1 => {
+                let n = self.taylor(m, xs, pt);
+                Iv::new(o.lo.max(n.lo), o.hi.min(n.hi))
+            }
+            _ => self.taylor(m, xs, pt),
+        };
+        let b = at_root.add(self.taylor(m + 1, xs, hull).mul(s.sub(t)));
         Iv::new(a.lo.max(b.lo), a.hi.min(b.hi))
     }
 }
@@ -383,6 +398,64 @@ pub struct Pair {
 impl Pair {
     /// An enclosure of the curve's points for t in `[t0, t1]`; None where the curve has
     /// no point there (the circles do not meet).
+    /// Enclosures of `dF/dsigma` of each player's family at its own root, `F'_P(t; x(t))`
+    /// for t in `[t0, t1]`, on the isochrone intersections (None where the curve's own
+    /// root is not that player's full-thrust root). Written as `-2 r (e . v0 e^{-mu t} + u
+    /// phi1)` with the unit vector `e` from the player's centre to the point taken from
+    /// the triangle of the two centres and the point (`e_A = (a u + h n) / r_A`, `e_D =
+    /// (-(d - a) u + h n) / r_D`), not from the point's enclosure less the centre's: the
+    /// dependence on t is then not counted twice.
+    pub fn own_slopes(&self, shape: Shape, t0: f64, t1: f64) -> [Option<Iv>; 2] {
+        let Shape::Intersections { u, sign } = shape else {
+            return [None, None];
+        };
+        let p = phi_iv(self.mu, t0, t1);
+        let (a, d) = (&self.attacker, &self.defender);
+        let dv = IvVec::point(&(d.position - a.position))
+            .add(IvVec::of(&(d.velocity - a.velocity), p.phi1));
+        let d2 = dv.norm_sq();
+        let dn = d2.sqrt();
+        if !(dn.lo > 0.0) || !(p.phi2.lo > 0.0) {
+            return [None, None];
+        }
+        let (ra, rd) = (p.phi2.scale(u), p.phi2.scale(d.max_accel));
+        let p22 = p.phi2.sqr();
+        let along_a = p22
+            .scale(u * u - d.max_accel * d.max_accel)
+            .add(d2)
+            .div(dn.scale(2.0));
+        let along_d = p22
+            .scale(d.max_accel * d.max_accel - u * u)
+            .add(d2)
+            .div(dn.scale(2.0));
+        let h = ra.sqr().sub(along_a.sqr()).sqrt().scale(sign);
+        let e = IvVec {
+            x: dv.x.div(dn),
+            y: dv.y.div(dn),
+        };
+        let n = IvVec {
+            x: Iv::new(-e.y.hi, -e.y.lo),
+            y: e.x,
+        };
+        let unit = |al: Iv, r: Iv, flip: f64| {
+            let v = e.times(al.scale(flip)).add(n.times(h));
+            IvVec {
+                x: v.x.div(r),
+                y: v.y.div(r),
+            }
+        };
+        let slope = |pl: &Player, ev: IvVec, r: Iv, k: f64| {
+            ev.dot_f(&pl.velocity)
+                .mul(p.decay)
+                .add(p.phi1.scale(k))
+                .mul(r)
+                .scale(-2.0)
+        };
+        let sa = (u == a.max_accel).then(|| slope(a, unit(along_a, ra, 1.0), ra, u));
+        let sd = Some(slope(d, unit(along_d, rd, -1.0), rd, d.max_accel));
+        [sa, sd]
+    }
+
     pub fn enclose(&self, shape: Shape, t0: f64, t1: f64) -> Option<IvVec> {
         let p = phi_iv(self.mu, t0, t1);
         match shape {
@@ -571,6 +644,7 @@ impl Tracer<'_> {
             return; // no point of the curve here
         };
         let tiv = Iv::new(t0, t1);
+        let slopes = self.pair.own_slopes(self.shape, t0, t1);
         let mut pending: Vec<(f64, f64)> = Vec::new();
         let mut work = sboxes;
         let t_final = t1 - t0 <= self.t_res || xs.x.width().max(xs.y.width()) <= self.x_res;
@@ -581,10 +655,13 @@ impl Tracer<'_> {
             }
             *budget -= 1;
             out.boxes += 1;
-            match self.check(&xs, tiv, Iv::new(s0, s1)) {
+            match self.check(&xs, &slopes, tiv, Iv::new(s0, s1)) {
                 Verdict::Clean => {}
                 Verdict::Split => {
-                    if (t_final || s1 - s0 > 2.0 * (t1 - t0)) && s1 - s0 > self.t_res {
+                    // split sigma where its width is what fails the box (the box is clean
+                    // at the middle sigma), else leave it to the halves in t
+                    if (t_final || s1 - s0 > 2.0 * (t1 - t0)) && s1 - s0 > self.t_res * s1.max(1.0)
+                    {
                         let m = 0.5 * (s0 + s1);
                         work.push((s0, m));
                         work.push((m, s1));
@@ -606,7 +683,7 @@ impl Tracer<'_> {
         queue.push_back((m, t1, pending));
     }
 
-    fn check(&self, xs: &IvVec, t: Iv, s: Iv) -> Verdict {
+    fn check(&self, xs: &IvVec, slopes: &[Option<Iv>; 2], t: Iv, s: Iv) -> Verdict {
         if !xs.is_finite() {
             return Verdict::Split;
         }
@@ -627,7 +704,7 @@ impl Tracer<'_> {
                         phi_iv(self.pair.mu, h.lo, h.hi),
                     )
                 });
-                let q = r.family.divided(r.own, xs, s, t, &pt, &hp);
+                let q = r.family.divided(r.own, xs, s, t, &pt, &hp, slopes[i]);
                 if q.excludes_zero() {
                     continue;
                 }

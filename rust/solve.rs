@@ -134,6 +134,8 @@ impl std::ops::BitOr for Caveats {
 const L_SAMPLES: usize = 48;
 const B_SAMPLES: usize = 32;
 const JUMP_SAMPLES: usize = 32;
+/// Geometric seeds (ratio 4) added towards each end of a curve piece.
+const END_SEEDS: usize = 10;
 /// Resolution of an event zone: relative in t, and relative to the length scale in
 /// the width of the points' enclosure (as fine as the corners' bisection).
 const ZONE_T_RES: f64 = 1e-12;
@@ -282,6 +284,9 @@ struct Candidate {
     dist: f64,
     kind: Kind,
     curve: Curve,
+    /// At a seed of the trace inside a run (not an event, not a piece end): the run goes on
+    /// into the next interval, so this is no local minimum of its own and never a tie.
+    seam: bool,
 }
 
 pub struct Solver {
@@ -744,7 +749,7 @@ impl Solver {
         if !(t1 > t0) {
             return;
         }
-        let ts: Vec<f64> = (0..n)
+        let mut ts: Vec<f64> = (0..n)
             .map(|i| match i {
                 0 => t0,
                 _ if i == n - 1 => t1,
@@ -754,6 +759,28 @@ impl Solver {
                 }
             })
             .collect();
+        // every curve ends where it is singular (a tangency of the isochrones, a cusp or
+        // the barrier point: the point moves like a square root of the time there), so the
+        // first and last intervals get geometric seeds towards their ends: each event
+        // search then works on an interval over which the enclosure of the points is tight
+        if n >= 3 {
+            let (w0, w1) = (ts[1] - t0, t1 - ts[n - 2]);
+            let mut head: Vec<f64> = (1..=END_SEEDS)
+                .rev()
+                .map(|k| t0 + w0 * 0.25f64.powi(k as i32))
+                .collect();
+            let tail: Vec<f64> = (1..=END_SEEDS)
+                .map(|k| t1 - w1 * 0.25f64.powi(k as i32))
+                .collect();
+            head.retain(|&t| t > t0 && t < ts[1]);
+            let mut all = Vec::with_capacity(n + 2 * END_SEEDS);
+            all.push(t0);
+            all.extend(head);
+            all.extend_from_slice(&ts[1..n - 1]);
+            all.extend(tail.into_iter().filter(|&t| t > ts[n - 2] && t < t1));
+            all.push(t1);
+            ts = all;
+        }
         out.push(Track {
             curve,
             ts,
@@ -885,7 +912,11 @@ impl Solver {
         for &(z0, z1) in &z.zones {
             cuts.push((lo, z0.max(lo), false));
             let hi = z1.min(tb).max(lo);
-            if hi - z0.max(lo) > 1e-9 * hi.max(1.0) {
+            let wide = self
+                .pair
+                .enclose(self.tracer(curve).shape, z0.max(lo), hi)
+                .is_some_and(|x| !(x.x.width().max(x.y.width()) <= ZONE_V_RES * self.scale));
+            if wide && hi > z0.max(lo) {
                 cuts.push((z0.max(lo), hi, true));
             }
             lo = hi;
@@ -995,6 +1026,8 @@ impl Solver {
         let mut runs = Vec::with_capacity(4);
         let complete = self.runs(tr, i, &mut runs);
         let dist = |t: f64| self.dist_of(&self.point(curve, t));
+        let (ta, tb, last) = (tr.ts[i], tr.ts[i + 1], tr.ts.len() - 1);
+        let seam = |t: f64| (t == ta && i > 0) || (t == tb && i + 1 < last);
         let push = |t: f64, kind: Kind, out: &mut Vec<Candidate>| {
             let point = self.point(curve, t);
             out.push(Candidate {
@@ -1003,6 +1036,7 @@ impl Solver {
                 dist: self.dist_of(&point),
                 kind,
                 curve,
+                seam: seam(t),
             })
         };
         for (r0, r1, kind) in runs {
@@ -1362,7 +1396,8 @@ impl Solver {
             if c.dist > best.dist + TIE_TOLERANCE * best.dist.max(f64::MIN_POSITIVE) {
                 break;
             }
-            if (c.point - best.point).norm() > sep
+            if !c.seam
+                && (c.point - best.point).norm() > sep
                 && alts.iter().all(|a| (a.point - c.point).norm() > sep)
             {
                 alts.push(*c);
@@ -1663,7 +1698,9 @@ mod tests {
                 }
             }
         }
-        assert!(defender_wins > 300 && ties > 0, "{defender_wins} {ties}");
+        // ties are rare since the candidates at seeds inside a run no longer count as
+        // local minima of their own (most ties reported before were such seams)
+        assert!(defender_wins > 300, "{defender_wins} {ties}");
     }
 
     #[test]
