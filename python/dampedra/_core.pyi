@@ -27,6 +27,7 @@ __all__ = [
     "l_points",
     "jump_curve",
     "solve",
+    "feasible_runs",
     "solve_batch",
     "solve_pairs",
     "InvalidArgumentError",
