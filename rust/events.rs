@@ -194,6 +194,22 @@ impl IvVec {
             y: self.y.mul(s),
         }
     }
+    /// `self / r` for a scalar interval r.
+    #[inline]
+    fn over(self, r: Iv) -> IvVec {
+        IvVec {
+            x: self.x.div(r),
+            y: self.y.div(r),
+        }
+    }
+    /// The vector turned by a quarter turn counter-clockwise.
+    #[inline]
+    fn perp(self) -> IvVec {
+        IvVec {
+            x: Iv::new(-self.y.hi, -self.y.lo),
+            y: self.x,
+        }
+    }
     #[inline]
     fn dot_f(self, v: &Vec2) -> Iv {
         self.x.scale(v.x).add(self.y.scale(v.y))
@@ -429,21 +445,9 @@ impl Pair {
             .add(d2)
             .div(dn.scale(2.0));
         let h = ra.sqr().sub(along_a.sqr()).sqrt().scale(sign);
-        let e = IvVec {
-            x: dv.x.div(dn),
-            y: dv.y.div(dn),
-        };
-        let n = IvVec {
-            x: Iv::new(-e.y.hi, -e.y.lo),
-            y: e.x,
-        };
-        let unit = |al: Iv, r: Iv, flip: f64| {
-            let v = e.times(al.scale(flip)).add(n.times(h));
-            IvVec {
-                x: v.x.div(r),
-                y: v.y.div(r),
-            }
-        };
+        let e = dv.over(dn);
+        let n = e.perp();
+        let unit = |al: Iv, r: Iv, flip: f64| e.times(al.scale(flip)).add(n.times(h)).over(r);
         let slope = |pl: &Player, ev: IvVec, r: Iv, k: f64| {
             ev.dot_f(&pl.velocity)
                 .mul(p.decay)
@@ -480,14 +484,8 @@ impl Pair {
                     return None;
                 }
                 let h = h2.sqrt();
-                let e = IvVec {
-                    x: dv.x.div(dn),
-                    y: dv.y.div(dn),
-                };
-                let perp = IvVec {
-                    x: Iv::new(-e.y.hi, -e.y.lo),
-                    y: e.x,
-                };
+                let e = dv.over(dn);
+                let perp = e.perp();
                 let ca = IvVec::point(&a.position).add(IvVec::of(&a.velocity, p.phi1));
                 let base = ca.add(e.times(along));
                 let off = perp.times(h.scale(sign));
