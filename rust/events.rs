@@ -150,6 +150,18 @@ impl Iv {
     }
 }
 
+/// What the box checks of one time interval share (see [`Pair::local`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Local {
+    pub slopes: [Option<Iv>; 2],
+    /// An enclosure of `x'(t)` over the interval.
+    pub velocity: Option<IvVec>,
+    /// An enclosure of the point at the middle time `t_m`.
+    pub mid: Option<IvVec>,
+    /// `[t0 - t_m, t1 - t_m]`.
+    pub dt: Iv,
+}
+
 /// An interval vector (a box in the plane).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IvVec {
@@ -245,6 +257,12 @@ impl IvVec {
     }
 }
 
+/// The intersection of two enclosures of one quantity.
+#[inline]
+fn meet(a: Iv, b: Iv) -> Iv {
+    Iv::new(a.lo.max(b.lo), a.hi.min(b.hi))
+}
+
 /// Relative widening of the kinematics at an interval's ends.
 const PHI_WIDEN: f64 = 1e-14;
 
@@ -310,6 +328,35 @@ impl Family {
     pub fn f(&self, xs: &IvVec, p: &PhiIv) -> Iv {
         let c = self.c(xs, p);
         c.norm_sq().sub(p.phi2.scale(self.k).sqr())
+    }
+
+    /// `F` over the box by the centred form along the curve where the local data allow
+    /// (`F(sigma; x_m) - 2 (t - t_m) c . x'`, `dF/dx = -2 c`), intersected with the plain
+    /// enclosure.
+    #[inline]
+    pub fn f_c(&self, xs: &IvVec, p: &PhiIv, loc: &Local) -> Iv {
+        let plain = self.f(xs, p);
+        match (loc.mid, loc.velocity) {
+            (Some(xm), Some(v)) => {
+                let c = self.c(xs, p);
+                let dfdt = c.x.mul(v.x).add(c.y.mul(v.y)).scale(-2.0);
+                meet(plain, self.f(&xm, p).add(dfdt.mul(loc.dt)))
+            }
+            _ => plain,
+        }
+    }
+
+    /// `dF/dsigma` by the centred form along the curve (`d/dx = -2 v0 e^{-mu sigma}`).
+    #[inline]
+    pub fn fs_c(&self, xs: &IvVec, p: &PhiIv, loc: &Local) -> Iv {
+        let plain = self.fs(xs, p);
+        match (loc.mid, loc.velocity) {
+            (Some(xm), Some(v)) => {
+                let dfdt = v.dot_f(&self.v0).mul(p.decay).scale(-2.0);
+                meet(plain, self.fs(&xm, p).add(dfdt.mul(loc.dt)))
+            }
+            _ => plain,
+        }
     }
 
     /// `dF/dsigma = 2 (c . v0) e^{-mu sigma} - 2 k^2 phi2 phi1`.
@@ -422,8 +469,25 @@ impl Pair {
     /// (-(d - a) u + h n) / r_D`), not from the point's enclosure less the centre's: the
     /// dependence on t is then not counted twice.
     pub fn own_slopes(&self, shape: Shape, t0: f64, t1: f64) -> [Option<Iv>; 2] {
+        self.local(shape, t0, t1).slopes
+    }
+
+    /// What the box checks of one time interval `[t0, t1]` share: the own-root slopes
+    /// ([`Pair::own_slopes`]) and, on the isochrone intersections, an enclosure of the
+    /// curve's velocity `x'(t)` and of the point at the middle, for the centred forms
+    /// `F(sigma; x(t)) in F(sigma; x(t_m)) + (t - t_m) dF/dx . x'` (see [`Family::f_c`]).
+    /// With `x = c_A + r_A e_A` and `e_A` turning at the rate `theta'`, the constraint
+    /// `|x - c_D| = r_D` gives `theta' = (r_D' - e_D . (c_A' - c_D' + r_A' e_A)) / (r_A e_D .
+    /// e_A^perp)` and `x' = c_A' + r_A' e_A + r_A theta' e_A^perp`.
+    pub fn local(&self, shape: Shape, t0: f64, t1: f64) -> Local {
+        let none = Local {
+            slopes: [None, None],
+            velocity: None,
+            mid: None,
+            dt: Iv::point(0.0),
+        };
         let Shape::Intersections { u, sign } = shape else {
-            return [None, None];
+            return none;
         };
         let p = phi_iv(self.mu, t0, t1);
         let (a, d) = (&self.attacker, &self.defender);
@@ -432,7 +496,7 @@ impl Pair {
         let d2 = dv.norm_sq();
         let dn = d2.sqrt();
         if !(dn.lo > 0.0) || !(p.phi2.lo > 0.0) {
-            return [None, None];
+            return none;
         }
         let (ra, rd) = (p.phi2.scale(u), p.phi2.scale(d.max_accel));
         let p22 = p.phi2.sqr();
@@ -455,9 +519,29 @@ impl Pair {
                 .mul(r)
                 .scale(-2.0)
         };
-        let sa = (u == a.max_accel).then(|| slope(a, unit(along_a, ra, 1.0), ra, u));
-        let sd = Some(slope(d, unit(along_d, rd, -1.0), rd, d.max_accel));
-        [sa, sd]
+        let (ea, ed) = (unit(along_a, ra, 1.0), unit(along_d, rd, -1.0));
+        let sa = (u == a.max_accel).then(|| slope(a, ea, ra, u));
+        let sd = Some(slope(d, ed, rd, d.max_accel));
+        // the velocity of the point along the curve
+        let (ca1, cd1) = (
+            IvVec::of(&a.velocity, p.decay),
+            IvVec::of(&d.velocity, p.decay),
+        );
+        let (ra1, rd1) = (p.phi1.scale(u), p.phi1.scale(d.max_accel));
+        let ep = ea.perp();
+        let den = ra.mul(ed.x.mul(ep.x).add(ed.y.mul(ep.y)));
+        let inner = ca1.sub(cd1).add(ea.times(ra1));
+        let num = rd1.sub(ed.x.mul(inner.x).add(ed.y.mul(inner.y)));
+        let theta1 = num.div(den);
+        let velocity = ca1.add(ea.times(ra1)).add(ep.times(ra.mul(theta1)));
+        let tm = 0.5 * (t0 + t1);
+        let mid = self.enclose(shape, tm, tm);
+        Local {
+            slopes: [sa, sd],
+            velocity: velocity.is_finite().then_some(velocity),
+            mid,
+            dt: Iv::new(t0 - tm, t1 - tm).hull(Iv::point(0.0)),
+        }
     }
 
     pub fn enclose(&self, shape: Shape, t0: f64, t1: f64) -> Option<IvVec> {
@@ -642,7 +726,7 @@ impl Tracer<'_> {
             return; // no point of the curve here
         };
         let tiv = Iv::new(t0, t1);
-        let slopes = self.pair.own_slopes(self.shape, t0, t1);
+        let loc = self.pair.local(self.shape, t0, t1);
         let mut pending: Vec<(f64, f64)> = Vec::new();
         let mut work = sboxes;
         let t_final = t1 - t0 <= self.t_res || xs.x.width().max(xs.y.width()) <= self.x_res;
@@ -653,7 +737,7 @@ impl Tracer<'_> {
             }
             *budget -= 1;
             out.boxes += 1;
-            match self.check(&xs, &slopes, tiv, Iv::new(s0, s1)) {
+            match self.check(&xs, &loc, tiv, Iv::new(s0, s1)) {
                 Verdict::Clean => {}
                 Verdict::Split => {
                     // split sigma where its width is what fails the box (the box is clean
@@ -681,7 +765,7 @@ impl Tracer<'_> {
         queue.push_back((m, t1, pending));
     }
 
-    fn check(&self, xs: &IvVec, slopes: &[Option<Iv>; 2], t: Iv, s: Iv) -> Verdict {
+    fn check(&self, xs: &IvVec, loc: &Local, t: Iv, s: Iv) -> Verdict {
         if !xs.is_finite() {
             return Verdict::Split;
         }
@@ -691,7 +775,7 @@ impl Tracer<'_> {
         // per player: may it have a strand (other than its own root) in the box?
         let mut present = [false; 2];
         for (i, r) in self.roles.iter().enumerate() {
-            if r.family.f(xs, &ps).excludes_zero() {
+            if r.family.f_c(xs, &ps, loc).excludes_zero() {
                 continue;
             }
             if r.own > 0 {
@@ -702,7 +786,7 @@ impl Tracer<'_> {
                         phi_iv(self.pair.mu, h.lo, h.hi),
                     )
                 });
-                let q = r.family.divided(r.own, xs, s, t, &pt, &hp, slopes[i]);
+                let q = r.family.divided(r.own, xs, s, t, &pt, &hp, loc.slopes[i]);
                 if q.excludes_zero() {
                     continue;
                 }
@@ -727,12 +811,12 @@ impl Tracer<'_> {
                     return Verdict::Split;
                 }
                 let r = &self.roles[i];
-                if !r.family.fs(xs, &ps).excludes_zero() {
+                if !r.family.fs_c(xs, &ps, loc).excludes_zero() {
                     return Verdict::Split;
                 }
                 if s.hi >= self.top {
                     let pt = phi_iv(self.pair.mu, self.top, self.top);
-                    if !r.family.f(xs, &pt).excludes_zero() {
+                    if !r.family.f_c(xs, &pt, loc).excludes_zero() {
                         return Verdict::Split;
                     }
                 }
@@ -783,6 +867,26 @@ mod tests {
                     if x.x.is_finite() {
                         let bx = bx.expect("the curve has points here");
                         assert!(bx.distance_lower(&x) == 0.0, "{t} {x:?} {bx:?}");
+                    }
+                }
+                // the velocity enclosure holds central differences of the points
+                let loc = pair.local(Shape::Intersections { u: 1.0, sign }, t0, t1);
+                if let Some(v) = loc.velocity {
+                    for k in 1..50 {
+                        let t = t0 + (t1 - t0) * k as f64 / 50.0;
+                        let h = 1e-7 * (t1 - t0);
+                        let (p, q) = (cl.l_points(t - h)[b], cl.l_points(t + h)[b]);
+                        if p.x.is_finite() && q.x.is_finite() {
+                            let dx = (q - p) / (2.0 * h);
+                            let slack = 1e-5 * (1.0 + dx.norm());
+                            assert!(
+                                dx.x >= v.x.lo - slack
+                                    && dx.x <= v.x.hi + slack
+                                    && dx.y >= v.y.lo - slack
+                                    && dx.y <= v.y.hi + slack,
+                                "{t} {dx:?} {v:?}"
+                            );
+                        }
                     }
                 }
                 let bb = pair.enclose(Shape::Boundary { sign }, t0, t1).unwrap();
