@@ -26,7 +26,7 @@ use crate::reach::{reaching_times_many, Reach};
 use crate::regions::Label;
 use crate::regions::{classify_many, classify_rows, with_threads, Classifier, Grid};
 use crate::solve::{
-    solve_many, solve_pairs, Alternative, Caveat, Curve, Kind, Solution, Solver, Strategy, Winner,
+    solve_many, solve_pairs, Alternative, Caveat, Solution, Solver, Strategy, Winner,
 };
 use crate::tangency::{GameState, Tangency};
 
@@ -746,21 +746,7 @@ fn feasible_runs_py(
     let (runs, complete) = py.detach(|| Solver::new(g, t, include_r_iii).feasible_runs());
     let runs = runs
         .into_iter()
-        .map(|(c, a, b, k)| {
-            let name = match c {
-                Curve::L(0) => "L0",
-                Curve::L(_) => "L1",
-                Curve::DefenderBii(s) if s > 0.0 => "B_II+",
-                Curve::DefenderBii(_) => "B_II-",
-                Curve::Jump(0) => "jump0",
-                Curve::Jump(_) => "jump1",
-            };
-            let kind = match k {
-                Kind::Mrr => "MRR",
-                _ => "ADR",
-            };
-            (name, a, b, kind)
-        })
+        .map(|(c, a, b, k)| (c.name(), a, b, k.name()))
         .collect();
     Ok((runs, complete))
 }

@@ -214,6 +214,32 @@ pub enum Curve {
     Jump(usize),
 }
 
+impl Curve {
+    /// The curve's name in `feasible_runs`: "L0", "L1" (L's branches), "B_II+", "B_II-"
+    /// (the defender's B_II), "jump0", "jump1" (where `T*(u_hat)` jumps).
+    pub fn name(&self) -> &'static str {
+        match *self {
+            Curve::L(0) => "L0",
+            Curve::L(_) => "L1",
+            Curve::DefenderBii(s) if s > 0.0 => "B_II+",
+            Curve::DefenderBii(_) => "B_II-",
+            Curve::Jump(0) => "jump0",
+            Curve::Jump(_) => "jump1",
+        }
+    }
+}
+
+impl Kind {
+    /// The kind's name: the strategy it gives ("ADR", "MRR"), "none" where infeasible.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Kind::None => "none",
+            Kind::Adr => Strategy::Adr.name(),
+            Kind::Mrr => Strategy::Mrr.name(),
+        }
+    }
+}
+
 /// What the attacker reaches and in which order, on one side of a crossing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Side {
