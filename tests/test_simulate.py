@@ -14,6 +14,7 @@ import pytest
 
 import dampedra
 import reference as R
+from dampedra.simulate import strategy
 from conftest import assert_clean_error, game_of, make_player
 
 M = R.M
@@ -458,3 +459,61 @@ def test_callable_accel_at_the_bound_is_accepted():
     r = dampedra.simulate(dampedra.Game.paper_case(1), attacker=lambda s: (1.0 * (1 + 1e-13), 0.0),
                           defender=lambda s: (2.0, (0.0, 1.0)), t_max=0.05)
     assert np.all(np.hypot(*r.attacker_controls.T) <= 1.0)
+
+
+# --------------------------------------------------------------------------------------
+# any mix of names, plans and callables
+# --------------------------------------------------------------------------------------
+
+
+def _wrapped(name, role):
+    """A plain callable that plays the named strategy (not recognised as the name, so the
+    game it plays in is stepped in Python)."""
+    f = strategy(name, role)
+    return lambda s: f(s)
+
+
+def _plan(horizon, segments=6, seed=3):
+    rng = np.random.default_rng(seed)
+    return dampedra.Plan(rng.uniform(0.6, 1.0, segments), rng.uniform(-math.pi, math.pi, segments), horizon)
+
+
+@pytest.mark.parametrize("side", ["attacker", "defender"])
+def test_a_plan_against_a_callable_plays_as_against_the_name(side):
+    """A plan against a plain callable that reproduces ``"optimal"`` (the Python loop)
+    plays the game the core plays for the plan against the name: the same ending and
+    steps, states within 1e-9 (the plan's heading turned into a vector by Python's and by
+    the core's sine and cosine, which may differ in the last bit)."""
+    g = dampedra.Game.paper_case(1)
+    other = "defender" if side == "attacker" else "attacker"
+    plan = _plan(1.5)
+    if side == "defender":
+        plan = dampedra.Plan(2.0 * plan.thrust, plan.heading, plan.horizon)
+    kw = dict(dt=0.01, t_max=2.0)
+    named = dampedra.simulate(g, **{side: plan, other: "optimal"}, **kw)
+    played = dampedra.simulate(g, **{side: plan, other: _wrapped("optimal", other)}, **kw)
+    assert played.ending == named.ending and played.times.shape == named.times.shape
+    for k in ("times", "attacker_positions", "defender_positions", "attacker_velocities", "defender_velocities"):
+        np.testing.assert_allclose(getattr(played, k), getattr(named, k), rtol=0, atol=1e-9, err_msg=k)
+    assert abs(payoff(played) - payoff(named)) <= 1e-9
+    # the plan's controls are its segments' thrust and heading
+    u = played.attacker_controls if side == "attacker" else played.defender_controls
+    k = np.minimum((played.times[:-1] / plan.horizon * plan.segments).astype(int), plan.segments - 1)
+    np.testing.assert_allclose(u, plan.thrust[k, None] * np.stack([np.cos(plan.heading[k]), np.sin(plan.heading[k])], 1),
+                               rtol=0, atol=1e-12)
+
+
+def test_a_plan_against_a_plan_and_names_as_callables():
+    """Two plans run in the core; the same two plans wrapped as plain callables (the
+    Python loop) give the same play; a name's callable from :func:`dampedra.strategy`
+    against a plain callable plays as the name does."""
+    g = dampedra.Game.paper_case(2)
+    pa, pd = _plan(1.0, 5, 1), dampedra.Plan(np.full(4, 2.0), np.linspace(-1, 2, 4), 1.0)
+    core = dampedra.simulate(g, pa, pd, dt=0.01, t_max=1.5)
+    py = dampedra.simulate(g, lambda s: pa(s), lambda s: pd(s), dt=0.01, t_max=1.5)
+    assert core.ending == py.ending and core.times.shape == py.times.shape
+    np.testing.assert_allclose(core.attacker_positions, py.attacker_positions, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(core.defender_positions, py.defender_positions, rtol=0, atol=1e-9)
+    named = dampedra.simulate(g, "pure_pursuit", pd, dt=0.01, t_max=1.5)
+    mixed = dampedra.simulate(g, strategy("pure_pursuit", "attacker"), lambda s: pd(s), dt=0.01, t_max=1.5)
+    np.testing.assert_allclose(named.attacker_positions, mixed.attacker_positions, rtol=0, atol=1e-9)

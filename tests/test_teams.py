@@ -281,3 +281,69 @@ def test_team_figures_and_animation(tmp_path):
         r.animate(tmp_path / "team.avi")
     with pytest.raises(ValueError, match="cannot write"):
         r.animate(tmp_path / "missing" / "team.gif")
+
+
+def _wrapped(name, role):
+    """A plain callable that plays the named strategy (so the team loop takes its
+    controls from Python)."""
+    from dampedra.simulate import strategy
+
+    f = strategy(name, role)
+    return lambda s: f(s)
+
+
+def _same_play(r, r2, atol):
+    assert r.times.shape == r2.times.shape
+    for k in ("times", "attacker_positions", "attacker_velocities", "defender_positions", "defender_velocities"):
+        np.testing.assert_allclose(getattr(r2, k), getattr(r, k), rtol=0, atol=atol, err_msg=k)
+    assert [f.status for f in r.fates] == [f.status for f in r2.fates]
+    assert [f.captor for f in r.fates] == [f.captor for f in r2.fates]
+    assert r.assignments == r2.assignments and np.array_equal(r.switches, r2.switches)
+
+
+def test_callables_in_the_team_loop_play_as_the_named_strategy():
+    """Plain callables that reproduce the optimal strategies (every control then comes
+    from Python, the step and its events from the core's step and event search) play the
+    same team game as the default, within 1e-9 (measured: bitwise), through captures,
+    reassignments and an attacker left free once its defender is gone; so does a mix
+    (a callable for one attacker, a list with names for the defenders)."""
+    rng = np.random.default_rng(8)
+    tg = _team(rng, 3, 2)
+    kw = dict(dt=0.01, t_max=3.0)
+    r = simulate_team(tg, **kw)
+    assert sum(f.status == "captured" for f in r.fates) == 2  # both defenders leave the game
+    r2 = simulate_team(tg, attacker=_wrapped("optimal", "attacker"), defender=_wrapped("optimal", "defender"), **kw)
+    _same_play(r, r2, 1e-9)
+    r3 = simulate_team(tg, attacker=[_wrapped("optimal", "attacker"), "optimal", "optimal"],
+                       defender=["optimal", _wrapped("optimal", "defender")], **kw)
+    _same_play(r, r3, 1e-9)
+
+
+def test_a_named_strategy_in_the_team_loop_is_the_two_player_game():
+    """One attacker against one defender: the team game with a named strategy, a plan or
+    a callable for either side plays as :func:`dampedra.simulate` does for the same pair."""
+    g = dampedra.Game.paper_case(1)
+    tg = TeamGame([g.attacker], [g.defender], g.damping, g.target)
+    plan = dampedra.Plan(np.full(5, 1.0), np.linspace(2.0, 3.5, 5), 1.5)
+    for a, d in (("pure_pursuit", "optimal"), ("optimal", "pure_pursuit"), (plan, "optimal"),
+                 (plan, _wrapped("robust", "defender"))):
+        r = simulate_team(tg, dt=0.01, t_max=2.0, attacker=a, defender=d)
+        s = dampedra.simulate(g, a, d, dt=0.01, t_max=2.0)
+        assert r.times.shape == s.times.shape, (a, d)
+        np.testing.assert_allclose(r.attacker_positions[:, 0], s.attacker_positions, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(r.defender_positions[:, 0], s.defender_positions, rtol=0, atol=1e-9)
+        status = {"capture": "captured", "target_reached": "target_reached", "timeout": "timeout"}[s.ending]
+        assert r.fates[0].status == status and abs(r.fates[0].time - s.end_time) <= 1e-9
+
+
+def test_team_strategies_are_checked_before_play():
+    rng = np.random.default_rng(8)
+    tg = _team(rng, 2, 2)
+    for kw, err, match in ((dict(attacker="robust"), ValueError, "attacker"),
+                           (dict(defender="safe"), ValueError, "defender"),
+                           (dict(attacker=["optimal"]), ValueError, "attacker"),
+                           (dict(defender=3), TypeError, "defender"),
+                           (dict(attacker=["optimal", 3]), TypeError, r"attacker\[1\]"),
+                           (dict(defender="fastest"), ValueError, "unknown strategy")):
+        with pytest.raises(err, match=match):
+            simulate_team(tg, dt=0.01, t_max=0.1, **kw)

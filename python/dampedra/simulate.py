@@ -433,6 +433,13 @@ def _spec(s: Any, role: str) -> Any:
     return None
 
 
+def _stepped(s: Any, spec: Any, role: str, kw: dict) -> Strategy:
+    """The callable that plays ``s`` in the Python loop (which runs when either side is a
+    Python callable): a name is the core's strategy (with the simulation's settings), an
+    open-loop plan or any other callable plays itself."""
+    return strategy(spec, role, **kw) if isinstance(spec, str) else s
+
+
 def simulate(
     game,
     attacker: Union[str, Strategy] = "optimal",
@@ -448,9 +455,12 @@ def simulate(
     ----------
     game : Game
         Initial state.
-    attacker, defender : str or callable
-        Strategy names (see the module docstring) or callables ``(GameState) ->
-        (accel, heading)``.
+    attacker, defender : str, Plan or callable
+        Strategy names (see the module docstring), open-loop plans
+        (:class:`dampedra.Plan`) or callables ``(GameState) -> (accel, heading)``, in any
+        mix. Between names and plans the whole game runs in the core; where either side
+        is a Python callable the game is stepped in Python through the core's step and
+        event search.
     dt : float
         Step of the zero-order hold.
     capture_radius : float
@@ -490,8 +500,8 @@ def simulate(
             terminal_times=TP[:, 2], **params,
         )
     kw = dict(dt=dt, capture_radius=capture_radius)  # the safe strategy's clearance, as in the core's loop
-    fa: Strategy = attacker if sa is None else strategy(sa, "attacker", **kw)  # type: ignore[assignment]
-    fd: Strategy = defender if sd is None else strategy(sd, "defender", **kw)  # type: ignore[assignment]
+    fa = _stepped(attacker, sa, "attacker", kw)
+    fd = _stepped(defender, sd, "defender", kw)
     ua, ud = game.attacker.max_accel, game.defender.max_accel
     xa, va = game.attacker.position, game.attacker.velocity
     xd, vd = game.defender.position, game.defender.velocity

@@ -402,9 +402,61 @@ def _animate(result: "TeamSimulationResult", path, fps: int = 30, duration: Opti
     return _write_animation(fig, draw, n_frames, path, kind, fps)
 
 
+def _team_strategies(value: Any, count: int, role: str, name: str, kw: dict) -> list:
+    """One strategy per player of a side: ``value`` is a strategy (name, Plan or
+    callable) for all of them or a sequence of ``count`` strategies. Names become the
+    core's callables, one per player (``"safe_path"`` holds its commitment per game);
+    ``None`` marks the default (the pair's optimal strategy, played by the core)."""
+    from .simulate import _spec, strategy
+
+    items = [value] * count if isinstance(value, str) or callable(value) else None
+    if items is None:
+        if not isinstance(value, Sequence):
+            raise TypeError(f"{name} must be a strategy (a name, a Plan or a callable) or a sequence of {count}, "
+                            f"got {type(value).__name__}")
+        items = list(value)
+        if len(items) != count:
+            raise ValueError(f"{name} must hold one strategy per {role} ({count}), got {len(items)}")
+    out = []
+    for k, item in enumerate(items):
+        who = f"{name}[{k}]" if not (isinstance(value, str) or callable(value)) else name
+        try:
+            spec = _spec(item, role)  # checks the name for the role, or the type
+        except (TypeError, ValueError) as exc:
+            raise type(exc)(f"{who}: {exc}") from None
+        if spec == "optimal":
+            out.append(None)
+        elif isinstance(spec, str):
+            out.append(strategy(spec, role, **kw))
+        else:
+            out.append(item)  # a plan or a callable plays itself
+    return out
+
+
+def _moved(position, velocity, max_accel, u, h, mu, role):
+    """A player's state after ``h`` under the held control ``u``, by the core's step
+    (``_core.advance``, whose exact step the team loop uses too). The step needs a pair:
+    the partner is a copy of the player displaced by ``GHOST_OFFSET`` and holding the same
+    control, so their separation stays constant (no capture at radius 0), and the target
+    is as far away (no arrival at radius 0)."""
+    far = (position[0] + GHOST_OFFSET, position[1])
+    ghost = ((position[0] - GHOST_OFFSET, position[1]), velocity)
+    if role == "attacker":
+        (x, v), _, _, _ = _core.advance((position, velocity, max_accel), (*ghost, 2.0 * max_accel), mu, far, u, u, h,
+                                        0.0, 0.0)
+    else:
+        _, (x, v), _, _ = _core.advance((*ghost, 0.5 * max_accel), (position, velocity, max_accel), mu, far, u, u, h,
+                                        0.0, 0.0)
+    return x, v
+
+
+#: The displacement of the partner in :func:`_moved`: far beyond any step's travel.
+GHOST_OFFSET = 1e6
+
+
 def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float = 0.005, t_max: float = 20.0,
                   target_radius: Optional[float] = None, reassign_every: int = 20,
-                  hysteresis: float = 0.05) -> TeamSimulationResult:
+                  hysteresis: float = 0.05, attacker: Any = "optimal", defender: Any = "optimal") -> TeamSimulationResult:
     """Simulates a team game in closed loop (docs/theory: Teams).
 
     Each step every assigned defender re-solves its pair and plays the defender's part,
@@ -421,6 +473,30 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
     attacker only when the new assignment keeps more attackers out, or the same number
     with a sum of values larger by more than ``hysteresis`` (relative), or its pair is
     gone.
+
+    Parameters
+    ----------
+    team_game : TeamGame
+    dt, capture_radius, t_max, target_radius
+        As in :func:`dampedra.simulate`.
+    reassign_every : int
+        Steps between reassignments.
+    hysteresis : float
+        Relative gain in the sum of values a reassignment needs.
+    attacker, defender : str, Plan, callable or sequence of them
+        What each player plays in its pair instead of the optimal strategy: one strategy
+        for the whole side, or one per player. A strategy is any name of
+        :func:`dampedra.simulate` for the role, an open-loop :class:`dampedra.Plan` (its
+        time is the team game's) or a callable ``(GameState) -> (accel, heading)``; it
+        sees the :class:`dampedra.GameState` of its pair this step (its own state, its
+        opponent's, and the team game's damping and target) at the team game's time.
+        Pairing and reassignment are the same whatever the strategies; an attacker that
+        nobody plays against heads for the target at full thrust whatever its strategy.
+        With the default ``"optimal"`` every step is one call of the core; with other
+        strategies the optimal players' controls come from that call, the others' from
+        their strategies, and the step and its events are the core's step and event
+        search (:func:`dampedra.simulate`'s Python path), with the same order of events
+        (captures first on equal times, then the lowest indices).
     """
     if not isinstance(team_game, TeamGame):
         raise TypeError(f"team_game must be a dampedra.TeamGame, got {type(team_game).__name__}")
@@ -434,6 +510,10 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
     if t_max / dt > 5e7:
         raise ValueError(f"t_max / dt = {t_max / dt:.3g} steps is too many (at most 5e7)")
     tg = team_game
+    kw = dict(dt=dt, capture_radius=capture_radius)  # the safe strategy's clearance, as in simulate
+    strat_a = _team_strategies(attacker, len(tg.attackers), "attacker", "attacker", kw)
+    strat_d = _team_strategies(defender, len(tg.defenders), "defender", "defender", kw)
+    played = any(f is not None for f in strat_a + strat_d)  # some player's controls come from Python
     mu, target = tg.damping, tg.target
     A = [(p.position, p.velocity) for p in tg.attackers]
     D = [(p.position, p.velocity) for p in tg.defenders]
@@ -531,8 +611,12 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
         h = min(dt, t_max - t)
         ra = np.array([[*A[i][0], *A[i][1], ua[i]] for i in range(n)])
         rd = np.array([[*D[j][0], *D[j][1], ud[j]] for j in range(m)])
-        na, nd, _, _, h, ev = _core.team_step(ra, rd, parts_a, parts_d, mu, target, h, capture_radius,
-                                               target_radius, 0)
+        if played:
+            na, nd, h, ev = _played_step(t, ra, rd, parts_a, parts_d, strat_a, strat_d, mu, target, h,
+                                         capture_radius, target_radius)
+        else:
+            na, nd, _, _, h, ev = _core.team_step(ra, rd, parts_a, parts_d, mu, target, h, capture_radius,
+                                                   target_radius, 0)
         A = [((r[0], r[1]), (r[2], r[3])) for r in na.tolist()]
         D = [((r[0], r[1]), (r[2], r[3])) for r in nd.tolist()]
         step += 1
@@ -558,6 +642,70 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
     return TeamSimulationResult(times=np.array(T), attacker_positions=np.array(XA), attacker_velocities=np.array(VA),
                                 defender_positions=np.array(XD), defender_velocities=np.array(VD),
                                 fates=tuple(fates), assignments=assignments, switches=switches, team_game=tg)
+
+
+def _played_step(t, ra, rd, parts_a, parts_d, strat_a, strat_d, mu, target, h, capture_radius, target_radius):
+    """One team step where some players' controls come from their strategies (Python):
+    the optimal players' controls from ``_core.team_step`` (a player with a strategy of
+    its own is left out of the core's pairs, so no pair is solved for nothing), the
+    others' from their strategies on their pair's state, then the earliest capture or
+    arrival of the step by the core's event search (``_core.first_event`` on the same
+    relative states as the core's team step, chosen in its order: the earliest, captures
+    first on equal times, then the lowest attacker and defender index) and every player
+    in the game moved by the core's step. Returns ``(attackers (N, 4), defenders (M, 4),
+    h taken, event)`` as ``_core.team_step`` does."""
+    from .simulate import GameState, _control
+
+    n, m = len(parts_a), len(parts_d)
+    core_a = [p if strat_a[i] is None or p < 0 else -1 for i, p in enumerate(parts_a)]
+    core_d = [p if strat_d[j] is None or p < 0 else -1 for j, p in enumerate(parts_d)]
+    _, _, ca, cd, _, _ = _core.team_step(ra, rd, core_a, core_d, mu, target, 0.0, 0.0, 0.0, 0)
+    ua, ud = [tuple(c) for c in ca.tolist()], [tuple(c) for c in cd.tolist()]
+
+    la, ld = ra.tolist(), rd.tolist()
+
+    def pair_state(i, j):
+        a, d = la[i], ld[j]
+        return GameState(t, (a[0], a[1]), (a[2], a[3]), (d[0], d[1]), (d[2], d[3]), a[4], d[4], mu, tuple(target))
+
+    for i, p in enumerate(parts_a):
+        if strat_a[i] is not None and p >= 0:
+            ua[i] = _control(strat_a[i](pair_state(i, p)), la[i][4], f"attacker {i}")
+    for j, p in enumerate(parts_d):
+        if strat_d[j] is not None and p >= 0:
+            ud[j] = _control(strat_d[j](pair_state(p, j)), ld[j][4], f"defender {j}")
+    best = None  # (time, 0 capture / 1 arrival, attacker, defender)
+    for i in range(n):
+        if parts_a[i] == -2:
+            continue
+        xa, va = (la[i][0], la[i][1]), (la[i][2], la[i][3])
+        for j in range(m):
+            if parts_d[j] == -2:
+                continue
+            d = ld[j]
+            tc = _core.first_event((xa[0] - d[0], xa[1] - d[1]), (va[0] - d[2], va[1] - d[3]),
+                                   (ua[i][0] - ud[j][0], ua[i][1] - ud[j][1]), capture_radius, mu, h)
+            if tc is not None and (best is None or (tc, 0, i, j) < best):
+                best = (tc, 0, i, j)
+        tr = _core.first_event((xa[0] - target[0], xa[1] - target[1]), va, ua[i], target_radius, mu, h)
+        if tr is not None and (best is None or (tr, 1, i, -1) < best):
+            best = (tr, 1, i, -1)
+    if best is not None:
+        h = best[0]
+    na, nd = ra[:, :4].copy(), rd[:, :4].copy()
+    for i, a in enumerate(la):
+        if parts_a[i] != -2:
+            x, v = _moved((a[0], a[1]), (a[2], a[3]), a[4], ua[i], h, mu, "attacker")
+            na[i] = (*x, *v)
+    for j, d in enumerate(ld):
+        if parts_d[j] != -2:
+            x, v = _moved((d[0], d[1]), (d[2], d[3]), d[4], ud[j], h, mu, "defender")
+            nd[j] = (*x, *v)
+    if best is None:
+        return na, nd, h, None
+    if best[1] == 0:
+        return na, nd, h, (_core.ENDING_NAMES.index("capture"), best[2], best[3])
+    return na, nd, h, (_core.ENDING_NAMES.index("target_reached"), best[2], None)
 
 
 # ------------------------------------------------------------------------------ Monte Carlo
