@@ -20,6 +20,9 @@ extensions = [
     "sphinx.ext.napoleon",
     "sphinx.ext.doctest",
     "sphinx.ext.mathjax",
+    # MathJax ships with the site (copied to _static/mathjax): formulas render offline,
+    # with no request to a CDN (the package is in the docs extra)
+    "sphinx-mathjax-offline",
     "sphinxarg.ext",
 ]
 

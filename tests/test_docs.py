@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -22,21 +24,25 @@ import dampedra
 from dampedra.cli import build_parser
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
-NEEDED = ("sphinx", "myst_parser", "sphinxarg")
+NEEDED = ("sphinx", "myst_parser", "sphinxarg", "sphinx-mathjax-offline")
 MISSING = [m for m in NEEDED if importlib.util.find_spec(m) is None]
 needs_sphinx = pytest.mark.skipif(
     bool(MISSING), reason=f"documentation tools not installed ({', '.join(MISSING)}): pip install 'dampedra[docs]'"
 )
 
 
-def _sphinx(builder: str, out: Path) -> subprocess.CompletedProcess[str]:
+def _sphinx(builder: str, out: Path, recording: "Path | None" = None) -> subprocess.CompletedProcess[str]:
     env = dict(os.environ)
     # document (and run the examples against) the package this test imports
     package_root = str(Path(dampedra.__file__).resolve().parent.parent)
     env["PYTHONPATH"] = os.pathsep.join([package_root] + [p for p in [env.get("PYTHONPATH", "")] if p])
     env["MPLBACKEND"] = "Agg"
+    launch = [sys.executable, "-m", "sphinx"]
+    if recording is not None:
+        env["DAMPEDRA_DOC_IMPORTS"] = str(recording)
+        launch = [sys.executable, "-c", _RECORDING_SPHINX]
     return subprocess.run(
-        [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", builder, str(DOCS), str(out),
+        launch + ["-W", "--keep-going", "-q", "-b", builder, str(DOCS), str(out),
          "-d", str(out / ".doctrees")],
         capture_output=True, text=True, env=env, timeout=300,
     )
@@ -56,10 +62,44 @@ def test_html_builds_without_warnings(html: Path) -> None:
         assert (html / f"{page}.html").is_file(), page
 
 
+#: Runs sphinx with a record of the modules that the examples and the package import
+#: (an import statement in a doctest or in dampedra; what those modules import in turn
+#: is their own business, covered by their requirements).
+_RECORDING_SPHINX = r"""
+import builtins, json, os, sys
+_import = builtins.__import__
+_seen = set()
+def _recording_import(name, globals=None, locals=None, fromlist=(), level=0):
+    if level == 0:
+        frame = sys._getframe(1)
+        importer = str((frame.f_globals or {}).get("__name__") or "").partition(".")[0]
+        if importer == "dampedra" or not os.path.isfile(frame.f_code.co_filename):
+            _seen.add(name.partition(".")[0])
+    return _import(name, globals, locals, fromlist, level)
+builtins.__import__ = _recording_import
+from sphinx.cmd.build import main
+try:
+    code = main(sys.argv[1:])
+finally:
+    with open(os.environ["DAMPEDRA_DOC_IMPORTS"], "w") as f:
+        json.dump(sorted(_seen), f)
+sys.exit(code)
+"""
+
+
+@pytest.fixture(scope="module")
+def doctest_run(tmp_path_factory: pytest.TempPathFactory) -> tuple:
+    out = tmp_path_factory.mktemp("doctest")
+    record = out / "imports.json"
+    res = _sphinx("doctest", out, recording=record)
+    report = (out / "output.txt").read_text() if (out / "output.txt").exists() else ""
+    imported = json.loads(record.read_text()) if record.exists() else None
+    return res, report, imported
+
+
 @needs_sphinx
-def test_every_example_runs_and_its_output_matches(tmp_path: Path) -> None:
-    res = _sphinx("doctest", tmp_path)
-    report = (tmp_path / "output.txt").read_text() if (tmp_path / "output.txt").exists() else ""
+def test_every_example_runs_and_its_output_matches(doctest_run: tuple) -> None:
+    res, report, _ = doctest_run
     assert res.returncode == 0, f"doctest build failed:\n{report}\n{res.stdout}\n{res.stderr}"
     m = re.search(r"^\s*(\d+) tests\s*\n\s*0 failures in tests", report, re.M)
     assert m, report
@@ -69,6 +109,68 @@ def test_every_example_runs_and_its_output_matches(tmp_path: Path) -> None:
             name = page.relative_to(DOCS).with_suffix("").as_posix()
             assert f"Document: {name}\n" in report, f"examples of {name} were not run"
     assert int(m.group(1)) >= 100
+
+
+def _requirement_closure(names: list, extras_of: dict) -> set:
+    """Normalised names of the distributions that installing ``names`` brings in (their
+    requirements, with extras and environment markers, followed through the installed
+    metadata)."""
+    from importlib import metadata
+
+    from packaging.requirements import Requirement
+
+    def norm(n: str) -> str:
+        return re.sub(r"[-_.]+", "-", n).lower()
+
+    todo = [Requirement(n) for n in names]
+    seen: set = set()
+    while todo:
+        req = todo.pop()
+        key = norm(req.name)
+        extras = sorted(req.extras)
+        if (key, tuple(extras)) in seen:
+            continue
+        seen.add((key, tuple(extras)))
+        if key == "dampedra":
+            sub = list(extras_of[""]) + [r for e in extras for r in extras_of[e]]
+            todo += [Requirement(r) for r in sub]
+            continue
+        try:
+            reqs = metadata.requires(req.name) or []
+        except metadata.PackageNotFoundError:
+            continue
+        for text in reqs:
+            r = Requirement(text)
+            envs = [{"extra": e} for e in extras] or [{"extra": ""}]
+            if r.marker is None or any(r.marker.evaluate(e) for e in envs):
+                todo.append(r)
+    return {k for k, _ in seen}
+
+
+@needs_sphinx
+def test_the_docs_extra_installs_what_the_examples_import(doctest_run: tuple) -> None:
+    """Every third-party module that an example, or the package on an example's behalf,
+    imports comes with ``pip install 'dampedra[docs]'``."""
+    tomllib = pytest.importorskip("tomllib", reason="reading pyproject.toml needs Python 3.11")
+    from importlib import metadata
+
+    res, report, imported = doctest_run
+    assert res.returncode == 0 and imported is not None, f"{report}\n{res.stdout}\n{res.stderr}"
+    project = tomllib.loads((DOCS.parent / "pyproject.toml").read_text())["project"]
+    extras_of = dict(project["optional-dependencies"])
+    extras_of[""] = project["dependencies"]
+    closure = _requirement_closure(["dampedra[docs]"], extras_of)
+    providers = metadata.packages_distributions()
+    stdlib = set(sys.stdlib_module_names) | {"__main__", "dampedra"}
+    third_party = [m for m in imported if m not in stdlib and not m.startswith("_")]
+    # the recording sees the examples' own imports and the package's optional ones
+    assert {"numpy", "matplotlib"} <= set(third_party), third_party
+    missing = {}
+    for module in third_party:
+        dists = {re.sub(r"[-_.]+", "-", d).lower() for d in providers.get(module, [])}
+        if dists and not dists & closure:
+            missing[module] = sorted(dists)
+    assert not missing, f"imported by the examples but not installed by the docs extra: {missing}"
 
 
 def test_python_examples_are_all_doctests() -> None:
@@ -129,3 +231,81 @@ def test_code_citations_name_sections_of_the_theory_page() -> None:
             cited += 1
             assert any(m.group(1).startswith(t) for t in titles), f"{path}: no section {m.group(1)!r}"
     assert cited >= 40
+
+
+# ----------------------------------------------------------------------------- offline math
+
+
+def _chromium() -> "str | None":
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        found = shutil.which(name)
+        if found:
+            return found
+    return None
+
+
+@pytest.fixture(scope="module")
+def offline_browser():
+    """Headless Chromium with the network cut off: no name resolves, and the DevTools
+    protocol's offline mode fails every network request (file:// still loads)."""
+    pytest.importorskip("selenium", reason="the browser tests need selenium (the [test] extra)")
+    binary, driver_path = _chromium(), shutil.which("chromedriver")
+    if binary is None or driver_path is None:
+        pytest.skip("the browser tests need Chromium and chromedriver (apt-get install chromium chromium-driver)")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    opts = webdriver.ChromeOptions()
+    for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--window-size=1200,900",
+              "--host-resolver-rules=MAP * ~NOTFOUND", "--allow-file-access-from-files"):
+        opts.add_argument(a)
+    opts.binary_location = binary
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    try:
+        drv = webdriver.Chrome(service=Service(driver_path), options=opts)
+    except Exception as exc:  # noqa: BLE001 - any start failure of the browser is a skip
+        pytest.skip(f"headless Chromium does not start here: {type(exc).__name__}: {exc}")
+    drv.execute_cdp_cmd("Network.enable", {})
+    drv.execute_cdp_cmd("Network.emulateNetworkConditions",
+                        {"offline": True, "latency": 0, "downloadThroughput": -1, "uploadThroughput": -1})
+    drv.set_script_timeout(60)
+    yield drv
+    drv.quit()
+
+
+@needs_sphinx
+def test_math_renders_offline(html: Path, offline_browser) -> None:
+    """The theory page's formulas are typeset by the MathJax that ships with the site: opened
+    from disk with no network, the page shows rendered formulas and no raw TeX delimiters,
+    and it asked for nothing but local files."""
+    drv = offline_browser
+    drv.get((html / "theory.html").as_uri())
+    # MathJax 3 typesets after load; wait for it (or for it to be missing)
+    state = drv.execute_async_script("""
+        const done = arguments[arguments.length - 1];
+        const t0 = Date.now();
+        (function poll() {
+            if (window.MathJax && MathJax.startup && MathJax.startup.promise) {
+                MathJax.startup.promise.then(() => done('typeset'), e => done('error: ' + e));
+            } else if (document.readyState === 'complete' && Date.now() - t0 > 5000) {
+                done('no MathJax');
+            } else { setTimeout(poll, 50); }
+        })();
+    """)
+    assert state == "typeset", state
+    text = drv.execute_script("return document.querySelector('div.body, [role=main], body').innerText")
+    for raw in ("\\(", "\\)", "\\[", "\\]", "\\mathbf", "$$"):
+        assert raw not in text, f"raw TeX {raw!r} left on the theory page"
+    rendered = drv.execute_script("return document.querySelectorAll('mjx-container').length")
+    source = (html / "theory.html").read_text()
+    formulas = source.count('class="math')
+    assert formulas >= 20 and rendered >= formulas, (rendered, formulas)
+    # a typeset formula has a size (its glyphs drawn with the shipped fonts)
+    box = drv.execute_script("const r = document.querySelector('mjx-container').getBoundingClientRect();"
+                             "return [r.width, r.height];")
+    assert box[0] > 5 and box[1] > 5, box
+    asked = drv.execute_script("return performance.getEntriesByType('resource').map(e => e.name)")
+    remote = [u for u in asked if not u.startswith("file:")]
+    assert remote == [], remote
+    errors = [e["message"] for e in drv.get_log("browser") if e["level"] in ("SEVERE", "ERROR")]
+    assert errors == [], errors
