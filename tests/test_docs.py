@@ -309,3 +309,49 @@ def test_math_renders_offline(html: Path, offline_browser) -> None:
     assert remote == [], remote
     errors = [e["message"] for e in drv.get_log("browser") if e["level"] in ("SEVERE", "ERROR")]
     assert errors == [], errors
+
+
+# ----------------------------------------------------------------------------- installation
+
+
+def _extras() -> dict:
+    tomllib = pytest.importorskip("tomllib", reason="reading pyproject.toml needs Python 3.11")
+    from packaging.requirements import Requirement
+
+    extras = tomllib.loads((DOCS.parent / "pyproject.toml").read_text())["project"]["optional-dependencies"]
+    # dask[distributed] is written dask.distributed on the page
+    return {name: {(r.name + "." + "".join(sorted(r.extras))) if r.extras else r.name
+                   for r in map(Requirement, reqs)} for name, reqs in extras.items()}
+
+
+def test_installation_page_lists_every_extra_with_what_it_installs() -> None:
+    page = (DOCS / "installation.md").read_text()
+    rows = {m.group(1): {p.strip() for p in m.group(2).split(",")}
+            for m in re.finditer(r"^\| `([\w-]+)` \| ([^|]+) \|", page, re.M)}
+    extras = _extras()
+    assert set(rows) == set(extras), (sorted(rows), sorted(extras))
+    for name, reqs in extras.items():
+        if name == "test":
+            # 'all of the above' and its own tools
+            assert set().union(*(r for n, r in extras.items() if n != "test")) <= reqs
+            assert {p for p in rows[name] if not p.startswith("all of")} <= reqs, rows[name]
+        else:
+            assert rows[name] == reqs, (name, rows[name], reqs)
+
+
+def test_installation_page_installs_from_the_source_or_a_wheel() -> None:
+    """The package is not on the index yet: every ``pip install`` on the page installs the
+    checkout or a wheel file (or a build tool), never ``dampedra`` by name."""
+    page = (DOCS / "installation.md").read_text()
+    shell = "\n".join(re.findall(r"```bash\n(.*?)```", page, re.S))
+    commands = re.findall(r"pip install ([^#\n]+)", shell)
+    assert len(commands) >= 4, commands
+    tools = {"maturin", "ziglang"}
+    for cmd in commands:
+        for target in cmd.split():
+            if target.startswith("-"):
+                continue
+            target = target.strip("'\"")
+            local = target.startswith(".") or ".whl" in target
+            assert local or target in tools, f"pip install {cmd.strip()}: {target} is not the source or a wheel"
+    assert any(".whl" in c for c in commands) and any(c.split()[-1].strip("'\"").startswith(".") for c in commands)
