@@ -15,7 +15,7 @@ from dampedra.cli import main
 
 def test_no_command_prints_help(capsys):
     assert main([]) == 2
-    assert "reproduce" in capsys.readouterr().out
+    assert "reproduce" in capsys.readouterr().err  # a usage error: the help on stderr
 
 
 @pytest.mark.parametrize("cmd", ["reproduce", "solve", "simulate", "map", "montecarlo", "demo"])
@@ -128,7 +128,8 @@ def test_map_writes_png_and_npz(tmp_path):
     assert png.stat().st_size > 1000
 
 
-def test_reproduce_writes_table_report_and_figures(tmp_path):
+def test_reproduce_writes_table_report_and_figures(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # --out is created inside the current directory
     out = tmp_path / "results"
     assert main(["reproduce", "--out", str(out), "--resolution", "96", "-q"]) == 0
     with open(out / "table1.csv", newline="") as f:
@@ -173,9 +174,10 @@ def test_bad_values_exit_2_with_a_message(args, text, capsys):
     assert text in err and "Traceback" not in err
 
 
-def test_reproduce_is_deterministic(tmp_path):
+def test_reproduce_is_deterministic(tmp_path, monkeypatch):
     """Two runs give byte-identical report.md, table1.csv and table1.md (no wall time in
     them); the report names the package version."""
+    monkeypatch.chdir(tmp_path)  # --out is created inside the current directory
     outs = [tmp_path / "a", tmp_path / "b"]
     for out in outs:
         assert main(["reproduce", "--out", str(out), "--resolution", "64", "-q"]) == 0

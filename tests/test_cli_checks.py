@@ -9,6 +9,7 @@ import json
 import os
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -370,3 +371,152 @@ def test_cli_outputs_are_self_describing(here, capsys):
     assert m.game == g and np.array_equal(m.labels, g.region_map(resolution=24, progress=False).labels)
     assert main(["montecarlo", "--n", "1_500", "--seed", str(2**60 + 1), "-q", "--out", "mc.npz"]) == 0
     assert dampedra.load("mc.npz").seed == 2**60 + 1
+
+
+# ----------------------------------------------------------------------------- flags named, paths first
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc") or sys.platform != "linux", reason="needs /proc")
+def test_animate_path_is_checked_before_the_simulation(here, capsys):
+    # refused within CHECK_SECONDS: the simulation and its animation would take far longer
+    refuse(["simulate", "--case", "1", "--animate", "/proc/x.gif"], "--animate", capsys, here)
+    refuse(["simulate", "--case", "1", "--animate", "nodir/x.gif"], "--animate", capsys, here)
+    refuse(["simulate", "--case", "1", "--animate", "x.png"], "--animate", capsys, here)
+    os.mkdir("adir.gif")
+    refuse(["simulate", "--case", "1", "--animate", "adir.gif"], "--animate", capsys, here)
+
+
+@pytest.mark.parametrize("flag", ["--box", "--attacker-box", "--defender-box", "--velocity-box"])
+def test_reversed_boxes_name_their_flag(flag, here, capsys):
+    line = refuse(["montecarlo", "--n", "10", flag, "2,-2,2,-2"], flag, capsys, here)
+    assert "minimum" in line
+    refuse(["montecarlo", "--n", "10", flag, "-1,1,3,-3"], flag, capsys, here)
+    assert main(["montecarlo", "--n", "10", flag, "-1,1,0,0", "-q"]) == 0  # a flat box is a box
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["solve", "--attacker", "1e200,0,0,0", "--defender", "1,1,0,0"], "--attacker"),
+    (["solve", "--attacker", "0,0,0,-1e200", "--defender", "1,1,0,0"], "--attacker"),
+    (["solve", "--attacker", "0,0,0,0", "--defender", "1e200,1,0,0"], "--defender"),
+    (["solve", "--attacker", "0,0,0,0", "--defender", "1,1,nan,0"], "--defender"),
+    (["solve", "--case", "1", "--target", "-1e200,0"], "--target"),
+    (["solve", "--case", "1", "--ua", "1e-200"], "--ua"),
+    (["map", "--case", "1", "--npz", "m.npz", "--extent", "-1e200,1,-1,1"], "--extent"),
+    (["montecarlo", "--n", "10", "--box", "-1e200,1,-1,1"], "--box"),
+], ids=lambda v: " ".join(v) if isinstance(v, list) else v)
+def test_out_of_range_coordinates_name_their_flag(argv, flag, here, capsys):
+    refuse(argv, flag, capsys, here)
+
+
+# ----------------------------------------------------------------------------- directories
+
+
+def test_missing_directories_are_created_only_inside_the_current_one(here, tmp_path_factory, capsys):
+    elsewhere = tmp_path_factory.mktemp("elsewhere")
+    outside = elsewhere / "a" / "b"
+    refuse(["reproduce", "--out", str(outside)], "--out", capsys, here)
+    line = refuse(["montecarlo", "--n", "10", "--figures", str(outside)], "--figures", capsys, here)
+    assert "mkdir -p" in line
+    refuse(["montecarlo", "--n", "10", "--figures", "../" + elsewhere.name + "/new"], "--figures", capsys, here)
+    assert os.listdir(elsewhere) == []
+    # a link inside the current directory that leads out of it is outside too
+    os.symlink(elsewhere, "link")
+    refuse(["montecarlo", "--n", "10", "--figures", "link/new"], "--figures", capsys, here)
+    assert os.listdir(elsewhere) == []
+    # an existing directory elsewhere is used; a missing one here is created with its parents
+    assert main(["montecarlo", "--n", "20", "-q", "--figures", str(elsewhere)]) == 0
+    assert sorted(os.listdir(elsewhere)) == ["value_histogram.png", "win_map.png"]
+    assert main(["montecarlo", "--n", "20", "-q", "--figures", "figs/mc"]) == 0
+    assert sorted(os.listdir(here / "figs" / "mc")) == ["value_histogram.png", "win_map.png"]
+
+
+def test_readme_and_help_say_which_directories_are_created():
+    from dampedra.cli import build_parser
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    assert "inside the current directory" in readme and "the directory must exist and be" not in readme
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    for cmd, flag in (("reproduce", "--out"), ("montecarlo", "--figures")):
+        action = next(a for a in sub.choices[cmd]._actions if flag in a.option_strings)
+        assert "inside the current directory" in action.help, (cmd, flag)
+
+
+# ----------------------------------------------------------------------------- long maps
+
+
+def test_a_map_that_would_take_long_is_warned_about_before_the_work(here):
+    import re
+    import subprocess
+
+    p = subprocess.Popen([sys.executable, "-m", "dampedra", "map", "--case", "1", "--resolution", "60000", "--npz",
+                          "m.npz", "-q"], stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=here)
+    try:
+        line = p.stderr.readline()
+    finally:
+        p.kill()
+        p.communicate()
+    assert line.startswith("dampedra map: warning: --resolution: 60000 x 60000 cells take about "), line
+    m = re.search(r"about ([\d.]+) (s|min|h) here \(at ([\d.e+-]+) Mcells/s", line)
+    assert m, line
+    seconds = float(m.group(1)) * {"s": 1, "min": 60, "h": 3600}[m.group(2)]
+    # the estimate is the cells over the rate it measured (both rounded in the message)
+    assert seconds == pytest.approx(60000 ** 2 / (float(m.group(3)) * 1e6), rel=0.1)
+    assert not (here / "m.npz").exists()
+
+
+def test_maps_that_finish_soon_get_no_warning(here, capsys):
+    assert main(["map", "--case", "1", "--resolution", "256", "--npz", "m.npz", "-q"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_the_warning_threshold_is_a_time(here, capsys, monkeypatch):
+    from dampedra import cli
+
+    monkeypatch.setattr(cli, "WARN_MIN_CELLS", 0)
+    monkeypatch.setattr(cli, "WARN_SECONDS", 1e-6)
+    assert main(["map", "--case", "1", "--resolution", "64", "--npz", "m.npz", "-q"]) == 0
+    err = capsys.readouterr().err
+    assert "warning: --resolution: 64 x 64 cells take about" in err and len(err.splitlines()) == 1
+
+
+# ----------------------------------------------------------------------------- same point
+
+
+def test_players_at_the_same_point_are_refused_everywhere(here, capsys):
+    from dampedra import OutOfRangeError
+
+    a, d = dampedra.Player((0.5, 0.5), (0.0, 0.0), 1.0), dampedra.Player((0.5, 0.5), (1.0, 0.0), 2.0)
+    with pytest.raises(OutOfRangeError, match="same point") as e:
+        dampedra.Game(a, d, 1.0)
+    assert e.value.argument == "defender"
+    dampedra.Game(a, dampedra.Player((0.5, 0.5 + 1e-9), (1.0, 0.0), 2.0), 1.0)  # near is a game
+    states = np.array([[0.0, 0.0, 0, 0, 1.0, 0.0, 0, 0], [0.2, 0.3, 0, 0, 0.2, 0.3, 1, 0]])
+    with pytest.raises(OutOfRangeError, match="row 1"):
+        dampedra.solve_batch(states, 1.0, 2.0, 1.0)
+    for cmd in ("solve", "simulate", "map"):
+        extra = ["--npz", "m.npz"] if cmd == "map" else []
+        line = refuse([cmd, "--attacker", "0.5,0.5,0,0", "--defender", "0.5,0.5,1,0"] + extra, "--defender", capsys,
+                      here)
+        assert "same point" in line
+    with open("s.csv", "w") as f:
+        f.write("attacker_x,attacker_y,attacker_vx,attacker_vy,defender_x,defender_y,defender_vx,defender_vy\n"
+                "0,0,0,0,1,0,0,0\n0.2,0.3,0,0,0.2,0.3,1,0\n")
+    before = sorted(os.listdir(here))
+    with pytest.raises(SystemExit):
+        main(["solve", "--csv", "s.csv"])
+    err = capsys.readouterr().err
+    assert "--csv" in err and "line 3" in err and "same point" in err
+    assert sorted(os.listdir(here)) == before
+
+
+# ----------------------------------------------------------------------------- no command
+
+
+def test_no_command_prints_the_help_on_stderr_with_status_2(capsys):
+    assert main([]) == 2
+    out = capsys.readouterr()
+    assert out.out == "" and "usage: dampedra" in out.err and "reproduce" in out.err
+    with pytest.raises(SystemExit) as e:
+        main(["--help"])
+    out = capsys.readouterr()
+    assert e.value.code == 0 and "usage: dampedra" in out.out and out.err == ""

@@ -726,7 +726,7 @@ def test_cli_montecarlo_options(tmp_path):
 
 @pytest.mark.parametrize(
     "extra, words",
-    [(["--box", "1,0,0,1"], ["min <= max"]), (["--velocity-box", "0,1,1,0"], ["min <= max"]),
+    [(["--box", "1,0,0,1"], ["--box", "minimum"]), (["--velocity-box", "0,1,1,0"], ["--velocity-box", "minimum"]),
      (["--seed", "-1"], ["--seed"]), (["--ua", "3"], ["--ua", "u_D"]), (["--mu", "-1"], ["--mu", ">= 0"]),
      (["--n", "0"], ["--n", "positive"]), (["--chunk-size", "0"], ["--chunk-size", "positive integer"]),
      (["--box", "1,2,3"], ["--box", "4"]), (["--n", "many"], ["--n"])],

@@ -351,7 +351,6 @@ def test_short_pass_through_the_disk_inside_a_step(which):
 
 P = make_player
 DEGENERATE = {
-    "same point": (dampedra.Game(P((0.5, 0.2), (0.1, 0), 1.0), P((0.5, 0.2), (0, 0.3), 2.0), 1.0), "capture"),
     "nearly the same point": (dampedra.Game(P((0.5, 0.2), (0, 0), 1.0), P((0.5 + 1e-9, 0.2), (0, 0), 2.0), 1.0), None),
     "attacker at the target": (dampedra.Game(P((0, 0), (0.3, 0), 1.0), P((0.5, 0.2), (0, 0.3), 2.0), 1.0),
                                "target_reached"),

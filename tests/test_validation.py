@@ -448,7 +448,7 @@ TYPED_CASES = {
     "extent order": (lambda: G.region_map((1.0, -1.0, -1.0, 1.0), 4, progress=False), "ShapeError", "extent"),
     "threads -1": (lambda: dampedra.monte_carlo(8, threads=-1, progress=False), "OutOfRangeError", "threads"),
     "threads 2.7": (lambda: dampedra.monte_carlo(8, threads=2.7, progress=False), "OutOfRangeError", "threads"),
-    "solve_batch threads": (lambda: dampedra.solve_batch(np.zeros((2, 8)), 1.0, 2.0, 1.0, threads=2.7),
+    "solve_batch threads": (lambda: dampedra.solve_batch(np.eye(2, 8), 1.0, 2.0, 1.0, threads=2.7),
                             "OutOfRangeError", "threads"),
     "region threads": (lambda: G.region_map((-1, 1, -1, 1), 4, progress=False, threads=-1), "OutOfRangeError",
                        "threads"),

@@ -76,6 +76,7 @@ def test_manylinux2014_wheel_installs_and_runs_in_a_fresh_venv(tmp_path: Path) -
     # the portable build computes what the development build computes: the same
     # (deterministic) files from this checkout's package
     here = tmp_path / "here"
+    here.mkdir()  # outside the current directory: reproduce creates no folder there
     _run([sys.executable, "-m", "dampedra", "reproduce", "--out", str(here), "--resolution", "128", "-q"],
          cwd=ROOT, env=dict(os.environ, MPLBACKEND="Agg"), timeout=1200)
     for name in ("table1.csv", "case2.json", "case3.json", "report.md"):

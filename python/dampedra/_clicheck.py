@@ -172,8 +172,10 @@ def output_file(path: str, flag: str, extensions: Sequence[str], what: str = "fi
 
 
 def output_dir(path: str, flag: str) -> str:
-    """``path`` is a writable directory, or can be created (its nearest existing parent is
-    a writable directory)."""
+    """``path`` is a writable directory, or a missing one inside the current directory
+    whose nearest existing parent is a writable directory (the command creates it, with its
+    missing parents). A missing directory outside the current one is refused: it is never
+    created unasked (``mkdir -p`` it first)."""
     p = os.path.abspath(path)
     if os.path.exists(p) and not os.path.isdir(p):
         raise CliError(f"{flag}: {path!r} exists and is not a directory")
@@ -185,6 +187,13 @@ def output_dir(path: str, flag: str) -> str:
         probe = parent
     if not os.path.isdir(probe):
         raise CliError(f"{flag}: cannot create {path!r}: {probe!r} is not a directory")
+    if probe != p:
+        here = os.path.realpath(os.getcwd())
+        # the missing part as it will be created: below the real path of its existing parent
+        will_be = os.path.join(os.path.realpath(probe), os.path.relpath(p, probe))
+        if os.path.commonpath([here, will_be]) != here:
+            raise CliError(f"{flag}: the directory {path!r} does not exist; only directories inside the current "
+                           f"one are created (create it first: mkdir -p {path})")
     why = _probe_writable(probe)
     if why is not None:
         raise CliError(f"{flag}: cannot write into {path!r} ({probe}: {why})")

@@ -18,7 +18,7 @@ import numpy as np
 from . import _core
 from ._core import InvalidArgumentError, MagnitudeError, NonFiniteError, OutOfRangeError, ShapeError
 
-__all__ = ["as_float_array", "finite_scalar", "real", "pair", "positive_int", "nonnegative_int", "vector2",
+__all__ = ["as_float_array", "finite_scalar", "real", "pair", "same_point_error", "positive_int", "nonnegative_int", "vector2",
            "points_array", "times_array", "IntegerError", "MAX_MAGNITUDE", "MIN_ACCEL", "InvalidArgumentError", "NonFiniteError",
            "MagnitudeError", "OutOfRangeError", "ShapeError"]
 
@@ -33,6 +33,15 @@ MIN_ACCEL: float = _core.MIN_ACCEL
 def _named(exc: InvalidArgumentError, name: str) -> InvalidArgumentError:
     exc.argument = name  # type: ignore[attr-defined]
     return exc
+
+
+def same_point_error(position: Any, where: str = "") -> OutOfRangeError:
+    """The error of a game state whose players start at the same point (the capture set
+    ``x_A = x_D``: the game is over at t = 0), naming the defender."""
+    x, y = position
+    return _named(OutOfRangeError(f"defender.position{where} equals attacker.position ({x:g}, {y:g}): the players "
+                                  "start at the same point, where the game is already over (capture at t = 0); "
+                                  "move one of them"), "defender")
 
 
 def real(value: Any, name: str) -> float:

@@ -45,6 +45,12 @@ MC_BYTES_PER_STATE = 110
 SIM_BYTES_PER_STEP = 800
 #: Most steps :func:`dampedra.simulate` accepts.
 SIM_MAX_STEPS = 5e7
+#: Region maps estimated to take longer than this many seconds are warned about.
+WARN_SECONDS = 120.0
+#: Cells per side of the trial map that times the estimate, and the fewest cells for
+#: which the trial is made (smaller maps finish within seconds on any machine).
+TRIAL_CELLS = 128
+WARN_MIN_CELLS = 4e6
 
 
 class _Parser(argparse.ArgumentParser):
@@ -59,12 +65,9 @@ def _floats(text: str, n: int, what: str) -> tuple[float, ...]:
     if len(parts) != n:
         raise argparse.ArgumentTypeError(f"{what} needs {n} comma-separated numbers, got {text!r}")
     try:
-        vals = tuple(float(p) for p in parts)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{what} needs numbers, got {text!r}") from None
-    if not all(abs(v) < float("inf") and v == v for v in vals):
-        raise argparse.ArgumentTypeError(f"{what} must be finite, got {text!r}")
-    return vals
+        return tuple(chk.finite_float(p) for p in parts)
+    except argparse.ArgumentTypeError as exc:
+        raise argparse.ArgumentTypeError(f"{what}: {exc}") from None
 
 
 def _state(text: str) -> tuple[float, ...]:
@@ -77,6 +80,20 @@ def _extent(text: str) -> tuple[float, ...]:
 
 def _point(text: str) -> tuple[float, ...]:
     return _floats(text, 2, "a point X,Y")
+
+
+def _box(what: str):
+    """The argument type of a sampling box ``MIN,MAX,MIN,MAX`` (each minimum at most its
+    maximum); argparse names the flag."""
+
+    def box(text: str) -> tuple[float, ...]:
+        v = _floats(text, 4, what)
+        if not (v[0] <= v[1] and v[2] <= v[3]):
+            raise argparse.ArgumentTypeError(f"{what} needs each minimum at most its maximum, got {text!r}")
+        return v
+
+    box.__name__ = "box"
+    return box
 
 
 _positive_int = chk.positive_int
@@ -171,10 +188,30 @@ def game_from_args(args: argparse.Namespace):
         xa, va = args.attacker[:2], args.attacker[2:]
         xd, vd = args.defender[:2], args.defender[2:]
     ua, ud, mu, target = _constants(args, *defaults)
+    source = given[0].split("/")[0] if given else "--attacker"
+
+    def flag(argument: str, player: str = "") -> str:
+        """The flag that gave the value an error names."""
+        if argument == "max_accel":
+            own = "--ua" if player == "attacker" else "--ud"
+            return own if getattr(args, own[2:]) is not None else source
+        if argument in ("target", "damping"):
+            own = "--target" if argument == "target" else "--mu"
+            return own if getattr(args, own[2:]) is not None else source
+        if source == "--attacker":
+            return "--defender" if (player or argument) == "defender" else "--attacker"
+        return source
+
+    players = []
+    for who, x, v, u in (("attacker", xa, va, ua), ("defender", xd, vd, ud)):
+        try:
+            players.append(Player(x, v, u))
+        except (TypeError, ValueError) as exc:
+            raise CliError(f"{flag(getattr(exc, 'argument', ''), who)}: {who} {exc}") from None
     try:
-        return Game(Player(xa, va, ua), Player(xd, vd, ud), mu, target)
+        return Game(players[0], players[1], mu, target)
     except (TypeError, ValueError) as exc:
-        raise CliError(str(exc)) from None
+        raise CliError(f"{flag(getattr(exc, 'argument', ''))}: {exc}") from None
 
 
 # ----------------------------------------------------------------------------- demo
@@ -242,12 +279,39 @@ def check_map(args: argparse.Namespace) -> None:
                      f"a {nx} x {ny} map{' and its figure' if args.output else ''}")
 
 
+def warn_map_time(game: Any, extent: Any, cells: float, maps: int, threads: Optional[int], command: str,
+                  what: str) -> None:
+    """Warns (stderr) when ``maps`` region maps of ``cells`` cells each would take more
+    than :data:`WARN_SECONDS`, as estimated from a trial map of the same state and extent
+    on this machine (:data:`TRIAL_CELLS` per side), before the work starts."""
+    if cells * maps < WARN_MIN_CELLS:
+        return
+    t0 = time.perf_counter()
+    game.region_map(extent, TRIAL_CELLS, progress=False, masks=True, threads=threads)
+    rate = TRIAL_CELLS ** 2 / max(time.perf_counter() - t0, 1e-9)
+    seconds = cells * maps / rate
+    if seconds > WARN_SECONDS:
+        print(f"dampedra {command}: warning: --resolution: {what} take about "
+              f"{_duration(seconds)} here (at {rate / 1e6:.2g} Mcells/s, measured on a {TRIAL_CELLS} x {TRIAL_CELLS} "
+              "trial map); lower --resolution to finish sooner, Ctrl-C stops it", file=sys.stderr)
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
 def cmd_map(args: argparse.Namespace) -> int:
     check_map(args)
     game = game_from_args(args)
     extent = args.extent
     if extent is None:
         extent = DEFAULT_EXTENTS.get(args.case, (-1.0, 1.0, -1.0, 1.0))
+    nx, ny = _map_cells(args.resolution)
+    warn_map_time(game, extent, nx * ny, 1, args.threads, "map", f"{nx} x {ny} cells")
     t0 = time.perf_counter()
     try:
         m = game.region_map(extent, args.resolution, progress=not args.quiet, masks=True, threads=args.threads)
@@ -287,8 +351,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     n = args.resolution
     chk.check_memory(n * n * (MAP_BYTES_PER_CELL + FIGURE_BYTES_PER_CELL), "--resolution", args.force,
                      f"the {n} x {n} region maps and their figures")
-    from .reproduce import reproduce
+    from .game import Game
+    from .reproduce import REGION_MAPS, reproduce
 
+    warn_map_time(Game.paper_case(1), (-0.5, 2.0, -1.0, 1.0), n * n, REGION_MAPS, None, "reproduce",
+                  f"{REGION_MAPS} region maps of {n} x {n} cells")
     t0 = time.perf_counter()
     summary = reproduce(args.out, resolution=args.resolution, progress=not args.quiet)
     if not args.quiet:
@@ -339,6 +406,9 @@ def _read_states_csv(path: str) -> tuple:
             if not (np.isfinite(v) and abs(v) <= 1e150):
                 raise CliError(f"--csv: {path} line {i + 2}, column {c}: expected a finite number, got {text!r}")
             states[i, k] = v
+        if states[i, 0] == states[i, 4] and states[i, 1] == states[i, 5]:
+            raise CliError(f"--csv: {path} line {i + 2}: the players start at the same point "
+                           f"({states[i, 0]:g}, {states[i, 1]:g}), where the game is already over (capture at t = 0)")
     return header, rows, states
 
 
@@ -559,6 +629,15 @@ def cmd_exploit(args: argparse.Namespace) -> int:
 def check_simulate(args: argparse.Namespace, game: Any) -> None:
     """Everything ``simulate`` needs, before any work; warns (stderr) when --dt is coarse."""
     _figure_output(args.output, "-o", "simulate")
+    if args.animate is not None:
+        chk.require("matplotlib", "simulate --animate")
+        chk.output_file(args.animate, "--animate", ("gif", "mp4"), "animation")
+        from .plot import _animation_target
+
+        try:
+            _animation_target(args.animate, 30)
+        except ValueError as exc:
+            raise CliError(f"--animate: {exc}") from None
     if args.npz is not None:
         chk.output_file(args.npz, "--npz", ("npz",), "simulation result")
     if not args.dt < args.t_max:
@@ -582,14 +661,6 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     game = game_from_args(args)
     check_simulate(args, game)
-    if args.animate:
-        chk.require("matplotlib", "simulate --animate")
-        from .plot import _animation_target
-
-        try:
-            _animation_target(args.animate, 30)
-        except ValueError as exc:
-            raise CliError(f"--animate: {exc}") from None
     try:
         r = simulate(game, attacker=args.attacker_strategy, defender=args.defender_strategy, dt=args.dt,
                      capture_radius=args.capture_radius, t_max=args.t_max, target_radius=args.target_radius)
@@ -738,7 +809,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "earlier), region maps, the reaching-time surfaces and R_III versus u_A. Writes CSV, "
                     "Markdown, JSON and PNG files and a report.md into --out.",
     )
-    r.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
+    r.add_argument("--out", required=True, metavar="DIR",
+                   help="output folder; created if missing when it lies inside the current directory, "
+                        "else it must exist")
     r.add_argument("--resolution", type=_positive_int, default=1024, help="region-map cells per side (default 1024)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
     _add_force(r)
@@ -806,13 +879,13 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--n", type=chk.count, default=1_000_000,
                     help="number of states (default 1,000,000; 1e6 and 1_000_000 are accepted)")
     mc.add_argument("--seed", type=chk.seed, default=0, help="random seed, an integer >= 0 of any size (default 0)")
-    mc.add_argument("--box", type=_extent, default=None, metavar="XMIN,XMAX,YMIN,YMAX",
+    mc.add_argument("--box", type=_box("--box XMIN,XMAX,YMIN,YMAX"), default=None, metavar="XMIN,XMAX,YMIN,YMAX",
                     help="initial positions of both players (default -2,2,-2,2)")
-    mc.add_argument("--attacker-box", type=_extent, default=None, metavar="XMIN,XMAX,YMIN,YMAX",
+    mc.add_argument("--attacker-box", type=_box("--attacker-box XMIN,XMAX,YMIN,YMAX"), default=None, metavar="XMIN,XMAX,YMIN,YMAX",
                     help="attacker's initial positions (overrides --box)")
-    mc.add_argument("--defender-box", type=_extent, default=None, metavar="XMIN,XMAX,YMIN,YMAX",
+    mc.add_argument("--defender-box", type=_box("--defender-box XMIN,XMAX,YMIN,YMAX"), default=None, metavar="XMIN,XMAX,YMIN,YMAX",
                     help="defender's initial positions (overrides --box)")
-    mc.add_argument("--velocity-box", type=_extent, default=None, metavar="VXMIN,VXMAX,VYMIN,VYMAX",
+    mc.add_argument("--velocity-box", type=_box("--velocity-box VXMIN,VXMAX,VYMIN,VYMAX"), default=None, metavar="VXMIN,VXMAX,VYMIN,VYMAX",
                     help="initial velocities of both players (default -1,1,-1,1)")
     add_constant_options(mc)
     mc.add_argument("--adr-only", action="store_true", help="ignore R_III")
@@ -825,7 +898,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="save states, results and settings (constants, sampler, exact seed) as a self-describing "
                          ".npz, read back with dampedra.load")
     mc.add_argument("--figures", default=None, metavar="DIR",
-                    help="write the value histogram and win map here (needs matplotlib)")
+                    help="write the value histogram and win map into this folder (needs matplotlib); created "
+                         "if missing when it lies inside the current directory, else it must exist")
     mc.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
     _add_force(mc)
     mc.set_defaults(func=cmd_montecarlo)
@@ -945,7 +1019,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = build_parser()
     args = parser.parse_args(_join_negative_lists(raw))
     if not getattr(args, "command", None):
-        parser.print_help()
+        # a usage error (exit 2): the help goes to stderr; `dampedra --help` prints it on
+        # stdout with exit 0
+        parser.print_help(sys.stderr)
         return 2
     try:
         return int(args.func(args) or 0)

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any, Optional, Union
 import numpy as np
 
 from . import _core
-from ._validate import OutOfRangeError, pair, real
+from ._validate import OutOfRangeError, pair, real, same_point_error
 
 if TYPE_CHECKING:  # the result types live in modules that import this one
     from .regions import LCurve, RegionMap
@@ -90,6 +90,10 @@ class Game:
         object.__setattr__(self, "target", pair(self.target, "target"))
         # the value rules (damping, u_A < u_D, target) live in the core (GameState::try_new)
         _core.check_game(self.attacker._core(), self.defender._core(), self.damping, self.target)
+        if self.attacker.position == self.defender.position:
+            # x_A = x_D is the capture set itself: the game ended before it started, and the
+            # solution's isochrones, terminal point and Hamiltonian are undefined there
+            raise same_point_error(self.attacker.position)
 
     def _attacker_accel(self, attacker_accel: Optional[float]) -> float:
         if attacker_accel is None:

@@ -33,6 +33,7 @@ from ._validate import (
     finite_scalar,
     nonnegative_int,
     positive_int,
+    same_point_error,
     vector2,
 )
 from .solve import CAVEATS, OUTCOMES, STRATEGIES, WINNER_CODES, WINNERS, caveat_names
@@ -92,6 +93,11 @@ def _check_states(states: Any, name: str = "states", offset: int = 0) -> np.ndar
         rows = np.nonzero(big)[0] + offset
         raise MagnitudeError(f"{name} rows {', '.join(str(int(r)) for r in rows[:10])} exceed "
                              f"{MAX_MAGNITUDE:g} in magnitude (rescale the units)")
+    same = np.all(arr[:, 0:2] == arr[:, 4:6], axis=1) if arr.size else np.zeros(0, bool)
+    if same.any():
+        row = int(np.nonzero(same)[0][0])
+        raise same_point_error(tuple(arr[row, 0:2]), f" of {name} row {row + offset}"
+                               f"{f' (and {int(same.sum()) - 1} more)' if same.sum() > 1 else ''}")
     return arr
 
 

@@ -42,6 +42,11 @@ _NAMES = {"optimal": "theta*", "pure_pursuit": "pure pursuit", "optimal_pursuit"
 _MATH = {"optimal": r"$\theta^*$", "pure_pursuit": "pure pursuit", "optimal_pursuit": "optimal pursuit"}
 
 
+#: Region maps drawn at the full ``resolution`` (the maps of cases 1, 2 and 3); the other
+#: figures use at most 500 cells per side.
+REGION_MAPS = 3
+
+
 def _open_loop(heading, accel: float) -> Callable:
     """A strategy that holds one heading and thrust (open loop)."""
 
