@@ -184,3 +184,30 @@ def test_reproduce_is_deterministic(tmp_path, monkeypatch):
     for name in ("report.md", "table1.csv", "table1.md"):
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
     assert f"dampedra {dampedra.__version__}" in (outs[0] / "report.md").read_text()
+
+
+def test_an_mrr_solution_says_why_it_is_not_certified_where_the_caveat_is_printed(capsys):
+    """Beside ``mixed_index_pair`` of an MRR solution (the paper's case 2), the CLI, the
+    solution's text and the explorer's panel say in one sentence that this is expected:
+    the paper's argument for MRR solutions is one the package does not check."""
+    from dampedra.solve import MRR_NOTE
+
+    for case in (1, 2, 3):
+        s = dampedra.Game.paper_case(case).solve()
+        mrr = s.strategy == "MRR" and "mixed_index_pair" in s.caveats
+        assert main(["solve", "--case", str(case)]) == 0
+        lines = capsys.readouterr().out.splitlines()
+        caveat = [line for line in lines if "- mixed_index_pair:" in line]
+        noted = [line for line in lines if MRR_NOTE in line]
+        assert noted == (caveat if mrr else []), (case, lines)
+        assert (MRR_NOTE in str(s)) == mrr
+        if case == 2:
+            assert mrr, "the paper's case 2 is an MRR solution with a mixed index pair"
+    assert MRR_NOTE.count(".") <= 1 and "case 2" in MRR_NOTE
+    pytest.importorskip("bokeh")
+    import html
+
+    from dampedra.explore.app import solution_html
+
+    assert html.escape(MRR_NOTE) in solution_html(dampedra.Game.paper_case(2).solve())
+    assert html.escape(MRR_NOTE) not in solution_html(dampedra.Game.paper_case(1).solve())

@@ -483,11 +483,11 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if s.certified:
         print("  certified        yes: the paper's theory vouches for this answer")
     else:
-        from .solve import CAVEAT_TEXT
+        from .solve import caveat_text
 
         print("  certified        NO: the paper's theory does not vouch for this answer:")
         for c in s.caveats:
-            print(f"    - {c}: {CAVEAT_TEXT[c]}")
+            print(f"    - {c}: {caveat_text(s, c)}")
     for a in s.alternatives:
         print(f"  tied point       ({a.terminal_point[0]:.9f}, {a.terminal_point[1]:.9f}), value {a.value:.9f}, "
               f"{a.strategy}, index pair {a.index_pair}")
@@ -623,6 +623,10 @@ def cmd_exploit(args: argparse.Namespace) -> int:
     print(f"  verdict: {verdict}")
     print("  certificate of the solution at t = 0: " + ("certified" if sol.certified else
                                                         "NOT certified (" + ", ".join(sol.caveats) + ")"))
+    if "mixed_index_pair" in sol.caveats and sol.strategy == "MRR":
+        from .solve import MRR_NOTE
+
+        print(f"  ({MRR_NOTE})")
     return 0
 
 

@@ -55,6 +55,22 @@ CAVEAT_TEXT = {
 }
 
 
+#: Said beside ``mixed_index_pair`` on an MRR solution, which always carries it (docs/theory:
+#: The certificate and its caveats): so that "not certified" is not read as a failure.
+MRR_NOTE = ("for an MRR solution such as the paper's case 2 this is expected, not a failure: the paper argues "
+            "for MRR solutions by another route, the vanishing of the attacker's co-state, which the package "
+            "does not check")
+
+
+def caveat_text(solution: "Solution", name: str) -> str:
+    """What the caveat ``name`` of ``solution`` means, in plain words: :data:`CAVEAT_TEXT`,
+    with :data:`MRR_NOTE` beside ``mixed_index_pair`` on an MRR solution."""
+    text = CAVEAT_TEXT.get(name, name)
+    if name == "mixed_index_pair" and solution.strategy == "MRR":
+        text = f"{text} ({MRR_NOTE})"
+    return text
+
+
 def caveat_names(mask: int) -> tuple[str, ...]:
     """The caveat names of a bit mask (an entry of ``solve_batch(...).caveats``)."""
     m = int(mask)
@@ -206,7 +222,7 @@ class Solution:
             lines.append("certified: the paper's theory vouches for this answer")
         else:
             lines.append("NOT certified: the paper's theory does not vouch for this answer:")
-            lines += [f"  - {c}: {CAVEAT_TEXT[c]}" for c in self.caveats]
+            lines += [f"  - {c}: {caveat_text(self, c)}" for c in self.caveats]
         for a in self.alternatives:
             ax, ay = a.terminal_point
             lines.append(

@@ -43,7 +43,7 @@ except ImportError as exc:  # pragma: no cover - exercised only without the extr
 from ..game import Game
 from ..reach import isochrone
 from ..simulate import simulate
-from ..solve import CAVEAT_TEXT, Solution
+from ..solve import Solution, caveat_text
 from . import (
     DRAG_RESOLUTION,
     FINE_RESOLUTION,
@@ -123,7 +123,7 @@ def solution_html(sol: Solution, frame: Optional[Frame] = None) -> str:
     else:
         out.append("<p style='color:#b35900;margin:6px 0'><b>Not certified</b>: the paper's theory does not "
                    "vouch for this answer:</p><ul style='margin:0'>")
-        out += [f"<li>{e(CAVEAT_TEXT.get(c, c))}</li>" for c in sol.caveats]
+        out += [f"<li>{e(caveat_text(sol, c))}</li>" for c in sol.caveats]
         out.append("</ul>")
     for a in sol.alternatives:
         ax, ay = a.terminal_point
