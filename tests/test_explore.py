@@ -563,3 +563,73 @@ def test_browser_play_advances_the_animation(browser):
     assert played and "at t = " in _shown_text(drv, "status")
     severe = [e for e in drv.get_log("browser") if e["level"] in ("SEVERE", "ERROR")]
     assert severe == []
+
+
+# ----------------------------------------------------------------------------- legend and export
+
+
+def test_legend_lies_outside_the_map_and_names_both_players(tmp_path):
+    from dampedra.explore.app import ATTACKER_COLOR, DEFENDER_COLOR
+
+    ex = _explorer(tmp_path)
+    from bokeh.models import Legend
+
+    legends = list(ex.fig.select({"type": Legend}))
+    assert len(legends) == 1
+    legend = legends[0]
+    # a side panel of the figure, not an annotation over its frame
+    assert legend not in ex.fig.center and any(legend in side for side in (ex.fig.below, ex.fig.right, ex.fig.left,
+                                                                           ex.fig.above))
+    labels = [it.label.value for it in legend.items]
+    assert len(labels) == len(set(labels))
+    for who, color, row in (("attacker", ATTACKER_COLOR, 0), ("defender", DEFENDER_COLOR, 1)):
+        mine = [it for it in legend.items if it.label.value.startswith(who)]
+        assert len(mine) >= 3, (who, labels)  # the player, its velocity tip and its isochrone
+        for it in mine:
+            # an entry of a renderer that draws both players shows its own player's row
+            assert it.index == row, it.label.value
+            data = it.renderers[0].data_source.data
+            assert data["color"][row] == color, (it.label.value, data["color"])
+    assert any("isochrone" in lab and lab.startswith("attacker") for lab in labels)
+    # each colour of the region image has its swatch
+    from dampedra.plot import COLORS
+
+    swatches = {it.renderers[0].glyph.fill_color for it in legend.items
+                if getattr(it.renderers[0].glyph, "marker", None) == "square"}
+    want = {"#%02x%02x%02x" % tuple(int(round(255 * c)) for c in rgba[:3]) for rgba in COLORS.values()}
+    assert swatches == want
+    # the swatches draw nothing on the map
+    for it in legend.items:
+        if getattr(it.renderers[0].glyph, "marker", None) == "square":
+            assert all(np.isnan(v) for v in it.renderers[0].data_source.data["x"])
+
+
+def test_the_explore_extra_installs_what_export_needs(tmp_path):
+    tomllib = pytest.importorskip("tomllib", reason="reading pyproject.toml needs Python 3.11")
+    from pathlib import Path
+
+    pyproject = tomllib.loads((Path(__file__).resolve().parent.parent / "pyproject.toml").read_text())
+    names = {r.split(">")[0].split("=")[0].split("[")[0].strip() for r in
+             pyproject["project"]["optional-dependencies"]["explore"]}
+    assert {"bokeh", "matplotlib"} <= names
+    pytest.importorskip("matplotlib")
+    paths = _explorer(tmp_path).export()
+    assert [os.path.basename(p) for p in paths] == ["dampedra-state.json", "dampedra-solution.json",
+                                                     "dampedra-map.png"]
+    with open(paths[2], "rb") as f:
+        assert f.read(8) == b"\x89PNG\r\n\x1a\n"
+
+
+def test_browser_legend_box_does_not_cover_the_map(browser):
+    drv, srv = browser
+    boxes = drv.execute_script("""
+        const doc = Bokeh.documents[0];
+        const fv = Bokeh.index.find_one(doc.get_model_by_name('map'));
+        const lv = Bokeh.index.find_one(doc.get_model_by_name('legend'));
+        return [fv.frame.bbox, lv.bbox];
+    """)
+    frame, legend = boxes
+    assert legend["x1"] > legend["x0"] and legend["y1"] > legend["y0"]
+    apart = (legend["x0"] >= frame["x1"] or legend["x1"] <= frame["x0"] or legend["y0"] >= frame["y1"]
+             or legend["y1"] <= frame["y0"])
+    assert apart, boxes

@@ -31,7 +31,7 @@ try:
     from bokeh.document import Document
     from bokeh.events import Pan, RangesUpdate
     from bokeh.layouts import column, row
-    from bokeh.models import ColumnDataSource, CustomJS, PointDrawTool, Range1d
+    from bokeh.models import ColumnDataSource, CustomJS, Legend, LegendItem, PointDrawTool, Range1d
     from bokeh.models.annotations import Arrow
     from bokeh.models.annotations.arrows import VeeHead
     from bokeh.models.widgets import Button, Checkbox, Div, Select, Slider
@@ -41,6 +41,7 @@ except ImportError as exc:  # pragma: no cover - exercised only without the extr
     raise ImportError("dampedra explore needs bokeh: pip install 'dampedra[explore]'") from exc
 
 from ..game import Game
+from ..plot import COLORS
 from ..reach import isochrone
 from ..simulate import simulate
 from ..solve import Solution, caveat_text
@@ -184,14 +185,12 @@ class Explorer:
         p.image_rgba(image="image", x="x", y="y", dw="dw", dh="dh", source=self.img_src, name="regions")
         self.bi_src = ColumnDataSource(dict(xs=[], ys=[], color=[]))
         self.bii_src = ColumnDataSource(dict(xs=[], ys=[], color=[]))
-        p.multi_line("xs", "ys", color="color", line_width=1.5, source=self.bi_src, legend_label="MRR boundary B_I")
-        p.multi_line("xs", "ys", color="color", line_width=1.5, line_dash="dashed", source=self.bii_src,
-                     legend_label="MRR boundary B_II")
+        bi = p.multi_line("xs", "ys", color="color", line_width=1.5, source=self.bi_src)
+        bii = p.multi_line("xs", "ys", color="color", line_width=1.5, line_dash="dashed", source=self.bii_src)
         self.l_src = ColumnDataSource(dict(xs=[], ys=[]))
-        p.multi_line("xs", "ys", color="black", line_width=2, source=self.l_src, legend_label="curve L")
+        curve_l = p.multi_line("xs", "ys", color="black", line_width=2, source=self.l_src)
         self.iso_src = ColumnDataSource(dict(xs=[], ys=[], color=[]))
-        p.multi_line("xs", "ys", color="color", line_width=1.2, line_alpha=0.9, source=self.iso_src,
-                     legend_label="isochrones")
+        iso = p.multi_line("xs", "ys", color="color", line_width=1.2, line_alpha=0.9, source=self.iso_src)
         # play: trails, isochrones of the current state, moving players and terminal point
         self.trail_src = ColumnDataSource(dict(xs=[], ys=[], color=[]))
         p.multi_line("xs", "ys", color="color", line_width=2, source=self.trail_src)
@@ -206,14 +205,13 @@ class Explorer:
             p.add_layout(Arrow(end=VeeHead(size=10, fill_color=col, line_color=col), source=self.arrow_src[k],
                                x_start="x_start", y_start="y_start", x_end="x_end", y_end="y_end", **body))
         self.target_src = ColumnDataSource(dict(x=[g.target[0]], y=[g.target[1]]))
-        p.scatter("x", "y", marker="circle", size=12, color=TARGET_COLOR, source=self.target_src,
-                  legend_label="target")
+        target = p.scatter("x", "y", marker="circle", size=12, color=TARGET_COLOR, source=self.target_src)
         self.term_src = ColumnDataSource(dict(x=[], y=[]))
-        p.scatter("x", "y", marker="star", size=20, fill_color="black", line_color="white", source=self.term_src,
-                  legend_label="terminal point")
+        term = p.scatter("x", "y", marker="star", size=20, fill_color="black", line_color="white",
+                         source=self.term_src)
         self.alt_src = ColumnDataSource(dict(x=[], y=[]))
-        p.scatter("x", "y", marker="star", size=18, fill_color=None, line_color="black", line_width=2,
-                  source=self.alt_src, legend_label="tied terminal point")
+        alt = p.scatter("x", "y", marker="star", size=18, fill_color=None, line_color="black", line_width=2,
+                        source=self.alt_src)
         # draggable markers: the players, and the tips of their velocity arrows, each with
         # its own tool (a tip of a player at rest lies under the player's marker)
         self.players = ColumnDataSource(dict(
@@ -233,10 +231,8 @@ class Explorer:
                                   drag=True, description="drag the tips of the velocity arrows")
         p.add_tools(draw, draw_tips)
         p.toolbar.active_drag = draw
-        p.legend.location = "top_left"
-        p.legend.label_text_font_size = "9pt"
-        p.legend.background_fill_alpha = 0.7
-        p.legend.click_policy = "hide"
+        self._add_legend(dict(bi=bi, bii=bii, curve_l=curve_l, iso=iso, target=target, term=term, alt=alt,
+                              players=pr, tips=tr))
         # positions during a drag (a tool sends its source only when the drag ends)
         self.live = ColumnDataSource(dict(x=[], y=[]), name="live")
         p.js_on_event(Pan, CustomJS(args=dict(players=self.players, tips=self.tips, live=self.live), code="""
@@ -305,6 +301,48 @@ class Explorer:
                 self.show_error(f"internal error: {type(exc).__name__}: {exc}")
 
         return wrapped
+
+    def _add_legend(self, r: dict) -> None:
+        """One legend, below the map (none of it over the map): the regions' colours,
+        both players (their markers, velocity tips and isochrones, in their colours), the
+        curves and the points. Entries of a renderer that draws both players
+        take their player's row, so each shows its own colour and marker."""
+        p = self.fig
+
+        def swatch(rgba: tuple) -> Any:
+            # a swatch for a colour of the region image: one point at NaN, drawn in the
+            # legend (which skips renderers without data) and nowhere on the map
+            r8, g8, b8 = (int(round(255 * c)) for c in rgba[:3])
+            return p.scatter([math.nan], [math.nan], marker="square", size=12,
+                             fill_color=f"#{r8:02x}{g8:02x}{b8:02x}", line_color="#555555")
+
+        # the tied terminal points are often none: their entry shows their marker all the same
+        tied = p.scatter([math.nan], [math.nan], marker="star", size=14, fill_color=None, line_color="black",
+                         line_width=2)
+        r["alt"].js_link("visible", tied, "visible")
+
+        regions = [("R_I: the attacker arrives first, safely", "R_I"),
+                   ("R_II: first, but may be captured earlier", "R_II"),
+                   ("R_III: first, inside the defender's MRR", "R_III"),
+                   ("ADR inside an MRR", "overlap"), ("multiple reachable region", "MRR")]
+        items = [LegendItem(label=label, renderers=[swatch(COLORS[key])]) for label, key in regions]
+        items += [
+            LegendItem(label="attacker (drag it)", renderers=[r["players"]], index=0),
+            LegendItem(label="attacker's velocity tip", renderers=[r["tips"]], index=0),
+            LegendItem(label="attacker's isochrone", renderers=[r["iso"]], index=0),
+            LegendItem(label="defender (drag it)", renderers=[r["players"]], index=1),
+            LegendItem(label="defender's velocity tip", renderers=[r["tips"]], index=1),
+            LegendItem(label="defender's isochrone", renderers=[r["iso"]], index=1),
+            LegendItem(label="MRR boundary B_I", renderers=[r["bi"]]),
+            LegendItem(label="MRR boundary B_II", renderers=[r["bii"]]),
+            LegendItem(label="curve L", renderers=[r["curve_l"]]),
+            LegendItem(label="target", renderers=[r["target"]]),
+            LegendItem(label="terminal point", renderers=[r["term"]]),
+            LegendItem(label="tied terminal point", renderers=[r["alt"], tied]),
+        ]
+        legend = Legend(items=items, location="top_left", name="legend", label_text_font_size="9pt",
+                        glyph_width=16, spacing=1, ncols=3, click_policy="hide", margin=4)
+        p.add_layout(legend, "below")
 
     def _on(self, f: Callable[[], Any]) -> Callable[[str, Any, Any], None]:
         """:meth:`_guard` with the ``(attr, old, new)`` signature of ``on_change``."""
