@@ -153,6 +153,41 @@ def test_reproduce_writes_table_report_and_figures(tmp_path, monkeypatch):
     report = (out / "report.md").read_text()
     for name in ("example4.png", "example5.png", "changeR3.png", "reaching_time.png", "table1.png", "case1.gif"):
         assert f"### {name}" in report and "the reader should see" in report.split(f"### {name}")[1].split("###")[0]
+    _check_table1_verdicts(report, (out / "table1.md").read_text(), rows)
+
+
+def _check_table1_verdicts(report, table_md, rows):
+    """Every Table 1 row of the report and of table1.md says whether it is within the
+    tolerance of the paper, as its numbers in table1.csv say, and why where it is not; the
+    report says what each strategy of the table does."""
+    from dampedra.reproduce import TABLE1_TOLERANCE
+
+    case1 = report.split("## Case 1")[1].split("## Case 2")[0]
+    for text in (case1, table_md):
+        lines = [line for line in text.splitlines() if line.startswith("| (") and "| outcome |" not in line]
+        assert len(lines) == len(rows)
+        for line, row in zip(lines, rows):
+            verdict = line.rstrip(" |").split(" | ")[-1]
+            within = abs(float(row["final_distance"]) - float(row["paper"])) <= TABLE1_TOLERANCE + 5e-5
+            if within:
+                assert verdict == "yes", line
+            else:
+                assert verdict.startswith("no: ") and len(verdict) > 40, line
+    n = sum(abs(float(r["final_distance"]) - float(r["paper"])) <= TABLE1_TOLERANCE + 5e-5 for r in rows)
+    assert f"{n} of {len(rows)} rows are within {TABLE1_TOLERANCE} of the paper" in case1
+    for who in ("defender", "attacker"):
+        for name in {r[who] for r in rows}:
+            shown = {"optimal": "theta_" + who[0].upper() + "*", "pure_pursuit": "pure pursuit",
+                     "optimal_pursuit": "optimal pursuit"}[name]
+            assert f"- {who.capitalize()} {shown}: " in case1, (who, name)
+
+
+def test_table1_rows_outside_the_tolerance_without_a_known_reason_say_so():
+    from dampedra.reproduce import _row_verdict
+
+    row = dict(defender="pure_pursuit", attacker="optimal", within_tolerance=False)
+    assert _row_verdict(row).startswith("no: no explanation known")
+    assert _row_verdict(dict(row, within_tolerance=True)) == "yes"
 
 
 @pytest.mark.parametrize("args, text", [

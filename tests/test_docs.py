@@ -355,3 +355,25 @@ def test_installation_page_installs_from_the_source_or_a_wheel() -> None:
             local = target.startswith(".") or ".whl" in target
             assert local or target in tools, f"pip install {cmd.strip()}: {target} is not the source or a wheel"
     assert any(".whl" in c for c in commands) and any(c.split()[-1].strip("'\"").startswith(".") for c in commands)
+
+
+# ----------------------------------------------------------------------------- numbers
+
+
+def test_readme_gives_each_measured_time_once_in_its_benchmarks_section() -> None:
+    """Measured times live in the README's Benchmarks section only, each quantity in one
+    row, so the introduction cannot contradict the table."""
+    readme = (DOCS.parent / "README.md").read_text()
+    start = readme.index("\n## Benchmarks\n")
+    end = readme.index("\n## ", start + 1)
+    outside = readme[:start] + readme[end:]
+    timing = re.compile(r"\b\d[\d,.]*\s?(?:s|ms|min) (?:wall|of CPU)\b|\b[\d,.]+ (?:states|solves)/s\b"
+                        r"|\b\d[\d,.]* s\b(?= on the 2 cores)")
+    assert timing.findall(outside) == [], timing.findall(outside)
+    bench = readme[start:end]
+    rows = [line.split(" | ")[0].strip("| ") for line in bench.splitlines() if line.startswith("| ")
+            and not line.startswith("|---") and " | measured | " not in line and not line.startswith("| quantity")]
+    assert len(rows) >= 10
+    repeated = {r for r in rows if rows.count(r) > 1}
+    assert not repeated, repeated
+    assert sum("`dampedra reproduce`" in r for r in rows) == 1

@@ -39,6 +39,23 @@ TABLE1 = [
 TABLE1_TOLERANCE = 0.03
 
 _NAMES = {"optimal": "theta*", "pure_pursuit": "pure pursuit", "optimal_pursuit": "optimal pursuit"}
+#: What each Table 1 strategy does, for the defender and for the attacker (docs/theory:
+#: Strategies).
+_PLAYS = {
+    ("defender", "optimal"): "theta_D*: re-solves the game every step and heads for the terminal point",
+    ("attacker", "optimal"): "theta_A*: re-solves the game every step and heads for the terminal point",
+    ("defender", "pure_pursuit"): "pure pursuit: heads straight at the attacker",
+    ("attacker", "pure_pursuit"): "pure pursuit: heads straight at the target",
+    ("defender", "optimal_pursuit"): "optimal pursuit: heads for the first internal tangency point of the isochrones",
+    ("attacker", "optimal_pursuit"): "optimal pursuit: heads for the first internal tangency point of the isochrones",
+}
+#: Why a Table 1 row can differ from the paper by more than TABLE1_TOLERANCE, where the
+#: difference is understood; a row outside the tolerance without an entry says so.
+_TABLE1_REASONS = {
+    ("optimal", "optimal_pursuit"): "the paper's solver took terminal points interior to the ADR (a nearest-point "
+    "search over the whole region); the re-solving defender here takes only feasible terminal points, where the "
+    "ADR meets the capture region, so its re-solved point, and the play, differ",
+}
 _MATH = {"optimal": r"$\theta^*$", "pure_pursuit": "pure pursuit", "optimal_pursuit": "optimal pursuit"}
 
 
@@ -125,12 +142,12 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
             w = csv.DictWriter(f, fieldnames=list(rows[0]))
             w.writeheader()
             w.writerows(rows)
-        md = ["| (defender, attacker) | outcome | end time | final distance | paper | difference |",
-              "|---|---|---|---|---|---|"]
+        md = ["| (defender, attacker) | outcome | end time | final distance | paper | difference | "
+              f"within {TABLE1_TOLERANCE} |", "|---|---|---|---|---|---|---|"]
         for row in rows:
             md.append(f"| ({_NAMES[row['defender']]}, {_NAMES[row['attacker']]}) | {row['outcome']} | "
                       f"{row['end_time']:.3f} | {row['final_distance']:.3f} | {row['paper']:.2f} | "
-                      f"{row['difference']:+.3f} |")
+                      f"{row['difference']:+.3f} | {_row_verdict(row)} |")
         (outdir / "table1.md").write_text("\n".join(md) + "\n")
         summary["table1"] = rows
 
@@ -328,6 +345,15 @@ def _fmt_sol(s: dict) -> str:
             f"Hamiltonian {s['hamiltonian'] if s['hamiltonian'] is None else format(s['hamiltonian'], '.3g')}")
 
 
+def _row_verdict(row: dict) -> str:
+    """``yes``, or ``no`` with the reason the row differs from the paper (or that none is
+    known)."""
+    if row["within_tolerance"]:
+        return "yes"
+    why = _TABLE1_REASONS.get((row["defender"], row["attacker"]), "no explanation known: a discrepancy")
+    return f"no: {why}"
+
+
 def _report(summary: dict, figs: list) -> str:
     """The report: deterministic (no wall time, byte-identical across runs), naming the
     package version."""
@@ -346,16 +372,25 @@ def _report(summary: dict, figs: list) -> str:
         "",
         f"Open-loop solution: {_fmt_sol(summary['case1']['open_loop'])}. The paper gives a value of about 0.7789.",
         "",
-        "\n".join(
-            ["| (defender, attacker) | outcome | final distance | paper | difference |", "|---|---|---|---|---|"]
-            + [f"| ({_NAMES[r['defender']]}, {_NAMES[r['attacker']]}) | {r['outcome']} | {r['final_distance']:.3f} | "
-               f"{r['paper']:.2f} | {r['difference']:+.3f} |" for r in t1]),
+        "Each row is a closed-loop simulation of case 1 with the defender's and the attacker's strategy named "
+        "in its first column; the last column says whether the final distance is within "
+        f"{TABLE1_TOLERANCE} of the paper's and, where not, why.",
         "",
-        f"Every row is within {TABLE1_TOLERANCE} of the paper: **{ok}**."
-        + ("" if ok else " The (theta_D*, optimal pursuit) row ends farther from the target than the paper's "
-           "1.56: the re-solving defender takes only feasible terminal points (points where the attacker's "
-           "winning region meets the capture region); with interior points of that region, as a naive "
-           "nearest-point search takes them, the row ends at 1.539."),
+        "\n".join(
+            ["| (defender, attacker) | outcome | final distance | paper | difference | "
+             f"within {TABLE1_TOLERANCE} |", "|---|---|---|---|---|---|"]
+            + [f"| ({_NAMES[r['defender']]}, {_NAMES[r['attacker']]}) | {r['outcome']} | {r['final_distance']:.3f} | "
+               f"{r['paper']:.2f} | {r['difference']:+.3f} | {_row_verdict(r)} |" for r in t1]),
+        "",
+        f"{sum(r['within_tolerance'] for r in t1)} of {len(t1)} rows are within {TABLE1_TOLERANCE} of the paper"
+        + ("." if ok else "; the others say why above."),
+        "",
+        "The strategies:",
+        "",
+        *[f"- {who.capitalize()} {_PLAYS[(who, name)]}"
+          for who, names in (("defender", dict.fromkeys(r["defender"] for r in t1)),
+                             ("attacker", dict.fromkeys(r["attacker"] for r in t1)))
+          for name in names],
         "",
         "## Case 2: R_III and the MRR strategy",
         "",
