@@ -416,3 +416,95 @@ def test_jump_curve_against_an_independent_profile():
     assert _core.jump_curve(((0.0, 0.0), (0.0, 0.0), 1.0), ((1.0, 0.0), (0.0, 0.0), 2.0), 1.0, 8) is None
     with pytest.raises(ValueError, match="n"):
         _core.jump_curve((xa, va, 1.0), (xd, vd, 2.0), 1.0, 1)
+
+
+def _check_legend_placement(fig) -> None:
+    """No legend box lies over an axes (a panel or an inset, with its title) that it does
+    not belong to, and a legend inside its own axes covers none of that axes' drawn data
+    points; legends do not overlap each other."""
+    from matplotlib.collections import PathCollection
+    from matplotlib.lines import Line2D
+
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    panels = fig.axes + [c for a in fig.axes for c in a.child_axes]
+    legends = [(ax, ax.get_legend()) for ax in panels if ax.get_legend() is not None]
+    legends += [(None, leg) for leg in fig.legends]
+    assert legends, "no legend"
+    boxes = []
+    for owner, leg in legends:
+        lb = leg.get_window_extent(r)
+        boxes.append(lb)
+        for ax in panels:
+            if getattr(ax, "name", "") == "3d":
+                continue  # a 3-d panel's box is its whole cell, legends included
+            area = ax.get_tightbbox(r) if ax is not owner else ax.get_window_extent(r)
+            if ax is owner:
+                # inside its own axes: clear of every drawn data point
+                if not lb.overlaps(area):
+                    continue
+                pts = []
+                for a in ax.get_children():
+                    if isinstance(a, Line2D) and a.get_visible():
+                        pts.append(ax.transData.transform(np.asarray(a.get_xydata(), float)))
+                    elif isinstance(a, PathCollection) and a.get_visible():
+                        pts.append(ax.transData.transform(np.asarray(a.get_offsets(), float)))
+                pts = np.vstack([p for p in pts if p.size]) if pts else np.zeros((0, 2))
+                inside = ((pts[:, 0] > lb.x0) & (pts[:, 0] < lb.x1) & (pts[:, 1] > lb.y0) & (pts[:, 1] < lb.y1))
+                assert not inside.any(), f"the legend of {ax.get_title()!r} covers {int(inside.sum())} data points"
+            else:
+                assert not lb.overlaps(area), f"a legend lies over the axes {ax.get_title()!r}"
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1:]:
+            assert not a.overlaps(b), "two legends overlap"
+
+
+def test_legends_cover_no_inset_and_no_data(plt):
+    """The region maps (with the R_III inset), the case 1 figure of reproduce, a
+    trajectory figure and the reaching-time surfaces: each legend clear of the panels and
+    insets it does not belong to, and of its own axes' data."""
+    import dampedra.plot as P
+    from dampedra.reproduce import case1_figure
+
+    g1, g2 = dampedra.Game.paper_case(1), dampedra.Game.paper_case(2)
+    m1 = g1.region_map((-0.5, 2.0, -1.0, 1.0), 160, progress=False)
+    m2 = g2.region_map((-1.0, 1.0, -1.0, 1.0), 160, progress=False)
+    assert 0 < m1.fractions()["R_III"] < 0.01 and 0 < m2.fractions()["R_III"] < 0.01  # both draw the inset
+    sim = dampedra.simulate(g1, attacker="optimal", defender="optimal", dt=0.01)
+    figs = [P.region_map(m1).figure, P.region_map(m2).figure, case1_figure(m1, g1.solve(), sim),
+            P.trajectories(sim).figure]
+    assert len(figs[2].axes[0].child_axes) == 1
+    for fig in figs:
+        _check_legend_placement(fig)
+        plt.close(fig)
+
+
+@pytest.mark.parametrize("player, n", [("defender", 90), ("defender", 121), ("attacker", 60)])
+def test_sheet_names_of_the_reaching_time_surfaces_do_not_overlap(plt, player, n):
+    """(reproduce draws the defender's at n = 90, where names at the sheets' medians met)"""
+    import dampedra.plot as P
+
+    ax = P.reaching_time_surfaces(dampedra.Game.paper_case(2), (-0.9, 0.3, -0.45, 0.45), n=n, t_max=1.2,
+                                  player=player)
+    fig = ax.figure
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    names = [t for t in ax.texts if t.get_text().startswith("$t_")]
+    assert len(names) == len(ax.get_legend().get_texts()) - 3 >= 1  # one per sheet drawn
+    from matplotlib.transforms import Bbox
+    from mpl_toolkits.mplot3d import proj3d
+
+    boxes = []
+    for t in names:
+        # where the 3-d text is drawn: its point projected, with the size of its text
+        x, y, z = t.get_position_3d()
+        u, v, _ = proj3d.proj_transform(x, y, z, ax.get_proj())
+        px, py = ax.transData.transform((u, v))
+        size = t.get_window_extent(r)
+        boxes.append(Bbox.from_bounds(px, py, size.width, size.height))
+    frame = ax.get_window_extent(r)
+    for i, a in enumerate(boxes):
+        assert frame.contains(a.x0, a.y0) and frame.contains(a.x1, a.y1), names[i].get_text()
+        for b in boxes[i + 1:]:
+            assert not a.overlaps(b), (names[i].get_text(), [t.get_text() for t in names])
+    plt.close(fig)

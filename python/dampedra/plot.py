@@ -146,7 +146,8 @@ def _in_view(ax, h) -> bool:
 
 def _legend(ax, extra: Sequence[Any] = (), *, outside: bool = True, fontsize: float = 7.0):
     """A legend of the labelled artists of ``ax`` that show in the view (only what is
-    drawn) and ``extra`` proxies, placed outside the axes so that it covers no data."""
+    drawn) and ``extra`` proxies, placed outside the axes so that it covers no data: to the
+    right, or below when an inset occupies the right."""
     handles, labels = ax.get_legend_handles_labels()
     seen: set = set()
     hs = []
@@ -158,6 +159,11 @@ def _legend(ax, extra: Sequence[Any] = (), *, outside: bool = True, fontsize: fl
         hs.append(h)
     if not hs:
         return None
+    if outside and ax.child_axes:
+        # an inset sits beside the axes (the R_III magnifier, at the lower right): the
+        # legend hangs below the axes instead, in two columns, clear of it and its title
+        return ax.legend(handles=hs, loc="upper center", bbox_to_anchor=(0.5, -0.14), borderaxespad=0.0,
+                         fontsize=fontsize, framealpha=0.9, ncol=2)
     if outside:
         return ax.legend(handles=hs, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
                          fontsize=fontsize, framealpha=0.9)
@@ -783,6 +789,36 @@ def _contraction_arrows(ax, masks: list, m: RegionMap) -> None:
 SHEET_COLORS = ("0.7", "tab:orange", "tab:purple", "tab:cyan")
 
 
+def _name_sheets(ax, candidates: list, labels: list) -> None:
+    """Writes each label on its sheet, at a candidate point (rows of ``(x, y, z)``) near the
+    sheet's middle whose projection in the view is clear of the labels placed before, the
+    smaller sheets first (they have the fewest places)."""
+    from mpl_toolkits.mplot3d import proj3d
+
+    proj = ax.get_proj()
+    screen = []
+    for cand in candidates:
+        u, v, _ = proj3d.proj_transform(cand[:, 0], cand[:, 1], cand[:, 2], proj)
+        screen.append(np.stack([u, v], axis=1))
+    every = np.vstack(screen)
+    clear = 0.12 * float(np.max(np.ptp(every, axis=0)))  # a gap that keeps two names apart
+    done: list = []
+    for k in sorted(range(len(labels)), key=lambda i: len(candidates[i])):
+        pts = screen[k]
+        # the point nearest the sheet's middle in the view among those clear of the names
+        # placed before (the farthest one when none is clear)
+        to_middle = np.linalg.norm(pts - np.median(pts, axis=0), axis=1)
+        if done:
+            gap = np.min(np.linalg.norm(pts[:, None, :] - np.asarray(done)[None, :, :], axis=2), axis=1)
+            i = int(np.argmin(np.where(gap >= clear, to_middle, np.inf))) if np.any(gap >= clear) \
+                else int(np.argmax(gap))
+        else:
+            i = int(np.argmin(to_middle))
+        done.append(pts[i])
+        x, y, z = candidates[k][i]
+        ax.text(x, y, z, labels[k], color="k", fontsize=9, zorder=10)
+
+
 def reaching_time_surfaces(game: "Game", extent=(-1.0, 1.0, -1.0, 1.0), n: int = 121, ax=None,
                            t_max: Optional[float] = None, *, player: str = "defender",
                            n_isochrones: int = 5, title: Optional[str] = None):
@@ -829,6 +865,8 @@ def reaching_time_surfaces(game: "Game", extent=(-1.0, 1.0, -1.0, 1.0), n: int =
         sheets = [np.where(Z <= t_max, Z, np.nan) for Z in sheets]
     handles = []
     zmax = 0.0
+    placed: list = []
+    labels: list = []
     for j, Z in enumerate(sheets):
         if np.all(np.isnan(Z)):
             continue
@@ -837,11 +875,14 @@ def reaching_time_surfaces(game: "Game", extent=(-1.0, 1.0, -1.0, 1.0), n: int =
                         antialiased=False, rstride=1, cstride=1, shade=True)
         name = rf"$t_{{{sub}{j}}}$" + (" (outside the MRR)" if j == 0 else " (inside the MRR)")
         handles.append(Patch(color=SHEET_COLORS[j], label=name))
-        # name the sheet on itself, at its median point
+        # name the sheet on itself, clear of the other names in the view (sheets meet at
+        # the cusp, where names at their medians overlapped)
         ok = np.nonzero(np.isfinite(Z))
-        mid = (len(ok[0]) * (1 + 2 * j)) // 8
-        r, c = ok[0][mid], ok[1][mid]
-        ax.text(X[r, c], Y[r, c], Z[r, c], rf"$t_{{{sub}{j}}}$", color="k", fontsize=9, zorder=10)
+        pick = np.unique(np.linspace(0, len(ok[0]) - 1, min(400, len(ok[0]))).round().astype(int))
+        cand = np.stack([X[ok][pick], Y[ok][pick], Z[ok][pick]], axis=1)
+        placed.append(cand)
+        labels.append(rf"$t_{{{sub}{j}}}$")
+    _name_sheets(ax, placed, labels)
     th = np.linspace(0.0, 2 * np.pi, 721)
     times = zmax * np.arange(1, n_isochrones + 1) / (n_isochrones + 1) if zmax > 0 else np.zeros(0)
     if times.size:

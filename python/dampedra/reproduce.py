@@ -22,7 +22,7 @@ import json
 import os
 import time
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -151,14 +151,8 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
         (outdir / "table1.md").write_text("\n".join(md) + "\n")
         summary["table1"] = rows
 
-        fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
         m1 = g1.region_map((-0.5, 2.0, -1.0, 1.0), resolution, progress=False)
-        plot.region_map(m1, axes[0], title="case 1: regions (ADR yellow)", legend=False)
-        axes[0].plot(*s1.terminal_point, "*", color="tab:green", ms=13, mec="k", mew=0.5, zorder=8,
-                     label="open-loop terminal point")
-        plot._legend(axes[0], plot._region_handles(m1))
-        plot.trajectories(sims1[("optimal", "optimal")], axes[1], title=r"case 1: $(\theta_D^*, \theta_A^*)$")
-        fig.tight_layout()
+        fig = case1_figure(m1, s1, sims1[("optimal", "optimal")])
         save(fig, "case1.png", "Case 1 (paper Fig. example1): the reader should see the open-loop terminal point "
              "(green star) where the isochrone families meet on L at the edge of the yellow ADR, and the "
              "closed-loop game of Table 1's first row ending near it, as in the paper.")
@@ -343,6 +337,32 @@ def _fmt_sol(s: dict) -> str:
             f"value {s['value']:.6f}, terminal time {s['terminal_time']:.4f}, index pair {tuple(s['index_pair'])}, "
             f"in R_II: {s['in_r_ii']}, attacker thrust {s['attacker_thrust']:.4f}, "
             f"Hamiltonian {s['hamiltonian'] if s['hamiltonian'] is None else format(s['hamiltonian'], '.3g')}")
+
+
+def case1_figure(m1: Any, s1: Any, sim: Any) -> Any:
+    """The figure of case 1: the region map with the open-loop terminal point (its legend
+    below it, clear of the R_III inset at its right) and the closed-loop play of Table 1's
+    first row, drawn to the extent of the play."""
+    import matplotlib.pyplot as plt
+
+    from . import plot
+
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6.2), gridspec_kw=dict(width_ratios=(1.0, 1.0)))
+    plot.region_map(m1, axes[0], title="case 1: regions (ADR yellow)", legend=False)
+    axes[0].plot(*s1.terminal_point, "*", color="tab:green", ms=13, mec="k", mew=0.5, zorder=8,
+                 label="open-loop terminal point")
+    plot._legend(axes[0], plot._region_handles(m1))
+    plot.trajectories(sim, axes[1], title=r"case 1: $(\theta_D^*, \theta_A^*)$", legend=False)
+    # the play spans little in y: the axes take the shape of the play, not a tall empty box
+    axes[1].set_aspect("equal", adjustable="box")
+    pts = np.vstack([sim.attacker_positions, sim.defender_positions, np.asarray(m1.game.target)[None, :]])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pad = 0.12 * float(max(hi - lo))
+    axes[1].set_xlim(lo[0] - pad, hi[0] + pad)
+    axes[1].set_ylim(lo[1] - 3 * pad, hi[1] + 3 * pad)
+    axes[1].legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, fontsize=7, framealpha=0.9)
+    fig.tight_layout()
+    return fig
 
 
 def _row_verdict(row: dict) -> str:
