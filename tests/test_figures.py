@@ -508,3 +508,38 @@ def test_sheet_names_of_the_reaching_time_surfaces_do_not_overlap(plt, player, n
         for b in boxes[i + 1:]:
             assert not a.overlaps(b), (names[i].get_text(), [t.get_text() for t in names])
     plt.close(fig)
+
+
+def test_reproduce_animations_are_large_enough_to_read(tmp_path, plt):
+    """reproduce's GIFs: frames at least 800 px wide, legend text at least 10 px high, and
+    each frame's ADR boundary drawn from a grid fine enough that a cell is at most 1.5 px
+    of the frame."""
+    from PIL import Image
+
+    import dampedra.plot as P
+    from dampedra.reproduce import ANIMATION
+
+    from matplotlib.axes import Axes
+
+    drawn = []
+    contour = Axes.contour
+
+    def recording(ax, x, y, *args, **kw):
+        # the ADR boundary's grid: its cell in pixels of the frame
+        span = ax.get_xlim()[1] - ax.get_xlim()[0]
+        width_px = ax.get_position().width * ax.figure.get_figwidth() * ANIMATION["dpi"]
+        drawn.append((x[1] - x[0]) / span * width_px)
+        return contour(ax, x, y, *args, **kw)
+
+    r = dampedra.simulate(dampedra.Game.paper_case(1), attacker="optimal", defender="optimal", dt=0.01)
+    Axes.contour = recording
+    try:
+        out = r.animate(tmp_path / "a.gif", **dict(ANIMATION, max_frames=3))
+    finally:
+        Axes.contour = contour
+    with Image.open(out) as im:
+        width, height = im.size
+    assert width >= 800, im.size
+    assert P.ANIMATION_LEGEND_FONTSIZE * ANIMATION["dpi"] / 72 >= 10
+    # the ADR boundary of every frame from a grid of at most 1.5 px per cell (no stairs)
+    assert drawn and max(drawn) <= 1.5, drawn

@@ -999,6 +999,11 @@ def _write_animation(fig, draw: Any, n_frames: int, path: str, ext: str, fps: in
     return path
 
 
+#: Font size (points) of an animation's legend: at the default 80 dpi its text is 9 px
+#: high, at reproduce's 100 dpi 11 px.
+ANIMATION_LEGEND_FONTSIZE = 8.0
+
+
 def animate_simulation(result, path: Any, fps: int = 30, duration: Optional[float] = None, *,
                        max_frames: int = 120, resolution: int = 64, include_r_iii: bool = True,
                        extent: Optional[Sequence[float]] = None, dpi: float = 80.0) -> str:
@@ -1088,13 +1093,16 @@ def animate_simulation(result, path: Any, fps: int = 30, duration: Optional[floa
     target_mark = [ln for ln in ax.get_lines() if ln.get_label() == "target"]
     ax.legend(handles=[*target_mark, pa, pd, ta, td, ia, idf, star, Patch(color=COLORS["R_I"], label="current ADR"),
                        Line2D([0], [0], color="k", lw=1.0, label="current ADR boundary")],
-              loc="upper left", bbox_to_anchor=(1.03, 1.0), borderaxespad=0.0, fontsize=7, framealpha=0.9)
-    fig.subplots_adjust(left=0.1, right=0.64, bottom=0.1, top=0.92)
+              loc="upper left", bbox_to_anchor=(1.03, 1.0), borderaxespad=0.0, fontsize=ANIMATION_LEGEND_FONTSIZE,
+              framealpha=0.9)
+    fig.subplots_adjust(left=0.1, right=0.6, bottom=0.1, top=0.92)
     title = ax.set_title("")
     th = np.linspace(0.0, 2 * np.pi, 361)
-    xs = ext[0] + (ext[1] - ext[0]) * (np.arange(resolution) + 0.5) / resolution
-    ys = ext[2] + (ext[3] - ext[2]) * (np.arange(resolution) + 0.5) / resolution
     state: dict = {"cs": None}
+
+    # the ADR again at full resolution over its own box, so a small ADR is not a few cells
+    zoom = ax.imshow(np.zeros((2, 2, 4)), origin="lower", extent=ext, interpolation="nearest", aspect="equal",
+                     zorder=1)
 
     def draw(f: int):
         i = int(steps[f])
@@ -1107,8 +1115,24 @@ def animate_simulation(result, path: Any, fps: int = 30, duration: Optional[floa
         if state["cs"] is not None:
             state["cs"].remove()
             state["cs"] = None
+        zoom.set_data(np.zeros((2, 2, 4)))
         if adr.any() and not adr.all():
-            state["cs"] = ax.contour(xs, ys, adr.astype(float), levels=[0.5], colors=["k"], linewidths=1.0, zorder=4)
+            rows, cols = np.nonzero(adr)
+            cw, ch = (ext[1] - ext[0]) / resolution, (ext[3] - ext[2]) / resolution
+            box = (max(ext[0], ext[0] + (cols.min() - 2) * cw), min(ext[1], ext[0] + (cols.max() + 3) * cw),
+                   max(ext[2], ext[2] + (rows.min() - 2) * ch), min(ext[3], ext[2] + (rows.max() + 3) * ch))
+            fine = gi.region_map(box, resolution, progress=False, masks=False).labels
+            adr_f = (fine == RegionLabel.R_I) | (fine == RegionLabel.R_II)
+            z = np.zeros(fine.shape + (4,))
+            z[adr_f] = COLORS["R_I"]
+            z[~adr_f] = (1.0, 1.0, 1.0, 1.0)
+            zoom.set_data(z)
+            zoom.set_extent(box)
+            fx = box[0] + (box[1] - box[0]) * (np.arange(resolution) + 0.5) / resolution
+            fy = box[2] + (box[3] - box[2]) * (np.arange(resolution) + 0.5) / resolution
+            if adr_f.any() and not adr_f.all():
+                state["cs"] = ax.contour(fx, fy, adr_f.astype(float), levels=[0.5], colors=["k"], linewidths=1.0,
+                                         zorder=4)
         ta.set_data(XA[: i + 1, 0], XA[: i + 1, 1])
         td.set_data(XD[: i + 1, 0], XD[: i + 1, 1])
         pa.set_data([XA[i, 0]], [XA[i, 1]])
@@ -1123,6 +1147,6 @@ def animate_simulation(result, path: Any, fps: int = 30, duration: Optional[floa
                 line.set_data([], [])
         end = "" if i < T.size - 1 else f" ({result.ending.replace('_', ' ')})"
         title.set_text(f"$t = {T[i]:.3f}$ {TIME_UNIT}{end}")
-        return [img, ta, td, pa, pd, ia, idf, star, title]
+        return [img, zoom, ta, td, pa, pd, ia, idf, star, title]
 
     return _write_animation(fig, draw, n_frames, path, kind, fps, dpi)

@@ -59,6 +59,10 @@ _TABLE1_REASONS = {
 _MATH = {"optimal": r"$\theta^*$", "pure_pursuit": "pure pursuit", "optimal_pursuit": "optimal pursuit"}
 
 
+#: The animations' settings: 20 frames at 10 fps, each frame's ADR from a 160-cell map
+#: (its boundary smooth at the frame's size), 840 x 560 pixels (legend text 11 px high).
+ANIMATION = dict(fps=10, max_frames=20, resolution=160, dpi=100)
+
 #: Region maps drawn at the full ``resolution`` (the maps of cases 1, 2 and 3); the other
 #: figures use at most 500 cells per side.
 REGION_MAPS = 3
@@ -315,7 +319,7 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
         if animations:
             for name, sim, r3flag in (("case1.gif", sims1[("optimal", "optimal")], True), ("case2.gif", r_adr, False),
                                       ("case3.gif", r3i, True)):
-                sim.animate(outdir / name, fps=10, max_frames=20, resolution=64, include_r_iii=r3flag, dpi=64)
+                sim.animate(outdir / name, include_r_iii=r3flag, **ANIMATION)
                 figs.append((name, f"Animation of {name[:5]} ({sim.ending.replace('_', ' ')} at t = "
                              f"{sim.end_time:.3f} s): the reader should see both players, their isochrones at the "
                              "re-solved terminal time meeting at the current terminal point (green star), and "
