@@ -27,6 +27,25 @@
 //! interval is below the resolution is an event zone. Between zones the configuration,
 //! and with it the test, is constant: no sampling decides it.
 //!
+//! A time interval whose unresolved boxes, taken as one box (where they touch), hold at
+//! most one event by a proof is a *simple* zone of any width, and the search stops there.
+//! The box is off the diagonal, no strand that matters alone crosses the top (`F(T*)`
+//! excludes 0) and either
+//!
+//! * both players' zeros may be in it: the strands that matter alone cannot fold
+//!   (`dF/dsigma` excludes 0) and the Jacobian of `(F_A, F_D)` in `(sigma, t)`, with
+//!   `dF/dt = dF/dx . x' = -2 c . x'`, is regular on the box (its determinant, enclosed
+//!   from the entries' enclosures, excludes 0, so every matrix of their hull is regular);
+//!   by the mean value theorem row by row the map is then one-to-one on the box, and the
+//!   two players' zeros meet at most once; or
+//! * one player's zeros only: `d2F/dsigma2` excludes 0 and `dF/dt` excludes 0. At each t,
+//!   `F` is strictly convex (or concave) in sigma, so a fold is where its extremum over
+//!   the box is 0; `F` is strictly monotone in t at every sigma, so that extremum is
+//!   strictly monotone in t and is 0 at most once.
+//!
+//! The configuration then changes at most once inside the zone: the test at the zone's
+//! ends decides whether it does, and bisection on the test finds where.
+//!
 //! Interval arithmetic rounds outwards by one ulp per operation (the basic operations
 //! are correctly rounded); the kinematics at the ends of an interval (phi1 and phi2 are
 //! increasing, the decay decreasing) are widened by a relative 1e-14, far above their
@@ -221,6 +240,10 @@ impl IvVec {
             x: Iv::new(-self.y.hi, -self.y.lo),
             y: self.x,
         }
+    }
+    #[inline]
+    fn dot(self, o: IvVec) -> Iv {
+        self.x.mul(o.x).add(self.y.mul(o.y))
     }
     #[inline]
     fn dot_f(self, v: &Vec2) -> Iv {
@@ -621,6 +644,9 @@ pub struct Zones {
     /// Disjoint, ascending time intervals that may hold an event (each below the
     /// resolution); the configuration is constant between them.
     pub zones: Vec<(f64, f64)>,
+    /// Per zone: whether it is simple (at most one event inside, by a proof; see the
+    /// module's notes), so that the test at its ends decides it.
+    pub simple: Vec<bool>,
     /// Boxes examined.
     pub boxes: usize,
     /// False when a zone's points spread beyond the value resolution (the box budget ran
@@ -648,9 +674,11 @@ pub struct Tracer<'a> {
 /// A time interval of the breadth-first search with its unresolved sigma boxes.
 type Pending = (f64, f64, Vec<(f64, f64)>);
 
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, PartialEq)]
 enum Verdict {
     Clean,
+    /// At most one event in the box over the whole time interval (see the module's notes).
+    Single,
     Split,
 }
 
@@ -682,87 +710,131 @@ impl Tracer<'_> {
         // a budget spent near a degenerate point (a cusp, where three roots meet) leaves
         // the smallest unresolved intervals, next to that point
         let mut budget = self.budget;
+        let mut found: Vec<(f64, f64, bool)> = Vec::new();
         let mut queue: std::collections::VecDeque<Pending> =
             std::collections::VecDeque::from([(t0, t1, s)]);
         while let Some((a, b, sb)) = queue.pop_front() {
             if budget == 0 {
-                out.zones.push((a, b));
+                found.push((a, b, false));
                 continue;
             }
-            self.step(a, b, sb, &mut out, &mut budget, &mut queue);
+            out.boxes += self.step(a, b, sb, &mut found, &mut budget, &mut queue);
         }
-        out.zones.sort_by(|a, b| a.0.total_cmp(&b.0));
-        // merge touching zones
-        let mut merged: Vec<(f64, f64)> = Vec::with_capacity(out.zones.len());
-        for z in out.zones.drain(..) {
+        found.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // merge touching zones (a simple zone stays on its own: its proof is for it alone)
+        let mut merged: Vec<(f64, f64, bool)> = Vec::with_capacity(found.len());
+        for z in found {
             match merged.last_mut() {
-                Some(m) if z.0 <= m.1 => m.1 = m.1.max(z.1),
+                Some(m) if z.0 <= m.1 && !m.2 && !z.2 => m.1 = m.1.max(z.1),
                 _ => merged.push(z),
             }
         }
-        // a zone is resolved when its points lie within `v_res` of each other
-        out.complete = merged.iter().all(|&(a, b)| {
-            self.pair
-                .enclose(self.shape, a, b)
-                .is_none_or(|x| x.x.width().max(x.y.width()) <= self.v_res)
+        // a zone is resolved when it is simple or its points lie within `v_res` of each
+        // other
+        out.complete = merged.iter().all(|&(a, b, simple)| {
+            simple
+                || self
+                    .pair
+                    .enclose(self.shape, a, b)
+                    .is_none_or(|x| x.x.width().max(x.y.width()) <= self.v_res)
         });
-        out.zones = merged;
+        out.zones = merged.iter().map(|&(a, b, _)| (a, b)).collect();
+        out.simple = merged.iter().map(|z| z.2).collect();
         out
     }
 
     /// One time interval of the breadth-first search: its sigma boxes checked (split in
     /// sigma while sigma is the wider side), the unresolved ones passed on to both halves
-    /// of the interval, or the interval reported as a zone at the resolution.
+    /// of the interval, or the interval reported as a zone: at the resolution, or simple
+    /// where its only unresolved box holds at most one event. Returns the boxes examined.
     fn step(
         &self,
         t0: f64,
         t1: f64,
         sboxes: Vec<(f64, f64)>,
-        out: &mut Zones,
+        out: &mut Vec<(f64, f64, bool)>,
         budget: &mut usize,
         queue: &mut std::collections::VecDeque<Pending>,
-    ) {
+    ) -> usize {
         let Some(xs) = self.pair.enclose(self.shape, t0, t1) else {
-            return; // no point of the curve here
+            return 0; // no point of the curve here
         };
         let tiv = Iv::new(t0, t1);
         let loc = self.pair.local(self.shape, t0, t1);
         let mut pending: Vec<(f64, f64)> = Vec::new();
+        // boxes with at most one event each, held until the others are known
+        let mut held: Vec<(f64, f64)> = Vec::new();
+        let mut boxes = 0usize;
         let mut work = sboxes;
         let t_final = t1 - t0 <= self.t_res || xs.x.width().max(xs.y.width()) <= self.x_res;
-        while let Some((s0, s1)) = work.pop() {
-            if *budget == 0 {
-                out.zones.push((t0, t1));
-                return;
+        // split sigma where its width is what fails the box (the box is clean at the
+        // middle sigma), else leave it to the halves in t
+        let refine = |(s0, s1): (f64, f64), work: &mut Vec<_>, pending: &mut Vec<_>| {
+            if (t_final || s1 - s0 > 2.0 * (t1 - t0)) && s1 - s0 > self.t_res * s1.max(1.0) {
+                let m = 0.5 * (s0 + s1);
+                work.push((s0, m));
+                work.push((m, s1));
+            } else {
+                pending.push((s0, s1));
             }
-            *budget -= 1;
-            out.boxes += 1;
-            match self.check(&xs, &loc, tiv, Iv::new(s0, s1)) {
-                Verdict::Clean => {}
-                Verdict::Split => {
-                    // split sigma where its width is what fails the box (the box is clean
-                    // at the middle sigma), else leave it to the halves in t
-                    if (t_final || s1 - s0 > 2.0 * (t1 - t0)) && s1 - s0 > self.t_res * s1.max(1.0)
-                    {
-                        let m = 0.5 * (s0 + s1);
-                        work.push((s0, m));
-                        work.push((m, s1));
-                    } else {
-                        pending.push((s0, s1));
-                    }
+        };
+        loop {
+            while let Some((s0, s1)) = work.pop() {
+                if *budget == 0 {
+                    out.push((t0, t1, false));
+                    return boxes;
                 }
+                *budget -= 1;
+                boxes += 1;
+                match self.check(&xs, &loc, tiv, Iv::new(s0, s1)) {
+                    Verdict::Clean => {}
+                    Verdict::Single => held.push((s0, s1)),
+                    Verdict::Split => refine((s0, s1), &mut work, &mut pending),
+                }
+            }
+            if pending.is_empty() && held.is_empty() {
+                return boxes;
+            }
+            // the unresolved boxes as one box where they touch: at most one event in it
+            // (its own proof, on its own edges) makes the interval a simple zone
+            let mut all: Vec<(f64, f64)> = pending.iter().chain(held.iter()).copied().collect();
+            all.sort_by(|a, b| a.0.total_cmp(&b.0));
+            if all.windows(2).all(|w| w[0].1 >= w[1].0) {
+                let merged = Iv::new(all[0].0, all.iter().fold(all[0].1, |m, b| m.max(b.1)));
+                if *budget == 0 {
+                    out.push((t0, t1, false));
+                    return boxes;
+                }
+                *budget -= 1;
+                boxes += 1;
+                match self.check(&xs, &loc, tiv, merged) {
+                    Verdict::Clean => return boxes,
+                    Verdict::Single => {
+                        out.push((t0, t1, true));
+                        return boxes;
+                    }
+                    Verdict::Split => {}
+                }
+            }
+            if held.is_empty() {
+                break;
+            }
+            // more than one box may hold an event: refine the held ones as the others
+            for b in std::mem::take(&mut held) {
+                refine(b, &mut work, &mut pending);
             }
         }
         if pending.is_empty() {
-            return;
+            return boxes;
         }
         let m = 0.5 * (t0 + t1);
         if t_final || m <= t0 || m >= t1 {
-            out.zones.push((t0, t1));
-            return;
+            out.push((t0, t1, false));
+            return boxes;
         }
         queue.push_back((t0, m, pending.clone()));
         queue.push_back((m, t1, pending));
+        boxes
     }
 
     fn check(&self, xs: &IvVec, loc: &Local, t: Iv, s: Iv) -> Verdict {
@@ -796,7 +868,32 @@ impl Tracer<'_> {
         let alone = |i: usize| self.roles[i].alone;
         match present {
             [false, false] => Verdict::Clean,
-            [true, true] => Verdict::Split,
+            [true, true] => {
+                // one crossing at most: the Jacobian of (F_A, F_D) in (sigma, t) is
+                // regular on the box (each entry is an enclosure, so every matrix of the
+                // hull is), and the strands that matter alone cannot fold or cross the top
+                let Some(v) = loc.velocity else {
+                    return Verdict::Split;
+                };
+                if near_diag {
+                    return Verdict::Split;
+                }
+                let mut col = [(Iv::point(0.0), Iv::point(0.0)); 2];
+                for (i, r) in self.roles.iter().enumerate() {
+                    let fs = r.family.fs_c(xs, &ps, loc);
+                    if r.alone && (!fs.excludes_zero() || !self.top_clean(r, xs, loc, s)) {
+                        return Verdict::Split;
+                    }
+                    // dF/dt along the curve: dF/dx . x' = -2 c . x'
+                    col[i] = (fs, r.family.c(xs, &ps).dot(v).scale(-2.0));
+                }
+                let det = col[0].0.mul(col[1].1).sub(col[0].1.mul(col[1].0));
+                if det.excludes_zero() {
+                    Verdict::Single
+                } else {
+                    Verdict::Split
+                }
+            }
             _ => {
                 let i = if present[0] { 0 } else { 1 };
                 if !alone(i) && !self.roles[1 - i].alone {
@@ -811,18 +908,33 @@ impl Tracer<'_> {
                     return Verdict::Split;
                 }
                 let r = &self.roles[i];
-                if !r.family.fs_c(xs, &ps, loc).excludes_zero() {
+                if !self.top_clean(r, xs, loc, s) {
                     return Verdict::Split;
                 }
-                if s.hi >= self.top {
-                    let pt = phi_iv(self.pair.mu, self.top, self.top);
-                    if !r.family.f_c(xs, &pt, loc).excludes_zero() {
-                        return Verdict::Split;
-                    }
+                if r.family.fs_c(xs, &ps, loc).excludes_zero() {
+                    return Verdict::Clean;
                 }
-                Verdict::Clean
+                // a fold, at most once: convex or concave in sigma, monotone in t
+                let Some(v) = loc.velocity else {
+                    return Verdict::Split;
+                };
+                if r.family.fss(xs, &ps).excludes_zero() && r.family.c(xs, &ps).dot(v).excludes_zero()
+                {
+                    Verdict::Single
+                } else {
+                    Verdict::Split
+                }
             }
         }
+    }
+
+    /// Whether no strand crosses `sigma = T*` in the box (true below the top).
+    fn top_clean(&self, r: &Role, xs: &IvVec, loc: &Local, s: Iv) -> bool {
+        if s.hi < self.top {
+            return true;
+        }
+        let pt = phi_iv(self.pair.mu, self.top, self.top);
+        r.family.f_c(xs, &pt, loc).excludes_zero()
     }
 }
 

@@ -931,17 +931,19 @@ impl Solver {
                 ..Zones::default()
             },
         };
-        // pieces between the zones, and the zones the budget left wide (searched as
-        // before the event search, by the test at their ends): (start, end, wide zone)
+        // pieces between the zones, and the zones decided by the test at their ends: the
+        // simple ones (at most one event inside, so the ends and bisection on the test
+        // decide them) and those the budget left wide: (start, end, by the ends)
         let mut cuts: Vec<(f64, f64, bool)> = Vec::with_capacity(2 * z.zones.len() + 1);
         let mut lo = ta;
-        for &(z0, z1) in &z.zones {
+        for (k, &(z0, z1)) in z.zones.iter().enumerate() {
             cuts.push((lo, z0.max(lo), false));
             let hi = z1.min(tb).max(lo);
-            let wide = self
-                .pair
-                .enclose(self.tracer(curve).shape, z0.max(lo), hi)
-                .is_some_and(|x| !(x.x.width().max(x.y.width()) <= ZONE_V_RES * self.scale));
+            let wide = z.simple[k]
+                || self
+                    .pair
+                    .enclose(self.tracer(curve).shape, z0.max(lo), hi)
+                    .is_some_and(|x| !(x.x.width().max(x.y.width()) <= ZONE_V_RES * self.scale));
             if wide && hi > z0.max(lo) {
                 cuts.push((z0.max(lo), hi, true));
             }
@@ -982,7 +984,10 @@ impl Solver {
         }
         // a feasible point inside a zone between two pieces of other kinds (an isolated
         // point of the feasible set, or a zone the budget left) is a run of its own
-        for &(z0, z1) in &z.zones {
+        for (k, &(z0, z1)) in z.zones.iter().enumerate() {
+            if z.simple[k] {
+                continue; // decided by its ends above
+            }
             let zm = 0.5 * (z0 + z1);
             let kind = self.status(curve, zm, &mut tr.hints).kind;
             if kind == Kind::None {
