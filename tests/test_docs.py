@@ -155,7 +155,8 @@ def test_the_docs_extra_installs_what_the_examples_import(doctest_run: tuple) ->
     from importlib import metadata
 
     res, report, imported = doctest_run
-    assert res.returncode == 0 and imported is not None, f"{report}\n{res.stdout}\n{res.stderr}"
+    # (a failing example is the other test's to report; its imports are recorded all the same)
+    assert imported is not None, f"{report}\n{res.stdout}\n{res.stderr}"
     project = tomllib.loads((DOCS.parent / "pyproject.toml").read_text())["project"]
     extras_of = dict(project["optional-dependencies"])
     extras_of[""] = project["dependencies"]
