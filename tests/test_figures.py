@@ -543,3 +543,31 @@ def test_reproduce_animations_are_large_enough_to_read(tmp_path, plt):
     assert P.ANIMATION_LEGEND_FONTSIZE * ANIMATION["dpi"] / 72 >= 10
     # the ADR boundary of every frame from a grid of at most 1.5 px per cell (no stairs)
     assert drawn and max(drawn) <= 1.5, drawn
+
+
+def test_adr_boundaries_are_drawn_at_the_adr_s_own_scale(plt):
+    """A small ADR in a wide view (the case 3 state of example5's panel (a)): every vertex
+    of its drawn boundary lies within a fine cell (the ADR's box over the resolution) of a
+    change between ADR and not-ADR, as classified afresh; a boundary traced on the view's
+    own grid would stray by up to a cell of the view, many fine cells."""
+    import dampedra.plot as P
+    from dampedra import RegionLabel
+
+    g = dampedra.Game.paper_case(1)
+    ext = (-3.0, 3.0, -3.0, 3.0)
+    res = 64
+    fig, ax = plt.subplots()
+    cs = P.adr_boundary(ax, g, ext, res)
+    assert cs is not None
+    verts = np.vstack([p.vertices for p in cs.get_paths() if len(p.vertices)])
+    span = max(np.ptp(verts[:, 0]), np.ptp(verts[:, 1]))
+    assert span < 0.25 * (ext[1] - ext[0])  # the ADR is small in this view
+    h = 1.5 * (span * 1.2) / res  # a fine cell and a half
+    pick = verts[:: max(1, len(verts) // 120)]
+    offsets = np.array([[0, 0], [h, 0], [-h, 0], [0, h], [0, -h], [h, h], [-h, -h], [h, -h], [-h, h]])
+    pts = pick[:, None, :] + offsets[None, :, :]
+    lab = g.classify(pts.reshape(-1, 2)).reshape(len(pick), len(offsets))
+    adr = (lab == RegionLabel.R_I) | (lab == RegionLabel.R_II)
+    straddles = adr.any(axis=1) & ~adr.all(axis=1)
+    assert straddles.mean() == 1.0, f"{int((~straddles).sum())} of {len(pick)} vertices off the boundary"
+    plt.close(fig)

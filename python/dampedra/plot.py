@@ -350,16 +350,33 @@ def region_map(
     return ax
 
 
+def _adr_indicator(game: "Game", extent: Sequence[float], resolution: int) -> tuple:
+    """Cell centres ``x``, ``y`` and the ADR indicator on a ``resolution`` grid over the
+    ADR's box (its cells on a first grid over ``extent``, two cells of margin, clipped to
+    ``extent``); the first grid itself where the ADR is absent or fills it."""
+    ext = tuple(float(v) for v in extent)
+    m = game.region_map(ext, resolution, progress=False, masks=False)
+    adr = (m.labels == RegionLabel.R_I) | (m.labels == RegionLabel.R_II)
+    if not adr.any() or adr.all():
+        return m.x, m.y, adr
+    rows, cols = np.nonzero(adr)
+    cw, ch = (ext[1] - ext[0]) / adr.shape[1], (ext[3] - ext[2]) / adr.shape[0]
+    box = (max(ext[0], ext[0] + (cols.min() - 2) * cw), min(ext[1], ext[0] + (cols.max() + 3) * cw),
+           max(ext[2], ext[2] + (rows.min() - 2) * ch), min(ext[3], ext[2] + (rows.max() + 3) * ch))
+    f = game.region_map(box, resolution, progress=False, masks=False)
+    return f.x, f.y, (f.labels == RegionLabel.R_I) | (f.labels == RegionLabel.R_II)
+
+
 def adr_boundary(ax, game: "Game", extent: Sequence[float], resolution: int = 200, *, color: Any = "k",
                  lw: float = 1.0, gid: Optional[str] = None):
     """Draws the boundary of the ADR (R_I u R_II) of ``game`` over ``extent``: the 0.5
-    contour of the ADR indicator on a ``resolution`` grid. Returns the ContourSet, or None
-    where the ADR fills the view or is absent."""
-    m = game.region_map(tuple(extent), resolution, progress=False, masks=False)
-    adr = ((m.labels == RegionLabel.R_I) | (m.labels == RegionLabel.R_II)).astype(float)
+    contour of the ADR indicator on a ``resolution`` grid over the ADR's own box (found on
+    a first grid over ``extent``), so that a small ADR is drawn as finely as a large one.
+    Returns the ContourSet, or None where the ADR fills the view or is absent."""
+    x, y, adr = _adr_indicator(game, extent, resolution)
     if not adr.any() or adr.all():
         return None
-    cs = ax.contour(m.x, m.y, adr, levels=[0.5], colors=[color], linewidths=lw, zorder=4)
+    cs = ax.contour(x, y, adr.astype(float), levels=[0.5], colors=[color], linewidths=lw, zorder=4)
     if gid is not None:
         cs.set_gid(gid)
     return cs
