@@ -507,6 +507,17 @@ def test_players_at_the_same_point_are_refused_everywhere(here, capsys):
     err = capsys.readouterr().err
     assert "--csv" in err and "line 3" in err and "same point" in err
     assert sorted(os.listdir(here)) == before
+    # a team with a defender on an attacker; Monte Carlo boxes that are one common point
+    with open("a.csv", "w") as f:
+        f.write("x,y,vx,vy,max_accel\n1,0,0,0,1\n0.5,0.5,0,0,1\n")
+    with open("d.csv", "w") as f:
+        f.write("x,y,vx,vy,max_accel\n0.5,0.5,0,0,2\n")
+    line = refuse(["team", "--attackers", "a.csv", "--defenders", "d.csv"], "--defenders", capsys, here)
+    assert "attacker 1" in line and "same point" in line
+    refuse(["montecarlo", "--n", "10", "--box", "0.5,0.5,0.5,0.5"], "--box", capsys, here)
+    refuse(["montecarlo", "--n", "10", "--box", "0.5,0.5,0.5,0.5", "--defender-box", "0.5,0.5,0.5,0.5"],
+           "--defender-box", capsys, here)
+    assert main(["montecarlo", "--n", "10", "-q", "--attacker-box", "0.5,0.5,0.5,0.5"]) == 0  # the defender varies
 
 
 # ----------------------------------------------------------------------------- no command

@@ -542,6 +542,12 @@ def cmd_team(args: argparse.Namespace) -> int:
     chk.require("scipy", "team")
     att = _read_players(args.attackers, "--attackers")
     dfn = _read_players(args.defenders, "--defenders")
+    for j, d in enumerate(dfn):
+        for i, a in enumerate(att):
+            if a.position == d.position:
+                raise CliError(f"--defenders: defender {j} starts at the same point as attacker {i} "
+                               f"({a.position[0]:g}, {a.position[1]:g}), where their game is already over "
+                               "(capture at t = 0)")
     try:
         tg = TeamGame(att, dfn, 1.0 if args.mu is None else args.mu, (0.0, 0.0) if args.target is None else args.target)
     except (TypeError, ValueError) as exc:
@@ -716,6 +722,12 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
         return ((v[0], v[1]), (v[2], v[3]))
 
     pos = args.box if args.box is not None else (-2.0, 2.0, -2.0, 2.0)
+    a_box, d_box = args.attacker_box or pos, args.defender_box or pos
+    if a_box[0] == a_box[1] and a_box[2] == a_box[3] and tuple(a_box) == tuple(d_box):
+        flag = "--box" if args.attacker_box is None and args.defender_box is None else \
+            "--defender-box" if args.defender_box is not None else "--attacker-box"
+        raise CliError(f"{flag}: both players' positions are the single point ({a_box[0]:g}, {a_box[2]:g}): "
+                       "every state starts with the players at the same point (capture at t = 0)")
     try:
         sampler = BoxSampler(
             attacker_position=box(args.attacker_box or pos),
