@@ -35,7 +35,7 @@ def _named(exc: InvalidArgumentError, name: str) -> InvalidArgumentError:
     return exc
 
 
-def same_point_error(position: Any, where: str = "") -> OutOfRangeError:
+def same_point_error(position: Any, where: str = "") -> InvalidArgumentError:
     """The error of a game state whose players start at the same point (the capture set
     ``x_A = x_D``: the game is over at t = 0), naming the defender."""
     x, y = position

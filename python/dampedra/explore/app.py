@@ -31,8 +31,8 @@ try:
     from bokeh.document import Document
     from bokeh.events import Pan, RangesUpdate
     from bokeh.layouts import column, row
-    from bokeh.models import ColumnDataSource, CustomJS, Legend, LegendItem, PointDrawTool, Range1d
-    from bokeh.models.annotations import Arrow
+    from bokeh.models import ColumnDataSource, CustomJS, PointDrawTool, Range1d
+    from bokeh.models.annotations import Arrow, Legend, LegendItem
     from bokeh.models.annotations.arrows import VeeHead
     from bokeh.models.widgets import Button, Checkbox, Div, Select, Slider
     from bokeh.plotting import figure
@@ -338,7 +338,7 @@ class Explorer:
             LegendItem(label="curve L", renderers=[r["curve_l"]]),
             LegendItem(label="target", renderers=[r["target"]]),
             LegendItem(label="terminal point", renderers=[r["term"]]),
-            LegendItem(label="tied terminal point", renderers=[r["alt"], tied]),
+            LegendItem(label="tied terminal point", renderers=[r["alt"], tied]),  # type: ignore[list-item]
         ]
         legend = Legend(items=items, location="top_left", name="legend", label_text_font_size="9pt",
                         glyph_width=16, spacing=1, ncols=3, click_policy="hide", margin=4)
