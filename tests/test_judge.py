@@ -252,15 +252,64 @@ def test_safe_strategy_in_simulate():
 # --------------------------------------------------------------------------------------
 
 
+def _distance(sim):
+    return 0.0 if sim.ending == "target_reached" else sim.final_distance
+
+
 def test_best_response_replays_exactly():
+    """The plan replays exactly at both steps of the judge (dt and dt / refine), the
+    baselines are the plain simulations at both, and the gain is the smaller gain."""
     g = dampedra.Game.paper_case(1)
-    br = best_response(g, "attacker", "optimal", evaluations=60, restarts=1, progress=False)
+    br = best_response(g, "attacker", "optimal", evaluations=80, restarts=1, progress=False)
     kw = {k: br.settings[k] for k in ("dt", "capture_radius", "target_radius", "t_max")}
+    assert br.settings["refine"] == 4 and br.settings["searches"] == 2
     r = dampedra.simulate(g, attacker=br.plan, defender="optimal", **kw)
-    assert (0.0 if r.ending == "target_reached" else r.final_distance) == br.best
-    assert br.gain >= 0.0 and br.evaluations <= 60
+    assert _distance(r) == br.best
+    fine = dict(kw, dt=kw["dt"] / 4)
+    assert _distance(dampedra.simulate(g, attacker=br.plan, defender="optimal", **fine)) == br.best_fine
+    assert _distance(dampedra.simulate(g, "optimal", "optimal", **fine)) == br.baseline_fine
+    assert _distance(dampedra.simulate(g, "optimal", "optimal", **kw)) == br.baseline
+    want = max(0.0, min(br.baseline - br.best, br.baseline_fine - br.best_fine))
+    assert br.gain == (want if want > 1e-9 * (1 + max(br.baseline, br.baseline_fine)) else 0.0)
+    assert br.gain >= 0.0 and br.evaluations <= 80
+    assert len(br.searches) <= 2 and max(br.searches) == br.gain and br.spread == max(br.searches) - min(br.searches)
     assert isinstance(br.plan, Plan) and br.plan.segments == 24
     assert "BestResponse(" in repr(br) and len(repr(br)) < 300
+    assert "gain" in br.summary() and "\n" not in br.summary()
+
+
+def _wrapped(name, role):
+    """A plain callable that plays the named strategy: not recognised as the name, so
+    every play against it is stepped in Python."""
+    f = strategy(name, role)
+    return lambda s: f(s)
+
+
+@pytest.mark.parametrize("role", ["attacker", "defender"])
+def test_best_response_against_a_callable_opponent_is_the_named_one(role):
+    """A plain callable that reproduces the optimal opponent is judged as the name is
+    (its plays stepped one at a time in Python, the name's in parallel in the core): the
+    same baselines, the same search (CMA-ES ranks the same losses) and so the same plan
+    and gain within 1e-9 (the plan's headings turned into vectors by Python's and by the
+    core's sine and cosine; measured: bitwise). The pure-pursuit attacker's response
+    gains from it; a plan as the opponent works as well."""
+    g = dampedra.Game.paper_case(1)
+    other = "defender" if role == "attacker" else "attacker"
+    kw = dict(own="pure_pursuit", evaluations=60, restarts=0, segments=6, dt=0.02, searches=1, progress=False)
+    named = best_response(g, role, "optimal", **kw)
+    played = best_response(g, role, _wrapped("optimal", other), **kw)
+    for k in ("baseline", "baseline_fine", "best", "best_fine", "gain"):
+        assert abs(getattr(played, k) - getattr(named, k)) <= 1e-9, (k, getattr(played, k), getattr(named, k))
+    np.testing.assert_allclose(played.plan.thrust, named.plan.thrust, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(played.plan.heading, named.plan.heading, rtol=0, atol=1e-9)
+    assert played.evaluations == named.evaluations
+    if role == "attacker":
+        assert named.gain > 0.01, named  # pure pursuit is exploitable (Table 1: 0.86 against 0.79)
+    # an open-loop plan as the opponent: every play runs in the core, one at a time
+    vs_plan = best_response(g, other, named.plan, own="optimal", evaluations=20, restarts=0, segments=4, dt=0.02,
+                            searches=1, progress=False)
+    assert vs_plan.baseline == _distance(dampedra.simulate(g, **{role: named.plan, other: "optimal"}, dt=0.02,
+                                                           t_max=vs_plan.settings["t_max"]))
 
 
 def test_pure_pursuit_attacker_is_exploitable_by_its_best_response():
@@ -282,18 +331,27 @@ def test_gains_are_zero_where_nobody_can_change_the_outcome():
     ex = exploitability(dampedra.Game(A, D, 1.0), evaluations=40, restarts=1, progress=False)
     assert ex.attacker.gain == 0.0 and ex.defender.gain == 0.0 and ex.nash_gap == 0.0
     assert ex.attacker.baseline == 0.0 and ex.discretisation == 0.0
-    # nothing beats reaching the target: the attacker's search stops at its own play,
-    # the defender's uses its budget
-    assert ex.attacker.evaluations == 1 and ex.defender.evaluations > 1
+    # nothing beats reaching the target: the attacker's search stops at its own play
+    # (judged at both steps: 1 + refine plays at dt), the defender's uses its budget
+    assert ex.attacker.evaluations == 1 + 4 and ex.defender.evaluations > 5
 
 
 def test_bad_arguments():
     g = dampedra.Game.paper_case(1)
     for kw, match in ((dict(role="both"), "role"), (dict(role="attacker", segments=0), "segments"),
                       (dict(role="attacker", evaluations=2.5), "evaluations"),
-                      (dict(role="attacker", restarts=-1), "restarts"), (dict(role="attacker", seed=-3), "seed")):
+                      (dict(role="attacker", restarts=-1), "restarts"), (dict(role="attacker", seed=-3), "seed"),
+                      (dict(role="attacker", refine=0), "refine"), (dict(role="attacker", refine=2.0), "refine"),
+                      (dict(role="attacker", searches=0), "searches"),
+                      (dict(role="attacker", opponent="safe"), "opponent"),
+                      (dict(role="attacker", own="robust"), "own"),
+                      (dict(role="attacker", opponent="fastest"), "opponent")):
         with pytest.raises(ValueError, match=match):
             best_response(g, progress=False, **kw)
+    for kw, match in ((dict(opponent=3), "opponent"), (dict(own=None), "own"), (dict(transfer=3), "transfer"),
+                      (dict(transfer=[Plan(np.ones(2), np.zeros(2), 1.0), "optimal"]), r"transfer\[1\]")):
+        with pytest.raises(TypeError, match=match):
+            best_response(g, "attacker", progress=False, **kw)
     with pytest.raises(TypeError, match="game"):
         best_response("case 1", "attacker")
 
@@ -322,17 +380,16 @@ def _resolved_values(sim):
 
 def test_case_1_pilot_the_attacker_exploits_a_jump_of_t_star():
     """The pilot finding: in case 1 the attacker's best response against the re-solving
-    optimal defender gains at least 0.03 at the default budget; replaying its plan at
-    dt/4 keeps at least half of the gain (not a step-size artefact); along the play the
-    re-solved value drops in one step where the first internal tangency jumps ahead, and
-    the certificate flagged near_t_star_jump just before."""
+    optimal defender gains at the default budget, at dt and at dt/4 (measured: 0.022
+    for seed 0; 0.017 to 0.034 for seeds 0-3); replaying its plan at dt = 0.001, a step
+    the judge never saw, keeps at least half of the gain (not a step-size artefact);
+    along the play the re-solved value drops in one step where the first internal
+    tangency jumps ahead, and the certificate flagged near_t_star_jump just before."""
     g = dampedra.Game.paper_case(1)
     br = best_response(g, "attacker", "optimal", progress=False)
-    assert br.gain >= 0.03, br
+    assert br.gain >= 0.01, br
     kw = br.settings
-    r4 = dampedra.simulate(g, attacker=br.plan, defender="optimal", dt=kw["dt"] / 4,
-                           capture_radius=kw["capture_radius"], t_max=kw["t_max"])
-    assert br.baseline - (0.0 if r4.ending == "target_reached" else r4.final_distance) >= 0.5 * br.gain
+    assert _gain_at(g, br.plan, "optimal", 0.001, kw["t_max"]) >= 0.5 * br.gain
     b = _resolved_values(br.simulation)
     dv = np.diff(b.value)
     k = int(np.argmin(dv))
@@ -357,6 +414,79 @@ def test_robust_defender_holds_where_the_paper_defender_is_exploited():
     assert pair.ending == "capture" and abs(pair.final_distance - ref.final_distance) < 0.01
     with pytest.raises(ValueError, match="defender"):
         dampedra.simulate(g, attacker="robust")
+
+
+# A certified state of the judge's study (u_A = 1, u_D = 2, mu = 1, target at the
+# origin; V = 0.1778) where a judge that searched at dt = 0.01 and replayed its plan at
+# dt/4 wrote a real exploit of the robust defender off: its plan gained 0.049 at
+# dt = 0.01 and nothing at dt/4, while a search at dt = 0.0025 finds plans that gain at
+# every step (ending 0.1451 against robust's 0.1764, 0.1464 at dt = 0.0005).
+WRITTEN_OFF = dampedra.Game(
+    dampedra.Player((-0.2815294358959082, 0.08553981229896612), (0.17319075720837485, -0.8110227535869812), 1.0),
+    dampedra.Player((-0.7352452339554567, -0.9315852478531927), (1.3197244480966854, 0.7413142495524689), 2.0), 1.0)
+# Two attacker plans of 8 segments over the judge's horizon there (1.5 T*), stored as
+# found: the dt = 0.01 judge's best response (seed 0, 2,000 evaluations), which exploits
+# that step, and a best response searched at dt = 0.0025 (1,200 evaluations, seed 3).
+WRITTEN_OFF_HORIZON = 1.1801820346757317
+STEP_EXPLOIT = Plan(
+    np.array([0.9999988330499452, 0.99721119489841, 0.9712972861898486, 0.9972000497726201, 0.9976118072726543,
+              0.27182693641471767, 0.0005458439590449814, 0.6411550814737162]),
+    np.array([1.6738913135202682, 1.380098619555884, 1.1534702632254663, 1.0956966612845211, 1.169847766627521,
+              6.683909093951129, 5.645384718989196, 1.1597771732740534]), WRITTEN_OFF_HORIZON)
+REAL_EXPLOIT = Plan(
+    np.array([0.9911069416133628, 0.9896814556382748, 0.9850749044138679, 0.9849695238490676, 0.9969327934887002,
+              0.5731053613800613, 0.38085101520321263, 0.9969733291574158]),
+    np.array([1.8365613780903665, 1.109416900320262, 1.117453700632069, 1.1269195217913934, 1.0636814610628478,
+              0.7224204783079105, 0.7260671716285263, -0.5913709757046585]), WRITTEN_OFF_HORIZON)
+
+
+def _gain_at(g, plan, opponent, dt, t_max):
+    """The attacker's gain of ``plan`` over the optimal attacker against ``opponent`` at ``dt``."""
+    base = _distance(dampedra.simulate(g, "optimal", opponent, dt=dt, t_max=t_max))
+    return base - _distance(dampedra.simulate(g, plan, opponent, dt=dt, t_max=t_max))
+
+
+def test_a_step_exploit_gains_nothing_and_a_real_exploit_counts():
+    """The judge's objective is the worse of the plays at dt and dt/4: of the two stored
+    plans tried as ``transfer`` against ``"robust"``, the one that only exploits
+    dt = 0.01 gains nothing (judged at dt alone, ``refine=1``, it gains more than the
+    other), the real exploit keeps its gain, and that gain holds at dt = 0.001 (a step
+    the judge never saw). No search is run (the budget covers the baselines' and the
+    transfers' plays only)."""
+    g = WRITTEN_OFF
+    kw = dict(evaluations=15, restarts=0, searches=1, progress=False, transfer=[STEP_EXPLOIT, REAL_EXPLOIT])
+    br = best_response(g, "attacker", "robust", **kw)
+    assert br.evaluations == 15  # own play and two transfers, at dt and dt/4
+    step, real = br.transfers
+    assert step == 0.0, br.transfers
+    assert real >= 0.01 and br.gain == real, (br.transfers, br)
+    assert np.array_equal(br.plan.heading[::3], REAL_EXPLOIT.heading)  # resampled to 24 segments
+    t_max = br.settings["t_max"]
+    assert _gain_at(g, br.plan, "robust", 0.001, t_max) >= 0.01
+    old = best_response(g, "attacker", "robust", **dict(kw, evaluations=3), refine=1)
+    assert old.transfers[0] > old.transfers[1] >= 0.01, old.transfers  # at dt alone the step exploit looks better
+    assert _gain_at(g, STEP_EXPLOIT, "robust", 0.0025, t_max) <= 0.0
+
+
+def test_transfer_takes_best_responses_of_the_same_role():
+    g = dampedra.Game.paper_case(1)
+    br = best_response(g, "defender", "optimal", evaluations=5, restarts=0, searches=1, segments=4, progress=False)
+    with pytest.raises(ValueError, match="transfer"):
+        best_response(g, "attacker", "robust", transfer=br, progress=False)
+    again = best_response(g, "defender", "pure_pursuit", evaluations=10, restarts=0, searches=1, segments=4,
+                          transfer=[br], progress=False)
+    assert len(again.transfers) == 1 and again.transfers[0] >= 0.0
+
+
+@pytest.mark.slow
+def test_the_judge_finds_the_exploit_a_single_step_judge_wrote_off():
+    """From scratch at the default budget the judge reports a gain against ``"robust"``
+    in the state above (measured: 0.015 to 0.02 for seed 0, and 0.009 to 0.023 for three
+    of seeds 0-3), and the plan's gain holds at dt = 0.001."""
+    g = WRITTEN_OFF
+    br = best_response(g, "attacker", "robust", progress=False)
+    assert br.gain >= 0.005, br
+    assert _gain_at(g, br.plan, "robust", 0.001, br.settings["t_max"]) >= 0.005
 
 
 def test_exploitability_many_in_processes():
