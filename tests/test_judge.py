@@ -380,13 +380,14 @@ def _resolved_values(sim):
 
 def test_case_1_pilot_the_attacker_exploits_a_jump_of_t_star():
     """The pilot finding: in case 1 the attacker's best response against the re-solving
-    optimal defender gains at the default budget, at dt and at dt/4 (measured: 0.022
-    for seed 0; 0.017 to 0.034 for seeds 0-3); replaying its plan at dt = 0.001, a step
-    the judge never saw, keeps at least half of the gain (not a step-size artefact);
-    along the play the re-solved value drops in one step where the first internal
-    tangency jumps ahead, and the certificate flagged near_t_star_jump just before."""
+    optimal defender gains at the default budget given to one search, at dt and at dt/4
+    (measured: 0.033 for seed 0; two searches of half the budget each found 0, 0.027
+    and 0.034 for seeds 0-2); replaying its plan at dt = 0.001, a step the judge never
+    saw, keeps at least half of the gain (not a step-size artefact); along the play the
+    re-solved value drops in one step where the first internal tangency jumps ahead,
+    and the certificate flagged near_t_star_jump just before."""
     g = dampedra.Game.paper_case(1)
-    br = best_response(g, "attacker", "optimal", progress=False)
+    br = best_response(g, "attacker", "optimal", searches=1, progress=False)
     assert br.gain >= 0.01, br
     kw = br.settings
     assert _gain_at(g, br.plan, "optimal", 0.001, kw["t_max"]) >= 0.5 * br.gain
@@ -481,12 +482,12 @@ def test_transfer_takes_best_responses_of_the_same_role():
 @pytest.mark.slow
 def test_the_judge_finds_the_exploit_a_single_step_judge_wrote_off():
     """From scratch at the default budget the judge reports a gain against ``"robust"``
-    in the state above (measured: 0.015 to 0.02 for seed 0, and 0.009 to 0.023 for three
-    of seeds 0-3), and the plan's gain holds at dt = 0.001."""
+    in the state above (measured: 0.030 for seed 0, holding at 0.028 at dt = 0.001;
+    0.018 to 0.035 for seeds 0-3), and the plan's gain holds at dt = 0.001."""
     g = WRITTEN_OFF
     br = best_response(g, "attacker", "robust", progress=False)
-    assert br.gain >= 0.005, br
-    assert _gain_at(g, br.plan, "robust", 0.001, br.settings["t_max"]) >= 0.005
+    assert br.gain >= 0.01, br
+    assert _gain_at(g, br.plan, "robust", 0.001, br.settings["t_max"]) >= 0.01
 
 
 def test_exploitability_many_in_processes():

@@ -311,15 +311,15 @@ def best_response(
         The search's budget, in plays at ``dt`` (a play at the fine step counts
         ``refine``, as its steps do): the responder's own play and the ``transfer``
         plans (judged at both steps), up to 32 constant full-thrust headings (Normal
-        plans, at ``dt``), then ``searches`` independent searches
-        sharing what is left. Each search runs CMA-ES coarse to fine at ``dt`` alone on
-        a third of its share (8 long segments from the best start, refining at
-        ``segments``, ``restarts`` random coarse starts), judges its 4 best distinct
-        plans at both steps, and spends the rest on CMA-ES on the judged objective from
-        the best judged plan (over the 8 long segments, then at ``segments``); there
-        each generation is played at ``dt`` and its better half at the fine step too
-        (the other half ranked below it). The search ends early once the attacker's
-        plan reaches the target at both steps: no plan can do better
+        plans, at ``dt``), then ``searches`` independent searches sharing what is
+        left. Each search runs CMA-ES coarse to fine: half of its share over 8 long
+        segments from the best structured start with wide steps, a quarter refining
+        the best at ``segments``, the rest shared by ``restarts`` random coarse starts
+        (a stage ends early where CMA-ES converges). Every plan is played at ``dt``;
+        one whose loss there beats the best judged plan so far (the only plans that can
+        be the best) is played at the fine step too and ranked by its judged loss, the
+        others by their loss at ``dt``. The search ends early once the attacker's plan
+        reaches the target at both steps: no plan can do better
         (``BestResponse.evaluations`` says what was spent).
     dt : float
         The search's step (see :func:`dampedra.simulate`).
@@ -564,16 +564,6 @@ def best_response(
                 if x0 is None:  # refine the search's best so far at full resolution
                     x0 = min(found, key=lambda fx: fx[0])[1]
                 cma_stage(rng, x0, sigma, min(budget, end_of_share - used), on_coarse, found)
-            # what the stages left (CMA-ES stops where it converges) goes to more random
-            # coarse starts
-            while end_of_share - used >= 4 * 12 and not done():
-                x0 = np.empty(2 * coarse)
-                x0[0::2] = rng.uniform(0.5, 1.0, coarse)
-                x0[1::2] = rng.uniform(-math.pi, math.pi) + rng.normal(0.0, 0.3, coarse)
-                spent = used
-                cma_stage(rng, x0, 1.5, end_of_share - used, True, found)
-                if used == spent:
-                    break
             by_search.append(mine_best[0])
             tick()
     finally:
