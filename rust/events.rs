@@ -29,8 +29,8 @@
 //!
 //! A time interval whose unresolved boxes, taken as one box (where they touch), hold at
 //! most one event by a proof is a *simple* zone of any width, and the search stops there.
-//! The box is off the diagonal, no strand that matters alone crosses the top (`F(T*)`
-//! excludes 0) and either
+//! No strand that matters alone crosses the top in the box (`F(T*)` excludes 0) and
+//! either, off the diagonal,
 //!
 //! * both players' zeros may be in it: the strands that matter alone cannot fold
 //!   (`dF/dsigma` excludes 0) and the Jacobian of `(F_A, F_D)` in `(sigma, t)`, with
@@ -41,17 +41,22 @@
 //! * one player's zeros only: `d2F/dsigma2` excludes 0 and `dF/dt` excludes 0. At each t,
 //!   `F` is strictly convex (or concave) in sigma, so a fold is where its extremum over
 //!   the box is 0; `F` is strictly monotone in t at every sigma, so that extremum is
-//!   strictly monotone in t and is 0 at most once.
+//!   strictly monotone in t and is 0 at most once; or
+//! * near the diagonal, one player's zeros only, with `d2F/dsigma2` excluding 0 over the
+//!   hull of the box and the interval (two zeros there at most with multiplicity, one the
+//!   own root: no fold); the box is clean where the own root's slope `s(t) =
+//!   dF/dsigma(t; x(t))` excludes 0 (no other zero meets the diagonal), and holds one
+//!   event at most where `s' = d2F/dsigma2 - 2 e^{-mu t} v0 . x'` excludes 0.
 //!
 //! The configuration then changes at most once inside the zone: the test at the zone's
 //! ends decides whether it does, and bisection on the test finds where.
 //!
-//! Interval arithmetic rounds outwards by one ulp per operation (the basic operations
-//! are correctly rounded); the kinematics at the ends of an interval (phi1 and phi2 are
+//! Interval arithmetic rounds outwards by one or two ulps per operation (the basic
+//! operations are correctly rounded); the kinematics at the ends of an interval (phi1 and phi2 are
 //! increasing, the decay decreasing) are widened by a relative 1e-14, far above their
 //! few-ulp error.
 
-use crate::kinematics::{grow, phi, Player, Vec2};
+use crate::kinematics::{grow, phi, Phi, Player, Vec2};
 
 /// A closed interval `[lo, hi]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -60,17 +65,17 @@ pub struct Iv {
     pub hi: f64,
 }
 
-/// The next float above x (x itself for NaN and +inf).
+/// A float above x by one or two ulps (x itself for NaN and +inf): for finite x,
+/// `|x| 2^-52` (exact, a power-of-two scaling) is at least one ulp of x, and the smallest
+/// subnormal covers 0 and the subnormals, so the rounded sum is at least the next float.
 #[inline]
 fn up(x: f64) -> f64 {
-    if x.is_nan() || x == f64::INFINITY {
-        x
-    } else if x == 0.0 {
-        f64::from_bits(1)
-    } else if x > 0.0 {
-        f64::from_bits(x.to_bits() + 1)
+    if x.is_finite() {
+        x + (x.abs() * f64::EPSILON + f64::from_bits(1))
+    } else if x == f64::NEG_INFINITY {
+        -f64::MAX
     } else {
-        f64::from_bits(x.to_bits() - 1)
+        x
     }
 }
 /// The next float below x.
@@ -305,7 +310,11 @@ fn widen_pos(lo: f64, hi: f64) -> Iv {
 }
 
 pub fn phi_iv(mu: f64, t0: f64, t1: f64) -> PhiIv {
-    let (a, b) = (phi(mu, t0), phi(mu, t1));
+    phi_span(&phi(mu, t0), &phi(mu, t1))
+}
+
+/// [`phi_iv`] from the kinematics at the interval's two ends.
+fn phi_span(a: &Phi, b: &Phi) -> PhiIv {
     PhiIv {
         decay: widen_pos(b.decay, a.decay).meet_unit(),
         phi1: widen_pos(a.phi1, b.phi1),
@@ -318,6 +327,13 @@ impl Iv {
     fn meet_unit(self) -> Iv {
         Iv::new(self.lo, self.hi.min(1.0))
     }
+}
+
+/// `c = x0 - x + v0 phi1(sigma)` of one family over a box, and at the middle point.
+#[derive(Clone, Copy, Debug)]
+struct Centres {
+    c: IvVec,
+    mid: Option<IvVec>,
 }
 
 /// One player's root family at a box of points: `F`, `dF/dsigma` and `d2F/dsigma2` of
@@ -347,10 +363,25 @@ impl Family {
             .add(IvVec::of(&self.v0, p.phi1))
     }
 
+    /// `c` over the box of points and at the curve's middle point (see [`Local`]),
+    /// computed once for every quantity of the box.
+    #[inline]
+    fn centres(&self, xs: &IvVec, p: &PhiIv, loc: &Local) -> Centres {
+        Centres {
+            c: self.c(xs, p),
+            mid: loc.mid.map(|xm| self.c(&xm, p)),
+        }
+    }
+
+    /// `F = |c|^2 - (k phi2)^2` from `c`.
+    #[inline]
+    fn f_at(&self, c: &IvVec, p: &PhiIv) -> Iv {
+        c.norm_sq().sub(p.phi2.scale(self.k).sqr())
+    }
+
     #[inline]
     pub fn f(&self, xs: &IvVec, p: &PhiIv) -> Iv {
-        let c = self.c(xs, p);
-        c.norm_sq().sub(p.phi2.scale(self.k).sqr())
+        self.f_at(&self.c(xs, p), p)
     }
 
     /// `F` over the box by the centred form along the curve where the local data allow
@@ -358,13 +389,17 @@ impl Family {
     /// enclosure.
     #[inline]
     pub fn f_c(&self, xs: &IvVec, p: &PhiIv, loc: &Local) -> Iv {
-        let plain = self.f(xs, p);
-        match (loc.mid, loc.velocity) {
-            (Some(xm), Some(v)) => {
-                let c = self.c(xs, p);
-                let dfdt = c.x.mul(v.x).add(c.y.mul(v.y)).scale(-2.0);
-                meet(plain, self.f(&xm, p).add(dfdt.mul(loc.dt)))
-            }
+        self.f_cc(&self.centres(xs, p, loc), p, loc)
+    }
+
+    #[inline]
+    fn f_cc(&self, cs: &Centres, p: &PhiIv, loc: &Local) -> Iv {
+        let plain = self.f_at(&cs.c, p);
+        match (cs.mid, loc.velocity) {
+            (Some(cm), Some(v)) => meet(
+                plain,
+                self.f_at(&cm, p).add(cs.c.dot(v).scale(-2.0).mul(loc.dt)),
+            ),
             _ => plain,
         }
     }
@@ -372,11 +407,16 @@ impl Family {
     /// `dF/dsigma` by the centred form along the curve (`d/dx = -2 v0 e^{-mu sigma}`).
     #[inline]
     pub fn fs_c(&self, xs: &IvVec, p: &PhiIv, loc: &Local) -> Iv {
-        let plain = self.fs(xs, p);
-        match (loc.mid, loc.velocity) {
-            (Some(xm), Some(v)) => {
+        self.fs_cc(&self.centres(xs, p, loc), p, loc)
+    }
+
+    #[inline]
+    fn fs_cc(&self, cs: &Centres, p: &PhiIv, loc: &Local) -> Iv {
+        let plain = self.fs_at(&cs.c, p);
+        match (cs.mid, loc.velocity) {
+            (Some(cm), Some(v)) => {
                 let dfdt = v.dot_f(&self.v0).mul(p.decay).scale(-2.0);
-                meet(plain, self.fs(&xm, p).add(dfdt.mul(loc.dt)))
+                meet(plain, self.fs_at(&cm, p).add(dfdt.mul(loc.dt)))
             }
             _ => plain,
         }
@@ -385,7 +425,11 @@ impl Family {
     /// `dF/dsigma = 2 (c . v0) e^{-mu sigma} - 2 k^2 phi2 phi1`.
     #[inline]
     pub fn fs(&self, xs: &IvVec, p: &PhiIv) -> Iv {
-        let c = self.c(xs, p);
+        self.fs_at(&self.c(xs, p), p)
+    }
+
+    #[inline]
+    fn fs_at(&self, c: &IvVec, p: &PhiIv) -> Iv {
         let cv = c.dot_f(&self.v0);
         cv.mul(p.decay)
             .sub(p.phi2.mul(p.phi1).scale(self.k * self.k))
@@ -396,7 +440,11 @@ impl Family {
     /// - 2 k^2 (phi1^2 + phi2 e^{-mu sigma})`.
     #[inline]
     pub fn fss(&self, xs: &IvVec, p: &PhiIv) -> Iv {
-        let c = self.c(xs, p);
+        self.fss_at(&self.c(xs, p), p)
+    }
+
+    #[inline]
+    fn fss_at(&self, c: &IvVec, p: &PhiIv) -> Iv {
         let cv = c.dot_f(&self.v0);
         p.decay
             .sqr()
@@ -671,8 +719,24 @@ pub struct Tracer<'a> {
     pub budget: usize,
 }
 
+/// A sigma range of the search with the kinematics at its two ends (computed once, where
+/// the range is cut).
+#[derive(Clone, Copy, Debug)]
+struct SBox {
+    s0: f64,
+    s1: f64,
+    p0: Phi,
+    p1: Phi,
+}
+
+impl SBox {
+    fn iv(&self) -> Iv {
+        Iv::new(self.s0, self.s1)
+    }
+}
+
 /// A time interval of the breadth-first search with its unresolved sigma boxes.
-type Pending = (f64, f64, Vec<(f64, f64)>);
+type Pending = (f64, f64, Vec<SBox>);
 
 #[derive(Clone, Copy, PartialEq)]
 enum Verdict {
@@ -693,17 +757,24 @@ impl Tracer<'_> {
             return out;
         }
         // the sigma range [0, top] in equal parts to start with
-        let n = 8;
-        let s: Vec<(f64, f64)> = (0..n)
+        let n = 2;
+        let cuts: Vec<(f64, Phi)> = (0..=n)
             .map(|i| {
-                (
-                    self.top * i as f64 / n as f64,
-                    if i + 1 == n {
-                        self.top
-                    } else {
-                        self.top * (i + 1) as f64 / n as f64
-                    },
-                )
+                let c = if i == n {
+                    self.top
+                } else {
+                    self.top * i as f64 / n as f64
+                };
+                (c, phi(self.pair.mu, c))
+            })
+            .collect();
+        let s: Vec<SBox> = cuts
+            .windows(2)
+            .map(|w| SBox {
+                s0: w[0].0,
+                s1: w[1].0,
+                p0: w[0].1,
+                p1: w[1].1,
             })
             .collect();
         // breadth first: every time interval of one depth before the next depth, so that
@@ -751,7 +822,7 @@ impl Tracer<'_> {
         &self,
         t0: f64,
         t1: f64,
-        sboxes: Vec<(f64, f64)>,
+        sboxes: Vec<SBox>,
         out: &mut Vec<(f64, f64, bool)>,
         budget: &mut usize,
         queue: &mut std::collections::VecDeque<Pending>,
@@ -761,35 +832,39 @@ impl Tracer<'_> {
         };
         let tiv = Iv::new(t0, t1);
         let loc = self.pair.local(self.shape, t0, t1);
-        let mut pending: Vec<(f64, f64)> = Vec::new();
+        let mut pending: Vec<SBox> = Vec::new();
         // boxes with at most one event each, held until the others are known
-        let mut held: Vec<(f64, f64)> = Vec::new();
+        let mut held: Vec<SBox> = Vec::new();
+        let (pt0, pt1) = (phi(self.pair.mu, t0), phi(self.pair.mu, t1));
         let mut boxes = 0usize;
         let mut work = sboxes;
         let t_final = t1 - t0 <= self.t_res || xs.x.width().max(xs.y.width()) <= self.x_res;
         // split sigma where its width is what fails the box (the box is clean at the
         // middle sigma), else leave it to the halves in t
-        let refine = |(s0, s1): (f64, f64), work: &mut Vec<_>, pending: &mut Vec<_>| {
+        let refine = |b: SBox, work: &mut Vec<SBox>, pending: &mut Vec<SBox>| {
+            let (s0, s1) = (b.s0, b.s1);
             if (t_final || s1 - s0 > 2.0 * (t1 - t0)) && s1 - s0 > self.t_res * s1.max(1.0) {
                 let m = 0.5 * (s0 + s1);
-                work.push((s0, m));
-                work.push((m, s1));
+                let pm = phi(self.pair.mu, m);
+                work.push(SBox { s1: m, p1: pm, ..b });
+                work.push(SBox { s0: m, p0: pm, ..b });
             } else {
-                pending.push((s0, s1));
+                pending.push(b);
             }
         };
+        let check = |b: &SBox| self.check(&xs, &loc, tiv, b, (&pt0, &pt1));
         loop {
-            while let Some((s0, s1)) = work.pop() {
+            while let Some(b) = work.pop() {
                 if *budget == 0 {
                     out.push((t0, t1, false));
                     return boxes;
                 }
                 *budget -= 1;
                 boxes += 1;
-                match self.check(&xs, &loc, tiv, Iv::new(s0, s1)) {
+                match check(&b) {
                     Verdict::Clean => {}
-                    Verdict::Single => held.push((s0, s1)),
-                    Verdict::Split => refine((s0, s1), &mut work, &mut pending),
+                    Verdict::Single => held.push(b),
+                    Verdict::Split => refine(b, &mut work, &mut pending),
                 }
             }
             if pending.is_empty() && held.is_empty() {
@@ -797,17 +872,22 @@ impl Tracer<'_> {
             }
             // the unresolved boxes as one box where they touch: at most one event in it
             // (its own proof, on its own edges) makes the interval a simple zone
-            let mut all: Vec<(f64, f64)> = pending.iter().chain(held.iter()).copied().collect();
-            all.sort_by(|a, b| a.0.total_cmp(&b.0));
-            if all.windows(2).all(|w| w[0].1 >= w[1].0) {
-                let merged = Iv::new(all[0].0, all.iter().fold(all[0].1, |m, b| m.max(b.1)));
+            let mut all: Vec<SBox> = pending.iter().chain(held.iter()).copied().collect();
+            all.sort_by(|a, b| a.s0.total_cmp(&b.s0));
+            if all.windows(2).all(|w| w[0].s1 >= w[1].s0) {
+                let top = all.iter().fold(all[0], |m, b| if b.s1 > m.s1 { *b } else { m });
+                let merged = SBox {
+                    s1: top.s1,
+                    p1: top.p1,
+                    ..all[0]
+                };
                 if *budget == 0 {
                     out.push((t0, t1, false));
                     return boxes;
                 }
                 *budget -= 1;
                 boxes += 1;
-                match self.check(&xs, &loc, tiv, merged) {
+                match check(&merged) {
                     Verdict::Clean => return boxes,
                     Verdict::Single => {
                         out.push((t0, t1, true));
@@ -837,26 +917,30 @@ impl Tracer<'_> {
         boxes
     }
 
-    fn check(&self, xs: &IvVec, loc: &Local, t: Iv, s: Iv) -> Verdict {
+    fn check(&self, xs: &IvVec, loc: &Local, t: Iv, b: &SBox, tp: (&Phi, &Phi)) -> Verdict {
         if !xs.is_finite() {
             return Verdict::Split;
         }
+        let s = b.iv();
         let near_diag = s.lo <= t.hi && s.hi >= t.lo;
-        let ps = phi_iv(self.pair.mu, s.lo, s.hi);
+        let ps = phi_span(&b.p0, &b.p1);
         let mut hull_phi: Option<(PhiIv, PhiIv)> = None;
+        let cs = [
+            self.roles[0].family.centres(xs, &ps, loc),
+            self.roles[1].family.centres(xs, &ps, loc),
+        ];
         // per player: may it have a strand (other than its own root) in the box?
         let mut present = [false; 2];
         for (i, r) in self.roles.iter().enumerate() {
-            if r.family.f_c(xs, &ps, loc).excludes_zero() {
+            if r.family.f_cc(&cs[i], &ps, loc).excludes_zero() {
                 continue;
             }
             if r.own > 0 {
-                let h = s.hull(t);
+                // over t, and over the hull of the box and t (its ends are ends of one)
                 let (pt, hp) = *hull_phi.get_or_insert_with(|| {
-                    (
-                        phi_iv(self.pair.mu, t.lo, t.hi),
-                        phi_iv(self.pair.mu, h.lo, h.hi),
-                    )
+                    let lo = if b.s0 <= t.lo { &b.p0 } else { tp.0 };
+                    let hi = if b.s1 >= t.hi { &b.p1 } else { tp.1 };
+                    (phi_span(tp.0, tp.1), phi_span(lo, hi))
                 });
                 let q = r.family.divided(r.own, xs, s, t, &pt, &hp, loc.slopes[i]);
                 if q.excludes_zero() {
@@ -880,12 +964,12 @@ impl Tracer<'_> {
                 }
                 let mut col = [(Iv::point(0.0), Iv::point(0.0)); 2];
                 for (i, r) in self.roles.iter().enumerate() {
-                    let fs = r.family.fs_c(xs, &ps, loc);
+                    let fs = r.family.fs_cc(&cs[i], &ps, loc);
                     if r.alone && (!fs.excludes_zero() || !self.top_clean(r, xs, loc, s)) {
                         return Verdict::Split;
                     }
                     // dF/dt along the curve: dF/dx . x' = -2 c . x'
-                    col[i] = (fs, r.family.c(xs, &ps).dot(v).scale(-2.0));
+                    col[i] = (fs, cs[i].c.dot(v).scale(-2.0));
                 }
                 let det = col[0].0.mul(col[1].1).sub(col[0].1.mul(col[1].0));
                 if det.excludes_zero() {
@@ -904,22 +988,49 @@ impl Tracer<'_> {
                     // this player's strands matter only where they meet the other's
                     return Verdict::Clean;
                 }
-                if near_diag {
-                    return Verdict::Split;
-                }
                 let r = &self.roles[i];
+                if near_diag {
+                    // F strictly convex or concave in sigma over the hull of the box and
+                    // the interval: with the own root, two zeros there at most, counted
+                    // with multiplicity, so no fold; clean where the own root stays simple
+                    // (its slope excludes 0 over the interval: no other zero meets the
+                    // diagonal)
+                    let (Some((pt, hp)), Some(slope), 1) = (hull_phi, loc.slopes[i], r.own) else {
+                        return Verdict::Split;
+                    };
+                    if !r.family.fss(xs, &hp).excludes_zero() || !self.top_clean(r, xs, loc, s) {
+                        return Verdict::Split;
+                    }
+                    if slope.excludes_zero() {
+                        return Verdict::Clean;
+                    }
+                    // the other zero meets the diagonal once at most: the own slope
+                    // F_sigma(t; x(t)) is strictly monotone, its derivative F_sigma_sigma
+                    // - 2 e^{-mu t} v0 . x' excluding 0 (d/dx F_sigma = -2 v0 e^{-mu sigma})
+                    let Some(v) = loc.velocity else {
+                        return Verdict::Split;
+                    };
+                    let ds = r
+                        .family
+                        .fss(xs, &pt)
+                        .sub(v.dot_f(&r.family.v0).mul(pt.decay).scale(2.0));
+                    return if ds.excludes_zero() {
+                        Verdict::Single
+                    } else {
+                        Verdict::Split
+                    };
+                }
                 if !self.top_clean(r, xs, loc, s) {
                     return Verdict::Split;
                 }
-                if r.family.fs_c(xs, &ps, loc).excludes_zero() {
+                if r.family.fs_cc(&cs[i], &ps, loc).excludes_zero() {
                     return Verdict::Clean;
                 }
                 // a fold, at most once: convex or concave in sigma, monotone in t
                 let Some(v) = loc.velocity else {
                     return Verdict::Split;
                 };
-                if r.family.fss(xs, &ps).excludes_zero() && r.family.c(xs, &ps).dot(v).excludes_zero()
-                {
+                if r.family.fss_at(&cs[i].c, &ps).excludes_zero() && cs[i].c.dot(v).excludes_zero() {
                     Verdict::Single
                 } else {
                     Verdict::Split
@@ -941,6 +1052,46 @@ impl Tracer<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn up_and_down_step_past_their_argument() {
+        let xs = [
+            0.0,
+            -0.0,
+            f64::from_bits(1),
+            -f64::from_bits(1),
+            f64::MIN_POSITIVE,
+            1.0,
+            1.0 - f64::EPSILON / 2.0,
+            -1.0,
+            3.0e-300,
+            1.5e300,
+            f64::MAX,
+            -f64::MAX,
+            0.1,
+            -7.25,
+        ];
+        // the next float by its bits (the reference; f64::next_up is newer than the MSRV)
+        let next = |x: f64| -> f64 {
+            if x == f64::INFINITY {
+                x
+            } else if x == 0.0 {
+                f64::from_bits(1)
+            } else if x > 0.0 {
+                f64::from_bits(x.to_bits() + 1)
+            } else {
+                f64::from_bits(x.to_bits() - 1)
+            }
+        };
+        let prev = |x: f64| -next(-x);
+        for x in xs {
+            assert!(up(x) > x && up(x) <= next(next(x)), "{x}");
+            assert!(down(x) < x && down(x) >= prev(prev(x)), "{x}");
+        }
+        assert_eq!(up(f64::NEG_INFINITY), -f64::MAX);
+        assert_eq!(up(f64::INFINITY), f64::INFINITY);
+        assert!(up(f64::NAN).is_nan());
+    }
 
     #[test]
     fn interval_operations_enclose_their_results() {

@@ -144,7 +144,7 @@ const ZONE_X_RES: f64 = 1e-11;
 /// enclosure: up to this (relative to the length scale) it counts as resolved.
 const ZONE_V_RES: f64 = 1e-8;
 /// Boxes one event search may examine before it reports the rest unresolved.
-const ZONE_BUDGET: usize = 1_500;
+const ZONE_BUDGET: usize = 1_000;
 /// Offsets (relative to the local length scale) at which R_I labels are looked for.
 const PROBE: f64 = 1e-7;
 const PROBE_DIRECTIONS: usize = 8;
@@ -649,10 +649,14 @@ impl Solver {
         let ta = self.cl.attacker.times(x, &mut h.attacker);
         let td = self.cl.defender.times(x, &mut h.defender);
         let st = self.status_roots(c, t, &x, &ta, &td, None);
-        // with R_III, the event search covers only the ADR's events on L (see
-        // [`Solver::runs`]): the rest is decided by the test at the piece's ends
-        let sensitive = self.safe || self.include_r_iii || !matches!(c, Curve::L(_));
-        (self.safe_filter(c, t, &x, st), sensitive)
+        (self.safe_filter(c, t, &x, st), self.sensitive(c))
+    }
+
+    /// Whether the test on curve `c` reads more than the ADR's events on L, which the
+    /// event search covers (see [`Solver::runs`]): R_III, the safe paths, the other
+    /// curves. Such pieces are decided by the test at their ends and bisection.
+    fn sensitive(&self, c: Curve) -> bool {
+        self.safe || self.include_r_iii || !matches!(c, Curve::L(_))
     }
 
     /// For the safe value: the status where the point is reached along a certified-safe
@@ -934,10 +938,11 @@ impl Solver {
         // pieces between the zones, and the zones decided by the test at their ends: the
         // simple ones (at most one event inside, so the ends and bisection on the test
         // decide them) and those the budget left wide: (start, end, by the ends)
-        let mut cuts: Vec<(f64, f64, bool)> = Vec::with_capacity(2 * z.zones.len() + 1);
+        // (start, end, by the ends, simple)
+        let mut cuts: Vec<(f64, f64, bool, bool)> = Vec::with_capacity(2 * z.zones.len() + 1);
         let mut lo = ta;
         for (k, &(z0, z1)) in z.zones.iter().enumerate() {
-            cuts.push((lo, z0.max(lo), false));
+            cuts.push((lo, z0.max(lo), false, false));
             let hi = z1.min(tb).max(lo);
             let wide = z.simple[k]
                 || self
@@ -945,20 +950,34 @@ impl Solver {
                     .enclose(self.tracer(curve).shape, z0.max(lo), hi)
                     .is_some_and(|x| !(x.x.width().max(x.y.width()) <= ZONE_V_RES * self.scale));
             if wide && hi > z0.max(lo) {
-                cuts.push((z0.max(lo), hi, true));
+                cuts.push((z0.max(lo), hi, true, z.simple[k]));
             }
             lo = hi;
         }
-        cuts.push((lo, tb, false));
+        cuts.push((lo, tb, false, false));
         let mut pieces: Vec<(f64, f64, Kind, bool)> = Vec::with_capacity(cuts.len() + 2);
-        for (n, &(s0, s1, wide)) in cuts.iter().enumerate() {
+        // the test at the last end evaluated (simple zones follow each other)
+        let mut last: Option<(f64, Kind)> = None;
+        let sensitive = self.sensitive(curve);
+        for (n, &(s0, s1, wide, simple)) in cuts.iter().enumerate() {
             if !(s1 > s0) {
+                continue;
+            }
+            let joined = n > 0;
+            if simple && !sensitive {
+                // one change at most inside: the ends decide, bisection finds it
+                let k0 = match last {
+                    Some((t, k)) if t == s0 => k,
+                    _ => self.status(curve, s0, &mut tr.hints).kind,
+                };
+                let k1 = self.status(curve, s1, &mut tr.hints).kind;
+                last = Some((s1, k1));
+                self.split_by_ends(curve, (s0, k0), (s1, k1), joined, &mut pieces, &mut tr.hints);
                 continue;
             }
             let mid = 0.5 * (s0 + s1);
             let (st, sensitive) =
                 self.status_sensitivity(curve, mid, self.point(curve, mid), &mut tr.hints);
-            let joined = n > 0;
             if !sensitive && !wide {
                 pieces.push((s0, s1, st.kind, joined));
                 continue;
@@ -1453,10 +1472,11 @@ impl Solver {
         if !alternatives.is_empty() {
             sol.caveats.insert(Caveat::Tie);
         }
-        // a zone the budget leaves wide is searched by the test at its ends, as before the
-        // event search; flagging it (`!complete`) would take the certificate from about 2 %
-        // of states, so it is not set yet (see docs/theory: Events along the curves)
-        let _ = complete;
+        // a zone the budget left wide was searched by the test at its ends and bisection:
+        // feasibility there is not proven (docs/theory: Events along the curves)
+        if !complete {
+            sol.caveats.insert(Caveat::UnresolvedEvent);
+        }
         (sol, alternatives)
     }
 
@@ -1648,6 +1668,63 @@ mod tests {
         let two = Caveats::when(true, Caveat::NearTStarJump) | Caveats::of(Caveat::TargetInRII);
         assert_eq!(two.bits(), 0b10100);
         assert_eq!(Caveat::NAMES[4], "near_t_star_jump");
+    }
+
+    #[test]
+    fn simple_zones_hold_one_change_of_the_test_at_most() {
+        // a simple zone is decided by its ends because it holds one event at most: the
+        // test, sampled densely across every simple zone of random states, changes once
+        // at most there
+        let mut seed = 4242u64;
+        let mut rnd = |lo: f64, hi: f64| {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let (mut zones, mut changed) = (0usize, 0usize);
+        for _ in 0..60 {
+            let g = GameState {
+                attacker: Player::new(
+                    [rnd(-2.0, 2.0), rnd(-2.0, 2.0)],
+                    [rnd(-1.5, 1.5), rnd(-1.5, 1.5)],
+                    1.0,
+                ),
+                defender: Player::new(
+                    [rnd(-2.0, 2.0), rnd(-2.0, 2.0)],
+                    [rnd(-1.5, 1.5), rnd(-1.5, 1.5)],
+                    2.0,
+                ),
+                mu: [0.0, 0.5, 1.0, 2.0][(rnd(0.0, 4.0) as usize).min(3)],
+            };
+            let sv = Solver::new(g, Vec2::new(rnd(-0.5, 0.5), rnd(-0.5, 0.5)), false);
+            for mut tr in sv.tracks() {
+                if !matches!(tr.curve, Curve::L(_)) {
+                    continue;
+                }
+                for i in 0..tr.ts.len() - 1 {
+                    let z = sv.tracer(tr.curve).zones(tr.ts[i], tr.ts[i + 1]);
+                    for (k, &(z0, z1)) in z.zones.iter().enumerate() {
+                        if !z.simple[k] || zones >= 400 {
+                            continue;
+                        }
+                        zones += 1;
+                        let n = 60;
+                        let kinds: Vec<Kind> = (0..=n)
+                            .map(|j| {
+                                let t = z0 + (z1 - z0) * j as f64 / n as f64;
+                                sv.status(tr.curve, t, &mut tr.hints).kind
+                            })
+                            .collect();
+                        let changes = kinds.windows(2).filter(|w| w[0] != w[1]).count();
+                        assert!(changes <= 1, "{g:?} zone ({z0}, {z1}): {kinds:?}");
+                        changed += changes;
+                    }
+                }
+            }
+        }
+        assert!(zones >= 50, "only {zones} simple zones");
+        assert!(changed > 0, "no simple zone held a change");
     }
 
     #[test]

@@ -174,3 +174,14 @@ def test_hypothesis_points(x, y, vx, vy, u, mu, px, py):
     tol = ref.tolerance()[0]
     ok = ~np.isnan(ref.times[0])
     assert np.all(np.abs(rt.times[ok] - ref.times[0, ok]) <= tol[ok])
+
+
+def test_array_results_compare_by_identity_and_hash():
+    """Results that hold arrays compare by identity (element-wise == of arrays has no truth
+    value), so == and hash work and sets and dict keys can hold them."""
+    p = dampedra.Player((0.2, -0.1), (0.8, 0.3), 1.0)
+    a = dampedra.reaching_times(p, 1.0, [[0.5, 0.5], [1.0, -1.0]])
+    b = dampedra.reaching_times(p, 1.0, [[0.5, 0.5], [1.0, -1.0]])
+    m = dampedra.mrr_boundary(p, 1.0, n=64)
+    assert a == a and a != b and m == m
+    assert len({a, b, m}) == 3

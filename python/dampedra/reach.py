@@ -88,7 +88,7 @@ def isochrone(player: Player, damping: float, t: Any) -> tuple[np.ndarray, np.nd
     return c.reshape(arr.shape + (2,)), r.reshape(arr.shape)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ReachingTimes:
     """Reaching times of a set of points (paper Def. "Reaching Time").
 
@@ -190,7 +190,7 @@ def cusp_time(player: Player, damping: float) -> float:
     return float(_core.cusp_time(player._core(), _damping(damping)))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class MRRBoundary:
     """Boundary of a player's multiple reachable region (paper eq. boundary).
 
