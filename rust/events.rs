@@ -875,7 +875,9 @@ impl Tracer<'_> {
             let mut all: Vec<SBox> = pending.iter().chain(held.iter()).copied().collect();
             all.sort_by(|a, b| a.s0.total_cmp(&b.s0));
             if all.windows(2).all(|w| w[0].s1 >= w[1].s0) {
-                let top = all.iter().fold(all[0], |m, b| if b.s1 > m.s1 { *b } else { m });
+                let top = all
+                    .iter()
+                    .fold(all[0], |m, b| if b.s1 > m.s1 { *b } else { m });
                 let merged = SBox {
                     s1: top.s1,
                     p1: top.p1,
@@ -1030,7 +1032,8 @@ impl Tracer<'_> {
                 let Some(v) = loc.velocity else {
                     return Verdict::Split;
                 };
-                if r.family.fss_at(&cs[i].c, &ps).excludes_zero() && cs[i].c.dot(v).excludes_zero() {
+                if r.family.fss_at(&cs[i].c, &ps).excludes_zero() && cs[i].c.dot(v).excludes_zero()
+                {
                     Verdict::Single
                 } else {
                     Verdict::Split

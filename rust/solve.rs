@@ -972,7 +972,14 @@ impl Solver {
                 };
                 let k1 = self.status(curve, s1, &mut tr.hints).kind;
                 last = Some((s1, k1));
-                self.split_by_ends(curve, (s0, k0), (s1, k1), joined, &mut pieces, &mut tr.hints);
+                self.split_by_ends(
+                    curve,
+                    (s0, k0),
+                    (s1, k1),
+                    joined,
+                    &mut pieces,
+                    &mut tr.hints,
+                );
                 continue;
             }
             let mid = 0.5 * (s0 + s1);
