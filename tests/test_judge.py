@@ -260,7 +260,7 @@ def test_best_response_replays_exactly():
     """The plan replays exactly at both steps of the judge (dt and dt / refine), the
     baselines are the plain simulations at both, and the gain is the smaller gain."""
     g = dampedra.Game.paper_case(1)
-    br = best_response(g, "attacker", "optimal", evaluations=80, restarts=1, progress=False)
+    br = best_response(g, "attacker", "optimal", evaluations=80, restarts=1, searches=2, progress=False)
     kw = {k: br.settings[k] for k in ("dt", "capture_radius", "target_radius", "t_max")}
     assert br.settings["refine"] == 4 and br.settings["searches"] == 2
     r = dampedra.simulate(g, attacker=br.plan, defender="optimal", **kw)
@@ -381,13 +381,13 @@ def _resolved_values(sim):
 def test_case_1_pilot_the_attacker_exploits_a_jump_of_t_star():
     """The pilot finding: in case 1 the attacker's best response against the re-solving
     optimal defender gains at the default budget given to one search, at dt and at dt/4
-    (measured: 0.033 for seed 0; two searches of half the budget each found 0, 0.027
-    and 0.034 for seeds 0-2); replaying its plan at dt = 0.001, a step the judge never
+    (the default: measured 0.033 for seed 0; two searches of half the budget each
+    found 0, 0.027 and 0.034 for seeds 0-2); replaying its plan at dt = 0.001, a step the judge never
     saw, keeps at least half of the gain (not a step-size artefact); along the play the
     re-solved value drops in one step where the first internal tangency jumps ahead,
     and the certificate flagged near_t_star_jump just before."""
     g = dampedra.Game.paper_case(1)
-    br = best_response(g, "attacker", "optimal", searches=1, progress=False)
+    br = best_response(g, "attacker", "optimal", progress=False)
     assert br.gain >= 0.01, br
     kw = br.settings
     assert _gain_at(g, br.plan, "optimal", 0.001, kw["t_max"]) >= 0.5 * br.gain
@@ -481,11 +481,13 @@ def test_transfer_takes_best_responses_of_the_same_role():
 
 @pytest.mark.slow
 def test_the_judge_finds_the_exploit_a_single_step_judge_wrote_off():
-    """From scratch at the default budget the judge reports a gain against ``"robust"``
-    in the state above (measured: 0.030 for seed 0, holding at 0.028 at dt = 0.001;
-    0.018 to 0.035 for seeds 0-3), and the plan's gain holds at dt = 0.001."""
+    """From scratch at the default budget in two searches the judge reports a gain
+    against ``"robust"`` in the state above (measured: 0.030 for seed 0, holding at
+    0.028 at dt = 0.001; 0.018 to 0.035 for seeds 0-3), and the plan's gain holds at
+    dt = 0.001. (One search of the whole budget found 0.041 for seed 0, a plan that
+    exploits dt/4 in turn: 0.2001 from the target at dt = 0.001.)"""
     g = WRITTEN_OFF
-    br = best_response(g, "attacker", "robust", progress=False)
+    br = best_response(g, "attacker", "robust", searches=2, progress=False)
     assert br.gain >= 0.01, br
     assert _gain_at(g, br.plan, "robust", 0.001, br.settings["t_max"]) >= 0.01
 

@@ -130,7 +130,10 @@ class BestResponse:
         searches.
     searches : tuple of float
         The gain (as ``gain``) of the best plan of each independent search, in the order
-        of their seeds; ``gain`` is the largest.
+        of their seeds; ``gain`` is the largest. Every search starts from the structured
+        starts (the own play, the transfers, the constant headings), so their best is a
+        floor of each; once a plan reaches the target at both steps no further search
+        runs (nothing can do better), and the tuple holds the searches that ran.
     spread : float
         ``max(searches) - min(searches)``: how much the independent searches disagree
         (0 for a single search). A large spread says the search budget is too small for
@@ -277,7 +280,7 @@ def best_response(
     restarts: int = 4,
     dt: float = 0.01,
     refine: int = 4,
-    searches: int = 2,
+    searches: int = 1,
     transfer: Any = None,
     capture_radius: float = 0.005,
     target_radius: Optional[float] = None,
@@ -327,9 +330,12 @@ def best_response(
         The fine step is ``dt / refine`` (4: the plan's gain must hold at a quarter of
         the step); 1 judges at ``dt`` alone.
     searches : int
-        Independent searches (their own random generators, from ``seed``); the best plan
-        of all is returned, each one's gain in ``BestResponse.searches`` and their
-        spread in ``BestResponse.spread``.
+        Independent searches (their own random generators, from ``seed``) sharing the
+        budget; the best plan of all is returned, each one's gain in
+        ``BestResponse.searches`` and their spread in ``BestResponse.spread``. Each
+        search gets ``1 / searches`` of the budget, so give ``evaluations`` in
+        proportion: a search of half the default budget misses exploits that one of the
+        whole budget finds (in case 1, seed 0: none against 0.033).
     transfer : Plan, BestResponse or a sequence of them, optional
         Plans of the same role found elsewhere, typically the exploits of another
         opponent (``best_response(game, "attacker", "optimal").plan`` tried against
