@@ -417,7 +417,7 @@ def _team_strategies(value: Any, count: int, role: str, name: str, kw: dict) -> 
         items = list(value)
         if len(items) != count:
             raise ValueError(f"{name} must hold one strategy per {role} ({count}), got {len(items)}")
-    out = []
+    out: list = []
     for k, item in enumerate(items):
         who = f"{name}[{k}]" if not (isinstance(value, str) or callable(value)) else name
         try:
