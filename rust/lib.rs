@@ -11,6 +11,7 @@ pub mod events;
 pub mod kinematics;
 pub mod reach;
 pub mod regions;
+pub mod residual;
 pub mod roots;
 pub mod sim;
 pub mod solve;

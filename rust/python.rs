@@ -25,6 +25,7 @@ use crate::reach::f_many;
 use crate::reach::{reaching_times_many, Reach};
 use crate::regions::Label;
 use crate::regions::{classify_many, classify_rows, with_threads, Classifier, Grid};
+use crate::residual::{isaacs_residual_many, Residual, RESIDUAL_STEP};
 use crate::solve::{
     solve_many, solve_pairs, Alternative, Caveat, Solution, Solver, Strategy, Winner,
 };
@@ -815,6 +816,93 @@ fn solve_batch_py<'py>(
     Ok(batch_arrays(py, &sols))
 }
 
+type Residuals<'py> = (
+    Bound<'py, PyArray1<u8>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray2<f64>>,
+);
+
+/// The Isaacs residual of V at many states `(n, 8)` (docs/theory: The Isaacs residual):
+/// `(verdict u8, residual, bound, gradient (n, 8))`, verdicts by `RESIDUAL_NAMES`; the
+/// residual, bound and gradient are NaN where the verdict is "jump" or "attacker_wins".
+#[pyfunction(name = "isaacs_residual")]
+#[allow(clippy::too_many_arguments)]
+fn isaacs_residual_py<'py>(
+    py: Python<'py>,
+    states: PyReadonlyArray2<'py, f64>,
+    attacker_accel: f64,
+    defender_accel: f64,
+    damping: f64,
+    target: [f64; 2],
+    include_r_iii: bool,
+    step: f64,
+    threads: usize,
+) -> PyResult<Residuals<'py>> {
+    if states.shape()[1] != 8 {
+        return Err(shape_error(
+            "states",
+            "of shape (n, 8)",
+            format!("{:?}", states.shape()),
+        ));
+    }
+    let s = contiguous("states", &states)?;
+    check_range("states", s)?;
+    check_range("target", &target)?;
+    if !(step > 0.0 && step <= 0.1) {
+        return Err(CoreError::invalid(ErrorKind::OutOfRange, "step", "in (0, 0.1]", step).into());
+    }
+    game(
+        ([0.0, 0.0], [0.0, 0.0], attacker_accel),
+        ([0.0, 0.0], [0.0, 0.0], defender_accel),
+        damping,
+    )?;
+    let n = s.len() / 8;
+    // 33 solves a state
+    let res = interruptible(py, n * 33 * SOLVE_UNITS, |stop| {
+        let mut out = vec![Residual::AttackerWins; n];
+        let t = Vec2::new(target[0], target[1]);
+        with_threads(threads, || {
+            isaacs_residual_many(
+                s,
+                attacker_accel,
+                defender_accel,
+                damping,
+                t,
+                include_r_iii,
+                step,
+                &mut out,
+                stop,
+            )
+        })?;
+        Ok(out)
+    })?;
+    let verdict: Vec<u8> = res.iter().map(|r| r.code()).collect();
+    let mut h = vec![f64::NAN; n];
+    let mut bound = vec![f64::NAN; n];
+    let mut grad = Array2::<f64>::from_elem((n, 8), f64::NAN);
+    for (i, r) in res.iter().enumerate() {
+        if let Residual::Value {
+            h: hv,
+            bound: b,
+            gradient,
+        } = r
+        {
+            h[i] = *hv;
+            bound[i] = *b;
+            for k in 0..8 {
+                grad[[i, k]] = gradient[k];
+            }
+        }
+    }
+    Ok((
+        verdict.into_pyarray(py),
+        h.into_pyarray(py),
+        bound.into_pyarray(py),
+        grad.into_pyarray(py),
+    ))
+}
+
 /// The batch arrays of many solutions (see `solve_batch`).
 fn batch_arrays<'py>(py: Python<'py>, sols: &[Solution]) -> Batch<'py> {
     let n = sols.len();
@@ -905,6 +993,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve_py, m)?)?;
     m.add_function(wrap_pyfunction!(feasible_runs_py, m)?)?;
     m.add_function(wrap_pyfunction!(solve_batch_py, m)?)?;
+    m.add_function(wrap_pyfunction!(isaacs_residual_py, m)?)?;
     m.add_function(wrap_pyfunction!(solve_pairs_py, m)?)?;
     let py = m.py();
     m.add(
@@ -926,6 +1015,8 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("WINNER_NAMES", Winner::NAMES.to_vec())?;
     m.add("SOLUTION_STRATEGY_NAMES", Strategy::NAMES.to_vec())?;
     m.add("CAVEAT_NAMES", Caveat::NAMES.to_vec())?;
+    m.add("RESIDUAL_NAMES", Residual::NAMES.to_vec())?;
+    m.add("RESIDUAL_STEP", RESIDUAL_STEP)?;
     sim::register(m)?;
     Ok(())
 }

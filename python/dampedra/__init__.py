@@ -16,7 +16,18 @@ from ._core import (
     __version__,
 )
 from .game import PAPER_CASES, Game, Player
-from .solve import CAVEATS, Alternative, FeasibleRun, Solution, caveat_names, feasible_runs, solve
+from .solve import (
+    CAVEATS,
+    RESIDUAL_NAMES,
+    Alternative,
+    FeasibleRun,
+    IsaacsResidual,
+    Solution,
+    caveat_names,
+    feasible_runs,
+    isaacs_residual,
+    solve,
+)
 from .simulate import GameState, SimulationResult, simulate
 from .montecarlo import (
     BatchResult,
@@ -83,6 +94,9 @@ __all__ = [
     "Solution",
     "FeasibleRun",
     "feasible_runs",
+    "IsaacsResidual",
+    "RESIDUAL_NAMES",
+    "isaacs_residual",
     "caveat_names",
     "solve",
     "BatchResult",

@@ -29,6 +29,7 @@ __all__ = [
     "solve",
     "feasible_runs",
     "solve_batch",
+    "isaacs_residual",
     "solve_pairs",
     "InvalidArgumentError",
     "NonFiniteError",
@@ -45,6 +46,8 @@ __all__ = [
     "WINNER_NAMES",
     "SOLUTION_STRATEGY_NAMES",
     "CAVEAT_NAMES",
+    "RESIDUAL_NAMES",
+    "RESIDUAL_STEP",
     "first_event",
     "advance",
     "strategy_control",
@@ -118,6 +121,17 @@ def solve_batch(
     threads: int,
 ) -> Tuple[_U8, _U8, _F64, _F64, _F64, _U8]: ...
 
+def isaacs_residual(
+    states: _F64,
+    attacker_accel: float,
+    defender_accel: float,
+    damping: float,
+    target: Tuple[float, float],
+    include_r_iii: bool,
+    step: float,
+    threads: int,
+) -> Tuple[_U8, _F64, _F64, _F64]: ...
+
 def solve_pairs(
     attackers: _F64,
     defenders: _F64,
@@ -132,6 +146,8 @@ REGION_LABEL_NAMES: List[str]
 WINNER_NAMES: List[str]
 SOLUTION_STRATEGY_NAMES: List[str]
 CAVEAT_NAMES: List[str]
+RESIDUAL_NAMES: List[str]
+RESIDUAL_STEP: float
 STRATEGY_NAMES: List[str]
 ENDING_NAMES: List[str]
 

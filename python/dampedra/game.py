@@ -12,7 +12,7 @@ from ._validate import OutOfRangeError, pair, real, same_point_error
 
 if TYPE_CHECKING:  # the result types live in modules that import this one
     from .regions import LCurve, RegionMap
-    from .solve import FeasibleRun, Solution
+    from .solve import FeasibleRun, IsaacsResidual, Solution
 
 __all__ = ["Player", "Game"]
 
@@ -163,6 +163,16 @@ class Game:
         from .solve import feasible_runs
 
         return feasible_runs(self, include_r_iii)
+
+    def isaacs_residual(self, include_r_iii: bool = True, step: Optional[float] = None) -> "IsaacsResidual":
+        """The Isaacs residual of the value V here, from central differences of the exact
+        solver at two steps: whether V satisfies the Isaacs equation (``"zero"``), the
+        attacker or the defender can do better (``"negative"`` / ``"positive"``), or V is
+        not differentiable here (``"jump"``). See :class:`dampedra.IsaacsResidual`
+        (docs/theory: The Isaacs residual)."""
+        from .solve import RESIDUAL_STEP, isaacs_residual
+
+        return isaacs_residual(self, include_r_iii, RESIDUAL_STEP if step is None else step)
 
     @classmethod
     def paper_case(cls, case: int) -> "Game":

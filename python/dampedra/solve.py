@@ -413,3 +413,76 @@ def feasible_runs(game: "Game", include_r_iii: bool = True) -> list[FeasibleRun]
     runs, _complete = _core.feasible_runs(game.attacker._core(), game.defender._core(), game.damping, game.target,
                                           bool(include_r_iii))
     return [FeasibleRun(c, float(a), float(b), k) for c, a, b, k in runs]
+
+
+# ------------------------------------------------------------------------- Isaacs residual
+
+#: The residual's verdicts, indexed by the core's codes (docs/theory: The Isaacs residual).
+RESIDUAL_NAMES: tuple = tuple(_core.RESIDUAL_NAMES)
+
+#: Default step of the residual's central differences (the second is half of it),
+#: relative to the game's length scale.
+RESIDUAL_STEP: float = float(_core.RESIDUAL_STEP)
+
+_VERDICT_TEXT = {
+    "zero": "zero within its bound: V satisfies the Isaacs equation here",
+    "negative": "negative: the attacker can lower V whatever the defender does, so V is not the value here",
+    "positive": "positive: the defender can raise V whatever the attacker does, so V is not the value here",
+    "jump": "V jumps or has a kink within the steps: not differentiable here, so no residual",
+    "attacker_wins": "the attacker wins: V is not a defender's distance here",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class IsaacsResidual:
+    """The Isaacs residual of the value V at one state (docs/theory: The Isaacs residual).
+
+    ``H = grad_xA V . vA + grad_xD V . vD - mu (vA . grad_vA V + vD . grad_vD V)
+    - u_A |grad_vA V| + u_D |grad_vD V|``, from central differences of the exact solver
+    at two steps.
+
+    Attributes
+    ----------
+    verdict : str
+        One of :data:`RESIDUAL_NAMES`: ``"zero"`` (``|H| <= bound``), ``"negative"``,
+        ``"positive"``, ``"jump"`` (V not differentiable within the steps: no number) or
+        ``"attacker_wins"``.
+    value : float
+        H at the smaller step (NaN for ``"jump"`` and ``"attacker_wins"``).
+    bound : float
+        The estimate of H's error: the difference of the two steps' H plus the rounding
+        of the solver's values through the differences.
+    gradient : numpy.ndarray, shape (8,)
+        grad V in the order ``(xA, yA, vxA, vyA, xD, yD, vxD, vyD)``.
+    """
+
+    verdict: str
+    value: float
+    bound: float
+    gradient: np.ndarray
+
+    def summary(self) -> str:
+        """One line: the verdict in words, with H and its bound where there is a number."""
+        text = _VERDICT_TEXT[self.verdict]
+        if np.isfinite(self.value):
+            return f"Isaacs residual H = {self.value:.3g} (bound {self.bound:.2g}): {text}"
+        return f"Isaacs residual: {text}"
+
+    def __repr__(self) -> str:
+        return f"IsaacsResidual(verdict={self.verdict!r}, value={self.value:.3g}, bound={self.bound:.2g})"
+
+
+def isaacs_residual(game: "Game", include_r_iii: bool = True, step: float = RESIDUAL_STEP) -> IsaacsResidual:
+    """The Isaacs residual of V at the game's state; see :class:`IsaacsResidual` and
+    :meth:`dampedra.Game.isaacs_residual`. ``step`` is the larger of the two relative
+    steps of the central differences (33 solves in all)."""
+    from ._validate import finite_scalar
+
+    if not isinstance(include_r_iii, (bool, np.bool_)):
+        raise TypeError(f"include_r_iii must be a bool, got {type(include_r_iii).__name__}")
+    h = finite_scalar(step, "step", positive=True)
+    a, d = game.attacker, game.defender
+    row = np.array([[*a.position, *a.velocity, *d.position, *d.velocity]], dtype=float)
+    target = (float(game.target[0]), float(game.target[1]))
+    v, r, b, g = _core.isaacs_residual(row, a.max_accel, d.max_accel, game.damping, target, bool(include_r_iii), h, 1)
+    return IsaacsResidual(RESIDUAL_NAMES[int(v[0])], float(r[0]), float(b[0]), np.asarray(g[0]))
