@@ -76,3 +76,19 @@ def test_bad_step_is_refused_by_name():
         g.isaacs_residual(step=0.5)
     with pytest.raises(TypeError):
         g.isaacs_residual(include_r_iii="yes")
+
+
+def test_the_batch_equals_the_single_states():
+    states = dampedra.BoxSampler()(np.random.default_rng(3), 12)
+    states[0] = z_of(STATE)
+    rb = dampedra.isaacs_residual_batch(states, 1.0, 2.0, 1.0, threads=2)
+    assert len(rb) == 12 and sum(rb.counts().values()) == 12 and "attacker_wins" in rb.counts()
+    for i, z in enumerate(states):
+        r = game_of(z).isaacs_residual()
+        assert rb.verdicts[i] == r.verdict
+        np.testing.assert_array_equal(rb.value[i], r.value)
+        np.testing.assert_array_equal(rb.gradient[i], r.gradient)
+    with pytest.raises(dampedra.OutOfRangeError, match="step"):
+        dampedra.isaacs_residual_batch(states, 1.0, 2.0, 1.0, step=0.0)
+    with pytest.raises(ValueError, match="states"):
+        dampedra.isaacs_residual_batch(states[:, :7], 1.0, 2.0, 1.0)

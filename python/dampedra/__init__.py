@@ -35,6 +35,8 @@ from .montecarlo import (
     DiskSampler,
     MonteCarloError,
     MonteCarloResult,
+    ResidualBatch,
+    isaacs_residual_batch,
     monte_carlo,
     solve_batch,
 )
@@ -106,6 +108,8 @@ __all__ = [
     "MonteCarloResult",
     "monte_carlo",
     "solve_batch",
+    "ResidualBatch",
+    "isaacs_residual_batch",
     "GameState",
     "SimulationResult",
     "simulate",

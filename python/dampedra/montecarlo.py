@@ -36,10 +36,12 @@ from ._validate import (
     same_point_error,
     vector2,
 )
-from .solve import CAVEATS, OUTCOMES, STRATEGIES, WINNER_CODES, WINNERS, caveat_names
+from .solve import CAVEATS, OUTCOMES, RESIDUAL_NAMES, RESIDUAL_STEP, STRATEGIES, WINNER_CODES, WINNERS, caveat_names
 
 __all__ = [
     "BatchResult",
+    "ResidualBatch",
+    "isaacs_residual_batch",
     "BoxSampler",
     "DiskSampler",
     "MonteCarloError",
@@ -236,6 +238,61 @@ def solve_batch(
     thr = positive_int(threads, "threads", allow_none=True) or 0
     o, s, v, p, t, c = _solve_rows(arr, ua, ud, mu, tg, bool(include_r_iii), thr)
     return BatchResult(o, s, v, p, t, c)
+
+
+@dataclass(frozen=True, eq=False)
+class ResidualBatch:
+    """The Isaacs residual of V at many states (see :class:`dampedra.IsaacsResidual`):
+    ``verdict`` codes into :data:`dampedra.RESIDUAL_NAMES`, ``value`` (H), ``bound`` and
+    ``gradient`` (shape ``(N, 8)``), NaN where the verdict is "jump" or "attacker_wins"."""
+
+    verdict: np.ndarray
+    value: np.ndarray
+    bound: np.ndarray
+    gradient: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.verdict)
+
+    @property
+    def verdicts(self) -> np.ndarray:
+        """The verdicts by name."""
+        return np.array(RESIDUAL_NAMES, dtype=object)[self.verdict]
+
+    def counts(self) -> dict:
+        """How many states have each verdict."""
+        return {name: int(np.sum(self.verdict == k)) for k, name in enumerate(RESIDUAL_NAMES)}
+
+    def summary(self) -> str:
+        """One line: the count of each verdict."""
+        return f"Isaacs residual of {len(self)} states: " + ", ".join(f"{k} {v}" for k, v in self.counts().items())
+
+    def __repr__(self) -> str:
+        return f"ResidualBatch({len(self)} states: {self.counts()})"
+
+
+def isaacs_residual_batch(
+    states: Any,
+    attacker_accel: float,
+    defender_accel: float,
+    damping: float,
+    target: Any = (0.0, 0.0),
+    *,
+    include_r_iii: bool = True,
+    step: float = RESIDUAL_STEP,
+    threads: Optional[int] = None,
+) -> ResidualBatch:
+    """The Isaacs residual of V at every row of ``states`` (shape ``(N, 8)``), in parallel
+    in the core; each row as ``Game(...).isaacs_residual(include_r_iii, step)`` gives it
+    (33 solves a row)."""
+    ua, ud, mu, tg = _check_game_constants(attacker_accel, defender_accel, damping, target)
+    if not isinstance(include_r_iii, (bool, np.bool_)):
+        raise TypeError(f"include_r_iii must be a bool, got {type(include_r_iii).__name__}")
+    h = finite_scalar(step, "step", positive=True)
+    arr = _check_states(states)
+    thr = positive_int(threads, "threads", allow_none=True) or 0
+    v, r, b, g = _core.isaacs_residual(arr, ua, ud, mu, (float(tg[0]), float(tg[1])), bool(include_r_iii), h, thr)
+    return ResidualBatch(v, r, b, g)
 
 
 # ------------------------------------------------------------------------------ samplers
