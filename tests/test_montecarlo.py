@@ -168,6 +168,7 @@ def test_solve_batch_independent_of_threads_chunks_and_layout(ua, ud, mu, target
     _assert_same(solve_batch(states[::3], ua, ud, mu, target), solve_batch(states[::3].copy(), ua, ud, mu, target))
     _assert_same(ref, solve_batch(np.asfortranarray(states), ua, ud, mu, target))
     ints = np.round(states * 4).astype(np.int64)
+    ints = ints[np.any(ints[:, 0:2] != ints[:, 4:6], axis=1)]  # rounding can put both players on one point
     _assert_same(solve_batch(ints, ua, ud, mu, target), solve_batch(ints.astype(float), ua, ud, mu, target))
     # a list of lists is accepted too
     _assert_same(solve_batch(states[:5].tolist(), ua, ud, mu, target), solve_batch(states[:5], ua, ud, mu, target))
