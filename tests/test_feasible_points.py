@@ -327,6 +327,15 @@ def _check_random(seed, n_box, n_rich, min_states, min_rich, min_old):
 
 
 def test_random_states_against_the_brute_force():
+    """The check of :func:`test_random_states_against_the_brute_force_full` on a smaller
+    sample for the default tier: 80 random states plus 30 rich in R_III (seed 31: 99
+    defender-win states judged, 18 R_III-rich, 7 with a nearer L minimum interior to the
+    ADR, 4 MRR answers)."""
+    _check_random(31, 80, 30, 90, 12, 4)
+
+
+@pytest.mark.slow
+def test_random_states_against_the_brute_force_full():
     """300 random states (four dampings, targets off the origin) plus 110 rich in R_III
     (near the paper's case 2, or a fast defender just behind a slow attacker): the value agrees with the brute force to 1e-6 of the length scale wherever the
     brute force resolves the state; at least 50 states are answered by R_III (MRR) and at
