@@ -778,22 +778,7 @@ fn solve_batch_py<'py>(
     include_r_iii: bool,
     threads: usize,
 ) -> PyResult<Batch<'py>> {
-    if states.shape()[1] != 8 {
-        return Err(shape_error(
-            "states",
-            "of shape (n, 8)",
-            format!("{:?}", states.shape()),
-        ));
-    }
-    let s = contiguous("states", &states)?;
-    check_range("states", s)?;
-    check_range("target", &target)?;
-    // the thrusts and damping once through the single-state constructor
-    game(
-        ([0.0, 0.0], [0.0, 0.0], attacker_accel),
-        ([0.0, 0.0], [0.0, 0.0], defender_accel),
-        damping,
-    )?;
+    let s = batch_rows(&states, attacker_accel, defender_accel, damping, &target)?;
     let n = s.len() / 8;
     // a state costs far more than a point: a few dozen already deserve the signal watch
     let sols = interruptible(py, n * SOLVE_UNITS, |stop| {
@@ -814,6 +799,33 @@ fn solve_batch_py<'py>(
         Ok(out)
     })?;
     Ok(batch_arrays(py, &sols))
+}
+
+/// The rows of a batch of states `(n, 8)`, with the game constants and the target checked
+/// before any work (the thrusts and damping through the single-state constructor).
+fn batch_rows<'a>(
+    states: &'a PyReadonlyArray2<'_, f64>,
+    attacker_accel: f64,
+    defender_accel: f64,
+    damping: f64,
+    target: &[f64; 2],
+) -> PyResult<&'a [f64]> {
+    if states.shape()[1] != 8 {
+        return Err(shape_error(
+            "states",
+            "of shape (n, 8)",
+            format!("{:?}", states.shape()),
+        ));
+    }
+    let s = contiguous("states", states)?;
+    check_range("states", s)?;
+    check_range("target", target)?;
+    game(
+        ([0.0, 0.0], [0.0, 0.0], attacker_accel),
+        ([0.0, 0.0], [0.0, 0.0], defender_accel),
+        damping,
+    )?;
+    Ok(s)
 }
 
 type Residuals<'py> = (
@@ -839,24 +851,10 @@ fn isaacs_residual_py<'py>(
     step: f64,
     threads: usize,
 ) -> PyResult<Residuals<'py>> {
-    if states.shape()[1] != 8 {
-        return Err(shape_error(
-            "states",
-            "of shape (n, 8)",
-            format!("{:?}", states.shape()),
-        ));
-    }
-    let s = contiguous("states", &states)?;
-    check_range("states", s)?;
-    check_range("target", &target)?;
+    let s = batch_rows(&states, attacker_accel, defender_accel, damping, &target)?;
     if !(step > 0.0 && step <= 0.1) {
         return Err(CoreError::invalid(ErrorKind::OutOfRange, "step", "in (0, 0.1]", step).into());
     }
-    game(
-        ([0.0, 0.0], [0.0, 0.0], attacker_accel),
-        ([0.0, 0.0], [0.0, 0.0], defender_accel),
-        damping,
-    )?;
     let n = s.len() / 8;
     // 33 solves a state
     let res = interruptible(py, n * 33 * SOLVE_UNITS, |stop| {

@@ -16,8 +16,8 @@
 use rayon::prelude::*;
 
 use crate::error::{CoreError, Stop};
-use crate::kinematics::{Player, Vec2};
-use crate::solve::{solve, Winner};
+use crate::kinematics::Vec2;
+use crate::solve::{solve, state_row, Winner};
 use crate::tangency::GameState;
 
 /// Default step of the central differences (the second step is half of it), relative to
@@ -86,11 +86,7 @@ fn state_of(game: &GameState) -> [f64; 8] {
 }
 
 fn game_of(z: &[f64; 8], like: &GameState) -> GameState {
-    GameState {
-        attacker: Player::new([z[0], z[1]], [z[2], z[3]], like.attacker.max_accel),
-        defender: Player::new([z[4], z[5]], [z[6], z[7]], like.defender.max_accel),
-        mu: like.mu,
-    }
+    state_row(z, like.attacker.max_accel, like.defender.max_accel, like.mu)
 }
 
 /// `H` of the gradient `g` at the state `z`.
@@ -170,12 +166,7 @@ pub fn isaacs_residual_many(
 ) -> Result<(), CoreError> {
     out.par_iter_mut().enumerate().try_for_each(|(i, o)| {
         stop.check()?;
-        let s = &states[8 * i..8 * i + 8];
-        let game = GameState {
-            attacker: Player::new([s[0], s[1]], [s[2], s[3]], ua),
-            defender: Player::new([s[4], s[5]], [s[6], s[7]], ud),
-            mu,
-        };
+        let game = state_row(&states[8 * i..8 * i + 8], ua, ud, mu);
         *o = isaacs_residual(game, target, include_r_iii, step);
         Ok(())
     })
@@ -184,6 +175,7 @@ pub fn isaacs_residual_many(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kinematics::Player;
 
     #[test]
     fn hamiltonian_of_a_known_gradient() {

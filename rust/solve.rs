@@ -1595,15 +1595,23 @@ pub fn solve_many(
 ) -> Result<(), CoreError> {
     out.par_iter_mut().enumerate().try_for_each(|(i, o)| {
         stop.check()?;
-        let s = &states[8 * i..8 * i + 8];
-        let game = GameState {
-            attacker: Player::new([s[0], s[1]], [s[2], s[3]], ua),
-            defender: Player::new([s[4], s[5]], [s[6], s[7]], ud),
-            mu,
-        };
-        *o = solve(game, target, include_r_iii);
+        *o = solve(
+            state_row(&states[8 * i..8 * i + 8], ua, ud, mu),
+            target,
+            include_r_iii,
+        );
         Ok(())
     })
+}
+
+/// The game state of one batch row `(xA, yA, vxA, vyA, xD, yD, vxD, vyD)` with the given
+/// thrust bounds and damping.
+pub fn state_row(s: &[f64], ua: f64, ud: f64, mu: f64) -> GameState {
+    GameState {
+        attacker: Player::new([s[0], s[1]], [s[2], s[3]], ua),
+        defender: Player::new([s[4], s[5]], [s[6], s[7]], ud),
+        mu,
+    }
 }
 
 /// Solves every attacker-defender pair of a team game (docs/theory: Teams): `attackers` and
