@@ -138,6 +138,9 @@ pub fn isaacs_residual(game: GameState, target: Vec2, include_r_iii: bool, step:
         hamiltonian(&grads[0], &z, &game),
         hamiltonian(&grads[1], &z, &game),
     );
+    if !(h_fine.is_finite() && h_coarse.is_finite()) {
+        return Residual::Jump; // no number: never reported as a sign
+    }
     // the rounding of the values, through the differences and H's coefficients
     let speeds = z[2].hypot(z[3]) + z[6].hypot(z[7]);
     let coefficients =
