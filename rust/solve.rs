@@ -1666,6 +1666,16 @@ mod tests {
         }
     }
 
+    /// A reproducible uniform generator on `[lo, hi)` (a 64-bit LCG, top 53 bits).
+    fn uniform(mut seed: u64) -> impl FnMut(f64, f64) -> f64 {
+        move |lo, hi| {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+        }
+    }
+
     #[test]
     fn caveat_sets_are_bit_masks_of_the_codes() {
         let mut c = Caveats::NONE;
@@ -1690,13 +1700,7 @@ mod tests {
         // a simple zone is decided by its ends because it holds one event at most: the
         // test, sampled densely across every simple zone of random states, changes once
         // at most there
-        let mut seed = 4242u64;
-        let mut rnd = |lo: f64, hi: f64| {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut rnd = uniform(4242);
         let (mut zones, mut changed) = (0usize, 0usize);
         for _ in 0..60 {
             let g = GameState {
@@ -1755,13 +1759,7 @@ mod tests {
     fn controls_only_plays_exactly_the_full_solve() {
         // random states (ties and R_III among them), plain and safe, with and without
         // R_III: the same terminal point, time, thrusts, headings and outcome, bitwise
-        let mut seed = 987654321u64;
-        let mut rnd = |lo: f64, hi: f64| {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut rnd = uniform(987654321);
         let mut states: Vec<(GameState, Vec2)> =
             (1..=3).map(|n| (case(n), Vec2::zeros())).collect();
         for i in 0..120 {

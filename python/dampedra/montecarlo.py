@@ -212,6 +212,18 @@ MC_ARRAYS = {"states": np.float64, "outcome": np.uint8, "strategy": np.uint8, "v
              "terminal_point": np.float64, "terminal_time": np.float64, "caveats": np.uint8}
 
 
+def _batch_args(states: Any, attacker_accel: Any, defender_accel: Any, damping: Any, target: Any, include_r_iii: Any,
+                threads: Any):
+    """The checked arguments of a batch over states: ``(states, u_A, u_D, mu, target,
+    include_r_iii, threads)``, threads 0 for all cores."""
+    ua, ud, mu, tg = _check_game_constants(attacker_accel, defender_accel, damping, target)
+    if not isinstance(include_r_iii, (bool, np.bool_)):
+        raise TypeError(f"include_r_iii must be a bool, got {type(include_r_iii).__name__}")
+    arr = _check_states(states)
+    thr = positive_int(threads, "threads", allow_none=True) or 0
+    return arr, ua, ud, mu, tg, bool(include_r_iii), thr
+
+
 def _solve_rows(states: np.ndarray, ua: float, ud: float, mu: float, target, include_r_iii: bool, threads: int):
     return _core.solve_batch(states, ua, ud, mu, tuple(target), include_r_iii, threads)
 
@@ -231,12 +243,9 @@ def solve_batch(
     Each row equals ``Game(Player(row[0:2], row[2:4], attacker_accel), Player(row[4:6],
     row[6:8], defender_accel), damping, target).solve(include_r_iii)``, bitwise.
     """
-    ua, ud, mu, tg = _check_game_constants(attacker_accel, defender_accel, damping, target)
-    if not isinstance(include_r_iii, (bool, np.bool_)):
-        raise TypeError(f"include_r_iii must be a bool, got {type(include_r_iii).__name__}")
-    arr = _check_states(states)
-    thr = positive_int(threads, "threads", allow_none=True) or 0
-    o, s, v, p, t, c = _solve_rows(arr, ua, ud, mu, tg, bool(include_r_iii), thr)
+    arr, ua, ud, mu, tg, r3, thr = _batch_args(states, attacker_accel, defender_accel, damping, target, include_r_iii,
+                                               threads)
+    o, s, v, p, t, c = _solve_rows(arr, ua, ud, mu, tg, r3, thr)
     return BatchResult(o, s, v, p, t, c)
 
 
@@ -285,13 +294,10 @@ def isaacs_residual_batch(
     """The Isaacs residual of V at every row of ``states`` (shape ``(N, 8)``), in parallel
     in the core; each row as ``Game(...).isaacs_residual(include_r_iii, step)`` gives it
     (33 solves a row)."""
-    ua, ud, mu, tg = _check_game_constants(attacker_accel, defender_accel, damping, target)
-    if not isinstance(include_r_iii, (bool, np.bool_)):
-        raise TypeError(f"include_r_iii must be a bool, got {type(include_r_iii).__name__}")
+    arr, ua, ud, mu, tg, r3, thr = _batch_args(states, attacker_accel, defender_accel, damping, target, include_r_iii,
+                                               threads)
     h = finite_scalar(step, "step", positive=True)
-    arr = _check_states(states)
-    thr = positive_int(threads, "threads", allow_none=True) or 0
-    v, r, b, g = _core.isaacs_residual(arr, ua, ud, mu, (float(tg[0]), float(tg[1])), bool(include_r_iii), h, thr)
+    v, r, b, g = _core.isaacs_residual(arr, ua, ud, mu, (float(tg[0]), float(tg[1])), r3, h, thr)
     return ResidualBatch(v, r, b, g)
 
 
