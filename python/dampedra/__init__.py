@@ -35,11 +35,16 @@ from .montecarlo import (
     DiskSampler,
     MonteCarloError,
     MonteCarloResult,
+    MonteCarloRun,
+    MonteCarloStats,
+    MonteCarloSummary,
     ResidualBatch,
     isaacs_residual_batch,
+    load_run,
     monte_carlo,
     solve_batch,
 )
+from .runstore import RunDirectoryError
 from .teams import (
     Assignment,
     Pairwise,
@@ -106,6 +111,11 @@ __all__ = [
     "DiskSampler",
     "MonteCarloError",
     "MonteCarloResult",
+    "MonteCarloRun",
+    "MonteCarloStats",
+    "MonteCarloSummary",
+    "RunDirectoryError",
+    "load_run",
     "monte_carlo",
     "solve_batch",
     "ResidualBatch",

@@ -213,7 +213,7 @@ def input_file(path: str, flag: str) -> str:
 
 #: Optional dependency -> the extra that installs it.
 EXTRAS = {"matplotlib": "plot", "dask": "dask", "distributed": "dask", "cma": "analysis", "scipy": "teams",
-          "pandas": "table"}
+          "pandas": "table", "pyarrow": "runs"}
 
 
 def require(module: str, who: str) -> None:

@@ -21,6 +21,7 @@ shows the traceback of an unexpected error instead).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from typing import Any, Optional, Sequence
@@ -501,7 +502,6 @@ def _read_players(path: str, flag: str) -> list:
     with those keys (or of ``{"position": [x, y], "velocity": [vx, vy], "max_accel": u}``)."""
     import csv
     import json
-    import os
 
     from .game import Player
 
@@ -705,18 +705,59 @@ def check_montecarlo(args: argparse.Namespace) -> None:
     if args.scheduler is not None:
         chk.require("distributed", "--scheduler")
         chk.scheduler_address(args.scheduler)
+    run_dir = args.out is not None and not args.out.lower().endswith(".npz")
     if args.out is not None:
-        chk.output_file(args.out, "--out", ("npz",), "Monte Carlo result")
+        if run_dir:
+            chk.require("pyarrow", "montecarlo --out DIR (a run directory)")
+            chk.output_dir(args.out, "--out")
+            manifest = os.path.join(args.out, "manifest.json")
+            if os.path.isfile(manifest) and not args.resume:
+                raise CliError(f"--out: {args.out!r} holds a run already; pass --resume to continue it, or choose "
+                               "another directory")
+        else:
+            chk.output_file(args.out, "--out", ("npz",), "Monte Carlo result")
+    if args.resume and not run_dir:
+        raise CliError("--resume: needs --out DIR, the run directory to continue")
+    if args.summary_only and args.out is not None and not run_dir:
+        raise CliError("--summary-only keeps no rows to save as .npz; give --out a run directory instead")
+    if args.summary_only and args.figures is not None:
+        raise CliError("--figures needs the rows; leave out --summary-only")
     if args.figures is not None:
         chk.require("matplotlib", "montecarlo --figures")
         chk.output_dir(args.figures, "--figures")
-    chk.check_memory(args.n * MC_BYTES_PER_STATE, "--n", args.force, f"{args.n:,} states")
+    if not args.summary_only:
+        chk.check_memory(args.n * MC_BYTES_PER_STATE, "--n", args.force, f"{args.n:,} states")
+
+
+def summarize_run(path: str) -> int:
+    """``montecarlo --summarize DIR``: the summary of a run directory, read chunk by chunk."""
+    from .montecarlo import load_run
+    from .runstore import RunDirectoryError
+
+    chk.require("pyarrow", "montecarlo --summarize")
+    if not os.path.isdir(path):
+        raise CliError(f"--summarize: {path!r} is not a directory")
+    try:
+        run = load_run(path)
+        if run.kind != "MonteCarloResult":
+            raise CliError(f"--summarize: {path!r} holds a run of {run.kind}; read it with dampedra.load_run")
+        s = run.summary()
+        print(f"{path}: {len(run.finished)} of {len(run.bounds)} chunks finished"
+              + (f"; {len(run.missing)} missing (resume with --out {path} --resume)" if run.missing else ""))
+        print(s.format_summary())
+    except RunDirectoryError as exc:
+        raise CliError(f"--summarize: {exc}") from None
+    return 0
 
 
 def cmd_montecarlo(args: argparse.Namespace) -> int:
     from .montecarlo import BoxSampler, MonteCarloError, monte_carlo
+    from .runstore import RunDirectoryError
 
+    if args.summarize is not None:
+        return summarize_run(args.summarize)
     check_montecarlo(args)
+    run_dir = args.out is not None and not args.out.lower().endswith(".npz")
 
     def box(v):
         return ((v[0], v[1]), (v[2], v[3]))
@@ -753,28 +794,47 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
         if client is not None:
             client.close()
         raise
+    if run_dir and os.path.isfile(os.path.join(args.out, "manifest.json")) and not args.quiet:
+        from .montecarlo import load_run
+
+        try:
+            run = load_run(args.out)
+            print(f"resuming {args.out}: {len(run.finished)} of {len(run.bounds)} chunks finished, "
+                  f"{len(run.missing)} to compute", file=sys.stderr)
+        except RunDirectoryError as exc:
+            raise CliError(f"--out: {exc}") from None
     try:
         r = monte_carlo(args.n, sampler, ua, ud, mu, target, seed=args.seed,
                         chunk_size=args.chunk_size, client=client, progress=not args.quiet,
-                        include_r_iii=not args.adr_only)
+                        include_r_iii=not args.adr_only, out=args.out if run_dir else None,
+                        resume=bool(args.resume), summary_only=bool(args.summary_only))
     except MonteCarloError as exc:
-        if args.out:
+        if args.out and not run_dir:
             exc.partial.save(args.out)
         print(str(exc), file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        if run_dir:
+            print(f"interrupted; the finished chunks are in {args.out}: continue with the same command and "
+                  "--resume", file=sys.stderr)
+        else:
+            print("interrupted", file=sys.stderr)
+        return 130
+    except RunDirectoryError as exc:
+        msg = str(exc)
+        raise CliError("--out: " + (msg[len("out: "):] if msg.startswith("out: ") else msg)) from None
     except (TypeError, ValueError) as exc:
         raise CliError(str(exc)) from None
     finally:
         if client is not None:
             client.close()
-    if args.out:
+    if args.out and not run_dir:
         r.save(args.out)
     if not args.quiet:
         print(r.format_summary())
         if args.out:
             print(f"wrote {args.out}")
     if args.figures:
-        import os
 
         import matplotlib
 
@@ -910,9 +970,20 @@ def build_parser() -> argparse.ArgumentParser:
                     help="run on the Dask cluster of this scheduler, e.g. tcp://host:8786")
     mc.add_argument("--connect-timeout", type=chk.positive_float, default=10.0,
                     help="seconds to wait for the scheduler (default 10)")
-    mc.add_argument("--out", default=None, metavar="NPZ",
-                    help="save states, results and settings (constants, sampler, exact seed) as a self-describing "
-                         ".npz, read back with dampedra.load")
+    mc.add_argument("--out", default=None, metavar="NPZ|DIR",
+                    help="a name ending in .npz: save states, results and settings (constants, sampler, exact "
+                         "seed) as a self-describing .npz, read back with dampedra.load; any other name: a run "
+                         "directory, written chunk by chunk as Parquet as the run goes (needs pyarrow), so an "
+                         "interrupted run loses nothing and continues with --resume; read it with "
+                         "dampedra.load_run")
+    mc.add_argument("--resume", action="store_true",
+                    help="continue the run in the --out directory (same settings; finished chunks are kept)")
+    mc.add_argument("--summary-only", action="store_true",
+                    help="keep only counts, sums and a value histogram in memory (bounded whatever --n); the "
+                         "rows go to the --out directory when one is given")
+    mc.add_argument("--summarize", default=None, metavar="DIR",
+                    help="print the summary of a run directory (read chunk by chunk) and exit; no other option "
+                         "is used")
     mc.add_argument("--figures", default=None, metavar="DIR",
                     help="write the value histogram and win map into this folder (needs matplotlib); created "
                          "if missing when it lies inside the current directory, else it must exist")
@@ -1049,7 +1120,6 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         print("\ninterrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # e.g. `dampedra solve --json | head`
-        import os
 
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())

@@ -46,7 +46,14 @@ __all__ = [
     "DiskSampler",
     "MonteCarloError",
     "MonteCarloResult",
+    "MonteCarloRun",
+    "MonteCarloStats",
+    "MonteCarloSummary",
+    "RUN_COLUMNS",
     "SAMPLE_BLOCK",
+    "SUMMARY_QUANTILES",
+    "VALUE_EDGES",
+    "load_run",
     "STATE_COLUMNS",
     "BATCH_COLUMNS",
     "monte_carlo",
@@ -398,6 +405,153 @@ def _run_chunk(sampler, seed, start, stop, ua, ud, mu, target, include_r_iii, th
     return states, o, s, v, p, t, c
 
 
+#: Fixed bin edges of the value histogram a streaming summary keeps (defender wins):
+#: 0 to 20 in steps of 0.005, and one more count of the values above.
+VALUE_EDGES = np.linspace(0.0, 20.0, 4001)
+
+
+@dataclass
+class MonteCarloStats:
+    """Sufficient statistics of solved rows, mergeable chunk by chunk (the memory of a
+    streaming summary, whatever the number of states).
+
+    Counts are exact; sums are kept per chunk and added with :func:`math.fsum` in chunk
+    order, so a merged total does not depend on the order chunks finished in.
+    """
+
+    n: int = 0
+    failed: int = 0
+    attacker_wins: int = 0
+    strategy_counts: np.ndarray = field(default_factory=lambda: np.zeros(len(STRATEGIES), dtype=np.int64))
+    caveat_counts: np.ndarray = field(default_factory=lambda: np.zeros(len(CAVEATS), dtype=np.int64))
+    certified: int = 0
+    defender_wins: int = 0
+    value_sums: list = field(default_factory=list)
+    terminal_time_sums: list = field(default_factory=list)
+    value_hist: np.ndarray = field(default_factory=lambda: np.zeros(VALUE_EDGES.size - 1, dtype=np.int64))
+    value_over: int = 0
+
+    @classmethod
+    def of(cls, outcome, strategy, value, terminal_time, caveats) -> "MonteCarloStats":
+        """The statistics of one set of rows (rows of failed chunks count as failed)."""
+        ok = outcome != UNSOLVED
+        o, s, c = outcome[ok], strategy[ok], caveats[ok]
+        dv = value[ok][o == WINNER_CODES["defender"]]
+        hist, _ = np.histogram(dv, bins=VALUE_EDGES)
+        return cls(
+            n=int(ok.sum()), failed=int(outcome.size - ok.sum()),
+            attacker_wins=int(np.count_nonzero(o == WINNER_CODES["attacker"])),
+            strategy_counts=np.bincount(s, minlength=len(STRATEGIES))[: len(STRATEGIES)].astype(np.int64),
+            caveat_counts=np.array([np.count_nonzero(c >> i & 1) for i in range(len(CAVEATS))], dtype=np.int64),
+            certified=int(np.count_nonzero(c == 0)), defender_wins=int(dv.size),
+            value_sums=[math.fsum(dv.tolist())], terminal_time_sums=[math.fsum(terminal_time[ok].tolist())],
+            value_hist=hist.astype(np.int64), value_over=int(np.count_nonzero(dv > VALUE_EDGES[-1])),
+        )
+
+    @classmethod
+    def merged(cls, parts: list) -> "MonteCarloStats":
+        """The statistics of all ``parts`` (in the given order: pass them in chunk order)."""
+        out = cls()
+        for p in parts:
+            out.n += p.n
+            out.failed += p.failed
+            out.attacker_wins += p.attacker_wins
+            out.strategy_counts = out.strategy_counts + p.strategy_counts
+            out.caveat_counts = out.caveat_counts + p.caveat_counts
+            out.certified += p.certified
+            out.defender_wins += p.defender_wins
+            out.value_sums += p.value_sums
+            out.terminal_time_sums += p.terminal_time_sums
+            out.value_hist = out.value_hist + p.value_hist
+            out.value_over += p.value_over
+        return out
+
+    def histogram_quantile(self, q: float) -> float:
+        """Quantile ``q`` of the defender-win values read from the fixed histogram
+        (linear within a bin; accurate to the bin width 0.005 below the top edge, NaN
+        when it falls among the values above the top edge)."""
+        total = self.defender_wins
+        if total == 0:
+            return float("nan")
+        target = q * (total - 1)
+        cum = np.cumsum(self.value_hist)
+        k = int(np.searchsorted(cum, target, side="right"))
+        if k >= self.value_hist.size:
+            return float("nan")
+        before = cum[k - 1] if k else 0
+        frac = (target - before + 0.5) / max(int(self.value_hist[k]), 1)
+        return float(VALUE_EDGES[k] + min(max(frac, 0.0), 1.0) * (VALUE_EDGES[k + 1] - VALUE_EDGES[k]))
+
+    def summary(self, confidence: float, elapsed: float, rows_computed: Optional[int],
+                quantiles: Optional[dict] = None) -> dict:
+        """The summary dict of :meth:`MonteCarloResult.summary` from these statistics;
+        ``quantiles`` (exact, from the rows) replaces the histogram's."""
+        if not (isinstance(confidence, (int, float)) and 0.0 < confidence < 1.0):
+            raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+        n, wins = self.n, self.attacker_wins
+        z = NormalDist().inv_cdf(0.5 + confidence / 2)
+        p = wins / n if n else float("nan")
+        if n:
+            den = 1 + z * z / n
+            mid = (p + z * z / (2 * n)) / den
+            half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+            ci = (mid - half, mid + half)
+        else:
+            ci = (float("nan"), float("nan"))
+        exact = quantiles is not None
+        if quantiles is None:
+            quantiles = {f"q{int(q * 100):02d}": self.histogram_quantile(q) for q in SUMMARY_QUANTILES} \
+                if self.defender_wins else {}
+        computed = n if rows_computed is None else rows_computed
+        return dict(
+            n=n,
+            attacker_win_rate=p,
+            attacker_win_rate_ci=ci,
+            confidence=confidence,
+            defender_win_value_mean=math.fsum(self.value_sums) / self.defender_wins if self.defender_wins
+            else float("nan"),
+            defender_win_value_quantiles=quantiles,
+            quantiles_exact=exact,
+            strategy_mix={name: float(self.strategy_counts[k] / n) if n else float("nan")
+                          for k, name in enumerate(STRATEGIES)},
+            terminal_time_mean=math.fsum(self.terminal_time_sums) / n if n else float("nan"),
+            certified_share=self.certified / n if n else float("nan"),
+            caveat_counts={name: int(self.caveat_counts[i]) for i, name in enumerate(CAVEATS)},
+            elapsed_seconds=elapsed,
+            states_per_second=computed / elapsed if elapsed > 0 and computed else float("nan"),
+        )
+
+
+#: Quantiles of the value among defender wins in a summary.
+SUMMARY_QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
+
+
+def _format_summary(s: dict) -> str:
+    """The lines of a summary dict (:meth:`MonteCarloResult.format_summary`)."""
+    lo, hi = s["attacker_win_rate_ci"]
+    q = s["defender_win_value_quantiles"]
+    rate = s["states_per_second"]
+    timing = (f" in {s['elapsed_seconds']:.2f} s" + (f" ({rate:,.0f} states/s)" if math.isfinite(rate) else
+                                                     " (read back, none computed)")
+              if s["elapsed_seconds"] > 0 else "")
+    lines = [
+        f"{s['n']:,} states{timing}",
+        f"attacker win rate {s['attacker_win_rate']:.4f}  ({int(s['confidence'] * 100)}% CI {lo:.4f} .. {hi:.4f})",
+        "strategy mix      " + ", ".join(f"{k} {v:.2%}" for k, v in s["strategy_mix"].items()),
+        f"certified         {s['certified_share']:.2%} of the states; caveats: "
+        + (", ".join(f"{k} {v:,}" for k, v in s["caveat_counts"].items() if v) or "none"),
+    ]
+    if q:
+        how = "quantiles" if s.get("quantiles_exact", True) else "quantiles (from the histogram, bin 0.005)"
+        lines.append("value (defender wins): mean {:.4f}; {} ".format(s["defender_win_value_mean"], how)
+                     + ", ".join(f"{k} {v:.4f}" for k, v in q.items()))
+    return "\n".join(lines)
+
+
+def _exact_quantiles(dv: np.ndarray) -> dict:
+    return {f"q{int(q * 100):02d}": float(np.quantile(dv, q)) for q in SUMMARY_QUANTILES} if dv.size else {}
+
+
 class MonteCarloError(RuntimeError):
     """Some chunks failed. ``failed`` maps chunk index -> (row range, error text);
     ``partial`` is the result with NaN values (outcome :data:`UNSOLVED`) in the failed rows."""
@@ -411,7 +565,7 @@ class MonteCarloError(RuntimeError):
 def sampler_to_dict(sampler: Any) -> dict[str, Any]:
     """A JSON description of a sampler: ``{"type": "BoxSampler", ...its fields}`` for the
     package's samplers, ``{"type": "callable", "name": ...}`` for any other."""
-    if isinstance(sampler, (BoxSampler, DiskSampler)):
+    if dataclasses.is_dataclass(sampler) and not isinstance(sampler, type):
         d: dict[str, Any] = {"type": type(sampler).__name__}
         for f in dataclasses.fields(sampler):
             v = getattr(sampler, f.name)
@@ -458,6 +612,9 @@ class MonteCarloResult(BatchResult):
     sampler : BoxSampler, DiskSampler, dict or None
         The sampler (a description dict for a callable read back from a file).
     include_r_iii : bool
+    rows_computed : int or None
+        Rows this call computed, when it resumed a run directory (the others were read
+        back); None when it computed every row. The rate in :meth:`summary` counts these.
     """
 
     states: np.ndarray = field(default_factory=lambda: np.empty((0, 8)))
@@ -469,6 +626,7 @@ class MonteCarloResult(BatchResult):
     elapsed: float = 0.0
     sampler: Any = None
     include_r_iii: bool = True
+    rows_computed: Optional[int] = None
 
     @property
     def attacker_accel(self) -> float:
@@ -538,57 +696,18 @@ class MonteCarloResult(BatchResult):
             raise TypeError(f"a Monte Carlo dict must be a dict, got {type(d).__name__}")
         return cls._from_parts(d, d)
 
+    def stats(self) -> "MonteCarloStats":
+        """The sufficient statistics of the rows (what a streaming summary keeps)."""
+        return MonteCarloStats.of(self.outcome, self.strategy, self.value, self.terminal_time, self.caveats)
+
     def summary(self, confidence: float = 0.95) -> dict:
         """Attacker win rate with a Wilson confidence interval, value quantiles among
-        defender wins, the strategy mix and the mean terminal time."""
-        if not (isinstance(confidence, (int, float)) and 0.0 < confidence < 1.0):
-            raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
-        ok = self.outcome != UNSOLVED
-        n = int(ok.sum())
-        wins = int((self.outcome[ok] == WINNER_CODES["attacker"]).sum())
-        z = NormalDist().inv_cdf(0.5 + confidence / 2)
-        p = wins / n if n else float("nan")
-        if n:
-            den = 1 + z * z / n
-            mid = (p + z * z / (2 * n)) / den
-            half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-            ci = (mid - half, mid + half)
-        else:
-            ci = (float("nan"), float("nan"))
-        dv = self.value[ok & (self.outcome == WINNER_CODES["defender"])]
-        qs = (0.05, 0.25, 0.5, 0.75, 0.95)
-        quant = {f"q{int(q * 100):02d}": float(np.quantile(dv, q)) for q in qs} if dv.size else {}
-        mix = {name: float(np.mean(self.strategy[ok] == k)) if n else float("nan") for k, name in enumerate(STRATEGIES)}
-        return dict(
-            n=n,
-            attacker_win_rate=p,
-            attacker_win_rate_ci=ci,
-            confidence=confidence,
-            defender_win_value_mean=float(dv.mean()) if dv.size else float("nan"),
-            defender_win_value_quantiles=quant,
-            strategy_mix=mix,
-            terminal_time_mean=float(np.mean(self.terminal_time[ok])) if n else float("nan"),
-            certified_share=float(np.mean(self.caveats[ok] == 0)) if n else float("nan"),
-            caveat_counts={name: int(np.count_nonzero(self.caveats[ok] >> i & 1)) for i, name in enumerate(CAVEATS)},
-            elapsed_seconds=self.elapsed,
-            states_per_second=n / self.elapsed if self.elapsed > 0 else float("nan"),
-        )
+        defender wins (exact), the strategy mix and the mean terminal time."""
+        ok = (self.outcome != UNSOLVED) & (self.outcome == WINNER_CODES["defender"])
+        return self.stats().summary(confidence, self.elapsed, self.rows_computed, _exact_quantiles(self.value[ok]))
 
     def format_summary(self) -> str:
-        s = self.summary()
-        lo, hi = s["attacker_win_rate_ci"]
-        q = s["defender_win_value_quantiles"]
-        lines = [
-            f"{s['n']:,} states in {s['elapsed_seconds']:.2f} s ({s['states_per_second']:,.0f} states/s)",
-            f"attacker win rate {s['attacker_win_rate']:.4f}  ({int(s['confidence'] * 100)}% CI {lo:.4f} .. {hi:.4f})",
-            "strategy mix      " + ", ".join(f"{k} {v:.2%}" for k, v in s["strategy_mix"].items()),
-            f"certified         {s['certified_share']:.2%} of the states; caveats: "
-            + (", ".join(f"{k} {v:,}" for k, v in s["caveat_counts"].items() if v) or "none"),
-        ]
-        if q:
-            lines.append("value (defender wins): mean {:.4f}; quantiles ".format(s["defender_win_value_mean"])
-                         + ", ".join(f"{k} {v:.4f}" for k, v in q.items()))
-        return "\n".join(lines)
+        return _format_summary(self.summary())
 
     def save(self, path: Union[str, "os.PathLike[str]"]) -> None:
         """Writes states, results and settings (constants, sampler, exact seed) to a
@@ -633,6 +752,241 @@ class MonteCarloResult(BatchResult):
         return ax
 
 
+#: Columns of a Monte Carlo chunk file: the row index, the state, and the result codes
+#: (``outcome`` / ``strategy`` as in :class:`BatchResult`, ``caveats`` the bit mask).
+RUN_COLUMNS = ("row", *STATE_COLUMNS, "outcome", "strategy", "value", "terminal_x", "terminal_y", "terminal_time",
+               "caveats")
+
+
+def _part_to_table(part: tuple, a: int, b: int):
+    import pyarrow as pa
+
+    st, o, s, v, p, t, c = part
+    cols = {"row": np.arange(a, b, dtype=np.int64)}
+    cols.update({name: st[:, k] for k, name in enumerate(STATE_COLUMNS)})
+    cols.update(outcome=o, strategy=s, value=v, terminal_x=p[:, 0], terminal_y=p[:, 1], terminal_time=t, caveats=c)
+    return pa.table({k: np.ascontiguousarray(cols[k]) for k in RUN_COLUMNS})
+
+
+def _table_to_part(table) -> tuple:
+    col = lambda k: table.column(k).to_numpy()  # noqa: E731
+    st = np.column_stack([col(k) for k in STATE_COLUMNS]).astype(np.float64)
+    p = np.column_stack([col("terminal_x"), col("terminal_y")]).astype(np.float64)
+    return (st, col("outcome").astype(np.uint8), col("strategy").astype(np.uint8), col("value").astype(np.float64), p,
+            col("terminal_time").astype(np.float64), col("caveats").astype(np.uint8))
+
+
+def _run_settings(sampler, ua, ud, mu, tg, seed, include_r_iii) -> dict:
+    """What the rows of a run depend on (compared when a run directory is resumed)."""
+    smp = sampler_to_dict(sampler)
+    smp.pop("repr", None)  # a callable's repr holds its address, which differs per process
+    return {"attacker_max_accel": ua, "defender_max_accel": ud, "mu": mu, "target": list(tg), "seed": str(int(seed)),
+            "sampler": smp, "include_r_iii": bool(include_r_iii)}
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class MonteCarloSummary:
+    """A Monte Carlo run kept as sufficient statistics only (``summary_only=True``):
+    memory stays bounded whatever the number of states.
+
+    Attributes
+    ----------
+    stats : MonteCarloStats
+        Counts by winner, strategy and caveat, the value histogram (edges
+        :data:`VALUE_EDGES`) and the sums.
+    settings : dict
+        The run's settings (constants, seed, sampler), as in the run manifest.
+    elapsed : float
+        Wall time of the call in seconds.
+    rows_computed : int
+        Rows this call computed (the others were read back from ``run_dir``).
+    run_dir : str or None
+        The run directory when the run wrote one: exact quantiles are then read from it.
+    """
+
+    stats: MonteCarloStats
+    settings: dict
+    elapsed: float = 0.0
+    rows_computed: Optional[int] = None
+    run_dir: Optional[str] = None
+
+    def __len__(self) -> int:
+        return self.stats.n + self.stats.failed
+
+    def summary(self, confidence: float = 0.95, exact_quantiles: bool = True) -> dict:
+        """The dict of :meth:`MonteCarloResult.summary`. Value quantiles are exact when
+        the run has a directory (read from its value column) and ``exact_quantiles``;
+        otherwise they come from the histogram (``quantiles_exact`` says which)."""
+        q = None
+        if exact_quantiles and self.run_dir is not None:
+            q = load_run(self.run_dir).value_quantiles()
+        return self.stats.summary(confidence, self.elapsed, self.rows_computed, q)
+
+    def format_summary(self) -> str:
+        return _format_summary(self.summary())
+
+    def __repr__(self) -> str:
+        st = self.stats
+        rate = st.attacker_wins / st.n if st.n else float("nan")
+        cert = st.certified / st.n if st.n else float("nan")
+        where = f", run_dir {self.run_dir!r}" if self.run_dir else ""
+        return (f"MonteCarloSummary({st.n:,} states: attacker win rate {rate:.4f}, certified {cert:.2%}"
+                f"{f', {st.failed} failed' if st.failed else ''}; seed {self.settings.get('seed')}{where})")
+
+
+class MonteCarloRun:
+    """A run directory read lazily (:func:`load_run`): the manifest, the finished chunks
+    as a ``pyarrow`` dataset, and the result or its summary built chunk by chunk.
+
+    Attributes
+    ----------
+    path : pathlib.Path
+    manifest : dict
+        Kind, settings, ``n``, ``chunk_size``, package version.
+    """
+
+    def __init__(self, path: Union[str, "os.PathLike[str]"]):
+        from .runstore import chunk_bounds, read_manifest, require_pyarrow
+
+        require_pyarrow("load_run")
+        from pathlib import Path
+
+        self.path = Path(os.fspath(path))
+        self.manifest = read_manifest(self.path)
+        self.bounds = chunk_bounds(int(self.manifest["n"]), int(self.manifest["chunk_size"]))
+
+    @property
+    def kind(self) -> str:
+        return str(self.manifest.get("kind"))
+
+    @property
+    def settings(self) -> dict:
+        return dict(self.manifest.get("settings", {}))
+
+    def chunk_path(self, i: int):
+        return self.path / f"chunk-{i:06d}.parquet"
+
+    @property
+    def finished(self) -> list:
+        """Indices of the finished chunks."""
+        return [i for i in range(len(self.bounds)) if self.chunk_path(i).is_file()]
+
+    @property
+    def missing(self) -> list:
+        """Indices of the chunks not on disk (a resumed call computes them)."""
+        done = set(self.finished)
+        return [i for i in range(len(self.bounds)) if i not in done]
+
+    @property
+    def complete(self) -> bool:
+        return not self.missing
+
+    def dataset(self):
+        """The finished chunks as one ``pyarrow.dataset.Dataset`` (lazy; filter and
+        project before ``to_table()``)."""
+        import pyarrow.dataset as ds
+
+        return ds.dataset([str(self.chunk_path(i)) for i in self.finished], format="parquet")
+
+    def to_pandas(self, columns: Optional[list] = None):
+        """The finished rows as a ``pandas.DataFrame`` (only ``columns`` when given)."""
+        return self.dataset().to_table(columns=columns).to_pandas()
+
+    def _read(self, i: int, columns: Optional[list] = None):
+        from .runstore import read_chunk
+
+        return read_chunk(self.chunk_path(i), self.bounds[i], columns)
+
+    def _require(self, kind: str) -> None:
+        from .runstore import RunDirectoryError
+
+        if self.kind != kind:
+            raise RunDirectoryError(f"{self.path}: holds a run of {self.kind!r}, not {kind!r}", "kind")
+
+    def stats(self) -> MonteCarloStats:
+        """The sufficient statistics of the finished chunks, read one chunk at a time."""
+        self._require("MonteCarloResult")
+        cols = ["outcome", "strategy", "value", "terminal_time", "caveats"]
+        parts = []
+        for i in self.finished:
+            t = self._read(i, cols)
+            parts.append(MonteCarloStats.of(*(t.column(k).to_numpy() for k in cols)))
+        return MonteCarloStats.merged(parts)
+
+    def value_quantiles(self) -> dict:
+        """Exact quantiles (:data:`SUMMARY_QUANTILES`) of the value among defender wins of
+        the finished chunks (reads two columns)."""
+        self._require("MonteCarloResult")
+        vals = []
+        for i in self.finished:
+            t = self._read(i, ["outcome", "value"])
+            o = t.column("outcome").to_numpy()
+            vals.append(t.column("value").to_numpy()[o == WINNER_CODES["defender"]])
+        return _exact_quantiles(np.concatenate(vals) if vals else np.empty(0))
+
+    def summary(self) -> MonteCarloSummary:
+        """The streaming summary of the finished chunks (bounded memory)."""
+        return MonteCarloSummary(self.stats(), self.settings, 0.0, 0, str(self.path))
+
+    def result(self, partial: bool = False) -> Any:
+        """The whole :class:`MonteCarloResult` (every row in memory), bitwise the result
+        of the call that wrote the directory. A run with missing chunks is refused unless
+        ``partial`` (their rows then hold outcome :data:`UNSOLVED`)."""
+        from .runstore import RUN_RESULTS, RunDirectoryError
+
+        if self.kind in RUN_RESULTS:
+            return RUN_RESULTS[self.kind](self, partial)
+        self._require("MonteCarloResult")
+        if self.missing and not partial:
+            raise RunDirectoryError(f"{self.path}: {len(self.missing)} of {len(self.bounds)} chunks are missing "
+                                    "(resume the run, or pass partial=True)", "chunk")
+        acc = _Rows(int(self.manifest["n"]), self.bounds)
+        for i in self.finished:
+            acc.store(i, _table_to_part(self._read(i)))
+        st = self.settings
+        return acc.result(st, elapsed=0.0, rows_computed=0)
+
+    def __repr__(self) -> str:
+        return (f"MonteCarloRun({str(self.path)!r}: {self.kind}, {len(self.finished)} of {len(self.bounds)} chunks, "
+                f"n {self.manifest.get('n'):,})")
+
+
+def load_run(path: Union[str, "os.PathLike[str]"]) -> MonteCarloRun:
+    """The run directory ``path`` written by ``monte_carlo(..., out=path)`` (or
+    ``monte_carlo_teams``), read lazily: nothing is loaded until asked for."""
+    return MonteCarloRun(path)
+
+
+class _Rows:
+    """The row arrays of a run, filled chunk by chunk."""
+
+    def __init__(self, n: int, bounds: list):
+        self.bounds = bounds
+        self.states = np.full((n, 8), np.nan)
+        self.outcome = np.full(n, UNSOLVED, dtype=np.uint8)
+        self.strategy = np.full(n, UNSOLVED, dtype=np.uint8)
+        self.value = np.full(n, np.nan)
+        self.tpoint = np.full((n, 2), np.nan)
+        self.ttime = np.full(n, np.nan)
+        self.caveats = np.zeros(n, dtype=np.uint8)
+
+    def store(self, i: int, part: tuple) -> None:
+        a, b = self.bounds[i]
+        st, o, s, v, p, t, c = part
+        self.states[a:b], self.outcome[a:b], self.strategy[a:b], self.value[a:b] = st, o, s, v
+        self.tpoint[a:b], self.ttime[a:b], self.caveats[a:b] = p, t, c
+
+    def result(self, settings: dict, elapsed: float, rows_computed: Optional[int]) -> "MonteCarloResult":
+        return MonteCarloResult(self.outcome, self.strategy, self.value, self.tpoint, self.ttime, self.caveats,
+                                states=self.states, attacker_max_accel=float(settings["attacker_max_accel"]),
+                                defender_max_accel=float(settings["defender_max_accel"]),
+                                damping=float(settings["mu"]),
+                                target=(float(settings["target"][0]), float(settings["target"][1])),
+                                seed=int(str(settings["seed"])), elapsed=elapsed,
+                                sampler=settings.get("_sampler", sampler_from_dict(settings.get("sampler"))),
+                                include_r_iii=bool(settings["include_r_iii"]), rows_computed=rows_computed)
+
+
 def monte_carlo(
     n: int,
     sampler: Optional[Callable] = None,
@@ -647,7 +1001,11 @@ def monte_carlo(
     *,
     include_r_iii: bool = True,
     threads: Optional[int] = None,
-) -> MonteCarloResult:
+    out: Optional[Union[str, "os.PathLike[str]"]] = None,
+    resume: bool = True,
+    summary_only: bool = False,
+    retries: int = 2,
+) -> Union[MonteCarloResult, MonteCarloSummary]:
     """Solves ``n`` random initial states.
 
     Parameters
@@ -662,25 +1020,57 @@ def monte_carlo(
     seed : int
         The result depends on the seed only (not on ``chunk_size`` or the workers).
     chunk_size : int, optional
-        Rows per task (default 32,768 locally, under a second of work, so Ctrl-C stops soon; ``n / (4 workers)`` capped likewise on
-        Dask).
+        Rows per task (default 32,768 locally, under a second of work, so Ctrl-C stops
+        soon; ``n / (4 workers)`` capped likewise on Dask). A run directory fixes it:
+        resuming uses the one it was written with.
     client : dask.distributed.Client, optional
-        Run the chunks on this cluster's workers (``pip install 'dampedra[dask]'``).
+        Run the chunks on this cluster's workers (``pip install 'dampedra[dask]'``), as
+        tasks with ``retries``; a worker that dies loses nothing (the scheduler computes
+        its chunks elsewhere).
     progress : bool
-        Show a progress bar.
+        Show a progress bar (chunks done, states per second, time left).
+    out : str or path-like, optional
+        A run directory (``pip install 'dampedra[runs]'``): each chunk is written there
+        as Parquet the moment it is finished, with a manifest of the settings. Calling
+        again with the same directory resumes: finished chunks are read back, not
+        computed, and the result is bitwise that of an uninterrupted run. A directory
+        written with other settings is refused (:class:`dampedra.RunDirectoryError`
+        names the setting). Read it with :func:`load_run`.
+    resume : bool
+        With ``out``: continue the run the directory holds (default); when false, a
+        directory that already holds finished chunks is refused.
+    summary_only : bool
+        Keep only the sufficient statistics (:class:`MonteCarloSummary`), so memory
+        stays bounded whatever ``n``; with ``out``, exact quantiles are read from the
+        directory on demand.
+    retries : int
+        Retries of a failed Dask task.
 
     Raises
     ------
     MonteCarloError
-        When chunks fail: the message names them; ``.partial`` keeps the others.
+        When chunks fail: the message names them; ``.partial`` keeps the others (with
+        ``out``, the finished chunks are on disk and a later call computes the rest).
+    KeyboardInterrupt
+        Ctrl-C stops at the next chunk (Dask: at once); with ``out`` no finished chunk is
+        lost.
     """
     n = positive_int(n, "n")
     seed = nonnegative_int(seed, "seed")
     thr = positive_int(threads, "threads", allow_none=True) or 0
+    retries = nonnegative_int(retries, "retries")
     ua, ud, mu, tg = _check_game_constants(attacker_accel, defender_accel, damping, target)
     sampler = BoxSampler() if sampler is None else sampler
     if not callable(sampler):
         raise TypeError(f"sampler must be callable (rng, n) -> (n, 8), got {type(sampler).__name__}")
+    settings = _run_settings(sampler, ua, ud, mu, tg, seed, include_r_iii)
+    store = None
+    if out is not None:
+        from .runstore import read_manifest, require_pyarrow
+
+        require_pyarrow("monte_carlo(out=...)")
+        if chunk_size is None and os.path.isfile(os.path.join(os.fspath(out), "manifest.json")):
+            chunk_size = int(read_manifest(out)["chunk_size"])  # resuming: the run's own chunking
     if chunk_size is None:
         chunk_size = DEFAULT_CHUNK
         if client is not None:
@@ -690,65 +1080,48 @@ def monte_carlo(
                 workers = 1
             chunk_size = max(SAMPLE_BLOCK, min(DEFAULT_CHUNK * 4, -(-n // (4 * workers))))
     chunk_size = positive_int(chunk_size, "chunk_size")
-    bounds = [(s, min(n, s + chunk_size)) for s in range(0, n, chunk_size)]
+    from .runstore import RunStore, chunk_bounds, run_chunks
 
-    states = np.full((n, 8), np.nan)
-    outcome = np.full(n, UNSOLVED, dtype=np.uint8)
-    strategy = np.full(n, UNSOLVED, dtype=np.uint8)
-    value = np.full(n, np.nan)
-    tpoint = np.full((n, 2), np.nan)
-    ttime = np.full(n, np.nan)
-    caveats = np.zeros(n, dtype=np.uint8)
-    failed: dict = {}
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
+    bounds = chunk_bounds(n, chunk_size)
+    if out is not None:
+        store = RunStore(out, "MonteCarloResult", settings, bounds, resume=bool(resume))
 
-        bar = tqdm(total=n, unit="state", unit_scale=True, desc="monte carlo", leave=False)
+    rows = None if summary_only else _Rows(n, bounds)
+    chunk_stats: dict = {}
 
-    def store(i: int, res) -> None:
-        a, b = bounds[i]
-        st, o, s, v, p, t, c = res
-        states[a:b], outcome[a:b], strategy[a:b], value[a:b], tpoint[a:b], ttime[a:b] = st, o, s, v, p, t
-        caveats[a:b] = c
-        if bar is not None:
-            bar.update(b - a)
-
-    t0 = time.perf_counter()
-    try:
-        if client is None:
-            for i, (a, b) in enumerate(bounds):
-                try:
-                    store(i, _run_chunk(sampler, seed, a, b, ua, ud, mu, tg, include_r_iii, thr))
-                except Exception as exc:  # a failing chunk must not lose the others
-                    failed[i] = ((a, b), f"{type(exc).__name__}: {exc}")
+    def on_part(i: int, part: tuple) -> None:
+        if rows is not None:
+            rows.store(i, part)
         else:
-            from dask.distributed import as_completed
+            _, o, s, v, _, t, c = part
+            chunk_stats[i] = MonteCarloStats.of(o, s, v, t, c)
 
-            futures = {}
-            for i, (a, b) in enumerate(bounds):
-                f = client.submit(_run_chunk, sampler, seed, a, b, ua, ud, mu, tg, include_r_iii, 0,
-                                  key=f"dampedra-mc-{seed}-{n}-{a}-{b}-{time.time_ns()}", pure=False)
-                futures[f] = i
-            for f in as_completed(list(futures)):
-                i = futures[f]
-                try:
-                    store(i, f.result())
-                except Exception as exc:  # errors travel back from the workers
-                    failed[i] = (bounds[i], f"{type(exc).__name__}: {exc}")
-                finally:
-                    f.release()
-    finally:
-        if bar is not None:
-            bar.close()
+    resumed = set(store.finished()) if store is not None else set()
+    t0 = time.perf_counter()
+    failed = run_chunks(bounds, _run_chunk_ab, (sampler, seed, ua, ud, mu, tg, include_r_iii, thr if client is None else 0),
+                        on_part, store=store, to_table=_part_to_table, from_table=_table_to_part, client=client,
+                        progress=progress, desc="monte carlo", unit="state", retries=retries,
+                        key=f"dampedra-mc-{seed}-{n}")
     elapsed = time.perf_counter() - t0
-    result = MonteCarloResult(outcome, strategy, value, tpoint, ttime, caveats, states=states, attacker_max_accel=ua,
-                              defender_max_accel=ud, damping=mu, target=tg, seed=int(seed), elapsed=elapsed,
-                              sampler=sampler, include_r_iii=bool(include_r_iii))
+    computed = sum(b - a for i, (a, b) in enumerate(bounds) if i not in resumed and i not in failed)
+    rows_computed = computed if resumed else None
+    if rows is None:
+        for i, (r, _msg) in failed.items():
+            chunk_stats[i] = MonteCarloStats(failed=r[1] - r[0])
+        stats = MonteCarloStats.merged([chunk_stats[i] for i in sorted(chunk_stats)])
+        result: Any = MonteCarloSummary(stats, settings, elapsed, computed,
+                                        None if out is None else os.fspath(out))
+    else:
+        result = rows.result(dict(settings, _sampler=sampler), elapsed, rows_computed)
     if failed:
         lines = [f"chunk {i} (rows {r[0]}:{r[1]}): {msg}" for i, (r, msg) in sorted(failed.items())]
         raise MonteCarloError(
-            f"{len(failed)} of {len(bounds)} chunks failed; the others are kept in .partial:\n" + "\n".join(lines),
-            failed, result,
-        )
+            f"{len(failed)} of {len(bounds)} chunks failed; the others are kept in .partial"
+            + (f" and in {os.fspath(out)} (call again to compute the failed ones)" if out is not None else "")
+            + ":\n" + "\n".join(lines), failed, result)
     return result
+
+
+def _run_chunk_ab(a, b, sampler, seed, ua, ud, mu, target, include_r_iii, threads):
+    """One chunk of work, rows ``a:b`` (the task :func:`monte_carlo` runs here or on Dask)."""
+    return _run_chunk(sampler, seed, a, b, ua, ud, mu, target, include_r_iii, threads)

@@ -787,21 +787,53 @@ def _team_chunk(sampler, seed, start, stop, na, nd, ua, ud, mu, target):
     return a, d, kept, vs
 
 
+TEAM_RUN_COLUMNS = ("row", "attackers", "defenders", "kept_out", "value_sum")
+
+
+def _team_part_to_table(part: tuple, a: int, b: int):
+    import pyarrow as pa
+
+    att, dfn, kept, vs = part
+    lists = {name: pa.FixedSizeListArray.from_arrays(np.ascontiguousarray(arr.reshape(-1)), arr.shape[1] * 4)
+             for name, arr in (("attackers", att), ("defenders", dfn))}
+    return pa.table({"row": np.arange(a, b, dtype=np.int64), "attackers": lists["attackers"],
+                     "defenders": lists["defenders"], "kept_out": kept.astype(np.int64), "value_sum": vs})
+
+
+def _team_table_to_part(table) -> tuple:
+    k = table.num_rows
+    att = table.column("attackers").combine_chunks().flatten().to_numpy().reshape(k, -1, 4)
+    dfn = table.column("defenders").combine_chunks().flatten().to_numpy().reshape(k, -1, 4)
+    return (att.astype(np.float64), dfn.astype(np.float64), table.column("kept_out").to_numpy().astype(np.int64),
+            table.column("value_sum").to_numpy().astype(np.float64))
+
+
+def _team_chunk_ab(a, b, sampler, seed, na, nd, ua, ud, mu, target):
+    return _team_chunk(sampler, seed, a, b, na, nd, ua, ud, mu, target)
+
+
 def monte_carlo_teams(n: int, n_attackers: int, n_defenders: int, sampler: Optional[Callable] = None,
                       attacker_accel: float = 1.0, defender_accel: float = 2.0, damping: float = 1.0,
                       target: Any = (0.0, 0.0), seed: int = 0, chunk_size: int = 4 * TEAM_BLOCK, client: Any = None,
-                      progress: bool = True) -> TeamMonteCarloResult:
+                      progress: bool = True, *, out: Any = None, resume: bool = True,
+                      retries: int = 2) -> TeamMonteCarloResult:
     """How many attackers get through, over ``n`` random team configurations (pairwise
     games and the assignment, no simulation), locally or on a Dask ``client``.
 
     Reproducible like :func:`dampedra.monte_carlo`: configurations are drawn in blocks of
     :data:`TEAM_BLOCK`, block ``b`` from ``SeedSequence(seed, spawn_key=(b,))``, so the
     result depends on the seed only, never on ``chunk_size`` or the workers.
+
+    With ``out`` (a run directory, as in :func:`dampedra.monte_carlo`), each chunk is
+    written as Parquet when finished and a later call with the same directory resumes,
+    bitwise; Dask tasks are retried ``retries`` times and a lost worker's chunks are
+    computed elsewhere. :func:`dampedra.load_run` reads the directory back.
     """
     for name, val in (("n", n), ("n_attackers", n_attackers), ("n_defenders", n_defenders),
                       ("chunk_size", chunk_size)):
         positive_int(val, name)
     nonnegative_int(seed, "seed")
+    retries = nonnegative_int(retries, "retries")
     ua = finite_scalar(attacker_accel, "attacker_accel", positive=True)
     ud = finite_scalar(defender_accel, "defender_accel", positive=True)
     if not ua < ud:
@@ -810,39 +842,65 @@ def monte_carlo_teams(n: int, n_attackers: int, n_defenders: int, sampler: Optio
     tgt = vector2(target, "target")
     sampler = sampler or TeamBoxSampler()
     _lsa()
-    bounds = [(s, min(n, s + chunk_size)) for s in range(0, n, chunk_size)]
-    args = (n_attackers, n_defenders, ua, ud, mu, tgt)
+    from .montecarlo import sampler_to_dict
+    from .runstore import RunStore, chunk_bounds, run_chunks
+
+    settings = dict(n_attackers=n_attackers, n_defenders=n_defenders, attacker_accel=ua, defender_accel=ud,
+                    damping=mu, target=tgt, seed=int(seed))
+    bounds = chunk_bounds(n, chunk_size)
+    store = None
+    if out is not None:
+        smp = sampler_to_dict(sampler)
+        smp.pop("repr", None)
+        store = RunStore(out, "TeamMonteCarloResult", dict(settings, target=list(tgt), seed=str(int(seed)),
+                                                           sampler=smp), bounds, resume=bool(resume))
     parts: list = [None] * len(bounds)
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
 
-        bar = tqdm(total=n, unit="config", unit_scale=True, desc="team monte carlo", leave=False)
+    def on_part(k: int, part: tuple) -> None:
+        parts[k] = part
+
     t0 = time.perf_counter()
-    try:
-        if client is None:
-            for k, (a, b) in enumerate(bounds):
-                parts[k] = _team_chunk(sampler, int(seed), a, b, *args)
-                if bar is not None:
-                    bar.update(b - a)
-        else:
-            from dask.distributed import as_completed
+    failed = run_chunks(bounds, _team_chunk_ab, (sampler, int(seed), n_attackers, n_defenders, ua, ud, mu, tgt),
+                        on_part, store=store, to_table=_team_part_to_table, from_table=_team_table_to_part,
+                        client=client, progress=progress, desc="team monte carlo", unit="config", retries=retries,
+                        key=f"dampedra-team-mc-{seed}-{n}", stop_on_error=True)
+    if failed:
+        lines = [f"chunk {i} (configurations {r[0]}:{r[1]}): {msg}" for i, (r, msg) in sorted(failed.items())]
+        raise RuntimeError(f"{len(failed)} of {len(bounds)} chunks failed"
+                           + (f"; the others are in {out} (call again to compute the failed ones)" if out else "")
+                           + ":\n" + "\n".join(lines))
+    return _team_result(parts, n_attackers, settings, time.perf_counter() - t0)
 
-            futs = {client.submit(_team_chunk, sampler, int(seed), a, b, *args, pure=False): k
-                    for k, (a, b) in enumerate(bounds)}
-            for f in as_completed(list(futs)):
-                k = futs[f]
-                parts[k] = f.result()
-                if bar is not None:
-                    bar.update(bounds[k][1] - bounds[k][0])
-    finally:
-        if bar is not None:
-            bar.close()
+
+def _team_result(parts: list, n_attackers: int, settings: dict, elapsed: float) -> TeamMonteCarloResult:
     att = np.concatenate([p[0] for p in parts])
     dfn = np.concatenate([p[1] for p in parts])
     kept = np.concatenate([p[2] for p in parts])
     vs = np.concatenate([p[3] for p in parts])
     return TeamMonteCarloResult(kept_out=kept, through=n_attackers - kept, value_sum=vs, attackers=att, defenders=dfn,
-                                settings=dict(n_attackers=n_attackers, n_defenders=n_defenders, attacker_accel=ua,
-                                              defender_accel=ud, damping=mu, target=tgt, seed=int(seed)),
-                                elapsed=time.perf_counter() - t0)
+                                settings=settings, elapsed=elapsed)
+
+
+def _team_run_result(run: Any, partial: bool = False) -> TeamMonteCarloResult:
+    """The :class:`TeamMonteCarloResult` of a complete team run directory."""
+    from .runstore import RunDirectoryError
+
+    if run.missing:
+        raise RunDirectoryError(f"{run.path}: {len(run.missing)} of {len(run.bounds)} chunks are missing (resume "
+                                "the run)", "chunk")
+    st = dict(run.settings)
+    settings = dict(n_attackers=int(st["n_attackers"]), n_defenders=int(st["n_defenders"]),
+                    attacker_accel=float(st["attacker_accel"]), defender_accel=float(st["defender_accel"]),
+                    damping=float(st["damping"]), target=(float(st["target"][0]), float(st["target"][1])),
+                    seed=int(str(st["seed"])))
+    parts = [_team_table_to_part(run._read(i)) for i in range(len(run.bounds))]
+    return _team_result(parts, settings["n_attackers"], settings, 0.0)
+
+
+def _register() -> None:
+    from .runstore import RUN_RESULTS
+
+    RUN_RESULTS["TeamMonteCarloResult"] = _team_run_result
+
+
+_register()
