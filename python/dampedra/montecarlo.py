@@ -415,8 +415,9 @@ class MonteCarloStats:
     """Sufficient statistics of solved rows, mergeable chunk by chunk (the memory of a
     streaming summary, whatever the number of states).
 
-    Counts are exact; sums are kept per chunk and added with :func:`math.fsum` in chunk
-    order, so a merged total does not depend on the order chunks finished in.
+    Counts are exact integers; sums are kept as one float per chunk (16 bytes a chunk)
+    and added with :func:`math.fsum`, which rounds the exact sum once, so a total does not
+    depend on the order chunks finished in.
     """
 
     n: int = 0
@@ -448,22 +449,27 @@ class MonteCarloStats:
             value_hist=hist.astype(np.int64), value_over=int(np.count_nonzero(dv > VALUE_EDGES[-1])),
         )
 
+    def add(self, p: "MonteCarloStats") -> None:
+        """Adds the statistics ``p`` of other rows (in place; the order of additions does
+        not change the totals: counts are integers and sums go through fsum)."""
+        self.n += p.n
+        self.failed += p.failed
+        self.attacker_wins += p.attacker_wins
+        self.strategy_counts += p.strategy_counts
+        self.caveat_counts += p.caveat_counts
+        self.certified += p.certified
+        self.defender_wins += p.defender_wins
+        self.value_sums.append(math.fsum(p.value_sums))
+        self.terminal_time_sums.append(math.fsum(p.terminal_time_sums))
+        self.value_hist += p.value_hist
+        self.value_over += p.value_over
+
     @classmethod
     def merged(cls, parts: list) -> "MonteCarloStats":
-        """The statistics of all ``parts`` (in the given order: pass them in chunk order)."""
+        """The statistics of all ``parts``."""
         out = cls()
         for p in parts:
-            out.n += p.n
-            out.failed += p.failed
-            out.attacker_wins += p.attacker_wins
-            out.strategy_counts = out.strategy_counts + p.strategy_counts
-            out.caveat_counts = out.caveat_counts + p.caveat_counts
-            out.certified += p.certified
-            out.defender_wins += p.defender_wins
-            out.value_sums += p.value_sums
-            out.terminal_time_sums += p.terminal_time_sums
-            out.value_hist = out.value_hist + p.value_hist
-            out.value_over += p.value_over
+            out.add(p)
         return out
 
     def histogram_quantile(self, q: float) -> float:
@@ -907,11 +913,11 @@ class MonteCarloRun:
         """The sufficient statistics of the finished chunks, read one chunk at a time."""
         self._require("MonteCarloResult")
         cols = ["outcome", "strategy", "value", "terminal_time", "caveats"]
-        parts = []
+        total = MonteCarloStats()
         for i in self.finished:
             t = self._read(i, cols)
-            parts.append(MonteCarloStats.of(*(t.column(k).to_numpy() for k in cols)))
-        return MonteCarloStats.merged(parts)
+            total.add(MonteCarloStats.of(*(t.column(k).to_numpy() for k in cols)))
+        return total
 
     def value_quantiles(self) -> dict:
         """Exact quantiles (:data:`SUMMARY_QUANTILES`) of the value among defender wins of
@@ -1087,14 +1093,14 @@ def monte_carlo(
         store = RunStore(out, "MonteCarloResult", settings, bounds, resume=bool(resume))
 
     rows = None if summary_only else _Rows(n, bounds)
-    chunk_stats: dict = {}
+    total = MonteCarloStats()
 
     def on_part(i: int, part: tuple) -> None:
         if rows is not None:
             rows.store(i, part)
         else:
             _, o, s, v, _, t, c = part
-            chunk_stats[i] = MonteCarloStats.of(o, s, v, t, c)
+            total.add(MonteCarloStats.of(o, s, v, t, c))
 
     resumed = set(store.finished()) if store is not None else set()
     t0 = time.perf_counter()
@@ -1106,10 +1112,8 @@ def monte_carlo(
     computed = sum(b - a for i, (a, b) in enumerate(bounds) if i not in resumed and i not in failed)
     rows_computed = computed if resumed else None
     if rows is None:
-        for i, (r, _msg) in failed.items():
-            chunk_stats[i] = MonteCarloStats(failed=r[1] - r[0])
-        stats = MonteCarloStats.merged([chunk_stats[i] for i in sorted(chunk_stats)])
-        result: Any = MonteCarloSummary(stats, settings, elapsed, computed,
+        total.failed += sum(r[1] - r[0] for r, _msg in failed.values())
+        result: Any = MonteCarloSummary(total, settings, elapsed, computed,
                                         None if out is None else os.fspath(out))
     else:
         result = rows.result(dict(settings, _sampler=sampler), elapsed, rows_computed)
