@@ -6,6 +6,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod codes;
+pub mod env;
 pub mod error;
 pub mod events;
 pub mod kinematics;
@@ -19,3 +20,17 @@ pub mod tangency;
 
 #[cfg(feature = "python")]
 mod python;
+
+/// Helpers of the unit tests.
+#[cfg(test)]
+pub(crate) mod testing {
+    /// A reproducible uniform generator on `[lo, hi)` (a 64-bit LCG, top 53 bits).
+    pub(crate) fn uniform(mut seed: u64) -> impl FnMut(f64, f64) -> f64 {
+        move |lo, hi| {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+        }
+    }
+}

@@ -1666,15 +1666,7 @@ mod tests {
         }
     }
 
-    /// A reproducible uniform generator on `[lo, hi)` (a 64-bit LCG, top 53 bits).
-    fn uniform(mut seed: u64) -> impl FnMut(f64, f64) -> f64 {
-        move |lo, hi| {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-        }
-    }
+    use crate::testing::uniform;
 
     #[test]
     fn caveat_sets_are_bit_masks_of_the_codes() {

@@ -2,11 +2,16 @@
 //! the named strategies' controls, whole simulations and batches of open-loop plans.
 
 use numpy::ndarray::{Array1, Array2};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 use rayon::prelude::*;
 
-use super::{game, interruptible, PlayerArg};
+use super::{batch_rows, contiguous, game, interruptible, shape_error, PlayerArg};
+use crate::env::{
+    clip_to_disk, env_step_many, expert, initial_ending, EnvConstants, EnvGame, Source, RUNNING,
+};
 use crate::error::{check_nonnegative, check_range, num, CoreError, ErrorKind};
 use crate::kinematics::{check_damping, Player, Vec2};
 use crate::regions::with_threads;
@@ -513,6 +518,304 @@ fn out5(p: &Player) -> PlayerArg {
     )
 }
 
+/// The constants of an environment, checked (the thrust order and damping through the
+/// game constructor, the settings as `simulate`'s).
+#[allow(clippy::too_many_arguments)]
+fn env_constants(
+    attacker_accel: f64,
+    defender_accel: f64,
+    damping: f64,
+    target: [f64; 2],
+    dt: f64,
+    capture_radius: f64,
+    target_radius: f64,
+    t_max: f64,
+) -> PyResult<EnvConstants> {
+    let g = game(
+        ([0.0, 0.0], [0.0, 0.0], attacker_accel),
+        ([0.0, 0.0], [0.0, 0.0], defender_accel),
+        damping,
+    )?;
+    Ok(EnvConstants {
+        ua: g.attacker.max_accel,
+        ud: g.defender.max_accel,
+        mu: g.mu,
+        target: vec2("target", target)?,
+        settings: settings(dt, capture_radius, target_radius, t_max)?,
+    })
+}
+
+/// A strategy an environment may play for `role`: a name the role may play, except
+/// `safe_path` (its commitment outlives a step, and an environment's step starts afresh).
+fn env_strategy(name: &str, r: Role) -> PyResult<Named> {
+    let n = named(name, r)?;
+    if n == Named::SafePath {
+        return Err(out_of_range(
+            "strategy",
+            "a strategy other than 'safe_path' (it commits to a path over many steps)",
+            format!("{name:?}"),
+        ));
+    }
+    Ok(n)
+}
+
+/// The learners' controls `(n, 2)` of one role, mapped into the disk (`clip_to_disk`);
+/// an error names the first row with a NaN or infinite entry.
+fn env_controls(
+    name: &str,
+    a: &PyReadonlyArray2<'_, f64>,
+    n: usize,
+    u_max: f64,
+) -> PyResult<Vec<Vec2>> {
+    if a.shape() != [n, 2] {
+        return Err(shape_error(
+            name,
+            &format!("of shape ({n}, 2)"),
+            format!("{:?}", a.shape()),
+        ));
+    }
+    let s = contiguous(name, a)?;
+    s.chunks_exact(2)
+        .enumerate()
+        .map(|(k, u)| {
+            clip_to_disk(Vec2::new(u[0], u[1]), u_max).ok_or_else(|| {
+                CoreError::invalid(
+                    ErrorKind::NotFinite,
+                    &format!("{name}[{k}]"),
+                    "finite",
+                    format!("({}, {})", num(u[0]), num(u[1])),
+                )
+                .into()
+            })
+        })
+        .collect()
+}
+
+type EnvOut<'py> = (
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<u64>>,
+    Bound<'py, PyArray1<u8>>,
+    Bound<'py, PyArray2<f64>>,
+);
+
+/// One step of `n` games of a learning environment ([`crate::env`]): `states (n, 8)` at
+/// `times`, after `steps` steps, with `endings` (`ENV_RUNNING` or an `ENDING_NAMES`
+/// code; ended games are left as they are). Each player is moved by its row of
+/// `attacker_actions` / `defender_actions` `(n, 2)` (thrust vectors, mapped into the
+/// disk), or, where that is None, by the named strategy. Returns the new `(states,
+/// times, steps, endings, controls played (n, 4))`, each game exactly as `simulate`
+/// steps it.
+#[pyfunction(name = "env_step")]
+#[pyo3(signature = (states, times, steps, endings, attacker_actions, defender_actions, attacker_strategy,
+                    defender_strategy, attacker_accel, defender_accel, damping, target, dt, capture_radius,
+                    target_radius, t_max, threads = 0))]
+#[allow(clippy::too_many_arguments)]
+fn env_step_py<'py>(
+    py: Python<'py>,
+    states: PyReadonlyArray2<'py, f64>,
+    times: PyReadonlyArray1<'py, f64>,
+    steps: PyReadonlyArray1<'py, u64>,
+    endings: PyReadonlyArray1<'py, u8>,
+    attacker_actions: Option<PyReadonlyArray2<'py, f64>>,
+    defender_actions: Option<PyReadonlyArray2<'py, f64>>,
+    attacker_strategy: &str,
+    defender_strategy: &str,
+    attacker_accel: f64,
+    defender_accel: f64,
+    damping: f64,
+    target: [f64; 2],
+    dt: f64,
+    capture_radius: f64,
+    target_radius: f64,
+    t_max: f64,
+    threads: usize,
+) -> PyResult<EnvOut<'py>> {
+    let c = env_constants(
+        attacker_accel,
+        defender_accel,
+        damping,
+        target,
+        dt,
+        capture_radius,
+        target_radius,
+        t_max,
+    )?;
+    let s = batch_rows(&states, attacker_accel, defender_accel, damping, &target)?;
+    let n = s.len() / 8;
+    for (name, len) in [
+        ("times", times.len()),
+        ("steps", steps.len()),
+        ("endings", endings.len()),
+    ] {
+        if len != n {
+            return Err(shape_error(
+                name,
+                &format!("of length {n} (one per state)"),
+                len,
+            ));
+        }
+    }
+    let (tm, sp, en) = (
+        contiguous("times", &times)?,
+        contiguous("steps", &steps)?,
+        contiguous("endings", &endings)?,
+    );
+    check_range("times", tm)?;
+    let ua = match &attacker_actions {
+        Some(a) => Some(env_controls("attacker_actions", a, n, c.ua)?),
+        None => None,
+    };
+    let ud = match &defender_actions {
+        Some(a) => Some(env_controls("defender_actions", a, n, c.ud)?),
+        None => None,
+    };
+    let sa = env_strategy(attacker_strategy, Role::Attacker)?;
+    let sd = env_strategy(defender_strategy, Role::Defender)?;
+    let mut games: Vec<EnvGame> = (0..n)
+        .map(|k| EnvGame {
+            state: std::array::from_fn(|j| s[8 * k + j]),
+            t: tm[k],
+            steps: sp[k],
+            ending: en[k],
+        })
+        .collect();
+    let mut controls = vec![[Vec2::zeros(); 2]; n];
+    let solving = |src: &Option<Vec<Vec2>>, nm: Named| src.is_none() && nm != Named::PurePursuit;
+    let units = n * if solving(&ua, sa) || solving(&ud, sd) {
+        1 << 12
+    } else {
+        8
+    };
+    interruptible(py, units, |stop| {
+        let sources = |k: usize| {
+            (
+                ua.as_ref()
+                    .map_or(Source::Strategy(sa), |u| Source::Given(u[k])),
+                ud.as_ref()
+                    .map_or(Source::Strategy(sd), |u| Source::Given(u[k])),
+            )
+        };
+        with_threads(threads, || {
+            env_step_many(&mut games, &mut controls, &sources, &c, stop)
+        })
+    })?;
+    let st = Array2::from_shape_vec((n, 8), games.iter().flat_map(|g| g.state).collect())
+        .expect("shape");
+    let ctl = Array2::from_shape_vec(
+        (n, 4),
+        controls
+            .iter()
+            .flat_map(|u| [u[0].x, u[0].y, u[1].x, u[1].y])
+            .collect(),
+    )
+    .expect("shape");
+    Ok((
+        st.into_pyarray(py),
+        Array1::from_iter(games.iter().map(|g| g.t)).into_pyarray(py),
+        Array1::from_iter(games.iter().map(|g| g.steps)).into_pyarray(py),
+        Array1::from_iter(games.iter().map(|g| g.ending)).into_pyarray(py),
+        ctl.into_pyarray(py),
+    ))
+}
+
+/// The endings of `n` states before any step (`ENV_RUNNING`, capture or target
+/// reached), as `simulate` checks them at `t = 0`.
+#[pyfunction(name = "env_initial_endings")]
+#[allow(clippy::too_many_arguments)]
+fn env_initial_endings_py<'py>(
+    py: Python<'py>,
+    states: PyReadonlyArray2<'py, f64>,
+    attacker_accel: f64,
+    defender_accel: f64,
+    damping: f64,
+    target: [f64; 2],
+    capture_radius: f64,
+    target_radius: f64,
+) -> PyResult<Bound<'py, PyArray1<u8>>> {
+    let c = env_constants(
+        attacker_accel,
+        defender_accel,
+        damping,
+        target,
+        1.0,
+        capture_radius,
+        target_radius,
+        1.0,
+    )?;
+    let s = batch_rows(&states, attacker_accel, defender_accel, damping, &target)?;
+    let e: Vec<u8> = s
+        .chunks_exact(8)
+        .map(|r| initial_ending(&std::array::from_fn(|j| r[j]), &c))
+        .collect();
+    Ok(Array1::from(e).into_pyarray(py))
+}
+
+type ExpertOut<'py> = (
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<u8>>,
+);
+
+/// What the solver says about `n` states for a learner of `role`: `(optimal control
+/// (n, 2), value, attacker wins, caveat mask)`; the control is what the `optimal`
+/// strategy plays in that state, bitwise.
+#[pyfunction(name = "env_expert")]
+#[pyo3(signature = (states, role, attacker_accel, defender_accel, damping, target, threads = 0))]
+#[allow(clippy::too_many_arguments)]
+fn env_expert_py<'py>(
+    py: Python<'py>,
+    states: PyReadonlyArray2<'py, f64>,
+    role: &str,
+    attacker_accel: f64,
+    defender_accel: f64,
+    damping: f64,
+    target: [f64; 2],
+    threads: usize,
+) -> PyResult<ExpertOut<'py>> {
+    let r = parse_role(role)?;
+    let c = env_constants(
+        attacker_accel,
+        defender_accel,
+        damping,
+        target,
+        1.0,
+        0.0,
+        0.0,
+        1.0,
+    )?;
+    let s = batch_rows(&states, attacker_accel, defender_accel, damping, &target)?;
+    let n = s.len() / 8;
+    let out = interruptible(py, n * (1 << 12), |stop| {
+        with_threads(threads, || {
+            s.par_chunks(8 * 64)
+                .map(|block| {
+                    stop.check()?;
+                    Ok(block
+                        .chunks_exact(8)
+                        .map(|row| expert(&std::array::from_fn(|j| row[j]), r, &c))
+                        .collect::<Vec<_>>())
+                })
+                .collect::<Result<Vec<_>, CoreError>>()
+        })
+    })?;
+    let all: Vec<_> = out.into_iter().flatten().collect();
+    let ctl = Array2::from_shape_vec(
+        (n, 2),
+        all.iter()
+            .flat_map(|e| [e.control.x, e.control.y])
+            .collect(),
+    )
+    .expect("shape");
+    Ok((
+        ctl.into_pyarray(py),
+        Array1::from_iter(all.iter().map(|e| e.value)).into_pyarray(py),
+        Array1::from_iter(all.iter().map(|e| e.attacker_wins)).into_pyarray(py),
+        Array1::from_iter(all.iter().map(|e| e.caveats)).into_pyarray(py),
+    ))
+}
+
 pub(super) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(first_event_py, m)?)?;
     m.add_function(wrap_pyfunction!(advance_py, m)?)?;
@@ -522,5 +825,10 @@ pub(super) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(team_step_py, m)?)?;
     m.add("STRATEGY_NAMES", Named::NAMES.to_vec())?;
     m.add("ENDING_NAMES", Ending::NAMES.to_vec())?;
+    m.add_function(wrap_pyfunction!(env_step_py, m)?)?;
+    m.add_function(wrap_pyfunction!(env_initial_endings_py, m)?)?;
+    m.add_function(wrap_pyfunction!(env_expert_py, m)?)?;
+    m.add("ENV_RUNNING", RUNNING)?;
+    m.add("ENV_CLIP_SLACK", crate::env::CLIP_SLACK)?;
     Ok(())
 }
