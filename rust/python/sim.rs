@@ -581,7 +581,7 @@ fn env_controls(
             clip_to_disk(Vec2::new(u[0], u[1]), u_max).ok_or_else(|| {
                 CoreError::invalid(
                     ErrorKind::NotFinite,
-                    &format!("{name}[{k}]"),
+                    format!("{name}[{k}]"),
                     "finite",
                     format!("({}, {})", num(u[0]), num(u[1])),
                 )
