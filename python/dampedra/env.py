@@ -364,6 +364,9 @@ class ReachAvoidEnv(gym.Env):
         return self.cfg.observe(self._state)[0], info
 
     def step(self, action: Any):
+        """One step: the learner's ``action`` and the opponent's control held for ``dt``
+        (shorter where the episode ends inside it). Returns ``(observation, reward,
+        terminated, truncated, info)``."""
         if self._ending[0] != RUNNING:
             raise RuntimeError("the episode has ended: call reset() first")
         u = self.cfg.actions(action, 1, self.role)
@@ -410,6 +413,8 @@ class ReachAvoidEnv(gym.Env):
         return float(self._t[0])
 
     def render(self):
+        """The game so far as an RGB array (``render_mode="rgb_array"``) or in a window
+        (``"human"``); None without a render mode."""
         if self.render_mode is None:
             return None
         from .plot import _plt
@@ -504,6 +509,9 @@ class VectorReachAvoidEnv(VectorEnv):
         self._ending[k] = RUNNING
 
     def step(self, actions: Any):
+        """One step of every game (``actions`` of shape ``(num_envs, 2)``); a game that
+        ended in the previous step is reset instead. Returns the batched ``(observations,
+        rewards, terminations, truncations, infos)``."""
         n = self.num_envs
         u = self.cfg.actions(actions, n, self.role, "actions") if n > 1 else \
             self.cfg.actions(np.asarray(actions, dtype=np.float64).reshape(-1), 1, self.role, "actions")
@@ -608,6 +616,8 @@ class ReachAvoidParallelEnv(_PZParallel):  # type: ignore[misc,valid-type]
         return _info(self.cfg, float(self._t[0]), ending, expert)
 
     def step(self, actions: dict):
+        """One step with both agents' actions (``{"attacker": ..., "defender": ...}``);
+        returns the dicts ``(observations, rewards, terminations, truncations, infos)``."""
         if not self.agents:
             raise RuntimeError("the episode has ended: call reset() first")
         missing = [r for r in ROLES if r not in actions]
@@ -646,12 +656,12 @@ class ReachAvoidParallelEnv(_PZParallel):  # type: ignore[misc,valid-type]
 
 @dataclass(frozen=True, eq=False)
 class Evaluation:
-    """A policy's results over ``n`` episodes (:func:`evaluate`).
+    """A policy's results over its episodes (:func:`evaluate`).
 
     Attributes
     ----------
     role, opponent : str
-    n : int
+    episodes : int
     win_rate : float
         Share of episodes the learner won (attacker: target reached; defender: capture).
     win_rate_ci : (float, float)
@@ -669,7 +679,7 @@ class Evaluation:
 
     role: str
     opponent: str
-    n: int
+    episodes: int
     win_rate: float
     win_rate_ci: tuple
     final_distance_mean: float
@@ -681,7 +691,7 @@ class Evaluation:
     def summary(self) -> str:
         lo, hi = self.win_rate_ci
         dlo, dhi = self.final_distance_ci
-        lines = [f"{self.role} policy against {self.opponent}: {self.n:,} episodes",
+        lines = [f"{self.role} policy against {self.opponent}: {self.episodes:,} episodes",
                  f"win rate {self.win_rate:.4f} ({int(self.confidence * 100)}% CI {lo:.4f} .. {hi:.4f})",
                  f"final distance to the target {self.final_distance_mean:.4f} (CI {dlo:.4f} .. {dhi:.4f})",
                  "endings " + ", ".join(f"{k} {v:,}" for k, v in self.endings.items())]
