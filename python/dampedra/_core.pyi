@@ -56,6 +56,11 @@ __all__ = [
     "team_step",
     "STRATEGY_NAMES",
     "ENDING_NAMES",
+    "env_step",
+    "env_initial_endings",
+    "env_expert",
+    "ENV_RUNNING",
+    "ENV_CLIP_SLACK",
 ]
 # (`f_values` exists only in builds with the `bench` cargo feature, for the benchmarks)
 
@@ -150,6 +155,9 @@ RESIDUAL_NAMES: List[str]
 RESIDUAL_STEP: float
 STRATEGY_NAMES: List[str]
 ENDING_NAMES: List[str]
+# environments: the ending code of a game that goes on, the slack of the disk's clip
+ENV_RUNNING: int
+ENV_CLIP_SLACK: float
 
 @final
 class SolutionRecord:
@@ -268,3 +276,41 @@ def team_step(
     target_radius: float,
     threads: int,
 ) -> Tuple[_F64, _F64, _F64, _F64, float, Optional[Tuple[int, int, Optional[int]]]]: ...
+_U64 = npt.NDArray[np.uint64]
+def env_step(
+    states: _F64,
+    times: _F64,
+    steps: _U64,
+    endings: _U8,
+    attacker_actions: Optional[_F64],
+    defender_actions: Optional[_F64],
+    attacker_strategy: str,
+    defender_strategy: str,
+    attacker_accel: float,
+    defender_accel: float,
+    damping: float,
+    target: _Vec,
+    dt: float,
+    capture_radius: float,
+    target_radius: float,
+    t_max: float,
+    threads: int = 0,
+) -> Tuple[_F64, _F64, _U64, _U8, _F64]: ...
+def env_initial_endings(
+    states: _F64,
+    attacker_accel: float,
+    defender_accel: float,
+    damping: float,
+    target: _Vec,
+    capture_radius: float,
+    target_radius: float,
+) -> _U8: ...
+def env_expert(
+    states: _F64,
+    role: str,
+    attacker_accel: float,
+    defender_accel: float,
+    damping: float,
+    target: _Vec,
+    threads: int = 0,
+) -> Tuple[_F64, _F64, _Bool, _U8]: ...

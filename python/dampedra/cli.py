@@ -751,7 +751,7 @@ def summarize_run(path: str) -> int:
 
 
 def cmd_montecarlo(args: argparse.Namespace) -> int:
-    from .montecarlo import BoxSampler, MonteCarloError, monte_carlo
+    from .montecarlo import BoxSampler, MonteCarloError, MonteCarloResult, monte_carlo
     from .runstore import RunDirectoryError
 
     if args.summarize is not None:
@@ -829,13 +829,14 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
         if client is not None:
             client.close()
     if args.out and not run_dir:
+        assert isinstance(r, MonteCarloResult)  # --summary-only with an .npz is refused above
         r.save(args.out)
     if not args.quiet:
         print(r.format_summary())
         if args.out:
             print(f"wrote {args.out}")
     if args.figures:
-
+        assert isinstance(r, MonteCarloResult)  # --figures with --summary-only is refused above
         import matplotlib
 
         matplotlib.use("Agg")

@@ -477,10 +477,11 @@ class VectorReachAvoidEnv(VectorEnv):
         self.single_observation_space = self.cfg.observation_space()
         self.single_action_space = self.cfg.action_space(self.role)
         n = self.num_envs
-        self.observation_space = spaces.Box(np.tile(self.single_observation_space.low, (n, 1)),
-                                            np.tile(self.single_observation_space.high, (n, 1)), dtype=np.float64)
-        self.action_space = spaces.Box(np.tile(self.single_action_space.low, (n, 1)),
-                                       np.tile(self.single_action_space.high, (n, 1)), dtype=np.float64)
+        one_obs, one_act = self.cfg.observation_space(), self.cfg.action_space(self.role)
+        self.observation_space = spaces.Box(np.tile(one_obs.low, (n, 1)), np.tile(one_obs.high, (n, 1)),
+                                            dtype=np.float64)  # type: ignore[arg-type]
+        self.action_space = spaces.Box(np.tile(one_act.low, (n, 1)), np.tile(one_act.high, (n, 1)),
+                                       dtype=np.float64)  # type: ignore[arg-type]
         self._rngs = [seeding.np_random(None)[0] for _ in range(n)]
         self._state = np.zeros((n, 8))
         self._t = np.zeros(n)

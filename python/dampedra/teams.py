@@ -894,7 +894,7 @@ def _team_run_result(run: Any, partial: bool = False) -> TeamMonteCarloResult:
                     damping=float(st["damping"]), target=(float(st["target"][0]), float(st["target"][1])),
                     seed=int(str(st["seed"])))
     parts = [_team_table_to_part(run._read(i)) for i in range(len(run.bounds))]
-    return _team_result(parts, settings["n_attackers"], settings, 0.0)
+    return _team_result(parts, int(st["n_attackers"]), settings, 0.0)
 
 
 def _register() -> None:
