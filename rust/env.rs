@@ -9,11 +9,11 @@
 use rayon::prelude::*;
 
 use crate::error::{CoreError, Stop};
-use crate::kinematics::{Player, Vec2};
+use crate::kinematics::Vec2;
 use crate::sim::{
     advance, named_control, step_count, Ending, Named, Role, Settings, SolveCache, State,
 };
-use crate::solve::{Solver, Winner};
+use crate::solve::{state_row, Solver, Winner};
 use crate::tangency::GameState;
 
 /// Ending code of a game that goes on (one past the [`Ending`] codes).
@@ -67,19 +67,7 @@ pub struct EnvConstants {
 }
 
 fn players(s: &[f64; 8], c: &EnvConstants) -> GameState {
-    GameState {
-        attacker: Player {
-            position: Vec2::new(s[0], s[1]),
-            velocity: Vec2::new(s[2], s[3]),
-            max_accel: c.ua,
-        },
-        defender: Player {
-            position: Vec2::new(s[4], s[5]),
-            velocity: Vec2::new(s[6], s[7]),
-            max_accel: c.ud,
-        },
-        mu: c.mu,
-    }
+    state_row(s, c.ua, c.ud, c.mu)
 }
 
 /// The ending of a state before any step (as [`crate::sim::simulate`] checks at `t = 0`):
@@ -142,17 +130,12 @@ pub fn env_step(
     } else {
         game.t + adv.h
     };
-    let (a, d) = (adv.attacker, adv.defender);
-    game.state = [
-        a.position.x,
-        a.position.y,
-        a.velocity.x,
-        a.velocity.y,
-        d.position.x,
-        d.position.y,
-        d.velocity.x,
-        d.velocity.y,
-    ];
+    game.state = GameState {
+        attacker: adv.attacker,
+        defender: adv.defender,
+        mu: c.mu,
+    }
+    .row();
     game.ending = match adv.event {
         Some(e) => e.code(),
         None if game.steps as usize >= step_count(st) => Ending::Timeout.code(),

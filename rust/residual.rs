@@ -71,20 +71,6 @@ impl Residual {
     }
 }
 
-fn state_of(game: &GameState) -> [f64; 8] {
-    let (a, d) = (&game.attacker, &game.defender);
-    [
-        a.position.x,
-        a.position.y,
-        a.velocity.x,
-        a.velocity.y,
-        d.position.x,
-        d.position.y,
-        d.velocity.x,
-        d.velocity.y,
-    ]
-}
-
 fn game_of(z: &[f64; 8], like: &GameState) -> GameState {
     state_row(z, like.attacker.max_accel, like.defender.max_accel, like.mu)
 }
@@ -104,7 +90,7 @@ pub fn isaacs_residual(game: GameState, target: Vec2, include_r_iii: bool, step:
     if v0.winner == Winner::Attacker {
         return Residual::AttackerWins;
     }
-    let z = state_of(&game);
+    let z = game.row();
     let scale =
         1.0 + (game.attacker.position - target).norm() + (game.defender.position - target).norm();
     let value = |dz: (usize, f64)| -> Option<f64> {
@@ -190,7 +176,7 @@ mod tests {
             mu: 0.5,
         };
         let g = [1.0, 0.0, 0.0, 2.0, 0.0, 0.0, 3.0, 4.0];
-        assert!((hamiltonian(&g, &state_of(&game), &game) - 6.5).abs() < 1e-15);
+        assert!((hamiltonian(&g, &game.row(), &game) - 6.5).abs() < 1e-15);
     }
 
     #[test]

@@ -76,8 +76,11 @@ pub fn first_event(a: Vec2, b: Vec2, c: Vec2, radius: f64, mu: f64, h: f64) -> O
     let ph = phi(mu, h);
     let scale = a.norm() + b.norm() * ph.phi1 + c.norm() * ph.phi2 + radius;
     let slack = EVENT_SLACK * scale;
-    let mut stack: Vec<(f64, f64)> = vec![(0.0, h)];
-    while let Some((lo, hi)) = stack.pop() {
+    // the pieces still to examine, the leftmost last; most searches end on the whole
+    // step (no event near), so the stack is allocated only when a piece is split
+    let mut stack: Vec<(f64, f64)> = Vec::new();
+    let mut next = Some((0.0, h));
+    while let Some((lo, hi)) = next.take().or_else(|| stack.pop()) {
         let p = phi(mu, lo);
         let r0 = a + b * p.phi1 + c * p.phi2;
         let v0 = b * p.decay + c * p.phi1;
@@ -124,7 +127,7 @@ pub fn first_event(a: Vec2, b: Vec2, c: Vec2, radius: f64, mu: f64, h: f64) -> O
             continue;
         }
         stack.push((mid, hi));
-        stack.push((lo, mid));
+        next = Some((lo, mid));
     }
     None
 }
@@ -531,19 +534,6 @@ pub struct Trajectory {
     pub end_time: f64,
 }
 
-fn pack(g: &GameState) -> [f64; 8] {
-    [
-        g.attacker.position.x,
-        g.attacker.position.y,
-        g.attacker.velocity.x,
-        g.attacker.velocity.y,
-        g.defender.position.x,
-        g.defender.position.y,
-        g.defender.velocity.x,
-        g.defender.velocity.y,
-    ]
-}
-
 /// Number of steps of a simulation (the last one may be shorter).
 pub fn step_count(st: &Settings) -> usize {
     (st.t_max / st.dt - 1e-9).ceil() as usize
@@ -568,7 +558,7 @@ pub fn simulate(
     };
     if record {
         out.times.push(0.0);
-        out.states.push(pack(&g));
+        out.states.push(g.row());
     }
     if (g.attacker.position - g.defender.position).norm() <= st.capture_radius {
         out.ending = Ending::Capture;
@@ -611,14 +601,14 @@ pub fn simulate(
         }
         if record {
             out.times.push(t);
-            out.states.push(pack(&g));
+            out.states.push(g.row());
             out.controls.push([ua.x, ua.y, ud.x, ud.y]);
             out.planned.push(tp.unwrap_or([f64::NAN; 3]));
         }
     }
     if !record {
         out.times.push(t);
-        out.states.push(pack(&g));
+        out.states.push(g.row());
     }
     out.final_distance = (g.attacker.position - target).norm();
     out.end_time = t;

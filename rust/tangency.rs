@@ -39,6 +39,22 @@ pub struct GameState {
 }
 
 impl GameState {
+    /// The state as a batch row `(xA, yA, vxA, vyA, xD, yD, vxD, vyD)` (the inverse of
+    /// [`crate::solve::state_row`]).
+    pub fn row(&self) -> [f64; 8] {
+        let (a, d) = (&self.attacker, &self.defender);
+        [
+            a.position.x,
+            a.position.y,
+            a.velocity.x,
+            a.velocity.y,
+            d.position.x,
+            d.position.y,
+            d.velocity.x,
+            d.velocity.y,
+        ]
+    }
+
     /// A validated game state: both players valid (errors name `attacker.` / `defender.`
     /// fields), the damping valid, and the attacker the slower player (`u_A < u_D`).
     pub fn try_new(attacker: Player, defender: Player, mu: f64) -> Result<Self, CoreError> {

@@ -168,3 +168,21 @@ def region_reference():
 def l_trace_case_1():
     """The L trace's ADR value of paper case 1 (tests/test_solve.py, tests/test_simulate.py)."""
     return R.l_value(paper_case_state(1))
+
+
+@pytest.fixture(scope="session")
+def reproduced(tmp_path_factory):
+    """``dampedra reproduce --resolution 64`` run once per test run (tests/test_cli.py):
+    the folder it wrote. Run from a temporary current directory (``--out`` is created
+    inside the current one)."""
+    pytest.importorskip("matplotlib")
+    from dampedra.cli import main
+
+    here = tmp_path_factory.mktemp("reproduce")
+    cwd = os.getcwd()
+    os.chdir(here)
+    try:
+        assert main(["reproduce", "--out", str(here / "a"), "--resolution", "64", "-q"]) == 0
+    finally:
+        os.chdir(cwd)
+    return here / "a"

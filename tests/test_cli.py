@@ -128,10 +128,8 @@ def test_map_writes_png_and_npz(tmp_path):
     assert png.stat().st_size > 1000
 
 
-def test_reproduce_writes_table_report_and_figures(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)  # --out is created inside the current directory
-    out = tmp_path / "results"
-    assert main(["reproduce", "--out", str(out), "--resolution", "96", "-q"]) == 0
+def test_reproduce_writes_table_report_and_figures(reproduced):
+    out = reproduced
     with open(out / "table1.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 5
@@ -209,13 +207,12 @@ def test_bad_values_exit_2_with_a_message(args, text, capsys):
     assert text in err and "Traceback" not in err
 
 
-def test_reproduce_is_deterministic(tmp_path, monkeypatch):
-    """Two runs give byte-identical report.md, table1.csv and table1.md (no wall time in
-    them); the report names the package version."""
+def test_reproduce_is_deterministic(reproduced, tmp_path, monkeypatch):
+    """A second run gives byte-identical report.md, table1.csv and table1.md (no wall
+    time in them); the report names the package version."""
     monkeypatch.chdir(tmp_path)  # --out is created inside the current directory
-    outs = [tmp_path / "a", tmp_path / "b"]
-    for out in outs:
-        assert main(["reproduce", "--out", str(out), "--resolution", "64", "-q"]) == 0
+    outs = [reproduced, tmp_path / "b"]
+    assert main(["reproduce", "--out", str(outs[1]), "--resolution", "64", "-q"]) == 0
     for name in ("report.md", "table1.csv", "table1.md"):
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
     assert f"dampedra {dampedra.__version__}" in (outs[0] / "report.md").read_text()

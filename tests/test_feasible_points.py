@@ -328,10 +328,12 @@ def _check_random(seed, n_box, n_rich, min_states, min_rich, min_old):
 
 def test_random_states_against_the_brute_force():
     """The check of :func:`test_random_states_against_the_brute_force_full` on a smaller
-    sample for the default tier: 80 random states plus 30 rich in R_III (seed 31: 99
-    defender-win states judged, 18 R_III-rich, 7 with a nearer L minimum interior to the
-    ADR, 4 MRR answers)."""
-    _check_random(31, 80, 30, 90, 12, 4)
+    sample for the default tier (the brute force costs seconds of CPU a state): 16 random
+    states plus 8 rich in R_III (seed 31: 23 defender-win states judged, 82.6 % certified,
+    4 R_III-rich, 1 MRR answer, 1 with a nearer L minimum interior to the ADR, 1
+    disagreement explained as thinner than the rays). The 410- and 1,400-state versions
+    are in the slow tier."""
+    _check_random(31, 16, 8, 20, 3, 1)
 
 
 @pytest.mark.slow

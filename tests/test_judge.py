@@ -378,6 +378,7 @@ def _resolved_values(sim):
     return dampedra.solve_batch(S, g.attacker.max_accel, g.defender.max_accel, g.damping, g.target)
 
 
+@pytest.mark.slow  # the judge at its default budget: minutes of CPU
 def test_case_1_pilot_the_attacker_exploits_a_jump_of_t_star():
     """The pilot finding: in case 1 the attacker's best response against the re-solving
     optimal defender gains at the default budget given to one search, at dt and at dt/4
@@ -403,6 +404,7 @@ def test_case_1_pilot_the_attacker_exploits_a_jump_of_t_star():
     assert "near_t_star_jump" in dampedra.caveat_names(b.caveats[k])
 
 
+@pytest.mark.slow  # the judge at its default budget: minutes of CPU
 def test_robust_defender_holds_where_the_paper_defender_is_exploited():
     """Against the robust defender the same best response gains at most 0.02 in case 1
     (the paper's defender: at least 0.03, above), and the optimal attacker against it

@@ -705,8 +705,12 @@ def check_montecarlo(args: argparse.Namespace) -> None:
     if args.scheduler is not None:
         chk.require("distributed", "--scheduler")
         chk.scheduler_address(args.scheduler)
-    run_dir = args.out is not None and not args.out.lower().endswith(".npz")
+    run_dir = _is_run_dir(args.out)
     if args.out is not None:
+        ext = os.path.splitext(args.out.rstrip("/"))[1].lower()
+        if run_dir and ext and not os.path.isdir(args.out):
+            raise CliError(f"--out: {args.out!r} ends in {ext}: give a .npz file, or a directory name without an "
+                           "extension for a run directory")
         if run_dir:
             chk.require("pyarrow", "montecarlo --out DIR (a run directory)")
             chk.output_dir(args.out, "--out")
@@ -727,6 +731,11 @@ def check_montecarlo(args: argparse.Namespace) -> None:
         chk.output_dir(args.figures, "--figures")
     if not args.summary_only:
         chk.check_memory(args.n * MC_BYTES_PER_STATE, "--n", args.force, f"{args.n:,} states")
+
+
+def _is_run_dir(out: Optional[str]) -> bool:
+    """``montecarlo --out``: a run directory unless the name ends in .npz."""
+    return out is not None and not out.lower().endswith(".npz")
 
 
 def summarize_run(path: str) -> int:
@@ -757,7 +766,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     if args.summarize is not None:
         return summarize_run(args.summarize)
     check_montecarlo(args)
-    run_dir = args.out is not None and not args.out.lower().endswith(".npz")
+    run_dir = _is_run_dir(args.out)
 
     def box(v):
         return ((v[0], v[1]), (v[2], v[3]))
