@@ -68,15 +68,24 @@ def rng():
 # session-scoped reference results
 # --------------------------------------------------------------------------------------
 
-N_REACHING_PLAYERS = 120
+def full_reference(config) -> bool:
+    """The shared references at their full size: in the slow tier (``-m slow``) or with
+    ``DAMPEDRA_FULL_REFERENCE=1``; the default tier uses half of each."""
+    expr = config.getoption("markexpr") or ""
+    return os.environ.get("DAMPEDRA_FULL_REFERENCE") == "1" or ("slow" in expr and "not slow" not in expr)
+
+
+N_REACHING_PLAYERS = 120  # full size; the default tier takes half
 N_REACHING_POINTS = 100
 
 
 @pytest.fixture(scope="session")
-def reaching_reference():
-    """12,200 reaching-time cases (tests/test_reaching_times.py): 122 players with 100
-    points each, three quarters in or near the MRR, and their 40-digit reference roots."""
-    players, rng = R.reaching_players(seed=11, n_players=N_REACHING_PLAYERS)
+def reaching_reference(request):
+    """12,200 reaching-time cases (tests/test_reaching_times.py; 6,100 in the default
+    tier): 122 players (62) with 100 points each, three quarters in or near the MRR, and
+    their 40-digit reference roots."""
+    full = full_reference(request.config)
+    players, rng = R.reaching_players(seed=11, n_players=N_REACHING_PLAYERS if full else N_REACHING_PLAYERS // 2)
     pts, kinds, pid = [], [], []
     for j, pl in enumerate(players):
         p, k = R.points_near_mrr(rng, pl, N_REACHING_POINTS)
@@ -99,17 +108,19 @@ N_TANGENCY_BUILT = 1200
 
 
 @pytest.fixture(scope="session")
-def tangency_reference():
-    """2,400 tangency cases (tests/test_tangency.py), per kind: the rows (xa, va, ua, xd,
-    vd, ud, mu, kind, attacker thrust or None) and their 40-digit reference roots."""
+def tangency_reference(request):
+    """2,400 tangency cases (tests/test_tangency.py; 1,200 in the default tier), per
+    kind: the rows (xa, va, ua, xd, vd, ud, mu, kind, attacker thrust or None) and their
+    40-digit reference roots."""
+    half = 1 if full_reference(request.config) else 2
     rng = np.random.default_rng(23)
     rows = []
-    for i in range(N_TANGENCY_RANDOM):
+    for i in range(N_TANGENCY_RANDOM // half):
         kind = ("external", "internal")[i % 2]
         xa, va, ua, xd, vd, ud, mu = R.random_game(rng)
         accel = float(ua * rng.uniform(0.05, 1.0)) if i % 3 == 0 else None
         rows.append((xa, va, ua, xd, vd, ud, mu, kind, accel))
-    for i in range(N_TANGENCY_BUILT):
+    for i in range(N_TANGENCY_BUILT // half):
         kind = ("external", "internal")[i % 2]
         xa, va, ua, xd, vd, ud, mu, accel = R.built_game(rng, kind, i % 3 == 0)
         rows.append((xa, va, ua, xd, vd, ud, mu, kind, accel))

@@ -100,7 +100,7 @@ def test_reproducer_value_and_terminal_point(name, r_iii):
 # 2. random states: a certified value is never above the trace
 # --------------------------------------------------------------------------------------
 
-N_RANDOM = 500
+N_RANDOM = 250
 N_RANDOM_SLOW = 5000
 N_TRACE_RANDOM = 1500  # samples per piece of each branch in the default tier
 
@@ -150,17 +150,18 @@ def _check_random(states, n, min_compared):
     return report
 
 
-N_BEHIND = 50  # states rich in R_III (a fast defender behind a slow attacker) in the default tier
+N_BEHIND = 25  # states rich in R_III (a fast defender behind a slow attacker) in the default tier
 
 
 def test_certified_values_are_not_above_the_exact_trace():
-    """500 states of ``exact_l_states(0, 500)`` (ordinary and fast attackers, u_D in
-    {1.5, 2, 3}, mu in {0, 0.5, 1, 2}) and 50 rich in R_III: every certified
-    defender-win value, with R_III and without, is within 1e-7 of the trace's nearest
-    feasible point of L or nearer.  (The old package failed here: state 36 of this
-    seed, certified at 1.108918 where the trace has 1.108136; 3 of the first 1000
-    states of the seed, 0.4 % of the certified defender wins.)"""
-    _check_random(exact_l_states(0, N_RANDOM) + behind_states(1, N_BEHIND), N_TRACE_RANDOM, min_compared=300)
+    """250 states of ``exact_l_states(0, 250)`` (ordinary and fast attackers, u_D in
+    {1.5, 2, 3}, mu in {0, 0.5, 1, 2}) and 25 rich in R_III (199 certified defender wins
+    compared): every certified defender-win value, with R_III and without, is within 1e-7
+    of the trace's nearest feasible point of L or nearer.  (The old package failed here:
+    state 36 of this seed, certified at 1.108918 where the trace has 1.108136; 3 of the
+    first 1000 states of the seed, 0.4 % of the certified defender wins.) The 5,000-state
+    version is in the slow tier."""
+    _check_random(exact_l_states(0, N_RANDOM) + behind_states(1, N_BEHIND), N_TRACE_RANDOM, min_compared=180)
 
 
 @pytest.mark.slow

@@ -52,15 +52,18 @@ def _describe(c, i):
     )
 
 
-def test_case_mix(c):
+def test_case_mix(c, pytestconfig):
+    from conftest import full_reference
+
     ref = c["ref"]
     n = ref.count.size
-    assert n >= 10_000
+    k = 1.0 if full_reference(pytestconfig) else 0.5  # the default tier's reference is half the size
+    assert n >= 10_000 * k
     assert set(np.unique(ref.count)) == {1, 3}
     assert (ref.count == 3).mean() > 0.25, "too few points inside the MRR"
-    assert (ref.deg < 1e-6).sum() > 1000, "too few points near the MRR boundary"
-    assert (c["mu"] == 0).sum() >= 1000
-    assert ((c["mu"] > 0) & (c["mu"] < 1e-5)).sum() >= 1000
+    assert (ref.deg < 1e-6).sum() > 1000 * k, "too few points near the MRR boundary"
+    assert (c["mu"] == 0).sum() >= 1000 * k
+    assert ((c["mu"] > 0) & (c["mu"] < 1e-5)).sum() >= 1000 * k
 
 
 def test_root_counts(c):

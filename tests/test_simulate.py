@@ -183,15 +183,16 @@ def _check_nash(seed, n_states, dt, min_rate):
 
 
 def test_nash_in_simulation():
-    """100 random states, dt = 0.01: neither player improves its final distance (attacker:
+    """50 random states, dt = 0.01: neither player improves its final distance (attacker:
     smaller, 0 when it reaches the target; defender: larger) by more than 0.02 by switching
-    alone to pure pursuit or optimal pursuit. Measured: 96 of 100 states. Every violation
+    alone to pure pursuit or optimal pursuit. Measured: 49 of 50 states (96 of the first
+    100; the 400-state version at dt = 0.005 is in the slow tier). Every violation
     comes with a jump of the paper's value between two steps (at least 0.01 and half the
     gain) along the baseline or the deviating trajectory, confirmed by the independent
     oracles on both sides of the jump: the value of docs/theory: Feasible terminal points is discontinuous where T*
     jumps (a pair of internal tangencies appears or vanishes), so the strategies are no
     saddle there and the rate threshold is 0.9."""
-    _check_nash(0, 100, 0.01, 0.9)
+    _check_nash(0, 50, 0.01, 0.9)
 
 
 @pytest.mark.slow

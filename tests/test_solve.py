@@ -266,13 +266,14 @@ def _check_grid(states, min_states, min_mrr):
 
 
 def test_value_matches_zoomed_search_with_r_iii():
-    """Paper case 2 and 23 states near it (a fast defender just behind a slow attacker,
-    target ahead): the value is the distance from the target to the nearest point
+    """Paper case 2 and 13 states near it (a fast defender just behind a slow attacker,
+    target ahead; 14 judged, 4 answered by R_III; the 100-state version is in the slow
+    tier): the value is the distance from the target to the nearest point
     labelled ADR or R_III by the slow classifier (rays from the target, marched and
     multisected, zoomed 6 times by 8 in angle around the best), within 1e-5 (measured:
     ~1e-13), and the strategy kind agrees (MRR where the nearest point is R_III and
     nearer than L)."""
-    _check_grid(_grid_states(21, 19, 4), 20, 5)
+    _check_grid(_grid_states(21, 10, 3), 12, 3)
 
 
 @pytest.mark.slow

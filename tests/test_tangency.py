@@ -37,13 +37,16 @@ def _describe(row, ref, i, got):
     )
 
 
-def test_case_mix(cases):
+def test_case_mix(cases, pytestconfig):
+    from conftest import full_reference
+
     res = cases
     total = sum(len(v[0]) for v in res.values())
-    assert total >= 2000
+    k = 1.0 if full_reference(pytestconfig) else 0.5  # the default tier's reference is half the size
+    assert total >= 2000 * k
     three = sum(int((v[1].count == 3).sum()) for v in res.values())
-    assert three >= 300, three
-    assert sum(int((v[1].deg < 1e-6).sum()) for v in res.values()) >= 100
+    assert three >= 300 * k, three
+    assert sum(int((v[1].deg < 1e-6).sum()) for v in res.values()) >= 100 * k
 
 
 @pytest.mark.parametrize("kind", ["external", "internal"])
