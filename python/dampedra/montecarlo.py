@@ -76,13 +76,15 @@ def _names(names: tuple[str, ...]) -> np.ndarray:
     return np.array(names + ("failed",) * (256 - len(names)), dtype=object)
 
 
-def _check_game_constants(attacker_accel: Any, defender_accel: Any, damping: Any, target: Any):
+def check_game_constants(attacker_accel: Any, defender_accel: Any, damping: Any, target: Any):
+    """The constants of many games ``(u_A, u_D, mu, target)``, checked (typed errors that
+    name the argument; the thrust order and the bounds' limits by the core's own rule,
+    :class:`dampedra.ThrustOrderError`)."""
     ua = finite_scalar(attacker_accel, "attacker_accel", positive=True)
     ud = finite_scalar(defender_accel, "defender_accel", positive=True)
     mu = finite_scalar(damping, "damping", nonnegative=True)
     tg = vector2(target, "target")
-    if not ua < ud:
-        raise ValueError(f"attacker_accel must be below defender_accel (got u_A = {ua}, u_D = {ud})")
+    _core.check_game(((0.0, 0.0), (0.0, 0.0), ua), ((1.0, 0.0), (0.0, 0.0), ud), mu, tg)
     return ua, ud, mu, tg
 
 
@@ -223,7 +225,7 @@ def _batch_args(states: Any, attacker_accel: Any, defender_accel: Any, damping: 
                 threads: Any):
     """The checked arguments of a batch over states: ``(states, u_A, u_D, mu, target,
     include_r_iii, threads)``, threads 0 for all cores."""
-    ua, ud, mu, tg = _check_game_constants(attacker_accel, defender_accel, damping, target)
+    ua, ud, mu, tg = check_game_constants(attacker_accel, defender_accel, damping, target)
     if not isinstance(include_r_iii, (bool, np.bool_)):
         raise TypeError(f"include_r_iii must be a bool, got {type(include_r_iii).__name__}")
     arr = _check_states(states)
@@ -1065,7 +1067,7 @@ def monte_carlo(
     seed = nonnegative_int(seed, "seed")
     thr = positive_int(threads, "threads", allow_none=True) or 0
     retries = nonnegative_int(retries, "retries")
-    ua, ud, mu, tg = _check_game_constants(attacker_accel, defender_accel, damping, target)
+    ua, ud, mu, tg = check_game_constants(attacker_accel, defender_accel, damping, target)
     sampler = BoxSampler() if sampler is None else sampler
     if not callable(sampler):
         raise TypeError(f"sampler must be callable (rng, n) -> (n, 8), got {type(sampler).__name__}")

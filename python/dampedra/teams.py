@@ -834,15 +834,11 @@ def monte_carlo_teams(n: int, n_attackers: int, n_defenders: int, sampler: Optio
         positive_int(val, name)
     nonnegative_int(seed, "seed")
     retries = nonnegative_int(retries, "retries")
-    ua = finite_scalar(attacker_accel, "attacker_accel", positive=True)
-    ud = finite_scalar(defender_accel, "defender_accel", positive=True)
-    if not ua < ud:
-        raise ValueError(f"attacker_accel must be below defender_accel (got u_A = {ua}, u_D = {ud})")
-    mu = finite_scalar(damping, "damping", nonnegative=True)
-    tgt = vector2(target, "target")
+    from .montecarlo import check_game_constants, sampler_to_dict
+
+    ua, ud, mu, tgt = check_game_constants(attacker_accel, defender_accel, damping, target)
     sampler = sampler or TeamBoxSampler()
     _lsa()
-    from .montecarlo import sampler_to_dict
     from .runstore import RunStore, chunk_bounds, run_chunks
 
     settings = dict(n_attackers=n_attackers, n_defenders=n_defenders, attacker_accel=ua, defender_accel=ud,
