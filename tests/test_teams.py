@@ -347,3 +347,14 @@ def test_team_strategies_are_checked_before_play():
                            (dict(defender="fastest"), ValueError, "unknown strategy")):
         with pytest.raises(err, match=match):
             simulate_team(tg, dt=0.01, t_max=0.1, **kw)
+
+
+def test_team_game_refuses_pairs_the_core_refuses_and_pairs_at_one_point():
+    """Every attacker-defender pair is a game: a slower defender is a ThrustOrderError,
+    a defender on an attacker's point an OutOfRangeError, each naming the pair."""
+    P = dampedra.Player
+    with pytest.raises(dampedra.ThrustOrderError, match="defender 0 against attacker 1") as e:
+        dampedra.TeamGame([P((0, 0), (0, 0), 1.0), P((3, 0), (0, 0), 2.5)], [P((1, 0), (0, 0), 2.0)], 1.0)
+    assert e.value.argument == "defenders[0]"
+    with pytest.raises(dampedra.OutOfRangeError, match="defender 1 .attacker 0."):
+        dampedra.TeamGame([P((0, 0), (0, 0), 1.0)], [P((1, 0), (0, 0), 2.0), P((0, 0), (1, 0), 2.0)], 1.0)

@@ -30,7 +30,8 @@ MAX_MAGNITUDE: float = _core.MAX_MAGNITUDE
 MIN_ACCEL: float = _core.MIN_ACCEL
 
 
-def _named(exc: InvalidArgumentError, name: str) -> InvalidArgumentError:
+def named_error(exc: InvalidArgumentError, name: str) -> InvalidArgumentError:
+    """``exc`` with its ``argument`` attribute naming the argument."""
     exc.argument = name  # type: ignore[attr-defined]
     return exc
 
@@ -39,7 +40,7 @@ def same_point_error(position: Any, where: str = "") -> InvalidArgumentError:
     """The error of a game state whose players start at the same point (the capture set
     ``x_A = x_D``: the game is over at t = 0), naming the defender."""
     x, y = position
-    return _named(OutOfRangeError(f"defender.position{where} equals attacker.position ({x:g}, {y:g}): the players "
+    return named_error(OutOfRangeError(f"defender.position{where} equals attacker.position ({x:g}, {y:g}): the players "
                                   "start at the same point, where the game is already over (capture at t = 0); "
                                   "move one of them"), "defender")
 
@@ -56,14 +57,14 @@ def finite_scalar(value: Any, name: str, *, positive: bool = False, nonnegative:
     (for the parameters no core constructor owns)."""
     v = real(value, name)
     if not math.isfinite(v):
-        raise _named(NonFiniteError(f"{name} must be finite, got {v}"), name)
+        raise named_error(NonFiniteError(f"{name} must be finite, got {v}"), name)
     if abs(v) > MAX_MAGNITUDE:
-        raise _named(MagnitudeError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude (rescale the units), "
+        raise named_error(MagnitudeError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude (rescale the units), "
                                     f"got {v}"), name)
     if positive and not v > 0.0:
-        raise _named(OutOfRangeError(f"{name} must be > 0, got {v}"), name)
+        raise named_error(OutOfRangeError(f"{name} must be > 0, got {v}"), name)
     if nonnegative and not v >= 0.0:
-        raise _named(OutOfRangeError(f"{name} must be >= 0, got {v}"), name)
+        raise named_error(OutOfRangeError(f"{name} must be >= 0, got {v}"), name)
     return v
 
 
@@ -82,10 +83,10 @@ def positive_int(value: Any, name: str, *, minimum: int = 1, allow_none: bool = 
         return None
     what = f"an integer >= {minimum}" + (" or None" if allow_none else "")
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Integral, np.integer)):
-        raise _named(IntegerError(f"{name} must be {what}, got {type(value).__name__} {value!r}"), name)
+        raise named_error(IntegerError(f"{name} must be {what}, got {type(value).__name__} {value!r}"), name)
     v = int(value)
     if v < minimum:
-        raise _named(OutOfRangeError(f"{name} must be {what}, got {v}"), name)
+        raise named_error(OutOfRangeError(f"{name} must be {what}, got {v}"), name)
     return v
 
 
@@ -99,7 +100,7 @@ def pair(value: Any, name: str) -> tuple[float, float]:
     the values)."""
     arr = as_float_array(value, name)
     if arr.shape != (2,):
-        raise _named(ShapeError(f"{name} must have shape (2,), got {arr.shape}"), name)
+        raise named_error(ShapeError(f"{name} must have shape (2,), got {arr.shape}"), name)
     return float(arr[0]), float(arr[1])
 
 
@@ -122,9 +123,9 @@ def vector2(value: Any, name: str) -> tuple[float, float]:
     """A finite 2-vector as a tuple of floats."""
     v = pair(value, name)
     if not all(math.isfinite(c) for c in v):
-        raise _named(NonFiniteError(f"{name} must be finite, got {list(v)}"), name)
+        raise named_error(NonFiniteError(f"{name} must be finite, got {list(v)}"), name)
     if max(abs(c) for c in v) > MAX_MAGNITUDE:
-        raise _named(MagnitudeError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude (rescale the units), "
+        raise named_error(MagnitudeError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude (rescale the units), "
                                     f"got {list(v)}"), name)
     return v
 
@@ -133,13 +134,13 @@ def points_array(value: Any, name: str = "points") -> np.ndarray:
     """A C-contiguous float64 array of shape ``(..., 2)`` with finite entries."""
     arr = as_float_array(value, name)
     if arr.ndim == 0 or arr.shape[-1] != 2:
-        raise _named(ShapeError(f"{name} must have shape (..., 2), got {arr.shape}"), name)
+        raise named_error(ShapeError(f"{name} must have shape (..., 2), got {arr.shape}"), name)
     if not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0][:-1]
-        raise _named(NonFiniteError(f"{name} must be finite; first bad point at index "
+        raise named_error(NonFiniteError(f"{name} must be finite; first bad point at index "
                                     f"{tuple(int(i) for i in bad)}"), name)
     if arr.size and np.max(np.abs(arr)) > MAX_MAGNITUDE:
-        raise _named(MagnitudeError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude (rescale the units)"),
+        raise named_error(MagnitudeError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude (rescale the units)"),
                      name)
     return arr
 
@@ -148,9 +149,9 @@ def times_array(value: Any, name: str = "t", *, nonnegative: bool = True) -> np.
     """A C-contiguous float64 array of finite (by default non-negative) times."""
     arr = as_float_array(value, name)
     if not np.all(np.isfinite(arr)):
-        raise _named(NonFiniteError(f"{name} must be finite"), name)
+        raise named_error(NonFiniteError(f"{name} must be finite"), name)
     if arr.size and np.max(np.abs(arr)) > MAX_MAGNITUDE:
-        raise _named(MagnitudeError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude"), name)
+        raise named_error(MagnitudeError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude"), name)
     if nonnegative and arr.size and np.min(arr) < 0.0:
-        raise _named(OutOfRangeError(f"{name} must be >= 0, got minimum {np.min(arr)}"), name)
+        raise named_error(OutOfRangeError(f"{name} must be >= 0, got minimum {np.min(arr)}"), name)
     return arr

@@ -20,7 +20,7 @@ from typing import Any, Callable, Optional, Sequence
 import numpy as np
 
 from . import _core
-from ._validate import finite_scalar, nonnegative_int, positive_int, vector2
+from ._validate import finite_scalar, named_error, nonnegative_int, positive_int, same_point_error, vector2
 from .game import Game, Player
 from .solve import OUTCOMES, WINNER_CODES, caveat_names
 
@@ -160,15 +160,21 @@ class TeamGame:
             for k, p in enumerate(ps):
                 if not isinstance(p, Player):
                     raise TypeError(f"{name}[{k}] must be a dampedra.Player, got {type(p).__name__}")
-        for i, a in enumerate(attackers):
-            for j, d in enumerate(defenders):
-                if not a.max_accel < d.max_accel:
-                    raise ValueError(f"defender {j} (max_accel {d.max_accel}) must be faster than attacker {i} "
-                                     f"(max_accel {a.max_accel})")
-        self.attackers = tuple(attackers)
-        self.defenders = tuple(defenders)
         self.damping = finite_scalar(damping, "damping", nonnegative=True)
         self.target = vector2(target, "target")
+        for i, a in enumerate(attackers):
+            for j, d in enumerate(defenders):
+                # every pair is a game: the core's rules (thrust order, ...) and no pair at one point
+                try:
+                    _core.check_game((a.position, a.velocity, a.max_accel), (d.position, d.velocity, d.max_accel),
+                                     self.damping, self.target)
+                except _core.InvalidArgumentError as exc:
+                    raise named_error(type(exc)(f"defender {j} against attacker {i}: {exc}"),
+                                 f"defenders[{j}]") from None
+                if tuple(a.position) == tuple(d.position):
+                    raise same_point_error(a.position, f" of defender {j} (attacker {i})")
+        self.attackers = tuple(attackers)
+        self.defenders = tuple(defenders)
 
     def __repr__(self) -> str:
         return f"TeamGame({len(self.attackers)} attackers, {len(self.defenders)} defenders, damping={self.damping})"
