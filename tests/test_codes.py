@@ -143,3 +143,50 @@ def test_the_record_is_a_frozen_value():
     with pytest.raises(TypeError):
         _core.SolutionRecord()  # type: ignore[call-arg]
     assert repr(rec).startswith("SolutionRecord(winner='defender', strategy='MRR'")
+
+
+def test_the_step_limit_is_the_cores_and_written_nowhere_else():
+    """The most steps of a simulation is the core's ``MAX_STEPS``: no module of the
+    package writes the number again (simulate, simulate_team and the CLI read it)."""
+    import re
+    from pathlib import Path
+
+    import dampedra
+    from dampedra import _core
+
+    assert _core.MAX_STEPS == 5e7
+    root = Path(dampedra.__file__).parent
+    hits = [f"{p.relative_to(root)}:{i}" for p in sorted(root.rglob("*.py"))
+            for i, line in enumerate(p.read_text().splitlines(), 1) if re.search(r"\b5e7\b|50_?000_?000", line)]
+    assert not hits, hits
+    game = dampedra.Game.paper_case(1)
+    with pytest.raises(dampedra.OutOfRangeError, match="steps is too many"):
+        dampedra.simulate(game, dt=1e-7, t_max=10.0)
+
+
+def test_which_role_plays_which_strategy_is_the_cores_table():
+    """The strategies each role may play come from the core (``Named::allowed``): the
+    CLI's choices, the explorer's menus and ``strategy()`` use that table, and no module
+    lists a role's strategies again."""
+    import re
+    from pathlib import Path
+
+    from dampedra.explore.app import ATTACKER_STRATEGIES, DEFENDER_STRATEGIES
+    from dampedra.simulate import ROLE_STRATEGIES, strategy
+
+    assert ROLE_STRATEGIES["attacker"] == tuple(_core.ATTACKER_STRATEGY_NAMES) == ATTACKER_STRATEGIES
+    assert ROLE_STRATEGIES["defender"] == tuple(_core.DEFENDER_STRATEGY_NAMES) == DEFENDER_STRATEGIES
+    assert set(ROLE_STRATEGIES["attacker"]) | set(ROLE_STRATEGIES["defender"]) == set(STRATEGY_NAMES)
+    for role, names in ROLE_STRATEGIES.items():
+        other = "defender" if role == "attacker" else "attacker"
+        for name in STRATEGY_NAMES:
+            if name in names:
+                strategy(name, role)
+            else:
+                with pytest.raises(ValueError, match=f"is the {other}'s"):
+                    strategy(name, role)
+    root = Path(dampedra.__file__).parent
+    listed = re.compile(r"""["'](safe|robust|intercept)["']\s*,\s*["'](safe_path|intercept|robust|pure_pursuit)["']""")
+    hits = [f"{p.relative_to(root)}:{i}" for p in sorted(root.rglob("*.py"))
+            for i, line in enumerate(p.read_text().splitlines(), 1) if listed.search(line)]
+    assert not hits, hits

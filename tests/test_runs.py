@@ -308,3 +308,15 @@ def test_team_runs_resume_bitwise(tmp_path):
         dampedra.monte_carlo_teams(600, 3, 3, chunk_size=200, progress=False, out=out)
     with pytest.raises(dampedra.RunDirectoryError, match="TeamMonteCarloResult"):
         dampedra.monte_carlo(600, chunk_size=200, progress=False, out=out)
+
+
+def test_team_summary_only_is_the_summary_of_the_whole_run(tmp_path):
+    ref = dampedra.monte_carlo_teams(600, 3, 2, chunk_size=200, progress=False)
+    s = dampedra.monte_carlo_teams(600, 3, 2, chunk_size=200, progress=False, summary_only=True)
+    assert isinstance(s, dampedra.TeamMonteCarloSummary)
+    assert s.summary() == ref.summary() and s.format_summary() == ref.format_summary()
+    out = tmp_path / "teams"
+    s2 = dampedra.monte_carlo_teams(600, 3, 2, chunk_size=200, progress=False, summary_only=True, out=out)
+    assert s2.summary() == ref.summary()
+    got = dampedra.load_run(out).result()
+    assert np.array_equal(got.through, ref.through)

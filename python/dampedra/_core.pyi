@@ -61,6 +61,9 @@ __all__ = [
     "env_expert",
     "ENV_RUNNING",
     "ENV_CLIP_SLACK",
+    "MAX_STEPS",
+    "ATTACKER_STRATEGY_NAMES",
+    "DEFENDER_STRATEGY_NAMES",
 ]
 # (`f_values` exists only in builds with the `bench` cargo feature, for the benchmarks)
 
@@ -158,6 +161,11 @@ ENDING_NAMES: List[str]
 # environments: the ending code of a game that goes on, the slack of the disk's clip
 ENV_RUNNING: int
 ENV_CLIP_SLACK: float
+# most steps one simulation may take
+MAX_STEPS: float
+# the strategy names each role may play
+ATTACKER_STRATEGY_NAMES: List[str]
+DEFENDER_STRATEGY_NAMES: List[str]
 
 @final
 class SolutionRecord:

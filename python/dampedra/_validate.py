@@ -28,6 +28,15 @@ __all__ = ["as_float_array", "finite_scalar", "real", "pair", "same_point_error"
 MAX_MAGNITUDE: float = _core.MAX_MAGNITUDE
 #: Smallest accepted thrust bound (the core's).
 MIN_ACCEL: float = _core.MIN_ACCEL
+#: Most steps one simulation may take (the core's).
+MAX_STEPS: float = _core.MAX_STEPS
+
+
+def check_steps(t_max: float, dt: float) -> None:
+    """``t_max / dt`` within :data:`MAX_STEPS` (an OutOfRangeError naming ``t_max / dt``)."""
+    if t_max / dt > MAX_STEPS:
+        raise named_error(OutOfRangeError(f"t_max / dt = {t_max / dt:.3g} steps is too many (at most "
+                                          f"{MAX_STEPS:.0e})"), "t_max / dt")
 
 
 def named_error(exc: InvalidArgumentError, name: str) -> InvalidArgumentError:

@@ -28,6 +28,7 @@ from typing import Any, Optional, Sequence
 
 from . import _clicheck as chk
 from ._clicheck import CliError
+from ._validate import MAX_STEPS
 
 __all__ = ["main", "CliError"]
 
@@ -44,8 +45,8 @@ FIGURE_BYTES_PER_CELL = 80
 MC_BYTES_PER_STATE = 110
 #: Bytes per simulated step (the trajectory lists and their arrays).
 SIM_BYTES_PER_STEP = 800
-#: Most steps :func:`dampedra.simulate` accepts.
-SIM_MAX_STEPS = 5e7
+#: Most steps :func:`dampedra.simulate` accepts (the core's).
+SIM_MAX_STEPS = MAX_STEPS
 #: Region maps estimated to take longer than this many seconds are warned about.
 WARN_SECONDS = 120.0
 #: Cells per side of the trial map that times the estimate, and the fewest cells for
@@ -928,11 +929,12 @@ def build_parser() -> argparse.ArgumentParser:
                                     "exact zero-order-hold integration, capture and target arrival located inside "
                                     "the step.")
     add_game_options(si)
-    names = ("optimal", "adr", "pure_pursuit", "optimal_pursuit")
-    si.add_argument("--attacker-strategy", choices=names + ("safe", "safe_path"), default="optimal",
+    from .simulate import ROLE_STRATEGIES
+
+    si.add_argument("--attacker-strategy", choices=ROLE_STRATEGIES["attacker"], default="optimal",
                     help="attacker's strategy (default optimal; safe: its safe value re-solved each step, with a "
                          "clearance of two capture radii; safe_path: that path solved once and held)")
-    si.add_argument("--defender-strategy", choices=names + ("robust", "intercept"), default="optimal",
+    si.add_argument("--defender-strategy", choices=ROLE_STRATEGIES["defender"], default="optimal",
                     help="defender's strategy (default optimal)")
     si.add_argument("--dt", type=chk.positive_float, default=0.0025,
                     help="step (default 0.0025); must be below --t-max; a warning when above a tenth of the "
@@ -1030,10 +1032,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "radius halved). Prints the certificate of the solution at t = 0 beside them.",
     )
     add_game_options(ex)
-    ex.add_argument("--attacker-strategy", choices=("optimal", "adr", "safe", "safe_path", "pure_pursuit", "optimal_pursuit"),
+    ex.add_argument("--attacker-strategy", choices=ROLE_STRATEGIES["attacker"],
                     default="optimal", help="the attacker's strategy (default optimal)")
-    ex.add_argument("--defender-strategy",
-                    choices=("optimal", "adr", "robust", "intercept", "pure_pursuit", "optimal_pursuit"),
+    ex.add_argument("--defender-strategy", choices=ROLE_STRATEGIES["defender"],
                     default="optimal", help="the defender's strategy (default optimal)")
     ex.add_argument("--evaluations", type=_positive_int, default=2000, help="simulations per best response (2000)")
     ex.add_argument("--segments", type=_positive_int, default=24, help="plan segments (default 24)")

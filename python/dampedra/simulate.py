@@ -48,11 +48,14 @@ from typing import Any, Callable, Optional, Union
 import numpy as np
 
 from . import _core
-from ._validate import finite_scalar
+from ._validate import check_steps, finite_scalar
 
-__all__ = ["GameState", "SimulationResult", "simulate", "STRATEGY_NAMES", "strategy"]
+__all__ = ["GameState", "SimulationResult", "simulate", "STRATEGY_NAMES", "ROLE_STRATEGIES", "strategy"]
 
 STRATEGY_NAMES: tuple[str, ...] = tuple(_core.STRATEGY_NAMES)
+#: The strategy names each role may play (the core's table).
+ROLE_STRATEGIES: dict = {"attacker": tuple(_core.ATTACKER_STRATEGY_NAMES),
+                         "defender": tuple(_core.DEFENDER_STRATEGY_NAMES)}
 #: Endings of a simulated game, by the core's code.
 ENDINGS: tuple[str, ...] = tuple(_core.ENDING_NAMES)
 
@@ -144,10 +147,9 @@ def strategy(name: str, role: str, cache: Any = None, *, dt: float = 0.0, captur
         raise ValueError(f"role must be 'attacker' or 'defender', got {role!r}")
     if not isinstance(name, str) or name not in STRATEGY_NAMES:
         raise ValueError(f"unknown strategy {name!r}; expected one of {STRATEGY_NAMES} or a callable")
-    if name in ("safe", "safe_path") and role != "attacker":
-        raise ValueError(f"the {name!r} strategy is the attacker's (its guaranteed value); the defender has none")
-    if name in ("robust", "intercept") and role != "defender":
-        raise ValueError(f"the {name!r} strategy is the defender's")
+    if name not in ROLE_STRATEGIES[role]:
+        other = "defender" if role == "attacker" else "attacker"
+        raise ValueError(f"the {name!r} strategy is the {other}'s; the {role} may play {ROLE_STRATEGIES[role]}")
 
     held: list = []  # safe_path: [the last state it was called with, the control, arrival time]
 
@@ -480,8 +482,7 @@ def simulate(
     capture_radius = finite_scalar(capture_radius, "capture_radius", nonnegative=True)
     t_max = finite_scalar(t_max, "t_max", positive=True)
     target_radius = capture_radius if target_radius is None else finite_scalar(target_radius, "target_radius", nonnegative=True)
-    if t_max / dt > 5e7:
-        raise ValueError(f"t_max / dt = {t_max / dt:.3g} steps is too many (at most 5e7)")
+    check_steps(t_max, dt)
     sa, sd = _spec(attacker, "attacker"), _spec(defender, "defender")
     a0 = (game.attacker.position, game.attacker.velocity, game.attacker.max_accel)
     d0 = (game.defender.position, game.defender.velocity, game.defender.max_accel)

@@ -20,7 +20,7 @@ from typing import Any, Callable, Optional, Sequence
 import numpy as np
 
 from . import _core
-from ._validate import finite_scalar, named_error, nonnegative_int, positive_int, same_point_error, vector2
+from ._validate import check_steps, finite_scalar, named_error, nonnegative_int, positive_int, same_point_error, vector2
 from .game import Game, Player
 from .solve import OUTCOMES, WINNER_CODES, caveat_names
 
@@ -30,6 +30,7 @@ __all__ = [
     "TeamBoxSampler",
     "TeamGame",
     "TeamMonteCarloResult",
+    "TeamMonteCarloSummary",
     "TeamSimulationResult",
     "assign",
     "monte_carlo_teams",
@@ -513,8 +514,7 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
                                                                                  nonnegative=True)
     hysteresis = finite_scalar(hysteresis, "hysteresis", nonnegative=True)
     positive_int(reassign_every, "reassign_every")
-    if t_max / dt > 5e7:
-        raise ValueError(f"t_max / dt = {t_max / dt:.3g} steps is too many (at most 5e7)")
+    check_steps(t_max, dt)
     tg = team_game
     kw = dict(dt=dt, capture_radius=capture_radius)  # the safe strategy's clearance, as in simulate
     strat_a = _team_strategies(attacker, len(tg.attackers), "attacker", "attacker", kw)
@@ -754,19 +754,51 @@ class TeamMonteCarloResult:
 
     def summary(self) -> dict:
         n_att = self.attackers.shape[1]
-        counts = np.bincount(self.through, minlength=n_att + 1)
-        return dict(n=int(self.through.size), mean_through=float(self.through.mean()),
-                    all_kept_out=float(np.mean(self.through == 0)),
-                    through_distribution={k: int(c) for k, c in enumerate(counts)})
+        return _team_summary(np.bincount(self.through, minlength=n_att + 1))
 
     def __repr__(self) -> str:
         return (f"TeamMonteCarloResult({self.through.size:,} configurations of {self.attackers.shape[1]} attackers "
                 f"and {self.defenders.shape[1]} defenders: mean through {float(np.mean(self.through)):.3f})")
 
     def format_summary(self) -> str:
+        return _format_team_summary(self.summary())
+
+
+def _format_team_summary(s: dict) -> str:
+    return (f"{s['n']:,} configurations: mean attackers through {s['mean_through']:.3f}; every attacker kept "
+            f"out in {s['all_kept_out']:.1%}; distribution of attackers through {s['through_distribution']}")
+
+
+def _team_summary(counts: np.ndarray) -> dict:
+    """The summary of configurations counted by attackers through (``counts[k]``: the
+    configurations with ``k`` through)."""
+    n = int(counts.sum())
+    k = np.arange(counts.size)
+    return dict(n=n, mean_through=float((k * counts).sum() / n) if n else float("nan"),
+                all_kept_out=float(counts[0] / n) if n else float("nan"),
+                through_distribution={int(i): int(c) for i, c in enumerate(counts)})
+
+
+@dataclass(frozen=True, eq=False)
+class TeamMonteCarloSummary:
+    """A team Monte Carlo run kept as counts only (``summary_only=True``): how many
+    configurations let ``k`` attackers through, for every ``k``; memory bounded whatever
+    the number of configurations. :meth:`summary` is :meth:`TeamMonteCarloResult.summary`
+    of the same run."""
+
+    counts: np.ndarray
+    settings: dict = field(default_factory=dict)
+    elapsed: float = 0.0
+
+    def summary(self) -> dict:
+        return _team_summary(self.counts)
+
+    def format_summary(self) -> str:
+        return _format_team_summary(self.summary())
+
+    def __repr__(self) -> str:
         s = self.summary()
-        return (f"{s['n']:,} configurations: mean attackers through {s['mean_through']:.3f}; every attacker kept "
-                f"out in {s['all_kept_out']:.1%}; distribution of attackers through {s['through_distribution']}")
+        return f"TeamMonteCarloSummary({s['n']:,} configurations: mean through {s['mean_through']:.3f})"
 
 
 def _team_chunk(sampler, seed, start, stop, na, nd, ua, ud, mu, target):
@@ -822,7 +854,7 @@ def monte_carlo_teams(n: int, n_attackers: int, n_defenders: int, sampler: Optio
                       attacker_accel: float = 1.0, defender_accel: float = 2.0, damping: float = 1.0,
                       target: Any = (0.0, 0.0), seed: int = 0, chunk_size: int = 4 * TEAM_BLOCK, client: Any = None,
                       progress: bool = True, *, out: Any = None, resume: bool = True,
-                      retries: int = 2) -> TeamMonteCarloResult:
+                      retries: int = 2, summary_only: bool = False) -> Any:
     """How many attackers get through, over ``n`` random team configurations (pairwise
     games and the assignment, no simulation), locally or on a Dask ``client``.
 
@@ -833,7 +865,9 @@ def monte_carlo_teams(n: int, n_attackers: int, n_defenders: int, sampler: Optio
     With ``out`` (a run directory, as in :func:`dampedra.monte_carlo`), each chunk is
     written as Parquet when finished and a later call with the same directory resumes,
     bitwise; Dask tasks are retried ``retries`` times and a lost worker's chunks are
-    computed elsewhere. :func:`dampedra.load_run` reads the directory back.
+    computed elsewhere. :func:`dampedra.load_run` reads the directory back. With
+    ``summary_only`` only the counts by attackers through are kept
+    (:class:`TeamMonteCarloSummary`), so memory stays bounded whatever ``n``.
     """
     for name, val in (("n", n), ("n_attackers", n_attackers), ("n_defenders", n_defenders),
                       ("chunk_size", chunk_size)):
@@ -857,9 +891,13 @@ def monte_carlo_teams(n: int, n_attackers: int, n_defenders: int, sampler: Optio
         store = RunStore(out, "TeamMonteCarloResult", dict(settings, target=list(tgt), seed=str(int(seed)),
                                                            sampler=smp), bounds, resume=bool(resume))
     parts: list = [None] * len(bounds)
+    counts = np.zeros(n_attackers + 1, dtype=np.int64)
 
     def on_part(k: int, part: tuple) -> None:
-        parts[k] = part
+        if summary_only:
+            counts[:] += np.bincount(n_attackers - part[2], minlength=n_attackers + 1)
+        else:
+            parts[k] = part
 
     t0 = time.perf_counter()
     failed = run_chunks(bounds, _team_chunk_ab, (sampler, int(seed), n_attackers, n_defenders, ua, ud, mu, tgt),
@@ -871,6 +909,8 @@ def monte_carlo_teams(n: int, n_attackers: int, n_defenders: int, sampler: Optio
         raise RuntimeError(f"{len(failed)} of {len(bounds)} chunks failed"
                            + (f"; the others are in {out} (call again to compute the failed ones)" if out else "")
                            + ":\n" + "\n".join(lines))
+    if summary_only:
+        return TeamMonteCarloSummary(counts, settings, time.perf_counter() - t0)
     return _team_result(parts, n_attackers, settings, time.perf_counter() - t0)
 
 

@@ -829,6 +829,19 @@ pub(super) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(env_initial_endings_py, m)?)?;
     m.add_function(wrap_pyfunction!(env_expert_py, m)?)?;
     m.add("ENV_RUNNING", RUNNING)?;
+    m.add("MAX_STEPS", MAX_STEPS)?;
+    // the names each role may play (`Named::allowed`), the one table of the package
+    for (key, role) in [
+        ("ATTACKER_STRATEGY_NAMES", Role::Attacker),
+        ("DEFENDER_STRATEGY_NAMES", Role::Defender),
+    ] {
+        let names: Vec<&str> = Named::ALL
+            .iter()
+            .filter(|n| n.allowed(role))
+            .map(|n| n.name())
+            .collect();
+        m.add(key, names)?;
+    }
     m.add("ENV_CLIP_SLACK", crate::env::CLIP_SLACK)?;
     Ok(())
 }

@@ -43,7 +43,7 @@ except ImportError as exc:  # pragma: no cover - exercised only without the extr
 from ..game import Game
 from ..plot import COLORS
 from ..reach import isochrone
-from ..simulate import simulate
+from ..simulate import ROLE_STRATEGIES, simulate
 from ..solve import Solution, caveat_text
 from . import (
     DRAG_RESOLUTION,
@@ -58,8 +58,8 @@ from . import (
 __all__ = ["Explorer", "ExplorerServer", "ATTACKER_STRATEGIES", "DEFENDER_STRATEGIES"]
 
 #: Strategies offered in the play drop-downs (see :mod:`dampedra.simulate`).
-ATTACKER_STRATEGIES = ("optimal", "adr", "safe", "safe_path", "pure_pursuit", "optimal_pursuit")
-DEFENDER_STRATEGIES = ("optimal", "adr", "intercept", "robust", "pure_pursuit", "optimal_pursuit")
+ATTACKER_STRATEGIES = ROLE_STRATEGIES["attacker"]
+DEFENDER_STRATEGIES = ROLE_STRATEGIES["defender"]
 
 #: The velocity arrow of a player ends at ``position + VELOCITY_SCALE * velocity`` (as in
 #: :func:`dampedra.plot.region_map`).
