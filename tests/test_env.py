@@ -215,3 +215,28 @@ def test_evaluate_judges_the_policy_with_a_best_response():
             break
     got = float(np.hypot(*venv.states[0, 0:2])) if not (term[0] and venv._ending[0] == 1) else 0.0
     assert got == pytest.approx(want, abs=1e-12)
+
+
+def test_render_and_the_episode_as_a_simulation_result():
+    """``episode()`` of an expert episode is simulate's result (states, controls, times);
+    ``render()`` draws it as an RGB array."""
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    env = ReachAvoidEnv("defender", "optimal", render_mode="rgb_array", **KW)
+    obs, info = env.reset(seed=1)
+    game = _game(env.state)
+    done = False
+    while not done:
+        obs, _, term, trunc, info = env.step(info["expert_action"])
+        done = term or trunc
+    ep = env.episode()
+    sim = dampedra.simulate(game, "optimal", "optimal", dt=KW["dt"], capture_radius=KW["capture_radius"],
+                            t_max=KW["t_max"])
+    for k in ("times", "attacker_positions", "defender_velocities", "attacker_controls", "defender_controls"):
+        assert np.array_equal(getattr(ep, k), getattr(sim, k)), k
+    assert ep.ending == sim.ending and ep.final_distance == sim.final_distance
+    img = env.render()
+    assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3 and img.std() > 0
+    env.close()

@@ -336,6 +336,8 @@ class ReachAvoidEnv(gym.Env):
         self._steps = np.zeros(1, np.uint64)
         self._ending = np.full(1, RUNNING, np.uint8)
         self._trail: list = []
+        self._times: list = []
+        self._played: list = []
         self._fig = None
 
     # -- Gymnasium API -------------------------------------------------------------
@@ -360,6 +362,8 @@ class ReachAvoidEnv(gym.Env):
         self._steps = np.zeros(1, np.uint64)
         self._ending = np.full(1, RUNNING, np.uint8)
         self._trail = [self._state[0].copy()]
+        self._times = [0.0]
+        self._played: list = []
         info = _info(self.cfg, 0.0, RUNNING, self.cfg.expert(self._state, self.role) if self.expert else None)
         return self.cfg.observe(self._state)[0], info
 
@@ -376,6 +380,8 @@ class ReachAvoidEnv(gym.Env):
         self._state, self._t, self._steps, self._ending, self._controls = self.cfg.step(
             self._state, self._t, self._steps, self._ending, ua, ud, threads=1)
         self._trail.append(self._state[0].copy())
+        self._times.append(float(self._t[0]))
+        self._played.append(self._controls[0].copy())
         e = int(self._ending[0])
         reward = float(self.cfg.rewards(before, self._state, self._ending, self.role)[0])
         terminated = e in (CAPTURE, TARGET_REACHED)
@@ -412,27 +418,45 @@ class ReachAvoidEnv(gym.Env):
     def t(self) -> float:
         return float(self._t[0])
 
+    def episode(self):
+        """The episode so far as a :class:`dampedra.SimulationResult` (its figures and
+        animation: ``.plot()``, ``.animate(path)``); its ``ending`` is ``"timeout"``
+        until the episode has ended otherwise."""
+        from .game import Game, Player
+        from .simulate import SimulationResult
+
+        tr = np.array(self._trail).reshape(-1, 8)
+        ctl = np.array(self._played).reshape(-1, 4)
+        s0 = tr[0]
+        c = self.cfg
+        game = Game(Player(tuple(s0[0:2]), tuple(s0[2:4]), c.ua), Player(tuple(s0[4:6]), tuple(s0[6:8]), c.ud),
+                    c.mu, c.target)
+        e = int(self._ending[0])
+        opp = c.opponent if isinstance(c.opponent, str) else getattr(c.opponent, "__name__", "callable")
+        names = ("learner", opp) if self.role == "attacker" else (opp, "learner")
+        return SimulationResult(
+            times=np.array(self._times), attacker_positions=tr[:, 0:2], attacker_velocities=tr[:, 2:4],
+            defender_positions=tr[:, 4:6], defender_velocities=tr[:, 6:8], attacker_controls=ctl[:, 0:2],
+            defender_controls=ctl[:, 2:4], ending=ENDINGS[e] if e != RUNNING else "timeout",
+            final_distance=float(np.hypot(tr[-1, 0] - c.target[0], tr[-1, 1] - c.target[1])),
+            end_time=float(self._times[-1]), game=game, attacker_strategy=names[0], defender_strategy=names[1],
+            dt=c.dt, capture_radius=c.capture_radius, target_radius=c.target_radius, t_max=c.t_max)
+
     def render(self):
-        """The game so far as an RGB array (``render_mode="rgb_array"``) or in a window
-        (``"human"``); None without a render mode."""
+        """The episode so far, drawn as the library's trajectory figure
+        (:func:`dampedra.plot.trajectories`): an RGB array with
+        ``render_mode="rgb_array"``, a window with ``"human"``; None without a mode."""
         if self.render_mode is None:
             return None
-        from .plot import _plt
+        from .plot import _plt, trajectories
 
         plt = _plt()
         if self._fig is None:
-            self._fig, self._ax = plt.subplots(figsize=(4.8, 4.8), dpi=100)
-        ax = self._ax
-        ax.clear()
-        tr = np.array(self._trail)
-        ax.plot(tr[:, 0], tr[:, 1], color="tab:red", lw=1.5, label="attacker")
-        ax.plot(tr[:, 4], tr[:, 5], color="tab:blue", lw=1.5, label="defender")
-        ax.plot(tr[-1, 0], tr[-1, 1], "o", color="tab:red")
-        ax.plot(tr[-1, 4], tr[-1, 5], "o", color="tab:blue")
-        ax.add_patch(plt.Circle(self.cfg.target, max(self.cfg.target_radius, 0.03), color="tab:green", alpha=0.5))
-        ax.set_aspect("equal")
-        ax.set_title(f"t = {self.t:.2f}")
-        ax.legend(loc="upper right", fontsize=8)
+            self._fig, self._ax = plt.subplots(figsize=(6.4, 4.8), dpi=100)
+        self._ax.clear()
+        trajectories(self.episode(), ax=self._ax, legend=False,
+                     title=f"t = {self.t:.2f}" + ("" if self._ending[0] == RUNNING else
+                                                  f", {ENDINGS[int(self._ending[0])].replace('_', ' ')}"))
         self._fig.canvas.draw()
         if self.render_mode == "human":
             plt.pause(1e-3)
