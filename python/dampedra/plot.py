@@ -836,6 +836,28 @@ def _name_sheets(ax, candidates: list, labels: list) -> None:
         ax.text(x, y, z, labels[k], color="k", fontsize=9, zorder=10)
 
 
+def _finite_surface(ax, X: np.ndarray, Y: np.ndarray, Z: np.ndarray, color: Any, alpha: float) -> None:
+    """The surface ``Z(X, Y)`` of a 3-D Axes from its grid cells whose four corners are
+    finite only (a sheet of reaching times is NaN where it does not exist): no NaN vertex
+    reaches matplotlib's projection, where the floating-point flags it raises depend on the
+    BLAS and the CPU."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    P = np.stack([X, Y, Z], axis=-1)
+    quads = np.stack([P[:-1, :-1], P[:-1, 1:], P[1:, 1:], P[1:, :-1]], axis=2)
+    verts = quads[np.all(np.isfinite(quads), axis=(2, 3))]
+    if not len(verts):
+        return
+    from matplotlib.colors import to_rgba
+
+    faces = np.tile(to_rgba(color, alpha), (len(verts), 1))
+    try:
+        coll = Poly3DCollection(verts, facecolors=faces, edgecolors=faces, linewidths=0, shade=True)
+    except TypeError:  # pragma: no cover - matplotlib before 3.7 shades no collection
+        coll = Poly3DCollection(verts, facecolors=faces, edgecolors=faces, linewidths=0)
+    ax.add_collection3d(coll)
+
+
 def reaching_time_surfaces(game: "Game", extent=(-1.0, 1.0, -1.0, 1.0), n: int = 121, ax=None,
                            t_max: Optional[float] = None, *, player: str = "defender",
                            n_isochrones: int = 5, title: Optional[str] = None):
@@ -888,8 +910,7 @@ def reaching_time_surfaces(game: "Game", extent=(-1.0, 1.0, -1.0, 1.0), n: int =
         if np.all(np.isnan(Z)):
             continue
         zmax = max(zmax, float(np.nanmax(Z)))
-        ax.plot_surface(X, Y, Z, color=SHEET_COLORS[j], alpha=0.45 if j == 0 else 0.7, linewidth=0,
-                        antialiased=False, rstride=1, cstride=1, shade=True)
+        _finite_surface(ax, X, Y, Z, SHEET_COLORS[j], 0.45 if j == 0 else 0.7)
         name = rf"$t_{{{sub}{j}}}$" + (" (outside the MRR)" if j == 0 else " (inside the MRR)")
         handles.append(Patch(color=SHEET_COLORS[j], label=name))
         # name the sheet on itself, clear of the other names in the view (sheets meet at
