@@ -34,7 +34,10 @@ pub fn clip_to_disk(u: Vec2, u_max: f64) -> Option<Vec2> {
     Some(if n <= u_max * (1.0 + CLIP_SLACK) {
         u
     } else {
-        u * (u_max / n)
+        // scaled by the larger entry first: |u| itself may overflow for finite entries
+        let m = u.x.abs().max(u.y.abs());
+        let w = u / m;
+        w * (u_max / w.x.hypot(w.y))
     })
 }
 
@@ -229,6 +232,9 @@ mod tests {
         assert!((v.norm() - 2.0).abs() < 1e-15 && (v.x / v.y - 0.75).abs() < 1e-15);
         assert_eq!(clip_to_disk(Vec2::new(f64::NAN, 0.0), 1.0), None);
         assert_eq!(clip_to_disk(Vec2::new(f64::INFINITY, 0.0), 1.0), None);
+        // finite entries whose length overflows: still scaled onto the rim
+        let big = clip_to_disk(Vec2::new(1.7e308, 1.7e308), 1.0).unwrap();
+        assert!((big.x - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-15 && big.x == big.y);
     }
 
     /// Games stepped with the expert's control for one role and a strategy for the other

@@ -305,14 +305,40 @@ impl Classifier {
     }
 }
 
-/// Runs `f` on a pool of `threads` threads (0: rayon's global pool, all cores).
+/// Most threads a pool of [`with_threads`] gets (a larger request is capped).
+pub const MAX_THREADS: usize = 256;
+
+/// Runs `f` on a pool of `threads` threads (0: rayon's global pool, all cores). Pools are
+/// built once per thread count and kept (a pool per call costs more than a small call's
+/// work); requests above [`MAX_THREADS`] get that many.
 pub fn with_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    use std::collections::HashMap;
+    use std::sync::{Arc, Mutex, OnceLock};
+    static POOLS: OnceLock<Mutex<HashMap<usize, Arc<rayon::ThreadPool>>>> = OnceLock::new();
     if threads == 0 {
         return f();
     }
-    match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
-        Ok(pool) => pool.install(f),
-        Err(_) => f(),
+    let n = threads.min(MAX_THREADS);
+    let pool = {
+        let mut pools = POOLS
+            .get_or_init(|| Mutex::new(HashMap::new()))
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        match pools.get(&n) {
+            Some(p) => Some(p.clone()),
+            None => match rayon::ThreadPoolBuilder::new().num_threads(n).build() {
+                Ok(p) => {
+                    let p = Arc::new(p);
+                    pools.insert(n, p.clone());
+                    Some(p)
+                }
+                Err(_) => None,
+            },
+        }
+    };
+    match pool {
+        Some(p) => p.install(f),
+        None => f(),
     }
 }
 

@@ -240,3 +240,23 @@ def test_render_and_the_episode_as_a_simulation_result():
     img = env.render()
     assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3 and img.std() > 0
     env.close()
+
+
+def test_the_core_step_refuses_clocks_outside_the_horizon():
+    from dampedra import _core
+
+    s = np.array([[1.0, 1.0, 0.0, 0.0, -1.0, -1.0, 0.0, 0.0]])
+    args = (None, None, "pure_pursuit", "pure_pursuit", 1.0, 2.0, 1.0, (0.0, 0.0), 0.01, 0.05, 0.05, 1.0)
+    running = np.full(1, _core.ENV_RUNNING, np.uint8)
+    for times, steps, endings, name in ((5.0, 0, running, "times"), (-1.0, 0, running, "times"),
+                                        (1.0, 100, running, "times"), (0.0, 101, running, "steps"),
+                                        (0.0, 0, np.full(1, 7, np.uint8), "endings")):
+        with pytest.raises(dampedra.OutOfRangeError, match=rf"{name}\[0\]"):
+            _core.env_step(s, np.array([times]), np.array([steps], np.uint64), endings, *args)
+    env = ReachAvoidEnv("attacker", "pure_pursuit", expert=False, **KW)
+    env.reset(seed=0)
+    env.step(np.array([1.7e308, 1.7e308]))  # finite, its length overflows: scaled onto the rim
+    env2 = ReachAvoidEnv("attacker", "pure_pursuit", expert=False, **KW)
+    env2.reset(seed=0)
+    env2.step(np.array([1.0, 1.0]) / np.sqrt(2.0))
+    assert np.allclose(env.state, env2.state, rtol=0, atol=1e-14)

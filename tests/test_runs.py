@@ -320,3 +320,47 @@ def test_team_summary_only_is_the_summary_of_the_whole_run(tmp_path):
     assert s2.summary() == ref.summary()
     got = dampedra.load_run(out).result()
     assert np.array_equal(got.through, ref.through)
+
+
+def test_callable_samplers_are_told_apart_by_their_draws(tmp_path):
+    """Two callables of one name (two lambdas) are different samplers: the manifest keeps
+    a digest of the first draws, and resuming with the other one is refused."""
+    def f(rng, n):
+        return dampedra.BoxSampler()(rng, n)
+
+    def g(rng, n):
+        return dampedra.BoxSampler()(rng, n) * 0.5
+
+    g.__name__ = f.__name__ = "sampler"
+    out = tmp_path / "run"
+    dampedra.monte_carlo(100, f, chunk_size=40, progress=False, out=out)
+    (out / "chunk-000001.parquet").unlink()
+    with pytest.raises(dampedra.RunDirectoryError, match="sampler") as e:
+        dampedra.monte_carlo(100, g, progress=False, out=out)
+    assert e.value.setting == "sampler"
+    r = dampedra.monte_carlo(100, f, progress=False, out=out)
+    assert_same(r, dampedra.monte_carlo(100, f, chunk_size=40, progress=False))
+
+
+def test_a_manifest_left_half_written_and_bad_manifests(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "manifest.json.tmp-1-ab").write_text("{")  # killed while writing its manifest
+    r = dampedra.monte_carlo(100, chunk_size=50, progress=False, out=out)
+    assert len(r) == 100 and not list(out.glob("*.tmp-*"))
+    m = json.loads((out / "manifest.json").read_text())
+    del m["chunk_size"]
+    (out / "manifest.json").write_text(json.dumps(m))
+    with pytest.raises(dampedra.RunDirectoryError, match="chunk_size"):
+        dampedra.load_run(out)
+    with pytest.raises(dampedra.RunDirectoryError, match="chunk_size"):
+        dampedra.monte_carlo(100, progress=False, out=out)
+
+
+def test_exact_quantiles_of_a_run_directory_are_numpys(tmp_path):
+    """Read in two passes in bounded memory (the fixed histogram, then the values of the
+    bins that hold the order statistics), bitwise numpy.quantile of all the values."""
+    for n, chunk in ((777, 100), (50, 7), (3, 1)):
+        out = tmp_path / f"run{n}"
+        r = dampedra.monte_carlo(n, chunk_size=chunk, seed=3, progress=False, out=out)
+        assert dampedra.load_run(out).value_quantiles() == r.summary()["defender_win_value_quantiles"]

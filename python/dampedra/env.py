@@ -378,7 +378,7 @@ class ReachAvoidEnv(gym.Env):
         ua, ud = (u, opp) if self.role == "attacker" else (opp, u)
         before = self._state
         self._state, self._t, self._steps, self._ending, self._controls = self.cfg.step(
-            self._state, self._t, self._steps, self._ending, ua, ud, threads=1)
+            self._state, self._t, self._steps, self._ending, ua, ud, threads=0)
         self._trail.append(self._state[0].copy())
         self._times.append(float(self._t[0]))
         self._played.append(self._controls[0].copy())
@@ -386,7 +386,7 @@ class ReachAvoidEnv(gym.Env):
         reward = float(self.cfg.rewards(before, self._state, self._ending, self.role)[0])
         terminated = e in (CAPTURE, TARGET_REACHED)
         truncated = e == TIMEOUT
-        expert = self.cfg.expert(self._state, self.role, 1) if self.expert and e == RUNNING else None
+        expert = self.cfg.expert(self._state, self.role, 0) if self.expert and e == RUNNING else None
         info = _info(self.cfg, float(self._t[0]), e, expert)
         if self.render_mode == "human":
             self.render()
@@ -397,7 +397,7 @@ class ReachAvoidEnv(gym.Env):
         in ``state`` (an observation, or the 8 state numbers); what the ``optimal``
         strategy plays there, bitwise."""
         s = self._state if state is None else self._state_of(state)
-        return self.cfg.expert(s, self.role, 1)[0][0].copy()
+        return self.cfg.expert(s, self.role, 0)[0][0].copy()
 
     def _state_of(self, state: Any) -> np.ndarray:
         s = np.asarray(state, dtype=np.float64).reshape(-1)
@@ -637,7 +637,7 @@ class ReachAvoidParallelEnv(_PZParallel):  # type: ignore[misc,valid-type]
         return {r: obs.copy() for r in ROLES}, {r: self._agent_info(r, RUNNING) for r in ROLES}
 
     def _agent_info(self, role: str, ending: int) -> dict:
-        expert = self.cfg.expert(self._state, role, 1) if self.expert and ending == RUNNING else None
+        expert = self.cfg.expert(self._state, role, 0) if self.expert and ending == RUNNING else None
         return _info(self.cfg, float(self._t[0]), ending, expert)
 
     def step(self, actions: dict):
@@ -652,7 +652,7 @@ class ReachAvoidParallelEnv(_PZParallel):  # type: ignore[misc,valid-type]
         ud = self.cfg.actions(actions["defender"], 1, "defender", "actions['defender']")
         before = self._state
         self._state, self._t, self._steps, self._ending, _ = self.cfg.step(
-            self._state, self._t, self._steps, self._ending, ua, ud, threads=1)
+            self._state, self._t, self._steps, self._ending, ua, ud, threads=0)
         e = int(self._ending[0])
         obs = self.cfg.observe(self._state)[0]
         rewards = {r: float(self.cfg.rewards(before, self._state, self._ending, r)[0]) for r in ROLES}
@@ -747,7 +747,7 @@ def policy_strategy(policy: Callable, role: str, cfg: _Config) -> Callable:
         r = _core.env_step(s.reshape(1, 8), np.zeros(1), np.zeros(1, np.uint64), np.full(1, RUNNING, np.uint8),
                            a.reshape(1, 2) if role == "attacker" else None,
                            a.reshape(1, 2) if role == "defender" else None, "pure_pursuit", "pure_pursuit", cfg.ua,
-                           cfg.ud, cfg.mu, cfg.target, cfg.dt, cfg.capture_radius, cfg.target_radius, cfg.t_max, 1)
+                           cfg.ud, cfg.mu, cfg.target, cfg.dt, cfg.capture_radius, cfg.target_radius, cfg.t_max, 0)
         u = r[4][0, 0:2] if role == "attacker" else r[4][0, 2:4]  # the control played: the disk's rule
         return float(math.hypot(u[0], u[1])), (float(u[0]), float(u[1]))
 

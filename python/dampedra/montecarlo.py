@@ -417,9 +417,10 @@ class MonteCarloStats:
     """Sufficient statistics of solved rows, mergeable chunk by chunk (the memory of a
     streaming summary, whatever the number of states).
 
-    Counts are exact integers; sums are kept as one float per chunk (16 bytes a chunk)
-    and added with :func:`math.fsum`, which rounds the exact sum once, so a total does not
-    depend on the order chunks finished in.
+    Counts are exact integers; sums are kept as one float per chunk (the chunk's
+    :func:`math.fsum`, 16 bytes a chunk) and added with :func:`math.fsum`, so a total
+    does not depend on the order chunks finished in (it may differ from the sum over all
+    rows at once in its last bits: each chunk's sum is rounded once before).
     """
 
     n: int = 0
@@ -476,8 +477,10 @@ class MonteCarloStats:
 
     def histogram_quantile(self, q: float) -> float:
         """Quantile ``q`` of the defender-win values read from the fixed histogram
-        (linear within a bin; accurate to the bin width 0.005 below the top edge, NaN
-        when it falls among the values above the top edge)."""
+        (linear within a bin). Where the bins around the quantile hold many values (large
+        runs) it is within the bin width 0.005 of the exact one; in a sparse sample the
+        exact quantile interpolates between order statistics that may lie bins apart, and
+        this one does not. NaN when it falls among the values above the top edge."""
         total = self.defender_wins
         if total == 0:
             return float("nan")
@@ -550,7 +553,7 @@ def _format_summary(s: dict) -> str:
         + (", ".join(f"{k} {v:,}" for k, v in s["caveat_counts"].items() if v) or "none"),
     ]
     if q:
-        how = "quantiles" if s.get("quantiles_exact", True) else "quantiles (from the histogram, bin 0.005)"
+        how = "quantiles" if s.get("quantiles_exact", True) else "quantiles (from the fixed histogram, approximate)"
         lines.append("value (defender wins): mean {:.4f}; {} ".format(s["defender_win_value_mean"], how)
                      + ", ".join(f"{k} {v:.4f}" for k, v in q.items()))
     return "\n".join(lines)
@@ -784,10 +787,22 @@ def _table_to_part(table) -> tuple:
             col("terminal_time").astype(np.float64), col("caveats").astype(np.uint8))
 
 
+def sampler_digest(sampler: Callable, seed: int) -> str:
+    """A fingerprint of a callable sampler: the SHA-256 of its first block of states for
+    ``seed`` (a run directory compares it on resume, since a function cannot be compared
+    by its name)."""
+    import hashlib
+
+    block = np.ascontiguousarray(_draw(sampler, seed, 0, 256), dtype=np.float64)
+    return hashlib.sha256(block.tobytes()).hexdigest()
+
+
 def _run_settings(sampler, ua, ud, mu, tg, seed, include_r_iii) -> dict:
     """What the rows of a run depend on (compared when a run directory is resumed)."""
     smp = sampler_to_dict(sampler)
     smp.pop("repr", None)  # a callable's repr holds its address, which differs per process
+    if smp.get("type") == "callable":
+        smp["digest"] = sampler_digest(sampler, seed)
     return {"attacker_max_accel": ua, "defender_max_accel": ud, "mu": mu, "target": list(tg), "seed": str(int(seed)),
             "sampler": smp, "include_r_iii": bool(include_r_iii)}
 
@@ -923,14 +938,49 @@ class MonteCarloRun:
 
     def value_quantiles(self) -> dict:
         """Exact quantiles (:data:`SUMMARY_QUANTILES`) of the value among defender wins of
-        the finished chunks (reads two columns)."""
+        the finished chunks, in bounded memory: a first pass counts the values in the
+        fixed histogram bins, a second reads only the values of the bins that hold the
+        order statistics needed; those are interpolated as NumPy's linear method does."""
         self._require("MonteCarloResult")
-        vals = []
+        stats = self.stats()
+        n = stats.defender_wins
+        if n == 0:
+            return {}
+        counts = np.append(stats.value_hist, stats.value_over)
+        cum = np.cumsum(counts)
+        plan = []
+        for q in SUMMARY_QUANTILES:
+            virtual = (n - 1) * q  # NumPy's virtual index of the linear method
+            lo = min(max(int(math.floor(virtual)), 0), n - 1)
+            hi = min(lo + 1, n - 1)
+            plan.append((q, virtual, lo, hi))
+        ranks = {r for _, _, lo, hi in plan for r in (lo, hi)}
+        bins = {int(np.searchsorted(cum, r, side="right")) for r in ranks}
+        found: dict = {b: [] for b in bins}
+        last = VALUE_EDGES.size - 2
         for i in self.finished:
             t = self._read(i, ["outcome", "value"])
             o = t.column("outcome").to_numpy()
-            vals.append(t.column("value").to_numpy()[o == WINNER_CODES["defender"]])
-        return _exact_quantiles(np.concatenate(vals) if vals else np.empty(0))
+            dv = t.column("value").to_numpy()[o == WINNER_CODES["defender"]]
+            # the bin of each value as np.histogram counts it (the last bin holds its right edge)
+            idx = np.searchsorted(VALUE_EDGES, dv, side="right") - 1
+            idx[dv == VALUE_EDGES[-1]] = last
+            idx[dv > VALUE_EDGES[-1]] = last + 1
+            for b in bins:
+                found[b].append(dv[idx == b])
+        sorted_bins = {b: np.sort(np.concatenate(v)) if v else np.empty(0) for b, v in found.items()}
+
+        def order(r: int) -> float:
+            b = int(np.searchsorted(cum, r, side="right"))
+            return float(sorted_bins[b][r - (int(cum[b - 1]) if b else 0)])
+
+        out = {}
+        for q, virtual, lo, hi in plan:
+            a, b = order(lo), order(hi)
+            gamma = virtual - lo if virtual < n - 1 else 0.0
+            d = b - a
+            out[f"q{int(q * 100):02d}"] = float(b - d * (1 - gamma) if gamma >= 0.5 else a + d * gamma)
+        return out
 
     def summary(self) -> MonteCarloSummary:
         """The streaming summary of the finished chunks (bounded memory)."""

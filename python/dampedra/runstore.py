@@ -129,7 +129,7 @@ class RunStore:
                     f"out: {self.path} already holds {len(self.finished())} finished chunks of this run; resume it "
                     "(resume=True, or --resume) or choose another directory", "resume")
         else:
-            if self.path.exists() and any(self.path.iterdir()):
+            if self.path.exists() and any(".tmp-" not in p.name for p in self.path.iterdir()):
                 raise RunDirectoryError(f"out: {self.path} is not empty and holds no {MANIFEST}; "
                                         "a run directory must be new or one written by a run", "out")
             self.path.mkdir(parents=True, exist_ok=True)
@@ -215,9 +215,15 @@ def read_manifest(path: PathLike) -> dict:
         raise RunDirectoryError(f"{mpath}: unreadable manifest ({exc})", "out") from None
     if not isinstance(manifest, dict) or manifest.get("format") != RUN_FORMAT:
         raise RunDirectoryError(f"{mpath}: not a dampedra run manifest", "out")
-    if int(manifest.get("format_version", 0)) > RUN_FORMAT_VERSION:
+    for key in ("format_version", "n", "chunk_size", "chunks"):
+        v = manifest.get(key)
+        if isinstance(v, bool) or not isinstance(v, int) or v < (0 if key == "n" else 1):
+            raise RunDirectoryError(f"{mpath}: the manifest's {key!r} must be a positive integer, got {v!r}", key)
+    if manifest["format_version"] > RUN_FORMAT_VERSION:
         raise RunDirectoryError(f"{mpath}: written by a newer dampedra (run format "
                                 f"{manifest.get('format_version')}); upgrade to read it", "format_version")
+    if not isinstance(manifest.get("settings"), dict) or not isinstance(manifest.get("kind"), str):
+        raise RunDirectoryError(f"{mpath}: the manifest needs 'kind' and 'settings'", "out")
     return manifest
 
 

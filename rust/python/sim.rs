@@ -662,6 +662,40 @@ fn env_step_py<'py>(
         contiguous("endings", &endings)?,
     );
     check_range("times", tm)?;
+    // a game's clock within its horizon, its steps within the step count, a known ending
+    let most = step_count(&c.settings) as u64;
+    for k in 0..n {
+        let bad = if !(tm[k] >= 0.0 && tm[k] <= c.settings.t_max) {
+            Some((
+                "times",
+                format!("in [0, t_max = {}]", num(c.settings.t_max)),
+                num(tm[k]),
+            ))
+        } else if sp[k] > most {
+            Some((
+                "steps",
+                format!("at most {most} (t_max / dt)"),
+                sp[k].to_string(),
+            ))
+        } else if en[k] != RUNNING && Ending::from_code(en[k]).is_none() {
+            Some((
+                "endings",
+                format!("ENV_RUNNING or a code of {:?}", Ending::NAMES),
+                en[k].to_string(),
+            ))
+        } else if en[k] == RUNNING && (tm[k] >= c.settings.t_max || sp[k] >= most) {
+            Some((
+                "times",
+                "below t_max for a game that goes on".to_string(),
+                num(tm[k]),
+            ))
+        } else {
+            None
+        };
+        if let Some((name, expected, got)) = bad {
+            return Err(out_of_range(&format!("{name}[{k}]"), expected, got));
+        }
+    }
     let ua = match &attacker_actions {
         Some(a) => Some(env_controls("attacker_actions", a, n, c.ua)?),
         None => None,
