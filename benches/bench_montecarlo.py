@@ -81,7 +81,7 @@ def main():
 
     from dask.distributed import Client, LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
         client.submit(lambda: dampedra.__version__).result()  # workers have imported the package
         t0 = time.perf_counter()

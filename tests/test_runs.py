@@ -265,7 +265,7 @@ def test_a_dask_worker_killed_mid_run_loses_nothing(tmp_path):
     n, chunk = 12_000, 300
     local = dampedra.monte_carlo(n, chunk_size=chunk, seed=9, progress=False)
     out = tmp_path / "run"
-    with LocalCluster(n_workers=3, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+    with LocalCluster(n_workers=3, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
         pids = list(client.run(os.getpid).values())
         assert len(pids) == 3

@@ -254,7 +254,7 @@ def test_monte_carlo_teams_is_reproducible_and_matches_assignments():
 
 def test_monte_carlo_teams_on_dask_is_bitwise_equal():
     distributed = pytest.importorskip("dask.distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as c, \
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=":0") as c, \
             distributed.Client(c) as client:
         mc = monte_carlo_teams(1500, 2, 2, seed=2, chunk_size=500, client=client, progress=False)
     ref = monte_carlo_teams(1500, 2, 2, seed=2, progress=False)

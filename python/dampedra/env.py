@@ -363,7 +363,7 @@ class ReachAvoidEnv(gym.Env):
         self._ending = np.full(1, RUNNING, np.uint8)
         self._trail = [self._state[0].copy()]
         self._times = [0.0]
-        self._played: list = []
+        self._played = []
         info = _info(self.cfg, 0.0, RUNNING, self.cfg.expert(self._state, self.role) if self.expert else None)
         return self.cfg.observe(self._state)[0], info
 

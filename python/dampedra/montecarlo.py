@@ -31,6 +31,7 @@ from ._validate import (
     MagnitudeError,
     as_float_array,
     finite_scalar,
+    named_error,
     nonnegative_int,
     positive_int,
     same_point_error,
@@ -84,7 +85,11 @@ def check_game_constants(attacker_accel: Any, defender_accel: Any, damping: Any,
     ud = finite_scalar(defender_accel, "defender_accel", positive=True)
     mu = finite_scalar(damping, "damping", nonnegative=True)
     tg = vector2(target, "target")
-    _core.check_game(((0.0, 0.0), (0.0, 0.0), ua), ((1.0, 0.0), (0.0, 0.0), ud), mu, tg)
+    try:  # the core's rule, told in these arguments' names
+        _core.check_game(((0.0, 0.0), (0.0, 0.0), ua), ((1.0, 0.0), (0.0, 0.0), ud), mu, tg)
+    except _core.ThrustOrderError:
+        raise named_error(_core.ThrustOrderError(f"attacker_accel must be below defender_accel (got u_A = {ua}, "
+                                                 f"u_D = {ud})"), "attacker_accel") from None
     return ua, ud, mu, tg
 
 
@@ -976,10 +981,10 @@ class MonteCarloRun:
 
         out = {}
         for q, virtual, lo, hi in plan:
-            a, b = order(lo), order(hi)
+            left, right = order(lo), order(hi)
             gamma = virtual - lo if virtual < n - 1 else 0.0
-            d = b - a
-            out[f"q{int(q * 100):02d}"] = float(b - d * (1 - gamma) if gamma >= 0.5 else a + d * gamma)
+            d = right - left
+            out[f"q{int(q * 100):02d}"] = float(right - d * (1 - gamma) if gamma >= 0.5 else left + d * gamma)
         return out
 
     def summary(self) -> MonteCarloSummary:
