@@ -405,8 +405,9 @@ def _draw(sampler: Callable, seed: int, start: int, stop: int) -> np.ndarray:
     return np.concatenate(parts) if len(parts) > 1 else parts[0]
 
 
-def _run_chunk(sampler, seed, start, stop, ua, ud, mu, target, include_r_iii, threads):
-    """One chunk of work (also what a Dask worker runs)."""
+def _run_chunk(start, stop, sampler, seed, ua, ud, mu, target, include_r_iii, threads):
+    """One chunk of work, rows ``start:stop`` (the task :func:`monte_carlo` runs here or
+    on a Dask worker)."""
     states = _check_states(_draw(sampler, seed, start, stop), f"sampled states of rows {start}:{stop}", offset=start)
     o, s, v, p, t, c = _solve_rows(states, ua, ud, mu, target, include_r_iii, threads)
     return states, o, s, v, p, t, c
@@ -1039,14 +1040,15 @@ class _Rows:
         self.states[a:b], self.outcome[a:b], self.strategy[a:b], self.value[a:b] = st, o, s, v
         self.tpoint[a:b], self.ttime[a:b], self.caveats[a:b] = p, t, c
 
-    def result(self, settings: dict, elapsed: float, rows_computed: Optional[int]) -> "MonteCarloResult":
+    def result(self, settings: dict, elapsed: float, rows_computed: Optional[int],
+               sampler: Any = None) -> "MonteCarloResult":
         return MonteCarloResult(self.outcome, self.strategy, self.value, self.tpoint, self.ttime, self.caveats,
                                 states=self.states, attacker_max_accel=float(settings["attacker_max_accel"]),
                                 defender_max_accel=float(settings["defender_max_accel"]),
                                 damping=float(settings["mu"]),
                                 target=(float(settings["target"][0]), float(settings["target"][1])),
                                 seed=int(str(settings["seed"])), elapsed=elapsed,
-                                sampler=settings.get("_sampler", sampler_from_dict(settings.get("sampler"))),
+                                sampler=sampler_from_dict(settings.get("sampler")) if sampler is None else sampler,
                                 include_r_iii=bool(settings["include_r_iii"]), rows_computed=rows_computed)
 
 
@@ -1161,7 +1163,7 @@ def monte_carlo(
 
     resumed = set(store.finished()) if store is not None else set()
     t0 = time.perf_counter()
-    failed = run_chunks(bounds, _run_chunk_ab, (sampler, seed, ua, ud, mu, tg, include_r_iii, thr if client is None else 0),
+    failed = run_chunks(bounds, _run_chunk, (sampler, seed, ua, ud, mu, tg, include_r_iii, thr if client is None else 0),
                         on_part, store=store, to_table=_part_to_table, from_table=_table_to_part, client=client,
                         progress=progress, desc="monte carlo", unit="state", retries=retries,
                         key=f"dampedra-mc-{seed}-{n}")
@@ -1173,7 +1175,7 @@ def monte_carlo(
         result: Any = MonteCarloSummary(total, settings, elapsed, computed,
                                         None if out is None else os.fspath(out))
     else:
-        result = rows.result(dict(settings, _sampler=sampler), elapsed, rows_computed)
+        result = rows.result(settings, elapsed, rows_computed, sampler)
     if failed:
         lines = [f"chunk {i} (rows {r[0]}:{r[1]}): {msg}" for i, (r, msg) in sorted(failed.items())]
         raise MonteCarloError(
@@ -1181,8 +1183,3 @@ def monte_carlo(
             + (f" and in {os.fspath(out)} (call again to compute the failed ones)" if out is not None else "")
             + ":\n" + "\n".join(lines), failed, result)
     return result
-
-
-def _run_chunk_ab(a, b, sampler, seed, ua, ud, mu, target, include_r_iii, threads):
-    """One chunk of work, rows ``a:b`` (the task :func:`monte_carlo` runs here or on Dask)."""
-    return _run_chunk(sampler, seed, a, b, ua, ud, mu, target, include_r_iii, threads)
