@@ -9,6 +9,7 @@ and ``doctest``), against the same ``dampedra`` that this test imports.
 from __future__ import annotations
 
 import argparse
+import html as html_lib
 import importlib.util
 import json
 import os
@@ -58,8 +59,28 @@ def html(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @needs_sphinx
 def test_html_builds_without_warnings(html: Path) -> None:
-    for page in ("index", "installation", "theory", "cli", "api", "tutorials/index"):
+    for page in ("index", "installation", "theory", "cli", "api", "benchmarks", "tutorials/index"):
         assert (html / f"{page}.html").is_file(), page
+
+
+@needs_sphinx
+def test_benchmarks_page_shows_the_readmes_benchmarks_section(html: Path) -> None:
+    """The benchmarks page includes the README's section (one owner for each figure):
+    every table row of that section, by its first cell, and every script it names."""
+    readme = (DOCS.parent / "README.md").read_text()
+    section = readme[readme.index("<!-- benchmarks:start -->"):readme.index("<!-- benchmarks:end -->")]
+    assert section.index("<!-- benchmarks:start -->") == 0 and "\n## " not in section
+    page = re.sub(r"<[^>]+>", "", (html / "benchmarks.html").read_text())
+    # Sphinx's smart quotes, back to the source's characters
+    plain = str.maketrans({"\u2019": "'", "\u2018": "'", "\u201c": '"', "\u201d": '"'})
+    page = html_lib.unescape(page).translate(plain)
+    cells = [line.split(" | ")[0].strip("| ").replace("`", "") for line in section.splitlines()
+             if line.startswith("| ") and not line.startswith("| quantity")]
+    assert len(cells) >= 10
+    missing = [c for c in cells if " ".join(c.translate(plain).split()) not in " ".join(page.split())]
+    assert not missing, missing
+    for script in set(re.findall(r"benches/bench_\w+\.py", section)):
+        assert script in page, script
 
 
 #: Runs sphinx with a record of the modules that the examples and the package import
