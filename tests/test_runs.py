@@ -306,6 +306,16 @@ def test_team_runs_resume_bitwise(tmp_path):
         assert got.settings == ref.settings
     with pytest.raises(dampedra.RunDirectoryError, match="n_defenders"):
         dampedra.monte_carlo_teams(600, 3, 3, chunk_size=200, progress=False, out=out)
+    # a run with a missing chunk: refused, or the finished configurations with partial
+    (out / "chunk-000001.parquet").unlink()
+    run = dampedra.load_run(out)
+    with pytest.raises(dampedra.RunDirectoryError, match="partial=True"):
+        run.result()
+    part = run.result(partial=True)
+    assert part.settings["rows"] == [[0, 200], [400, 600]]
+    keep = np.r_[0:200, 400:600]
+    for k in ("kept_out", "through", "value_sum", "attackers", "defenders"):
+        assert np.array_equal(getattr(part, k), getattr(ref, k)[keep]), k
     with pytest.raises(dampedra.RunDirectoryError, match="TeamMonteCarloResult"):
         dampedra.monte_carlo(600, chunk_size=200, progress=False, out=out)
 

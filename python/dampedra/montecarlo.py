@@ -995,7 +995,9 @@ class MonteCarloRun:
     def result(self, partial: bool = False) -> Any:
         """The whole :class:`MonteCarloResult` (every row in memory), bitwise the result
         of the call that wrote the directory. A run with missing chunks is refused unless
-        ``partial`` (their rows then hold outcome :data:`UNSOLVED`)."""
+        ``partial`` (their rows then hold outcome :data:`UNSOLVED`). A team run gives its
+        :class:`dampedra.TeamMonteCarloResult`; with ``partial``, the finished
+        configurations only, their row ranges in ``settings["rows"]``."""
         from .runstore import RUN_RESULTS, RunDirectoryError
 
         if self.kind in RUN_RESULTS:

@@ -924,19 +924,34 @@ def _team_result(parts: list, n_attackers: int, settings: dict, elapsed: float) 
 
 
 def _team_run_result(run: Any, partial: bool = False) -> TeamMonteCarloResult:
-    """The :class:`TeamMonteCarloResult` of a complete team run directory."""
+    """The :class:`TeamMonteCarloResult` of a team run directory. A run with missing
+    chunks is refused unless ``partial``: the result then holds the finished chunks'
+    configurations only, in row order, and ``settings["rows"]`` lists their row ranges
+    ``[start, stop)`` (a team result has no placeholder for an unsolved configuration)."""
     from .runstore import RunDirectoryError
 
-    if run.missing:
+    if run.missing and not partial:
         raise RunDirectoryError(f"{run.path}: {len(run.missing)} of {len(run.bounds)} chunks are missing (resume "
-                                "the run)", "chunk")
+                                "the run, or pass partial=True)", "chunk")
     st = dict(run.settings)
     settings = dict(n_attackers=int(st["n_attackers"]), n_defenders=int(st["n_defenders"]),
                     attacker_accel=float(st["attacker_accel"]), defender_accel=float(st["defender_accel"]),
                     damping=float(st["damping"]), target=(float(st["target"][0]), float(st["target"][1])),
                     seed=int(str(st["seed"])))
-    parts = [_team_table_to_part(run._read(i)) for i in range(len(run.bounds))]
-    return _team_result(parts, int(st["n_attackers"]), settings, 0.0)
+    done = sorted(run.finished)
+    if run.missing:
+        rows: list = []
+        for i in done:
+            a, b = (int(v) for v in run.bounds[i])
+            if rows and rows[-1][1] == a:
+                rows[-1][1] = b
+            else:
+                rows.append([a, b])
+        settings["rows"] = rows
+    na, nd = int(st["n_attackers"]), int(st["n_defenders"])
+    parts = [_team_table_to_part(run._read(i)) for i in done] or [
+        (np.empty((0, na, 4)), np.empty((0, nd, 4)), np.empty(0, np.int64), np.empty(0))]
+    return _team_result(parts, na, settings, 0.0)
 
 
 def _register() -> None:
