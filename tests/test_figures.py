@@ -143,6 +143,7 @@ def test_example4_four_panels_with_the_adr_boundaries_at_the_paper_times(plt, ca
         assert len(stars) == 1
         want = g.solve(include_r_iii=False).terminal_point
         np.testing.assert_allclose(np.ravel(stars[0].get_data()), want, atol=1e-12)
+    _check_fills_finer_than_pixels(fig)
 
 
 def test_recorded_terminal_points_are_the_re_solved_ones(case2_adr):
@@ -172,6 +173,30 @@ def test_example5_early_capture(plt):
     end = [ln for ln in ax.get_lines() if ln.get_label().startswith("capture at")][0]
     np.testing.assert_allclose(np.ravel(end.get_data()), r.attacker_positions[-1])
     assert r.ending == "capture" and r.end_time < 0.5
+    _check_fills_finer_than_pixels(fig)
+
+
+def _check_fills_finer_than_pixels(fig, dpi: float = 110.0) -> None:
+    """Every region fill of the figure has more cells across than its panel has pixels
+    at the figures' dpi (``dampedra reproduce`` saves at 110), so no cell shows."""
+    from matplotlib.image import AxesImage
+
+    fig.set_dpi(dpi)
+    fig.canvas.draw()
+    checked = 0
+    for ax in fig.axes:
+        box = ax.get_window_extent()
+        for im in (a for a in ax.get_children() if isinstance(a, AxesImage)):
+            rows, cols = im.get_array().shape[:2]
+            x0, x1, y0, y1 = im.get_extent()
+            vx0, vx1 = ax.get_xlim()
+            vy0, vy1 = ax.get_ylim()
+            # pixels per cell along each side, in the panel's view
+            px = box.width / abs(vx1 - vx0) * abs(x1 - x0) / cols
+            py = box.height / abs(vy1 - vy0) * abs(y1 - y0) / rows
+            assert max(px, py) <= 1.0, (ax.get_title(), px, py)
+            checked += 1
+    assert checked >= 2
 
 
 def _components_scipy(mask, min_cells):

@@ -419,6 +419,12 @@ def _greys(n: int) -> list:
     return [str(v) for v in np.linspace(0.75, 0.0, n)] if n > 1 else ["0.0"]
 
 
+#: Region-map cells per side of the filled panels of the simulation figures
+#: (:func:`moving_terminal_point`, :func:`early_capture`) at the least: finer than one
+#: pixel of a panel at the figures' 110 dpi, so no fill shows its cells.
+FILL_RESOLUTION = 720
+
+
 def _boundary_family(ax, result, t0: float, t1: float, extent, n: int, resolution: int) -> list[float]:
     """ADR boundaries of the re-solved states at ``n`` times from ``t0`` to ``t1``, grey to
     black; returns the times drawn (those of the recorded steps)."""
@@ -469,7 +475,8 @@ def moving_terminal_point(
         optimal points and the target).
     overview_extent : (xmin, xmax, ymin, ymax)
     resolution : int
-        Region-map cells per side.
+        Cells per side of the grids the ADR boundaries are found on; the region fills
+        take at least :data:`FILL_RESOLUTION` cells per side.
     n_boundaries : int
         ADR boundaries per panel.
     include_r_iii : bool
@@ -496,14 +503,15 @@ def moving_terminal_point(
     fig, axes = plt.subplots(2, 2, figsize=(12.5, 12.0))
     ax = list(axes.flat)
     g0 = _state_game(result, 0)
-    m0 = g0.region_map(tuple(overview_extent), resolution, progress=False)
+    fill = max(int(resolution), FILL_RESOLUTION)
+    m0 = g0.region_map(tuple(overview_extent), fill, progress=False)
     region_map(m0, ax[0], legend=False, inset=False, isochrone_times=[], title="(a) initial states")
     ax[0].plot(*tps[0], "*", color="tab:green", ms=13, mec="k", mew=0.5, zorder=8, label="optimal point")
     from matplotlib.patches import Rectangle
 
     ax[0].add_patch(Rectangle((extent[0], extent[2]), extent[1] - extent[0], extent[3] - extent[2], fill=False,
                               ec="0.2", lw=0.8, ls=":", clip_on=True))
-    mb = g0.region_map(tuple(extent), resolution, progress=False)
+    mb = g0.region_map(tuple(extent), fill, progress=False)
     region_map(mb, ax[1], legend=False, inset=False, isochrone_times=[], velocities=False,
                title="(b) $t = 0$ " + TIME_UNIT + ": the optimal point")
     ax[1].plot(*tps[0], "*", color="tab:green", ms=13, mec="k", mew=0.5, zorder=8)
@@ -511,7 +519,7 @@ def moving_terminal_point(
     for k, (panel, i) in enumerate(zip(ax[2:], idx[1:])):
         t_prev, t_now = float(result.times[idx[k]]), float(result.times[i])
         gi = _state_game(result, i)
-        mi = gi.region_map(tuple(extent), resolution, progress=False)
+        mi = gi.region_map(tuple(extent), fill, progress=False)
         region_map(mi, panel, legend=False, inset=False, isochrone_times=[], show_l=False, velocities=False,
                    title=f"({'cd'[k]}) $t = {t_now:.4g}$ {TIME_UNIT}: the optimal point moves")
         _boundary_family(panel, result, t_prev, t_now, extent, n_boundaries, resolution)
@@ -544,7 +552,9 @@ def early_capture(
     Two panels: (a) the trajectories over the initial region map, the planned terminal
     point (green star) and where the game ended (black star, the capture point), with the
     ADR boundaries of the re-solved states from ``t = 0`` to the end, grey to black;
-    (b) the same magnified around the capture.
+    (b) the same magnified around the capture. ``resolution`` is the cells per side of
+    the grids the ADR boundaries are found on; the region fills take at least
+    :data:`FILL_RESOLUTION`.
 
     Returns
     -------
@@ -567,8 +577,9 @@ def early_capture(
     fig, axes = plt.subplots(1, 2, figsize=(13.0, 6.5))
     t_end = float(result.times[-1])
     region_handles: list = []
+    fill = max(int(resolution), FILL_RESOLUTION)
     for k, (ax, ext) in enumerate(zip(axes, (extent, detail_extent))):
-        m = g.region_map(tuple(ext), resolution, progress=False)
+        m = g.region_map(tuple(ext), fill, progress=False)
         region_handles += _region_handles(m)
         region_map(m, ax, legend=False, inset=False, isochrone_times=[], show_l=False, show_mrr=False,
                    velocities=False, title=("(a) trajectories" if k == 0 else "(b) detail around the capture"))
