@@ -10,9 +10,7 @@ use rayon::prelude::*;
 
 use crate::error::{CoreError, Stop};
 use crate::kinematics::Vec2;
-use crate::sim::{
-    advance, named_control, step_count, Ending, Named, Role, Settings, SolveCache, State,
-};
+use crate::sim::{advance, named_control, Ending, Named, Role, Settings, SolveCache, State};
 use crate::solve::{state_row, Solver, Winner};
 use crate::tangency::GameState;
 
@@ -77,13 +75,9 @@ fn players(s: &[f64; 8], c: &EnvConstants) -> GameState {
 /// capture, target reached, or [`RUNNING`].
 pub fn initial_ending(s: &[f64; 8], c: &EnvConstants) -> u8 {
     let g = players(s, c);
-    if (g.attacker.position - g.defender.position).norm() <= c.settings.capture_radius {
-        Ending::Capture.code()
-    } else if (g.attacker.position - c.target).norm() <= c.settings.target_radius {
-        Ending::TargetReached.code()
-    } else {
-        RUNNING
-    }
+    c.settings
+        .ending_at_start(&g.attacker.position, &g.defender.position, &c.target)
+        .map_or(RUNNING, Ending::code)
 }
 
 /// One step of `game` with the attacker's and the defender's control sources; returns
@@ -91,7 +85,7 @@ pub fn initial_ending(s: &[f64; 8], c: &EnvConstants) -> u8 {
 ///
 /// Equal to a step of [`crate::sim::simulate`] bitwise: one solve of the state shared by
 /// both strategies, the step `min(dt, t_max - t)` stopped at the first event, the clock
-/// `steps dt` after a full step, and the horizon reached after [`step_count`] steps.
+/// `steps dt` after a full step, and the horizon reached after [`Settings::step_count`] steps.
 pub fn env_step(
     game: &mut EnvGame,
     attacker: Source,
@@ -115,7 +109,7 @@ pub fn env_step(
     };
     let ua = play(attacker, Role::Attacker);
     let ud = play(defender, Role::Defender);
-    let h = st.dt.min(st.t_max - game.t);
+    let h = st.step_length(game.t);
     let adv = advance(
         &g.attacker,
         &g.defender,
@@ -128,11 +122,7 @@ pub fn env_step(
         st.target_radius,
     );
     game.steps += 1;
-    game.t = if adv.event.is_none() && adv.h == st.dt {
-        game.steps as f64 * st.dt
-    } else {
-        game.t + adv.h
-    };
+    game.t = st.clock_after(game.t, game.steps as usize, adv.h, adv.event.is_some());
     game.state = GameState {
         attacker: adv.attacker,
         defender: adv.defender,
@@ -141,7 +131,7 @@ pub fn env_step(
     .row();
     game.ending = match adv.event {
         Some(e) => e.code(),
-        None if game.steps as usize >= step_count(st) => Ending::Timeout.code(),
+        None if game.steps as usize >= st.step_count() => Ending::Timeout.code(),
         None => RUNNING,
     };
     [ua, ud]

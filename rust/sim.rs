@@ -450,6 +450,59 @@ pub struct Settings {
     pub t_max: f64,
 }
 
+/// The clock and the ending at the start: one owner for every loop that plays a game
+/// (the core's, the environments', and the Python loops of callables and teams, through
+/// the binding).
+impl Settings {
+    /// Steps to the horizon: `ceil(t_max / dt)`, a step that would overshoot by less than
+    /// 1e-9 of `dt` (rounding of the quotient) not counted.
+    pub fn step_count(&self) -> usize {
+        (self.t_max / self.dt - 1e-9).ceil() as usize
+    }
+
+    /// The length of the step from time `t`: `dt`, or what is left to the horizon.
+    pub fn step_length(&self, t: f64) -> f64 {
+        self.dt.min(self.t_max - t)
+    }
+
+    /// The clock after step number `step` (counted from 1) of length `h` from `t`:
+    /// `step dt` after a full step without an event (no drift from summing), else `t + h`.
+    pub fn clock_after(&self, t: f64, step: usize, h: f64, event: bool) -> f64 {
+        if !event && h == self.dt {
+            step as f64 * self.dt
+        } else {
+            t + h
+        }
+    }
+
+    /// How a game of one attacker and one defender at these positions is over before any
+    /// step: capture (which wins a tie), the target reached, or not over (None).
+    pub fn ending_at_start(
+        &self,
+        attacker: &Vec2,
+        defender: &Vec2,
+        target: &Vec2,
+    ) -> Option<Ending> {
+        if self.captures(attacker, defender) {
+            Some(Ending::Capture)
+        } else if self.arrives(attacker, target) {
+            Some(Ending::TargetReached)
+        } else {
+            None
+        }
+    }
+
+    /// Whether a defender at `defender` holds an attacker at `attacker` captured.
+    pub fn captures(&self, attacker: &Vec2, defender: &Vec2) -> bool {
+        (attacker - defender).norm() <= self.capture_radius
+    }
+
+    /// Whether an attacker at `attacker` has reached the target.
+    pub fn arrives(&self, attacker: &Vec2, target: &Vec2) -> bool {
+        (attacker - target).norm() <= self.target_radius
+    }
+}
+
 /// One step's outcome: both players' new states, the event time (if an event ended the
 /// step early) and the ending.
 #[derive(Clone, Copy, Debug)]
@@ -534,11 +587,6 @@ pub struct Trajectory {
     pub end_time: f64,
 }
 
-/// Number of steps of a simulation (the last one may be shorter).
-pub fn step_count(st: &Settings) -> usize {
-    (st.t_max / st.dt - 1e-9).ceil() as usize
-}
-
 /// Simulates the closed-loop game; `record` keeps every state (else only the end).
 /// `stop` is polled every step (Ctrl-C).
 pub fn simulate(
@@ -560,12 +608,10 @@ pub fn simulate(
         out.times.push(0.0);
         out.states.push(g.row());
     }
-    if (g.attacker.position - g.defender.position).norm() <= st.capture_radius {
-        out.ending = Ending::Capture;
-    } else if (g.attacker.position - target).norm() <= st.target_radius {
-        out.ending = Ending::TargetReached;
+    if let Some(e) = st.ending_at_start(&g.attacker.position, &g.defender.position, &target) {
+        out.ending = e;
     }
-    let nsteps = step_count(st);
+    let nsteps = st.step_count();
     let mut t = 0.0;
     let mut step = 0usize;
     let mut cache = SolveCache::for_settings(st);
@@ -576,7 +622,7 @@ pub fn simulate(
         let ua = control(attacker, Role::Attacker, &s, &mut cache);
         let ud = control(defender, Role::Defender, &s, &mut cache);
         let tp = cache.planned();
-        let h = st.dt.min(st.t_max - t);
+        let h = st.step_length(t);
         let adv = advance(
             &g.attacker,
             &g.defender,
@@ -591,11 +637,7 @@ pub fn simulate(
         g.attacker = adv.attacker;
         g.defender = adv.defender;
         step += 1;
-        t = if adv.event.is_none() && adv.h == st.dt {
-            step as f64 * st.dt
-        } else {
-            t + adv.h
-        };
+        t = st.clock_after(t, step, adv.h, adv.event.is_some());
         if let Some(e) = adv.event {
             out.ending = e;
         }

@@ -11,6 +11,8 @@ one in R_II with the ADR strategy, one in R_III with the MRR strategy.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -190,3 +192,50 @@ def test_which_role_plays_which_strategy_is_the_cores_table():
     hits = [f"{p.relative_to(root)}:{i}" for p in sorted(root.rglob("*.py"))
             for i, line in enumerate(p.read_text().splitlines(), 1) if listed.search(line)]
     assert not hits, hits
+
+
+def test_the_clock_and_the_start_are_the_cores_rules():
+    """Every loop plays by the core's ``Settings`` (``_core.Clock`` in Python): the step
+    count, the last short step, the clock ``step dt`` after full steps and the ending at
+    ``t = 0``. No Python module writes them again, and the Python loop of a callable
+    strategy and the core's loop agree on a game that is over at the start, on a horizon
+    that is not a multiple of the step and on the clock after a thousand steps."""
+    import re
+    from pathlib import Path
+
+    import numpy as np
+
+    import dampedra
+
+    root = Path(dampedra.__file__).parent
+    rules = re.compile(r"ceil\(\s*t_max\s*/\s*dt|min\(\s*dt\s*,\s*t_max\s*-|\bstep\s*\*\s*dt\b|<=\s*(capture|target)_radius")
+    hits = [f"{p.relative_to(root)}:{i}" for p in sorted(root.rglob("*.py"))
+            for i, line in enumerate(p.read_text().splitlines(), 1) if rules.search(line)]
+    assert not hits, hits
+    clock = _core.Clock(0.01, 0.005, 0.005, 1.005)
+    assert clock.step_count() == 101 and clock.step_length(1.0) == pytest.approx(0.005)
+    assert clock.after(0.99, 100, 0.01, False) == 1.0  # 100 * 0.01, not the sum
+    assert clock.after(0.5, 51, 0.003, True) == 0.503
+    # capture wins a tie at t = 0
+    assert _core.ENDING_NAMES[clock.ending_at_start((0.0, 0.0), (0.004, 0.0), (0.0, 0.001))] == "capture"
+    assert _core.ENDING_NAMES[clock.ending_at_start((0.0, 0.0), (1.0, 0.0), (0.0, 0.001))] == "target_reached"
+    assert clock.ending_at_start((0.0, 0.0), (1.0, 0.0), (0.0, 1.0)) is None
+    with pytest.raises(dampedra.OutOfRangeError, match="dt"):
+        _core.Clock(0.0, 0.005, 0.005, 1.0)
+
+    def pure_pursuit_defender(s):
+        return s.defender_max_accel, math.atan2(s.attacker_position[1] - s.defender_position[1],
+                                            s.attacker_position[0] - s.defender_position[0])
+
+    game = dampedra.Game.paper_case(1)
+    for kw in (dict(dt=0.01, t_max=0.0537), dict(dt=0.001, t_max=1.0)):
+        core = dampedra.simulate(game, "pure_pursuit", "pure_pursuit", **kw)
+        loop = dampedra.simulate(game, "pure_pursuit", pure_pursuit_defender, **kw)
+        # the same clock; the last time is an event's, found from states that differ in
+        # the last bits (a heading from atan2 against the core's unit vector)
+        assert core.times.size == loop.times.size and np.array_equal(core.times[:-1], loop.times[:-1]), kw
+        assert core.times[-1] == pytest.approx(loop.times[-1], abs=1e-9) and core.ending == loop.ending
+    at_target = dampedra.Game(dampedra.Player((0.0, 0.001), (0.0, 0.0), 1.0), game.defender, game.damping, (0.0, 0.0))
+    for d in ("pure_pursuit", pure_pursuit_defender):
+        r = dampedra.simulate(at_target, "pure_pursuit", d)
+        assert r.ending == "target_reached" and r.times.tolist() == [0.0]

@@ -507,27 +507,25 @@ def simulate(
     xa, va = game.attacker.position, game.attacker.velocity
     xd, vd = game.defender.position, game.defender.velocity
     T, XA, VA, XD, VD, CA, CD = [0.0], [xa], [va], [xd], [vd], [], []
-    outcome = "timeout"
+    # the clock, the step and the ending at t = 0 by the core's rules (those of its loop)
+    clock = _core.Clock(dt, capture_radius, target_radius, t_max)
+    start = clock.ending_at_start(xa, xd, target)
+    outcome = "timeout" if start is None else ENDINGS[start]
     t = 0.0
-    # already over at t = 0?
-    if math.hypot(xa[0] - xd[0], xa[1] - xd[1]) <= capture_radius:
-        outcome = "capture"
-    elif math.hypot(xa[0] - target[0], xa[1] - target[1]) <= target_radius:
-        outcome = "target_reached"
-    nsteps = int(math.ceil(t_max / dt - 1e-9))
+    nsteps = clock.step_count()
     step = 0
     while outcome == "timeout" and step < nsteps:
         s = GameState(t, xa, va, xd, vd, ua, ud, mu, target)
         uA = _control(fa(s), ua, "attacker")
         uD = _control(fd(s), ud, "defender")
-        h = min(dt, t_max - t)
+        h = clock.step_length(t)
         # the step and its events (capture, target arrival) in the core
         (xa, va), (xd, vd), h, ev = _core.advance((xa, va, ua), (xd, vd, ud), mu, target, uA, uD, h,
                                                   capture_radius, target_radius)
         if ev is not None:
             outcome = ENDINGS[ev]
         step += 1
-        t = step * dt if ev is None and h == dt else t + h
+        t = clock.after(t, step, h, ev is not None)
         T.append(t)
         XA.append(xa)
         VA.append(va)

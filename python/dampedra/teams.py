@@ -583,16 +583,17 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
     XD = [[d[0] for d in D]]
     VD = [[d[1] for d in D]]
     t = 0.0
-    # already over at t = 0?
+    # already over at t = 0? By the core's rules: a capture first, then the target
+    clock = _core.Clock(dt, capture_radius, target_radius, t_max)
     for i in range(n):
         for j in range(m):
-            if fates[i] is None and alive_d[j] and math.hypot(A[i][0][0] - D[j][0][0], A[i][0][1] - D[j][0][1]) <= capture_radius:
+            if fates[i] is None and alive_d[j] and clock.captures(A[i][0], D[j][0]):
                 fates[i] = AttackerFate("captured", 0.0, A[i][0], j)
                 alive_a[i] = alive_d[j] = False
-        if fates[i] is None and math.hypot(A[i][0][0] - target[0], A[i][0][1] - target[1]) <= target_radius:
+        if fates[i] is None and clock.arrives(A[i][0], target):
             fates[i] = AttackerFate("target_reached", 0.0, A[i][0])
             alive_a[i] = False
-    nsteps = int(math.ceil(t_max / dt - 1e-9))
+    nsteps = clock.step_count()
     step = 0
     while any(alive_a) and step < nsteps:
         if step > 0 and step % reassign_every == 0:
@@ -614,7 +615,7 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
         # earliest capture or arrival inside the step (captures first on equal times)
         parts_a = [(a2d.get(i, -1) if alive_a[i] else -2) for i in range(n)]
         parts_d = [(opp_d[j] if alive_d[j] else -2) for j in range(m)]
-        h = min(dt, t_max - t)
+        h = clock.step_length(t)
         ra = np.array([[*A[i][0], *A[i][1], ua[i]] for i in range(n)])
         rd = np.array([[*D[j][0], *D[j][1], ud[j]] for j in range(m)])
         if played:
@@ -626,7 +627,7 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
         A = [((r[0], r[1]), (r[2], r[3])) for r in na.tolist()]
         D = [((r[0], r[1]), (r[2], r[3])) for r in nd.tolist()]
         step += 1
-        t = step * dt if ev is None and h == dt else t + h
+        t = clock.after(t, step, h, ev is not None)
         if ev is not None:
             kind, i, captor = ev
             if _core.ENDING_NAMES[kind] == "capture" and captor is not None:  # by defender `captor`

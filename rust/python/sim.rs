@@ -16,8 +16,8 @@ use crate::error::{check_nonnegative, check_range, num, CoreError, ErrorKind};
 use crate::kinematics::{check_damping, Player, Vec2};
 use crate::regions::with_threads;
 use crate::sim::{
-    advance, control, first_event, objective, simulate, step_count, team_step, Control, Ending,
-    Named, Role, Settings, SolveCache, State, TeamPart, MAX_STEPS,
+    advance, control, first_event, objective, simulate, team_step, Control, Ending, Named, Role,
+    Settings, SolveCache, State, TeamPart, MAX_STEPS,
 };
 use crate::tangency::GameState;
 
@@ -97,6 +97,68 @@ fn settings(dt: f64, capture_radius: f64, target_radius: f64, t_max: f64) -> PyR
         ));
     }
     Ok(st)
+}
+
+/// The clock of a simulation and its ending at the start ([`Settings`]' rules), for the
+/// Python loops (callables, teams): the settings are checked once, on construction.
+#[pyclass(frozen, name = "Clock", module = "dampedra._core")]
+pub struct PyClock {
+    st: Settings,
+}
+
+#[pymethods]
+impl PyClock {
+    #[new]
+    fn new(dt: f64, capture_radius: f64, target_radius: f64, t_max: f64) -> PyResult<Self> {
+        Ok(PyClock {
+            st: settings(dt, capture_radius, target_radius, t_max)?,
+        })
+    }
+
+    /// Steps to the horizon.
+    fn step_count(&self) -> usize {
+        self.st.step_count()
+    }
+
+    /// The length of the step from time `t`.
+    fn step_length(&self, t: f64) -> f64 {
+        self.st.step_length(t)
+    }
+
+    /// The clock after step number `step` (from 1) of length `h` from `t`.
+    fn after(&self, t: f64, step: usize, h: f64, event: bool) -> f64 {
+        self.st.clock_after(t, step, h, event)
+    }
+
+    /// The ending code (`ENDING_NAMES`) of an attacker at `attacker` and a defender at
+    /// `defender` before any step (capture wins a tie), or None.
+    fn ending_at_start(
+        &self,
+        attacker: [f64; 2],
+        defender: [f64; 2],
+        target: [f64; 2],
+    ) -> PyResult<Option<u8>> {
+        let (a, d, t) = (
+            vec2("attacker", attacker)?,
+            vec2("defender", defender)?,
+            vec2("target", target)?,
+        );
+        Ok(self.st.ending_at_start(&a, &d, &t).map(Ending::code))
+    }
+
+    /// Whether a defender at `defender` holds an attacker at `attacker` captured.
+    fn captures(&self, attacker: [f64; 2], defender: [f64; 2]) -> PyResult<bool> {
+        Ok(self
+            .st
+            .captures(&vec2("attacker", attacker)?, &vec2("defender", defender)?))
+    }
+
+    /// Whether an attacker at `attacker` has reached the target.
+    fn arrives(&self, attacker: [f64; 2], target: [f64; 2]) -> PyResult<bool> {
+        Ok(self
+            .st
+            .arrives(&vec2("attacker", attacker)?, &vec2("target", target)?))
+    }
 }
 
 /// First `tau` in `[0, h]` with `|a + b phi1(tau) + c phi2(tau)| <= radius`, or None.
@@ -277,7 +339,7 @@ fn simulate_py<'py>(
     let st = settings(dt, capture_radius, target_radius, t_max)?;
     let ca = to_control(&attacker_strategy, Role::Attacker, g.attacker.max_accel)?;
     let cd = to_control(&defender_strategy, Role::Defender, g.defender.max_accel)?;
-    let units = step_count(&st).min(1 << 20) * 64;
+    let units = st.step_count().min(1 << 20) * 64;
     let tr = interruptible(py, units, |stop| simulate(g, t, &ca, &cd, &st, true, stop))?;
     let n = tr.times.len();
     let states = Array2::from_shape_vec((n, 8), tr.states.concat()).expect("shape");
@@ -346,7 +408,7 @@ fn simulate_plans_py<'py>(
     for (a, b) in th.chunks(k).zip(he.chunks(k)) {
         check_plan(a, b, horizon, u_max)?;
     }
-    let units = (th.len() / k) * step_count(&st).min(1 << 16) * 64;
+    let units = (th.len() / k) * st.step_count().min(1 << 16) * 64;
     let res: Vec<f64> = interruptible(py, units, |stop| {
         with_threads(threads, || {
             th.par_chunks(k)
@@ -663,7 +725,7 @@ fn env_step_py<'py>(
     );
     check_range("times", tm)?;
     // a game's clock within its horizon, its steps within the step count, a known ending
-    let most = step_count(&c.settings) as u64;
+    let most = c.settings.step_count() as u64;
     for k in 0..n {
         let bad = if !(tm[k] >= 0.0 && tm[k] <= c.settings.t_max) {
             Some((
@@ -857,6 +919,7 @@ pub(super) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate_py, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_plans_py, m)?)?;
     m.add_function(wrap_pyfunction!(team_step_py, m)?)?;
+    m.add_class::<PyClock>()?;
     m.add("STRATEGY_NAMES", Named::NAMES.to_vec())?;
     m.add("ENDING_NAMES", Ending::NAMES.to_vec())?;
     m.add_function(wrap_pyfunction!(env_step_py, m)?)?;
