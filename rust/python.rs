@@ -27,7 +27,8 @@ use crate::regions::Label;
 use crate::regions::{classify_many, classify_rows, with_threads, Classifier, Grid};
 use crate::residual::{isaacs_residual_many, Residual, RESIDUAL_STEP};
 use crate::solve::{
-    solve_many, solve_pairs, Alternative, Caveat, Solution, Solver, Strategy, Winner,
+    jump_curve_domain, solve_many, solve_pairs, Alternative, Caveat, Solution, Solver, Strategy,
+    Winner,
 };
 use crate::tangency::{GameState, Tangency};
 
@@ -334,8 +335,7 @@ fn barrier_time_py(player: PlayerArg, damping: f64) -> PyResult<f64> {
 
 #[pyfunction(name = "cusp_time")]
 fn cusp_time_py(player: PlayerArg, damping: f64) -> PyResult<f64> {
-    let r = reach(player, damping)?;
-    Ok(r.cusp_time().min(r.barrier_time()))
+    Ok(reach(player, damping)?.cusp_time())
 }
 
 type Boundary<'py> = (
@@ -524,11 +524,10 @@ fn l_points_py<'py>(
     Ok(out.into_pyarray(py))
 }
 
-/// Curve (d) of the closure of R_III (docs/theory: Dominance regions): where `T*(u_hat)`
-/// jumps, the intersections of the attacker's isochrone with the flat thrust `g_m` of the
-/// tangency profile and the defender's, at `n` times spread over `[tau_m, tau_r]`.
-/// Returns `(g_m, times (n,), points (n, 2, 2))`, NaN where the circles do not meet, or
-/// None when the profile has no bump or `g_m <= 0` (no thrust at which T* jumps).
+/// Curve (d) of the closure of R_III (docs/theory: Dominance regions), where `T*(u_hat)`
+/// jumps, at `n` times spread over the domain of `solve::jump_curve_domain` (the one the
+/// solver traces): `(g_m, times (n,), points (n, 2, 2))`, NaN where the circles do not
+/// meet, or None where the curve cannot bound R_III.
 #[pyfunction(name = "jump_curve")]
 fn jump_curve_py<'py>(
     py: Python<'py>,
@@ -541,16 +540,12 @@ fn jump_curve_py<'py>(
     if n < 2 {
         return Err(CoreError::invalid(ErrorKind::OutOfRange, "n", ">= 2", n).into());
     }
-    let Some(b) = g.full_profile().bump else {
+    let cl = Classifier::new(g);
+    let Some((gm, t0, t1)) = jump_curve_domain(&cl, &g.full_profile()) else {
         return Ok(None);
     };
-    let gm = b.g_m(g.defender.max_accel);
-    if !(gm > 0.0) {
-        return Ok(None);
-    }
-    let cl = Classifier::new(g);
     let times: Vec<f64> = (0..n)
-        .map(|i| b.tau_m + (b.tau_r - b.tau_m) * i as f64 / (n - 1) as f64)
+        .map(|i| t0 + (t1 - t0) * i as f64 / (n - 1) as f64)
         .collect();
     let mut out = Array3::<f64>::zeros((n, 2, 2));
     for (i, &t) in times.iter().enumerate() {

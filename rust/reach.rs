@@ -47,9 +47,12 @@ impl Reach {
         self.shape.f(&(self.player.position - x), t)
     }
 
-    /// The cusp time `t_u` of the MRR boundary: the zero of `H_ss` of this family (docs/theory: The multiple reachable region and the barrier time).
+    /// The cusp time `t_u` of the MRR boundary (docs/theory: The multiple reachable region
+    /// and the barrier time): the zero of `H_ss` of this family, never after the barrier
+    /// time `t_s` (B_I is traced on `[0, t_u]`, B_II on `[t_u, t_s]`; where rounding puts
+    /// the zero past `t_s`, `t_u = t_s`). The one value every caller gets, Rust or Python.
     pub fn cusp_time(&self) -> f64 {
-        self.shape.t2
+        self.shape.t2.min(self.barrier_time())
     }
 
     /// Barrier time `t_s = ln((mu |v0| + u) / u) / mu` (eq. ts), `|v0| / u` when mu = 0.
@@ -134,7 +137,7 @@ impl Reach {
     /// Empty when the player is at rest (no MRR).
     pub fn mrr_boundary(&self, n: usize) -> MrrBoundary {
         let ts = self.barrier_time();
-        let tu = self.cusp_time().min(ts);
+        let tu = self.cusp_time();
         let lin = |a: f64, b: f64| -> Vec<f64> {
             if n == 1 {
                 vec![a]
@@ -232,6 +235,21 @@ mod tests {
 
     fn player() -> Player {
         Player::new([0.3, -0.2], [1.5, 0.4], 1.0)
+    }
+
+    #[test]
+    fn cusp_time_is_never_after_the_barrier_time() {
+        // one value for every caller: the zero of H_ss, clamped to t_s where rounding puts
+        // it past (slow and fast players, damped and undamped)
+        for mu in [0.0, 1e-8, 0.5, 1.0, 7.0] {
+            for speed in [1e-12, 1e-6, 1e-3, 0.3, 1.0, 40.0, 1e4] {
+                let r = Reach::new(Player::new([0.1, 0.2], [speed, -0.5 * speed], 1.3), mu);
+                let (tu, ts) = (r.cusp_time(), r.barrier_time());
+                assert!(tu <= ts, "mu {mu} speed {speed}: t_u {tu} > t_s {ts}");
+                assert_eq!(tu, r.shape.t2.min(ts));
+                assert!(tu >= 0.0);
+            }
+        }
     }
 
     #[test]

@@ -1317,19 +1317,15 @@ impl Solver {
             for sign in [1.0, -1.0] {
                 self.track(
                     Curve::DefenderBii(sign),
-                    tu.min(tsd),
+                    tu,
                     tsd.min(ts),
                     B_SAMPLES,
                     &mut tracks,
                 );
             }
-            if let Some(b) = self.profile.bump {
-                // tD2 on the flat part of G, before T* (u_hat <= u_A) and t_s (M_D)
-                let t1 = b.tau_r.min(ts).min(tsd);
-                if b.g_m(g.defender.max_accel) < g.attacker.max_accel {
-                    for branch in 0..2 {
-                        self.track(Curve::Jump(branch), b.tau_m, t1, JUMP_SAMPLES, &mut tracks);
-                    }
+            if let Some((_, t0, t1)) = jump_curve_domain(&self.cl, &self.profile) {
+                for branch in 0..2 {
+                    self.track(Curve::Jump(branch), t0, t1, JUMP_SAMPLES, &mut tracks);
                 }
             }
         }
@@ -1575,6 +1571,22 @@ impl Solver {
 }
 
 /// Solves one state.
+/// Curve (d) of the closure of R_III (docs/theory: Dominance regions), where `T*(u_hat)`
+/// jumps: the intersections of the attacker's isochrone at the flat thrust `g_m` of the
+/// tangency profile with the defender's full-thrust isochrone. Returns `(g_m, t0, t1)`:
+/// the times on which the curve can bound R_III, `[tau_m, min(tau_r, T*, t_sD)]` (tD2 on
+/// the flat part of the profile, before `T*`, where `u_hat <= u_A`, and before the
+/// defender's barrier time, in its MRR); None where it cannot: no bump of the profile,
+/// `g_m` outside `(0, u_A)` (no admissible thrust at which `T*` jumps) or an empty
+/// interval. The one construction of the solver and of `_core.jump_curve`.
+pub fn jump_curve_domain(cl: &Classifier, profile: &TangencyProfile) -> Option<(f64, f64, f64)> {
+    let b = profile.bump?;
+    let g = &cl.game;
+    let gm = b.g_m(g.defender.max_accel);
+    let t1 = b.tau_r.min(cl.t_star).min(cl.defender.barrier_time());
+    (gm > 0.0 && gm < g.attacker.max_accel && t1 > b.tau_m).then_some((gm, b.tau_m, t1))
+}
+
 pub fn solve(game: GameState, target: Vec2, include_r_iii: bool) -> Solution {
     Solver::new(game, target, include_r_iii).solve()
 }

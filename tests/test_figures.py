@@ -406,9 +406,11 @@ def test_cli_simulate_animate(tmp_path, capsys):
 
 def test_jump_curve_against_an_independent_profile():
     """`_core.jump_curve`: rho(tau) = |c_A - c_D| / phi2 (numpy, here) has its local
-    minimum rho_m at the first time and is back at rho_m at the last, above it in between;
-    g_m = u_D - rho_m; every point lies on the attacker's g_m-isochrone and the
-    defender's full-thrust one (1e-12)."""
+    minimum rho_m at the first time and stays above it up to the last, which is the
+    earliest of the time tau_r it is back at rho_m (bisection here), T* and the defender's
+    barrier time (the formula): the domain the solver traces. g_m = u_D - rho_m; every
+    point lies on the attacker's g_m-isochrone and the defender's full-thrust one
+    (1e-12)."""
     from dampedra import _core
 
     xa, va, xd, vd = (-0.7920470714728687, -1.5243497534165193), (-0.8264075942407763, 0.5865970608104638), \
@@ -422,17 +424,30 @@ def test_jump_curve_against_an_independent_profile():
         cd = np.add(xd, np.multiply.outer(p1, vd))
         return np.hypot(*(ca - cd).T) / p2, ca, cd, p2
 
-    tm, tr = t[0], t[-1]
+    tm, t1 = t[0], t[-1]
     r_m = rho(np.array([tm]))[0][0]
     assert abs(gm - (2.0 - r_m)) < 1e-12
     assert rho(np.array([tm - 1e-4, tm + 1e-4]))[0].min() > r_m  # a local minimum
-    assert abs(rho(np.array([tr]))[0][0] - r_m) < 1e-10 * r_m
-    assert np.all(rho(np.linspace(tm, tr, 2000)[1:-1])[0] > r_m - 1e-12)
+    # tau_r: rho back at r_m after its local maximum (bisection on a bracket found by a scan)
+    grid = np.linspace(tm + 1e-6, tm + 20.0, 200_001)
+    above = rho(grid)[0] > r_m
+    k = int(np.argmin(above[1:] >= above[:-1]) if not above[0] else np.nonzero(~above)[0][0])
+    lo, hi = grid[k - 1], grid[k]
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if rho(np.array([mid]))[0][0] > r_m else (lo, mid)
+    tau_r = 0.5 * (lo + hi)
+    t_star = float(dampedra.Game(dampedra.Player(xa, va, 1.0), dampedra.Player(xd, vd, 2.0), 1.0)
+                   .tangency_times("internal")[0])
+    t_sd = float(np.log((np.hypot(*vd) + 2.0) / 2.0))  # ln((mu |v_D| + u_D) / u_D) / mu, mu = 1
+    assert t1 == pytest.approx(min(tau_r, t_star, t_sd), rel=1e-9, abs=1e-12)
+    assert min(tau_r, t_star, t_sd) < tau_r  # this state's domain is cut short of tau_r
+    assert np.all(rho(np.linspace(tm, t1, 2000)[1:])[0] > r_m - 1e-12)
     _, ca, cd, p2 = rho(t)
     for k in range(2):
         q = p[:, k]
         ok = np.all(np.isfinite(q), axis=1)
-        assert ok.sum() > 100
+        assert ok.sum() >= 40  # the circles meet on part of the domain (50 of 400 times here)
         dist = np.hypot(*(ca - cd).T)
         meet = (dist <= (2.0 + gm) * p2 * (1 + 1e-9)) & (dist >= (2.0 - gm) * p2 * (1 - 1e-9))
         assert np.all(ok <= meet) and np.count_nonzero(meet & ~ok) <= 2  # NaN where the circles do not meet
