@@ -1,13 +1,12 @@
 """Results describe themselves: save / dampedra.load and to_dict / from_dict round trips
 (bitwise for arrays, exact for the seed), files from older and newer formats, short
-reprs, table export, and the deprecated names."""
+reprs, table export, and one name per concept."""
 
 from __future__ import annotations
 
 import json
 import subprocess
 import sys
-import warnings
 
 import numpy as np
 import pytest
@@ -292,27 +291,27 @@ def test_dataframe_without_pandas_says_how_to_install(sim, mc, monkeypatch):
 # ----------------------------------------------------------------------------- names
 
 
-def test_deprecated_names_warn_and_read_the_same_values(sim, mc):
+def test_one_name_per_concept_and_old_solution_files_still_load(sim, mc):
+    """The package was never released, so its former names are gone (one name each:
+    ``winner``, ``*_thrust`` for the thrust played, ``*_max_accel`` for the bounds,
+    ``ending``), while a solution saved with the former keys still loads."""
     sol = dampedra.Game.paper_case(2).solve()
-    with pytest.warns(DeprecationWarning, match="winner"):
-        assert sol.outcome == "defender_wins"
-    with pytest.warns(DeprecationWarning, match="attacker_thrust"):
-        assert sol.attacker_accel == sol.attacker_thrust < 1.0  # MRR: the thrust played, below the bound
-    with pytest.warns(DeprecationWarning, match="defender_thrust"):
-        assert sol.defender_accel == sol.defender_thrust == 2.0
-    with pytest.warns(DeprecationWarning, match="ending"):
-        assert sim.outcome == sim.ending
-    with pytest.warns(DeprecationWarning, match="attacker_max_accel"):
-        assert mc.attacker_accel == mc.attacker_max_accel == 0.75
-    with pytest.warns(DeprecationWarning, match="defender_max_accel"):
-        assert mc.defender_accel == 1.5
+    assert sol.winner == "defender" and sol.attacker_thrust < 1.0 and sol.defender_thrust == 2.0
+    gone = [(sol, "outcome"), (sol, "attacker_accel"), (sol, "defender_accel"), (sim, "outcome"),
+            (mc, "attacker_accel"), (mc, "defender_accel")]
+    for obj, name in gone:
+        assert not hasattr(obj, name), (type(obj).__name__, name)
     seen = []
 
     def strategy(state):
-        with warnings.catch_warnings(record=True) as w:
-            warnings.simplefilter("always")
-            seen.append((state.attacker_accel, state.attacker_max_accel, state.defender_accel, len(w)))
+        seen.append((hasattr(state, "attacker_accel"), hasattr(state, "defender_accel"), state.attacker_max_accel))
         return state.attacker_max_accel, 0.0
 
     dampedra.simulate(dampedra.Game.paper_case(1), strategy, "pure_pursuit", dt=0.05, t_max=0.1)
-    assert seen and all(a == b == 1.0 and d == 2.0 and n == 2 for a, b, d, n in seen)
+    assert seen and all(s == (False, False, 1.0) for s in seen)
+    old = sol.to_dict()
+    old["outcome"] = f"{old.pop('winner')}_wins"
+    old["attacker_accel"], old["defender_accel"] = old.pop("attacker_thrust"), old.pop("defender_thrust")
+    back = dampedra.Solution.from_dict(old)
+    assert (back.winner, back.attacker_thrust, back.defender_thrust) == (sol.winner, sol.attacker_thrust,
+                                                                         sol.defender_thrust)

@@ -18,7 +18,6 @@ import dataclasses
 import math
 import os
 import time
-import warnings
 from dataclasses import dataclass, field
 from statistics import NormalDist
 from typing import Any, Callable, Optional, Union
@@ -618,8 +617,7 @@ class MonteCarloResult(BatchResult):
     states : ndarray, shape (N, 8)
         The sampled states (columns :data:`STATE_COLUMNS`).
     attacker_max_accel, defender_max_accel : float
-        The thrust bounds ``u_A`` and ``u_D`` of every state (deprecated aliases
-        ``attacker_accel`` / ``defender_accel``).
+        The thrust bounds ``u_A`` and ``u_D`` of every state.
     damping : float
     target : tuple of float
     seed : int
@@ -644,20 +642,6 @@ class MonteCarloResult(BatchResult):
     sampler: Any = None
     include_r_iii: bool = True
     rows_computed: Optional[int] = None
-
-    @property
-    def attacker_accel(self) -> float:
-        """Deprecated alias of :attr:`attacker_max_accel` (the bound)."""
-        warnings.warn("MonteCarloResult.attacker_accel is deprecated; use MonteCarloResult.attacker_max_accel",
-                      DeprecationWarning, stacklevel=2)
-        return self.attacker_max_accel
-
-    @property
-    def defender_accel(self) -> float:
-        """Deprecated alias of :attr:`defender_max_accel` (the bound)."""
-        warnings.warn("MonteCarloResult.defender_accel is deprecated; use MonteCarloResult.defender_max_accel",
-                      DeprecationWarning, stacklevel=2)
-        return self.defender_max_accel
 
     def _repr_extra(self) -> str:
         kind = sampler_to_dict(self.sampler).get("type")

@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import math
 import os
-import warnings
 from dataclasses import dataclass
 from typing import Any, Callable, Optional, Union
 
@@ -69,8 +68,7 @@ class GameState:
     t : float
     attacker_position, attacker_velocity, defender_position, defender_velocity : tuple of float
     attacker_max_accel, defender_max_accel : float
-        The thrust bounds ``u_A`` and ``u_D`` (deprecated aliases ``attacker_accel`` and
-        ``defender_accel``).
+        The thrust bounds ``u_A`` and ``u_D``.
     damping : float
     target : tuple of float
     """
@@ -84,20 +82,6 @@ class GameState:
     defender_max_accel: float
     damping: float
     target: tuple[float, float]
-
-    @property
-    def attacker_accel(self) -> float:
-        """Deprecated alias of :attr:`attacker_max_accel` (the bound)."""
-        warnings.warn("GameState.attacker_accel is deprecated; use GameState.attacker_max_accel",
-                      DeprecationWarning, stacklevel=2)
-        return self.attacker_max_accel
-
-    @property
-    def defender_accel(self) -> float:
-        """Deprecated alias of :attr:`defender_max_accel` (the bound)."""
-        warnings.warn("GameState.defender_accel is deprecated; use GameState.defender_max_accel",
-                      DeprecationWarning, stacklevel=2)
-        return self.defender_max_accel
 
     def game(self):
         """This state as a :class:`dampedra.Game`."""
@@ -197,8 +181,7 @@ class SimulationResult:
     attacker_controls, defender_controls : ndarray (n - 1, 2)
         Acceleration vectors held over each step.
     ending : str
-        How the game ended: ``"capture"``, ``"target_reached"`` or ``"timeout"``
-        (deprecated alias ``outcome``).
+        How the game ended: ``"capture"``, ``"target_reached"`` or ``"timeout"``.
     final_distance : float
         Attacker to target at the end.
     end_time : float
@@ -238,13 +221,6 @@ class SimulationResult:
     t_max: Optional[float] = None
     terminal_points: Optional[np.ndarray] = None
     terminal_times: Optional[np.ndarray] = None
-
-    @property
-    def outcome(self) -> str:
-        """Deprecated alias of :attr:`ending`."""
-        warnings.warn("SimulationResult.outcome is deprecated; use SimulationResult.ending", DeprecationWarning,
-                      stacklevel=2)
-        return self.ending
 
     @property
     def steps(self) -> int:

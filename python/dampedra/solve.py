@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import os
-import warnings
 from typing import TYPE_CHECKING, Any, Optional, Union
 
 import numpy as np
@@ -107,8 +106,7 @@ class Solution:
     Attributes
     ----------
     winner : str
-        ``"attacker"`` or ``"defender"`` (the deprecated alias ``outcome`` gives the
-        former ``"attacker_wins"`` / ``"defender_wins"``). The attacker wins when the target is
+        ``"attacker"`` or ``"defender"``. The attacker wins when the target is
         in R_I (strategy ``"target"``: safe against any defender). It is also reported as
         winning when the target lies in R_II (strategy ``"ADR"``, ``in_r_ii`` True: the
         paper's open case, the defender may capture earlier; rare, about 6 in 100,000
@@ -126,8 +124,7 @@ class Solution:
         Unit vectors of the constant headings.
     attacker_thrust, defender_thrust : float
         The thrusts played (``u_A``, or ``u_hat`` for MRR; ``u_D``), not the bounds
-        (those are ``game.attacker.max_accel`` and ``game.defender.max_accel``). The
-        deprecated aliases ``attacker_accel`` / ``defender_accel`` read the same values.
+        (those are ``game.attacker.max_accel`` and ``game.defender.max_accel``).
     index_pair : tuple of int
         The paper's ``(j, k)``: indices of the attacker's and the defender's reaching times
         at the terminal point (0 for a single root, 1-3 inside an MRR).
@@ -178,27 +175,6 @@ class Solution:
     def attacker_wins(self) -> bool:
         """``winner == "attacker"``."""
         return self.winner == "attacker"
-
-    @property
-    def outcome(self) -> str:
-        """Deprecated: ``"attacker_wins"`` / ``"defender_wins"``; use :attr:`winner`."""
-        warnings.warn("Solution.outcome is deprecated; use Solution.winner ('attacker' or 'defender')",
-                      DeprecationWarning, stacklevel=2)
-        return f"{self.winner}_wins"
-
-    @property
-    def attacker_accel(self) -> float:
-        """Deprecated alias of :attr:`attacker_thrust` (the thrust played, not the bound)."""
-        warnings.warn("Solution.attacker_accel is deprecated; use Solution.attacker_thrust", DeprecationWarning,
-                      stacklevel=2)
-        return self.attacker_thrust
-
-    @property
-    def defender_accel(self) -> float:
-        """Deprecated alias of :attr:`defender_thrust` (the thrust played, not the bound)."""
-        warnings.warn("Solution.defender_accel is deprecated; use Solution.defender_thrust", DeprecationWarning,
-                      stacklevel=2)
-        return self.defender_thrust
 
     def __repr__(self) -> str:
         x, y = self.terminal_point
