@@ -667,7 +667,7 @@ pub fn objective(tr: &Trajectory) -> f64 {
 }
 
 /// What one player of a team does in a [`team_step`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum TeamPart {
     /// Left the game: not moved, in no event.
     Out,
@@ -676,6 +676,9 @@ pub enum TeamPart {
     Free,
     /// Plays its part of the optimal strategies of the pair with this opponent.
     Against(usize),
+    /// Plays this control, held over the step (a learner's action, a Python strategy's
+    /// control); in no solved pair, in every event.
+    Given(Vec2),
 }
 
 /// One team step: every player's new state and held control, the step length taken, and
@@ -762,6 +765,7 @@ pub fn team_step(
                 unit(target - attackers[i].position, Vec2::new(1.0, 0.0)),
             ),
             TeamPart::Against(j) => of(i, j).0,
+            TeamPart::Given(u) => u,
         })
         .collect();
     let defender_controls: Vec<Vec2> = defender_parts
@@ -769,6 +773,7 @@ pub fn team_step(
         .enumerate()
         .map(|(j, p)| match *p {
             TeamPart::Against(i) => of(i, j).1,
+            TeamPart::Given(u) => u,
             _ => Vec2::zeros(),
         })
         .collect();

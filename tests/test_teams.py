@@ -358,3 +358,31 @@ def test_team_game_refuses_pairs_the_core_refuses_and_pairs_at_one_point():
     assert e.value.argument == "defenders[0]"
     with pytest.raises(dampedra.OutOfRangeError, match="defender 1 .attacker 0."):
         dampedra.TeamGame([P((0, 0), (0, 0), 1.0)], [P((1, 0), (0, 0), 2.0), P((0, 0), (1, 0), 2.0)], 1.0)
+
+
+def test_team_step_with_given_controls_is_the_two_player_step():
+    """``_core.team_step`` with a given control per player (a learner's action or a Python
+    strategy's) moves each player as ``_core.advance`` does and finds the same event; a
+    row of NaNs leaves the player's part; bad controls are refused by name."""
+    from dampedra import _core
+
+    a, d = ((0.3, -0.2), (0.5, 0.1), 1.0), ((-0.1, 0.4), (-0.2, 0.3), 2.0)
+    ua, ud = (0.6, -0.8), (1.2, 1.6)
+    ra, rd = np.array([[*a[0], *a[1], a[2]]]), np.array([[*d[0], *d[1], d[2]]])
+    for h, radius in ((0.01, 0.005), (0.5, 0.3)):
+        want = _core.advance(a, d, 1.0, (0.0, 0.0), ua, ud, h, radius, 0.005)
+        na, nd, ca, cd, h_taken, ev = _core.team_step(ra, rd, [0], [0], 1.0, (0.0, 0.0), h, radius, 0.005, 0,
+                                                      np.array([ua]), np.array([ud]))
+        assert tuple(na[0]) == (*want[0][0], *want[0][1]) and tuple(nd[0]) == (*want[1][0], *want[1][1])
+        assert (tuple(ca[0]), tuple(cd[0])) == (ua, ud) and h_taken == want[2]
+        assert (ev is None) == (want[3] is None) and (ev is None or ev[0] == want[3])
+    # a NaN row: the part plays (here the pair's optimal control, as without controls)
+    free = _core.team_step(ra, rd, [0], [0], 1.0, (0.0, 0.0), 0.01, 0.005, 0.005, 0)
+    mixed = _core.team_step(ra, rd, [0], [0], 1.0, (0.0, 0.0), 0.01, 0.005, 0.005, 0,
+                            np.full((1, 2), np.nan), np.array([ud]))
+    assert np.array_equal(free[2], mixed[2]) and tuple(mixed[3][0]) == ud
+    with pytest.raises(dampedra.ShapeError, match="attacker_controls"):
+        _core.team_step(ra, rd, [0], [0], 1.0, (0.0, 0.0), 0.01, 0.005, 0.005, 0, np.zeros((1, 3)))
+    for bad in ((1.5, 0.0), (np.nan, 0.0), (np.inf, 0.0)):
+        with pytest.raises(dampedra.OutOfRangeError, match=r"attacker_controls\[0\]"):
+            _core.team_step(ra, rd, [0], [0], 1.0, (0.0, 0.0), 0.01, 0.005, 0.005, 0, np.array([bad]))

@@ -283,6 +283,8 @@ def team_step(
     capture_radius: float,
     target_radius: float,
     threads: int,
+    attacker_controls: Optional[_F64] = None,
+    defender_controls: Optional[_F64] = None,
 ) -> Tuple[_F64, _F64, _F64, _F64, float, Optional[Tuple[int, int, Optional[int]]]]: ...
 class Clock:
     def __init__(self, dt: float, capture_radius: float, target_radius: float, t_max: float) -> None: ...

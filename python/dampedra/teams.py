@@ -440,27 +440,6 @@ def _team_strategies(value: Any, count: int, role: str, name: str, kw: dict) -> 
     return out
 
 
-def _moved(position, velocity, max_accel, u, h, mu, role):
-    """A player's state after ``h`` under the held control ``u``, by the core's step
-    (``_core.advance``, whose exact step the team loop uses too). The step needs a pair:
-    the partner is a copy of the player displaced by ``GHOST_OFFSET`` and holding the same
-    control, so their separation stays constant (no capture at radius 0), and the target
-    is as far away (no arrival at radius 0)."""
-    far = (position[0] + GHOST_OFFSET, position[1])
-    ghost = ((position[0] - GHOST_OFFSET, position[1]), velocity)
-    if role == "attacker":
-        (x, v), _, _, _ = _core.advance((position, velocity, max_accel), (*ghost, 2.0 * max_accel), mu, far, u, u, h,
-                                        0.0, 0.0)
-    else:
-        _, (x, v), _, _ = _core.advance((*ghost, 0.5 * max_accel), (position, velocity, max_accel), mu, far, u, u, h,
-                                        0.0, 0.0)
-    return x, v
-
-
-#: The displacement of the partner in :func:`_moved`: far beyond any step's travel.
-GHOST_OFFSET = 1e6
-
-
 def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float = 0.005, t_max: float = 20.0,
                   target_radius: Optional[float] = None, reassign_every: int = 20,
                   hysteresis: float = 0.05, attacker: Any = "optimal", defender: Any = "optimal") -> TeamSimulationResult:
@@ -653,21 +632,12 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
 
 def _played_step(t, ra, rd, parts_a, parts_d, strat_a, strat_d, mu, target, h, capture_radius, target_radius):
     """One team step where some players' controls come from their strategies (Python):
-    the optimal players' controls from ``_core.team_step`` (a player with a strategy of
-    its own is left out of the core's pairs, so no pair is solved for nothing), the
-    others' from their strategies on their pair's state, then the earliest capture or
-    arrival of the step by the core's event search (``_core.first_event`` on the same
-    relative states as the core's team step, chosen in its order: the earliest, captures
-    first on equal times, then the lowest attacker and defender index) and every player
-    in the game moved by the core's step. Returns ``(attackers (N, 4), defenders (M, 4),
-    h taken, event)`` as ``_core.team_step`` does."""
+    those controls from each strategy on its pair's state, given to the core's team step
+    (``_core.team_step``), which solves the other players' pairs, finds the earliest
+    capture or arrival of the step in its order and moves every player in the game.
+    Returns ``(attackers (N, 4), defenders (M, 4), h taken, event)`` as
+    ``_core.team_step`` does."""
     from .simulate import GameState, _control
-
-    n, m = len(parts_a), len(parts_d)
-    core_a = [p if strat_a[i] is None or p < 0 else -1 for i, p in enumerate(parts_a)]
-    core_d = [p if strat_d[j] is None or p < 0 else -1 for j, p in enumerate(parts_d)]
-    _, _, ca, cd, _, _ = _core.team_step(ra, rd, core_a, core_d, mu, target, 0.0, 0.0, 0.0, 0)
-    ua, ud = [tuple(c) for c in ca.tolist()], [tuple(c) for c in cd.tolist()]
 
     la, ld = ra.tolist(), rd.tolist()
 
@@ -675,44 +645,17 @@ def _played_step(t, ra, rd, parts_a, parts_d, strat_a, strat_d, mu, target, h, c
         a, d = la[i], ld[j]
         return GameState(t, (a[0], a[1]), (a[2], a[3]), (d[0], d[1]), (d[2], d[3]), a[4], d[4], mu, tuple(target))
 
+    ca = np.full((len(parts_a), 2), np.nan)
+    cd = np.full((len(parts_d), 2), np.nan)
     for i, p in enumerate(parts_a):
         if strat_a[i] is not None and p >= 0:
-            ua[i] = _control(strat_a[i](pair_state(i, p)), la[i][4], f"attacker {i}")
+            ca[i] = _control(strat_a[i](pair_state(i, p)), la[i][4], f"attacker {i}")
     for j, p in enumerate(parts_d):
         if strat_d[j] is not None and p >= 0:
-            ud[j] = _control(strat_d[j](pair_state(p, j)), ld[j][4], f"defender {j}")
-    best = None  # (time, 0 capture / 1 arrival, attacker, defender)
-    for i in range(n):
-        if parts_a[i] == -2:
-            continue
-        xa, va = (la[i][0], la[i][1]), (la[i][2], la[i][3])
-        for j in range(m):
-            if parts_d[j] == -2:
-                continue
-            d = ld[j]
-            tc = _core.first_event((xa[0] - d[0], xa[1] - d[1]), (va[0] - d[2], va[1] - d[3]),
-                                   (ua[i][0] - ud[j][0], ua[i][1] - ud[j][1]), capture_radius, mu, h)
-            if tc is not None and (best is None or (tc, 0, i, j) < best):
-                best = (tc, 0, i, j)
-        tr = _core.first_event((xa[0] - target[0], xa[1] - target[1]), va, ua[i], target_radius, mu, h)
-        if tr is not None and (best is None or (tr, 1, i, -1) < best):
-            best = (tr, 1, i, -1)
-    if best is not None:
-        h = best[0]
-    na, nd = ra[:, :4].copy(), rd[:, :4].copy()
-    for i, a in enumerate(la):
-        if parts_a[i] != -2:
-            x, v = _moved((a[0], a[1]), (a[2], a[3]), a[4], ua[i], h, mu, "attacker")
-            na[i] = (*x, *v)
-    for j, d in enumerate(ld):
-        if parts_d[j] != -2:
-            x, v = _moved((d[0], d[1]), (d[2], d[3]), d[4], ud[j], h, mu, "defender")
-            nd[j] = (*x, *v)
-    if best is None:
-        return na, nd, h, None
-    if best[1] == 0:
-        return na, nd, h, (_core.ENDING_NAMES.index("capture"), best[2], best[3])
-    return na, nd, h, (_core.ENDING_NAMES.index("target_reached"), best[2], None)
+            cd[j] = _control(strat_d[j](pair_state(p, j)), ld[j][4], f"defender {j}")
+    na, nd, _, _, h, ev = _core.team_step(ra, rd, parts_a, parts_d, mu, target, h, capture_radius, target_radius, 0,
+                                          ca, cd)
+    return na, nd, h, ev
 
 
 # ------------------------------------------------------------------------------ Monte Carlo

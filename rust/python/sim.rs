@@ -490,15 +490,61 @@ fn team_parts(name: &str, parts: &[i64], n: usize, n_other: usize) -> PyResult<V
         .collect()
 }
 
+/// The given controls of a team step (see `team_step`): per player None (a row of NaNs,
+/// or a player out of the game) or its control, finite and within its thrust bound (with
+/// the environments' clip slack).
+fn given_controls(
+    name: &str,
+    controls: Option<&PyReadonlyArray2<'_, f64>>,
+    players: &[Player],
+    parts: &[TeamPart],
+) -> PyResult<Vec<Option<Vec2>>> {
+    let Some(c) = controls else {
+        return Ok(vec![None; players.len()]);
+    };
+    if c.shape() != [players.len(), 2] {
+        return Err(shape_error(
+            name,
+            &format!("of shape ({}, 2)", players.len()),
+            format!("{:?}", c.shape()),
+        ));
+    }
+    let c = c.as_array();
+    (0..players.len())
+        .map(|k| {
+            let u = Vec2::new(c[[k, 0]], c[[k, 1]]);
+            if parts[k] == TeamPart::Out || (u.x.is_nan() && u.y.is_nan()) {
+                return Ok(None);
+            }
+            let bound = players[k].max_accel * (1.0 + crate::env::CLIP_SLACK);
+            if !(u.x.is_finite() && u.y.is_finite() && u.x.hypot(u.y) <= bound) {
+                return Err(out_of_range(
+                    &format!("{name}[{k}]"),
+                    format!("a finite control of length <= {}", players[k].max_accel),
+                    format!("({}, {})", u.x, u.y),
+                ));
+            }
+            Ok(Some(u))
+        })
+        .collect()
+}
+
 /// One zero-order-hold step of a team game: every named pair solved once (in parallel),
 /// its players' optimal controls, and all players in the game advanced by `h`, stopped at
 /// the first capture or target arrival inside the step. `attacker_parts[i]` /
 /// `defender_parts[j]` is the opponent's index, -1 (free: an attacker heads for the
 /// target at full thrust, a defender drifts) or -2 (out of the game: not moved, in no
-/// event). Returns `(attackers (N, 4), defenders (M, 4), attacker controls (N, 2),
-/// defender controls (M, 2), h taken, event)`, the event None, `(0, i, j)` (defender j
-/// captured attacker i) or `(1, i, None)` (attacker i reached the target).
+/// event). `attacker_controls` / `defender_controls` (optional, (N, 2) / (M, 2)): a
+/// finite row is that player's control, held over the step, in place of its part (which
+/// may still name the opponent whose optimal control is solved); a row of NaNs leaves the
+/// part; rows of players out of the game are ignored. Returns `(attackers (N, 4),
+/// defenders (M, 4), attacker controls (N, 2), defender controls (M, 2), h taken,
+/// event)`, the event None, `(0, i, j)` (defender j captured attacker i) or `(1, i,
+/// None)` (attacker i reached the target).
 #[pyfunction(name = "team_step")]
+#[pyo3(signature = (attackers, defenders, attacker_parts, defender_parts, damping, target, h,
+                    capture_radius, target_radius, threads, attacker_controls = None,
+                    defender_controls = None))]
 #[allow(clippy::too_many_arguments)]
 fn team_step_py<'py>(
     py: Python<'py>,
@@ -512,11 +558,16 @@ fn team_step_py<'py>(
     capture_radius: f64,
     target_radius: f64,
     threads: usize,
+    attacker_controls: Option<PyReadonlyArray2<'py, f64>>,
+    defender_controls: Option<PyReadonlyArray2<'py, f64>>,
 ) -> PyResult<TeamOut<'py>> {
     let a = team_rows("attackers", &attackers)?;
     let d = team_rows("defenders", &defenders)?;
     let pa = team_parts("attacker_parts", &attacker_parts, a.len(), d.len())?;
     let pd = team_parts("defender_parts", &defender_parts, d.len(), a.len())?;
+    // the opponents' checks below read the parts as given; the controls replace them after
+    let ga = given_controls("attacker_controls", attacker_controls.as_ref(), &a, &pa)?;
+    let gd = given_controls("defender_controls", defender_controls.as_ref(), &d, &pd)?;
     let mu = check_damping(damping)?;
     let t = vec2("target", target)?;
     let h = nonneg("h", h)?;
@@ -550,6 +601,17 @@ fn team_step_py<'py>(
                 .map_err(|e| e.within(&format!("pair (attacker {i}, defender {j})")))?;
         }
     }
+    let given = |parts: &[TeamPart], us: &[Option<Vec2>]| -> Vec<TeamPart> {
+        parts
+            .iter()
+            .zip(us)
+            .map(|(p, u)| match (*p, *u) {
+                (TeamPart::Out, _) | (_, None) => *p,
+                (_, Some(u)) => TeamPart::Given(u),
+            })
+            .collect()
+    };
+    let (pa, pd) = (given(&pa, &ga), given(&pd, &gd));
     let st = py.detach(|| with_threads(threads, || team_step(&a, &d, &pa, &pd, mu, t, h, cr, tr)));
     let rows = |ps: &[Player]| {
         let flat: Vec<f64> = ps
