@@ -47,10 +47,10 @@ impl Reach {
         self.shape.f(&(self.player.position - x), t)
     }
 
-    /// The cusp time `t_u` of the MRR boundary (docs/theory: The multiple reachable region
-    /// and the barrier time): the zero of `H_ss` of this family, never after the barrier
-    /// time `t_s` (B_I is traced on `[0, t_u]`, B_II on `[t_u, t_s]`; where rounding puts
-    /// the zero past `t_s`, `t_u = t_s`). The one value every caller gets, Rust or Python.
+    /// The cusp time `t_u` of the MRR boundary, the zero of `H_ss` of this family
+    /// (docs/theory: The multiple reachable region and the barrier time), never after the
+    /// barrier time `t_s` (B_I is traced on `[0, t_u]`, B_II on `[t_u, t_s]`; where rounding
+    /// puts the zero past `t_s`, `t_u = t_s`). The one value every caller gets.
     pub fn cusp_time(&self) -> f64 {
         self.shape.t2.min(self.barrier_time())
     }

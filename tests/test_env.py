@@ -260,3 +260,87 @@ def test_the_core_step_refuses_clocks_outside_the_horizon():
     env2.reset(seed=0)
     env2.step(np.array([1.0, 1.0]) / np.sqrt(2.0))
     assert np.allclose(env.state, env2.state, rtol=0, atol=1e-14)
+
+
+# ----------------------------------------------------------------------------- teams
+
+
+def test_team_env_passes_pettingzoo_and_one_on_one_is_the_two_player_env():
+    """N vs M (PettingZoo's parallel API test for 2 vs 2 and 3 vs 2); with one attacker and
+    one defender, the same initial state and the same actions, the team environment plays
+    ReachAvoidParallelEnv's game bitwise (states, rewards, endings and times)."""
+    pz = pytest.importorskip("pettingzoo.test")
+    from dampedra.env import TeamReachAvoidParallelEnv
+
+    for n, m in ((2, 2), (3, 2)):
+        pz.parallel_api_test(TeamReachAvoidParallelEnv(n, m, action="normalized", **KW), num_cycles=300)
+    s0 = np.array([0.6, -0.4, 0.2, 0.5, -0.5, 0.3, 0.4, -0.2])
+    team = TeamReachAvoidParallelEnv(1, 1, sampler=lambda rng, k, n, m: (s0[:4].reshape(1, 1, 4),
+                                                                         s0[4:].reshape(1, 1, 4)), **KW)
+    pair = ReachAvoidParallelEnv(sampler=lambda rng, k: s0.reshape(1, 8), expert=False, **KW)
+    to, _ = team.reset(seed=0)
+    po, _ = pair.reset(seed=0)
+    rng = np.random.default_rng(4)
+    steps = 0
+    while pair.agents:
+        ua, ud = rng.uniform(-1, 1, 2), rng.uniform(-2, 2, 2)
+        po, pr, pt, ptr, pi = pair.step({"attacker": ua, "defender": ud})
+        to, tr, tt, ttr, ti = team.step({"attacker_0": ua, "defender_0": ud})
+        steps += 1
+        assert np.array_equal(to["attacker_0"][:8], po["attacker"][:8]), steps
+        assert tr["attacker_0"] == pr["attacker"] and tr["defender_0"] == pr["defender"], steps
+        assert (tt["attacker_0"], ttr["attacker_0"]) == (pt["attacker"], ptr["attacker"])
+        assert ti["attacker_0"]["t"] == pi["attacker"]["t"]
+    assert not team.agents and steps > 5
+    assert ti["attacker_0"]["ending"] == pi["attacker"]["ending"]
+
+
+def test_team_env_captures_take_both_players_out():
+    """2 vs 2, defenders flying at their nearest attacker, attackers at the target: each
+    capture takes out the attacker and its captor (terminated, flags 0 in every
+    observation, out of ``agents``); the episode ends with the last attacker; resets with
+    a seed repeat; bad actions are refused by name."""
+    from dampedra.env import TeamReachAvoidParallelEnv
+
+    env = TeamReachAvoidParallelEnv(2, 2, capture_radius=0.1, t_max=6.0, action="cartesian")
+    n, m = 2, 2
+    first, _ = env.reset(seed=11)
+    again, _ = env.reset(seed=11)
+    assert all(np.array_equal(first[a], again[a]) for a in first)
+    layout = env.observation_layout()
+    assert len(layout) == env.observation_space("attacker_0").shape[0] == 5 * (n + m) + 5
+    with pytest.raises(ValueError, match="defender_1"):
+        env.step({a: np.zeros(2) for a in env.agents if a != "defender_1"})
+    with pytest.raises(ValueError, match=r"actions\['attacker_0'\] must be finite"):
+        env.step({**{a: np.zeros(2) for a in env.agents}, "attacker_0": np.array([np.nan, 0.0])})
+    obs = first["attacker_0"]
+    captures, done = [], {}
+    while env.agents:
+        A = obs[:4 * n].reshape(n, 4)
+        D = obs[4 * n:4 * (n + m)].reshape(m, 4)
+        flags = obs[4 * (n + m):5 * (n + m)]
+        acts = {}
+        for a in env.agents:
+            k = int(a.split("_")[1])
+            if a.startswith("attacker"):
+                aim = -A[k, :2]
+                acts[a] = aim / np.hypot(*aim)
+            else:
+                live = [i for i in range(n) if flags[i]]
+                i = min(live, key=lambda i: np.hypot(*(A[i, :2] - D[k, :2])))
+                aim = A[i, :2] + 0.3 * A[i, 2:] - D[k, :2]
+                acts[a] = 2.0 * aim / np.hypot(*aim)
+        out, rew, term, trunc, info = env.step(acts)
+        obs = next(iter(out.values()))
+        for a in out:
+            if term[a] or trunc[a]:
+                done[a] = info[a]["ending"]
+        caps = sorted(a for a in out if info[a]["ending"] == "capture")
+        if caps:
+            captures.append(caps)
+            assert len(caps) == 2 and caps[0].startswith("attacker") and caps[1].startswith("defender")
+            i, j = int(caps[0][-1]), int(caps[1][-1])
+            assert obs[4 * (n + m) + i] == 0.0 and obs[4 * (n + m) + n + j] == 0.0
+            assert rew[caps[1]] > 0.0 and caps[0] not in env.agents and caps[1] not in env.agents
+    assert captures, "no capture in this episode"
+    assert set(done) == set(env.possible_agents)

@@ -383,6 +383,9 @@ def test_team_step_with_given_controls_is_the_two_player_step():
     assert np.array_equal(free[2], mixed[2]) and tuple(mixed[3][0]) == ud
     with pytest.raises(dampedra.ShapeError, match="attacker_controls"):
         _core.team_step(ra, rd, [0], [0], 1.0, (0.0, 0.0), 0.01, 0.005, 0.005, 0, np.zeros((1, 3)))
-    for bad in ((1.5, 0.0), (np.nan, 0.0), (np.inf, 0.0)):
+    for bad in ((np.nan, 0.0), (np.inf, 0.0)):
         with pytest.raises(dampedra.OutOfRangeError, match=r"attacker_controls\[0\]"):
             _core.team_step(ra, rd, [0], [0], 1.0, (0.0, 0.0), 0.01, 0.005, 0.005, 0, np.array([bad]))
+    # outside the disk: scaled onto its rim, as the environments' actions are
+    out = _core.team_step(ra, rd, [0], [0], 1.0, (0.0, 0.0), 0.01, 0.005, 0.005, 0, np.array([(3.0, 4.0)]))
+    assert np.allclose(out[2][0], (0.6, 0.8), rtol=0, atol=1e-15)

@@ -54,6 +54,7 @@ __all__ = [
     "simulate",
     "simulate_plans",
     "team_step",
+    "Clock",
     "STRATEGY_NAMES",
     "ENDING_NAMES",
     "env_step",
@@ -286,8 +287,11 @@ def team_step(
     attacker_controls: Optional[_F64] = None,
     defender_controls: Optional[_F64] = None,
 ) -> Tuple[_F64, _F64, _F64, _F64, float, Optional[Tuple[int, int, Optional[int]]]]: ...
+@final
 class Clock:
-    def __init__(self, dt: float, capture_radius: float, target_radius: float, t_max: float) -> None: ...
+    """The clock of a simulation and its ending at the start (the core's rules)."""
+
+    def __new__(cls, dt: float, capture_radius: float, target_radius: float, t_max: float) -> "Clock": ...
     def step_count(self) -> int: ...
     def step_length(self, t: float) -> float: ...
     def after(self, t: float, step: int, h: float, event: bool) -> float: ...

@@ -6,6 +6,8 @@ expert and opponent (``pip install 'dampedra[env]'``).
 * :class:`VectorReachAvoidEnv` (Gymnasium's vector API): many games stepped at once in the
   Rust core, in parallel.
 * :class:`ReachAvoidParallelEnv` (PettingZoo's parallel API): both players learn.
+* :class:`TeamReachAvoidParallelEnv` (PettingZoo's parallel API): N attackers against M
+  defenders, every player a learner.
 * :func:`evaluate`: a policy's win rate and final distance with confidence intervals, and
   its exploitability by the best-response judge.
 
@@ -69,6 +71,7 @@ __all__ = [
     "OBSERVATION_LAYOUT",
     "ReachAvoidEnv",
     "ReachAvoidParallelEnv",
+    "TeamReachAvoidParallelEnv",
     "VectorReachAvoidEnv",
     "Evaluation",
     "evaluate",
@@ -666,6 +669,206 @@ class ReachAvoidParallelEnv(_PZParallel):  # type: ignore[misc,valid-type]
 
     def state(self) -> np.ndarray:
         return self._state[0].copy()
+
+    def render(self):
+        return None
+
+    def close(self):
+        pass
+
+
+class TeamReachAvoidParallelEnv(_PZParallel):  # type: ignore[misc,valid-type]
+    """``n_attackers`` attackers against ``n_defenders`` defenders, every player a learner
+    (PettingZoo's parallel API): agents ``"attacker_0"``, ..., ``"defender_0"``, ...
+
+    Every step, each player in the game holds its thrust for ``dt``; the core's team step
+    (the exact zero-order hold and certified event search of :func:`dampedra.simulate_team`)
+    moves them and stops the step early at the first capture or arrival, in its order
+    (the earliest; captures first on equal times; then the lowest indices). As in
+    ``simulate_team``, a capture takes out the attacker and the defender that captured it,
+    an arrival the attacker; an agent taken out is terminated and leaves ``agents``. When
+    no attacker is left every agent is done; at ``t_max`` the rest are truncated.
+
+    Observation (``float64``, the same for every agent, :meth:`observation_layout`): every
+    attacker's ``(x, y, vx, vy)``, then every defender's, then one flag per player (1 in
+    the game, 0 out; a player out keeps its last state), then ``u_A, u_D, mu, target_x,
+    target_y``; with ``relative=True`` positions relative to the target.
+
+    Action: as in :class:`ReachAvoidEnv` (``action=`` picks the layout); the thrust vector is
+    mapped into the player's disk.
+
+    Reward (default): attacker ``i`` gets the decrease of its distance to the target over
+    the step, plus ``terminal_reward`` when it reaches the target and minus it when it is
+    captured; defender ``j`` gets minus the sum of the attackers' distance parts, plus
+    ``terminal_reward`` for the attacker it captures and minus it for each attacker that
+    reaches the target. Initial states come from ``sampler`` (a
+    :class:`dampedra.TeamBoxSampler` by default), redrawn until nobody is captured or at
+    the target at ``t = 0``.
+    """
+
+    metadata = {"name": "dampedra_team_reach_avoid_v0", "render_modes": [], "is_parallelizable": True}
+
+    def __init__(self, n_attackers: int = 2, n_defenders: int = 2, *, attacker_max_accel: float = 1.0,
+                 defender_max_accel: float = 2.0, damping: float = 1.0, target: Any = (0.0, 0.0), dt: float = 0.01,
+                 capture_radius: float = 0.05, target_radius: Optional[float] = None, t_max: float = 10.0,
+                 sampler: Optional[Callable] = None, relative: bool = False, action: str = "cartesian",
+                 terminal_reward: float = 1.0, render_mode: Optional[str] = None):
+        if _PZParallel is _ParallelBase:  # pragma: no cover
+            raise ImportError("TeamReachAvoidParallelEnv needs pettingzoo: pip install 'dampedra[env]'")
+        from .teams import TeamBoxSampler
+
+        self.n = positive_int(n_attackers, "n_attackers")
+        self.m = positive_int(n_defenders, "n_defenders")
+        self.cfg = _Config.make("attacker", None, attacker_max_accel, defender_max_accel, damping, target, dt,
+                                capture_radius, target_radius, t_max, relative, action, terminal_reward, None,
+                                None, learners=2)
+        if render_mode is not None:
+            raise ValueError(f"render_mode must be None for the team environment, got {render_mode!r}")
+        self.render_mode = None
+        self.sampler = TeamBoxSampler() if sampler is None else sampler
+        if not callable(self.sampler):
+            raise TypeError(f"sampler must be callable (rng, n, n_attackers, n_defenders), got "
+                            f"{type(self.sampler).__name__}")
+        c = self.cfg
+        self._clock = _core.Clock(c.dt, c.capture_radius, c.target_radius, c.t_max)
+        self.attacker_agents = [f"attacker_{i}" for i in range(self.n)]
+        self.defender_agents = [f"defender_{j}" for j in range(self.m)]
+        self.possible_agents = self.attacker_agents + self.defender_agents
+        self.agents: list = []
+        size = 5 * (self.n + self.m) + 5
+        high = np.full(size, MAX_MAGNITUDE)
+        low = -high
+        low[4 * (self.n + self.m):] = 0.0  # the flags, the thrust bounds and the damping
+        low[-2:] = -MAX_MAGNITUDE
+        high[4 * (self.n + self.m):5 * (self.n + self.m)] = 1.0
+        self._obs_space = spaces.Box(low, high, dtype=np.float64)
+        self._act = {r: c.action_space(r) for r in ROLES}
+        self.observation_spaces = {a: self._obs_space for a in self.possible_agents}
+        self.action_spaces = {a: self._act[self._role_of(a)] for a in self.possible_agents}
+        self._rng = seeding.np_random(None)[0]
+        self._A = np.zeros((self.n, 4))
+        self._D = np.zeros((self.m, 4))
+        self._in_a = np.zeros(self.n, bool)
+        self._in_d = np.zeros(self.m, bool)
+        self._t, self._step = 0.0, 0
+
+    def observation_layout(self) -> tuple:
+        """The name of every entry of an observation."""
+        names = [f"{k}_{i}" for i in range(self.n) for k in ("x_A", "y_A", "vx_A", "vy_A")]
+        names += [f"{k}_{j}" for j in range(self.m) for k in ("x_D", "y_D", "vx_D", "vy_D")]
+        names += [f"in_game_A_{i}" for i in range(self.n)] + [f"in_game_D_{j}" for j in range(self.m)]
+        return tuple(names + ["u_A", "u_D", "mu", "target_x", "target_y"])
+
+    def _role_of(self, agent: str) -> str:
+        return "attacker" if agent.startswith("attacker_") else "defender"
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Box:
+        return self.action_spaces[agent]
+
+    def _observe(self) -> np.ndarray:
+        c = self.cfg
+        a, d = self._A.copy(), self._D.copy()
+        if c.relative:
+            a[:, :2] -= c.target
+            d[:, :2] -= c.target
+        return np.concatenate([a.ravel(), d.ravel(), self._in_a.astype(float), self._in_d.astype(float),
+                               [c.ua, c.ud, c.mu, c.target[0], c.target[1]]])
+
+    def reset(self, seed: Optional[int] = None, options: Optional[dict] = None):
+        if seed is not None:
+            self._rng = seeding.np_random(nonnegative_int(seed, "seed"))[0]
+        clock, tg = self._clock, self.cfg.target
+        for _ in range(1000):
+            att, dfn = self.sampler(self._rng, 1, self.n, self.m)
+            att = np.asarray(att, dtype=np.float64).reshape(-1)
+            dfn = np.asarray(dfn, dtype=np.float64).reshape(-1)
+            if att.shape != (4 * self.n,) or dfn.shape != (4 * self.m,):
+                raise ValueError(f"the sampler must return arrays of shapes (1, {self.n}, 4) and (1, {self.m}, 4), "
+                                 f"got {np.shape(att)} and {np.shape(dfn)} elements")
+            A, D = att.reshape(self.n, 4), dfn.reshape(self.m, 4)
+            if not (np.all(np.isfinite(A)) and np.all(np.isfinite(D))):
+                raise ValueError("the sampler returned a non-finite state")
+            over = any(clock.arrives(tuple(a[:2]), tg) for a in A) or any(
+                clock.captures(tuple(a[:2]), tuple(d[:2])) for a in A for d in D)
+            if not over:
+                break
+        else:
+            raise ValueError("the sampler gave no configuration that has not ended at t = 0 in 1,000 draws")
+        self._A, self._D = A.copy(), D.copy()
+        self._in_a, self._in_d = np.ones(self.n, bool), np.ones(self.m, bool)
+        self._t, self._step = 0.0, 0
+        self.agents = list(self.possible_agents)
+        obs = self._observe()
+        return {a: obs.copy() for a in self.agents}, {a: {"t": 0.0, "ending": None} for a in self.agents}
+
+    def step(self, actions: dict):
+        """One step with every agent's action (``{agent: action}`` for each agent in
+        ``agents``); returns the dicts ``(observations, rewards, terminations,
+        truncations, infos)`` of those agents."""
+        if not self.agents:
+            raise RuntimeError("the episode has ended: call reset() first")
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"actions needs an action for every agent in the game; missing {missing}")
+        c = self.cfg
+        ca = np.full((self.n, 2), np.nan)
+        cd = np.full((self.m, 2), np.nan)
+        for i in np.nonzero(self._in_a)[0]:
+            name = self.attacker_agents[i]
+            ca[i] = c.actions(actions[name], 1, "attacker", f"actions[{name!r}]")[0]
+        for j in np.nonzero(self._in_d)[0]:
+            name = self.defender_agents[j]
+            cd[j] = c.actions(actions[name], 1, "defender", f"actions[{name!r}]")[0]
+        parts_a = [-1 if k else -2 for k in self._in_a]
+        parts_d = [-1 if k else -2 for k in self._in_d]
+        ra = np.column_stack([self._A, np.full(self.n, c.ua)])
+        rd = np.column_stack([self._D, np.full(self.m, c.ud)])
+        h = self._clock.step_length(self._t)
+        na, nd, _, _, h, ev = _core.team_step(ra, rd, parts_a, parts_d, c.mu, c.target, h, c.capture_radius,
+                                              c.target_radius, 0, ca, cd)
+        tx, ty = c.target
+        before = np.hypot(self._A[:, 0] - tx, self._A[:, 1] - ty)
+        self._A, self._D = np.array(na), np.array(nd)
+        after = np.hypot(self._A[:, 0] - tx, self._A[:, 1] - ty)
+        self._step += 1
+        self._t = self._clock.after(self._t, self._step, h, ev is not None)
+        gone: dict = {}  # agent -> ending
+        rewards = {a: 0.0 for a in self.agents}
+        progress = np.where(self._in_a, before - after, 0.0)
+        for i in np.nonzero(self._in_a)[0]:
+            rewards[self.attacker_agents[i]] += float(progress[i])
+        for j in np.nonzero(self._in_d)[0]:
+            rewards[self.defender_agents[j]] -= float(progress.sum())
+        if ev is not None:
+            kind, who, captor = ev
+            r = c.terminal_reward
+            if kind == CAPTURE and captor is not None:
+                self._in_a[who] = self._in_d[captor] = False
+                gone[self.attacker_agents[who]] = gone[self.defender_agents[captor]] = "capture"
+                rewards[self.attacker_agents[who]] -= r
+                rewards[self.defender_agents[captor]] += r
+            else:
+                self._in_a[who] = False
+                gone[self.attacker_agents[who]] = "target_reached"
+                rewards[self.attacker_agents[who]] += r
+                for j in np.nonzero(self._in_d)[0]:
+                    rewards[self.defender_agents[j]] -= r
+        over = not self._in_a.any()
+        horizon = self._step >= self._clock.step_count()
+        obs = self._observe()
+        observations = {a: obs.copy() for a in self.agents}
+        terminations = {a: (a in gone) or over for a in self.agents}
+        truncations = {a: horizon and not terminations[a] for a in self.agents}
+        infos = {a: {"t": self._t, "ending": gone.get(a, "timeout" if truncations[a] else None)}
+                 for a in self.agents}
+        self.agents = [a for a in self.agents if not (terminations[a] or truncations[a])]
+        return observations, rewards, terminations, truncations, infos
+
+    def state(self) -> np.ndarray:
+        return self._observe()
 
     def render(self):
         return None

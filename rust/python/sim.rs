@@ -491,8 +491,8 @@ fn team_parts(name: &str, parts: &[i64], n: usize, n_other: usize) -> PyResult<V
 }
 
 /// The given controls of a team step (see `team_step`): per player None (a row of NaNs,
-/// or a player out of the game) or its control, finite and within its thrust bound (with
-/// the environments' clip slack).
+/// or a player out of the game) or its control, finite, mapped into the disk of its
+/// thrust bound as the environments' actions are (`clip_to_disk`).
 fn given_controls(
     name: &str,
     controls: Option<&PyReadonlyArray2<'_, f64>>,
@@ -516,15 +516,16 @@ fn given_controls(
             if parts[k] == TeamPart::Out || (u.x.is_nan() && u.y.is_nan()) {
                 return Ok(None);
             }
-            let bound = players[k].max_accel * (1.0 + crate::env::CLIP_SLACK);
-            if !(u.x.is_finite() && u.y.is_finite() && u.x.hypot(u.y) <= bound) {
-                return Err(out_of_range(
-                    &format!("{name}[{k}]"),
-                    format!("a finite control of length <= {}", players[k].max_accel),
-                    format!("({}, {})", u.x, u.y),
-                ));
-            }
-            Ok(Some(u))
+            // into the disk as the environments' actions are; NaN or infinite refused
+            clip_to_disk(u, players[k].max_accel)
+                .map(Some)
+                .ok_or_else(|| {
+                    out_of_range(
+                        &format!("{name}[{k}]"),
+                        "a finite control",
+                        format!("({}, {})", u.x, u.y),
+                    )
+                })
         })
         .collect()
 }
@@ -535,7 +536,7 @@ fn given_controls(
 /// `defender_parts[j]` is the opponent's index, -1 (free: an attacker heads for the
 /// target at full thrust, a defender drifts) or -2 (out of the game: not moved, in no
 /// event). `attacker_controls` / `defender_controls` (optional, (N, 2) / (M, 2)): a
-/// finite row is that player's control, held over the step, in place of its part (which
+/// finite row is that player's control (mapped into its disk), held over the step, in place of its part (which
 /// may still name the opponent whose optimal control is solved); a row of NaNs leaves the
 /// part; rows of players out of the game are ignored. Returns `(attackers (N, 4),
 /// defenders (M, 4), attacker controls (N, 2), defender controls (M, 2), h taken,
