@@ -55,6 +55,7 @@ __all__ = [
     "simulate_plans",
     "team_step",
     "Clock",
+    "clip_controls",
     "STRATEGY_NAMES",
     "ENDING_NAMES",
     "env_step",
@@ -287,6 +288,7 @@ def team_step(
     attacker_controls: Optional[_F64] = None,
     defender_controls: Optional[_F64] = None,
 ) -> Tuple[_F64, _F64, _F64, _F64, float, Optional[Tuple[int, int, Optional[int]]]]: ...
+def clip_controls(controls: _F64, u_max: float) -> _F64: ...
 @final
 class Clock:
     """The clock of a simulation and its ending at the start (the core's rules)."""

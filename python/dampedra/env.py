@@ -946,12 +946,8 @@ def policy_strategy(policy: Callable, role: str, cfg: _Config) -> Callable:
 
     def play(gs: GameState):
         s = np.array([*gs.attacker_position, *gs.attacker_velocity, *gs.defender_position, *gs.defender_velocity])
-        a = cfg.actions(policy(cfg.observe(s.reshape(1, 8))[0]), 1, role)[0]
-        r = _core.env_step(s.reshape(1, 8), np.zeros(1), np.zeros(1, np.uint64), np.full(1, RUNNING, np.uint8),
-                           a.reshape(1, 2) if role == "attacker" else None,
-                           a.reshape(1, 2) if role == "defender" else None, "pure_pursuit", "pure_pursuit", cfg.ua,
-                           cfg.ud, cfg.mu, cfg.target, cfg.dt, cfg.capture_radius, cfg.target_radius, cfg.t_max, 0)
-        u = r[4][0, 0:2] if role == "attacker" else r[4][0, 2:4]  # the control played: the disk's rule
+        a = cfg.actions(policy(cfg.observe(s.reshape(1, 8))[0]), 1, role)
+        u = _core.clip_controls(a, cfg.u_max(role))[0]  # the control played: the disk's rule
         return float(math.hypot(u[0], u[1])), (float(u[0]), float(u[1]))
 
     play.__name__ = getattr(policy, "__name__", "policy")

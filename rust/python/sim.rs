@@ -684,6 +684,24 @@ fn env_strategy(name: &str, r: Role) -> PyResult<Named> {
     Ok(n)
 }
 
+/// `controls` `(n, 2)` mapped into the disk `|u| <= u_max` by the environments' rule
+/// (`clip_to_disk`: unchanged inside, with its slack; scaled onto the rim outside); an
+/// error names the first row with a NaN or infinite entry.
+#[pyfunction(name = "clip_controls")]
+fn clip_controls_py<'py>(
+    py: Python<'py>,
+    controls: PyReadonlyArray2<'py, f64>,
+    u_max: f64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let u_max = positive("u_max", u_max)?;
+    let n = controls.shape()[0];
+    let us = env_controls("controls", &controls, n, u_max)?;
+    let flat: Vec<f64> = us.iter().flat_map(|u| [u.x, u.y]).collect();
+    Ok(Array2::from_shape_vec((n, 2), flat)
+        .expect("shape")
+        .into_pyarray(py))
+}
+
 /// The learners' controls `(n, 2)` of one role, mapped into the disk (`clip_to_disk`);
 /// an error names the first row with a NaN or infinite entry.
 fn env_controls(
@@ -983,6 +1001,7 @@ pub(super) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate_plans_py, m)?)?;
     m.add_function(wrap_pyfunction!(team_step_py, m)?)?;
     m.add_class::<PyClock>()?;
+    m.add_function(wrap_pyfunction!(clip_controls_py, m)?)?;
     m.add("STRATEGY_NAMES", Named::NAMES.to_vec())?;
     m.add("ENDING_NAMES", Ending::NAMES.to_vec())?;
     m.add_function(wrap_pyfunction!(env_step_py, m)?)?;
