@@ -131,7 +131,7 @@ pub fn env_step(
     .row();
     game.ending = match adv.event {
         Some(e) => e.code(),
-        None if game.steps as usize >= st.step_count() => Ending::Timeout.code(),
+        None if st.horizon_reached(game.t, game.steps as usize) => Ending::Timeout.code(),
         None => RUNNING,
     };
     [ua, ud]

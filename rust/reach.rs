@@ -243,11 +243,21 @@ mod tests {
         // it past (slow and fast players, damped and undamped)
         for mu in [0.0, 1e-8, 0.5, 1.0, 7.0] {
             for speed in [1e-12, 1e-6, 1e-3, 0.3, 1.0, 40.0, 1e4] {
-                let r = Reach::new(Player::new([0.1, 0.2], [speed, -0.5 * speed], 1.3), mu);
-                let (tu, ts) = (r.cusp_time(), r.barrier_time());
-                assert!(tu <= ts, "mu {mu} speed {speed}: t_u {tu} > t_s {ts}");
-                assert_eq!(tu, r.shape.t2.min(ts));
-                assert!(tu >= 0.0);
+                let u = 1.3;
+                let r = Reach::new(Player::new([0.1, 0.2], [speed, -0.5 * speed], u), mu);
+                let tu = r.cusp_time();
+                // t_s by the paper's formula, written out here (eq. ts; |v0| / u at mu = 0)
+                let v = speed * 1.25f64.sqrt();
+                let ts = if mu == 0.0 {
+                    v / u
+                } else {
+                    (mu * v / u).ln_1p() / mu
+                };
+                assert!(
+                    tu <= ts * (1.0 + 1e-12),
+                    "mu {mu} speed {speed}: t_u {tu} > t_s {ts}"
+                );
+                assert!(tu >= 0.0 && tu <= r.barrier_time());
             }
         }
     }

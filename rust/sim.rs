@@ -466,12 +466,26 @@ impl Settings {
     }
 
     /// The clock after step number `step` (counted from 1) of length `h` from `t`:
-    /// `step dt` after a full step without an event (no drift from summing), else `t + h`.
+    /// `step dt` after a full step without an event from the grid time `(step - 1) dt`
+    /// (no drift from summing), else `t + h` (a team game goes on after an event ended a
+    /// step early, off the grid).
     pub fn clock_after(&self, t: f64, step: usize, h: f64, event: bool) -> f64 {
-        if !event && h == self.dt {
+        let on_grid = step >= 1 && t == (step - 1) as f64 * self.dt;
+        if !event && h == self.dt && on_grid {
             step as f64 * self.dt
         } else {
             t + h
+        }
+    }
+
+    /// Whether the horizon is reached at clock `t` after `step` steps: on the grid
+    /// (`t = step dt`) after [`Settings::step_count`] steps; off it (a team game after an
+    /// event) once `t` is within `1e-9 dt` of `t_max`, the same tolerance.
+    pub fn horizon_reached(&self, t: f64, step: usize) -> bool {
+        if t == step as f64 * self.dt {
+            step >= self.step_count()
+        } else {
+            t >= self.t_max - 1e-9 * self.dt
         }
     }
 
@@ -611,11 +625,10 @@ pub fn simulate(
     if let Some(e) = st.ending_at_start(&g.attacker.position, &g.defender.position, &target) {
         out.ending = e;
     }
-    let nsteps = st.step_count();
     let mut t = 0.0;
     let mut step = 0usize;
     let mut cache = SolveCache::for_settings(st);
-    while out.ending == Ending::Timeout && step < nsteps {
+    while out.ending == Ending::Timeout && !st.horizon_reached(t, step) {
         stop.check()?;
         let s = State { t, game: g, target };
         cache.clear();

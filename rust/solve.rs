@@ -1570,7 +1570,6 @@ impl Solver {
     }
 }
 
-/// Solves one state.
 /// Curve (d) of the closure of R_III (docs/theory: Dominance regions), where `T*(u_hat)`
 /// jumps: the intersections of the attacker's isochrone at the flat thrust `g_m` of the
 /// tangency profile with the defender's full-thrust isochrone. Returns `(g_m, t0, t1)`:
@@ -1587,6 +1586,7 @@ pub fn jump_curve_domain(cl: &Classifier, profile: &TangencyProfile) -> Option<(
     (gm > 0.0 && gm < g.attacker.max_accel && t1 > b.tau_m).then_some((gm, b.tau_m, t1))
 }
 
+/// Solves one state.
 pub fn solve(game: GameState, target: Vec2, include_r_iii: bool) -> Solution {
     Solver::new(game, target, include_r_iii).solve()
 }

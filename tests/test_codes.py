@@ -208,7 +208,9 @@ def test_the_clock_and_the_start_are_the_cores_rules():
     import dampedra
 
     root = Path(dampedra.__file__).parent
-    rules = re.compile(r"ceil\(\s*t_max\s*/\s*dt|min\(\s*dt\s*,\s*t_max\s*-|\bstep\s*\*\s*dt\b|<=\s*(capture|target)_radius")
+    # the names with any prefix (self.cfg.capture_radius, self._step * c.dt, ...)
+    rules = re.compile(r"ceil\(\s*[\w.]*t_max\s*/\s*[\w.]*dt\b|min\(\s*[\w.]*dt\s*,\s*[\w.]*t_max\s*-"
+                       r"|\b[\w.]*step\s*\*\s*[\w.]*dt\b|<=\s*[\w.]*(capture|target)_radius\b")
     hits = [f"{p.relative_to(root)}:{i}" for p in sorted(root.rglob("*.py"))
             for i, line in enumerate(p.read_text().splitlines(), 1) if rules.search(line)]
     assert not hits, hits
@@ -222,6 +224,13 @@ def test_the_clock_and_the_start_are_the_cores_rules():
     assert clock.ending_at_start((0.0, 0.0), (1.0, 0.0), (0.0, 1.0)) is None
     with pytest.raises(dampedra.OutOfRangeError, match="dt"):
         _core.Clock(0.0, 0.005, 0.005, 1.0)
+    for call, name in ((lambda: clock.step_length(-0.1), "t"), (lambda: clock.step_length(2.0), "t"),
+                       (lambda: clock.step_length(math.nan), "t"), (lambda: clock.after(0.0, 0, 0.01, False), "step"),
+                       (lambda: clock.after(0.0, 1, -0.01, False), "h"), (lambda: clock.horizon_reached(0.0, -1), "step")):
+        with pytest.raises(dampedra.InvalidArgumentError, match=rf"^{name}\b"):
+            call()
+    assert not clock.horizon_reached(0.0, 0) and clock.horizon_reached(1.005, 101)
+    assert clock.horizon_reached(1.005 - 1e-12, 57)  # off the grid, at t_max to 1e-9 dt
 
     def pure_pursuit_defender(s):
         return s.defender_max_accel, math.atan2(s.attacker_position[1] - s.defender_position[1],

@@ -389,3 +389,39 @@ def test_team_step_with_given_controls_is_the_two_player_step():
     # outside the disk: scaled onto its rim, as the environments' actions are
     out = _core.team_step(ra, rd, [0], [0], 1.0, (0.0, 0.0), 0.01, 0.005, 0.005, 0, np.array([(3.0, 4.0)]))
     assert np.allclose(out[2][0], (0.6, 0.8), rtol=0, atol=1e-15)
+
+
+def test_the_team_clock_goes_on_from_an_event_and_stops_at_the_horizon():
+    """An arrival ends a step early; the game goes on from the arrival's time with full
+    steps (not back on the grid of step dt, which would skip time) and stops at t_max,
+    in simulate_team and in the team environment alike."""
+    P = dampedra.Player
+    # attacker 0 next to the target and heading for it; attacker 1 far off; defenders away
+    tg = TeamGame([P((0.0, 0.06), (0.0, -1.0), 1.0), P((3.0, 3.0), (0.0, 0.0), 1.0)],
+                  [P((-3.0, -3.0), (0.0, 0.0), 2.0), P((3.0, -3.0), (0.0, 0.0), 2.0)], 1.0, (0.0, 0.0))
+    dt, t_max = 0.1, 1.05
+    r = simulate_team(tg, dt=dt, t_max=t_max, capture_radius=0.01, attacker="pure_pursuit",
+                      defender="pure_pursuit")
+    arrived = r.fates[0]
+    assert arrived.status == "target_reached" and 0.0 < arrived.time < dt
+    k = int(np.nonzero(r.times == arrived.time)[0][0])
+    steps = np.diff(r.times[k:])
+    assert np.allclose(steps[:-1], dt, rtol=0, atol=1e-12), steps  # full steps after the event
+    assert 0.0 < steps[-1] <= dt + 1e-12 and abs(r.times[-1] - t_max) <= 1e-9 * dt, r.times[-3:]
+    gym = pytest.importorskip("gymnasium")  # noqa: F841
+    pytest.importorskip("pettingzoo")
+    from dampedra.env import TeamReachAvoidParallelEnv
+
+    rows = [(tuple(p.position) + tuple(p.velocity)) for p in tg.attackers], \
+        [(tuple(p.position) + tuple(p.velocity)) for p in tg.defenders]
+    env = TeamReachAvoidParallelEnv(2, 2, dt=dt, t_max=t_max, capture_radius=0.01,
+                                    sampler=lambda rng, n, na, nd: (np.array([rows[0]]), np.array([rows[1]])))
+    env.reset(seed=0)
+    times, endings = [], {}
+    while env.agents:
+        out = env.step({a: np.zeros(2) for a in env.agents})
+        info = out[4]
+        times.append(next(iter(info.values()))["t"])
+        endings.update({a: i["ending"] for a, i in info.items() if i["ending"]})
+    assert endings["attacker_0"] == "target_reached" and endings["attacker_1"] == "timeout"
+    assert abs(times[-1] - t_max) <= 1e-9 * dt and np.allclose(np.diff(times)[:-1], dt, rtol=0, atol=1e-12)

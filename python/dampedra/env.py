@@ -686,8 +686,13 @@ class TeamReachAvoidParallelEnv(_PZParallel):  # type: ignore[misc,valid-type]
     moves them and stops the step early at the first capture or arrival, in its order
     (the earliest; captures first on equal times; then the lowest indices). As in
     ``simulate_team``, a capture takes out the attacker and the defender that captured it,
-    an arrival the attacker; an agent taken out is terminated and leaves ``agents``. When
-    no attacker is left every agent is done; at ``t_max`` the rest are truncated.
+    an arrival the attacker; an agent taken out is terminated and leaves ``agents``
+    (``info["ending"]`` says how: ``capture`` or ``target_reached``). When no attacker is
+    left the defenders still in the game are terminated too (ending
+    ``no_attackers_left``); at the horizon ``t_max`` the rest are truncated (``timeout``).
+    The clock follows the steps, so a step that an event ended early is as long as the
+    event's time (as in ``simulate_team``). Actions for agents that have left the game are
+    ignored; names of agents the environment does not have are refused.
 
     Observation (``float64``, the same for every agent, :meth:`observation_layout`): every
     attacker's ``(x, y, vx, vy)``, then every defender's, then one flag per player (1 in
@@ -697,7 +702,7 @@ class TeamReachAvoidParallelEnv(_PZParallel):  # type: ignore[misc,valid-type]
     Action: as in :class:`ReachAvoidEnv` (``action=`` picks the layout); the thrust vector is
     mapped into the player's disk.
 
-    Reward (default): attacker ``i`` gets the decrease of its distance to the target over
+    Reward: attacker ``i`` gets the decrease of its distance to the target over
     the step, plus ``terminal_reward`` when it reaches the target and minus it when it is
     captured; defender ``j`` gets minus the sum of the attackers' distance parts, plus
     ``terminal_reward`` for the attacker it captures and minus it for each attacker that
@@ -813,6 +818,9 @@ class TeamReachAvoidParallelEnv(_PZParallel):  # type: ignore[misc,valid-type]
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise ValueError(f"actions needs an action for every agent in the game; missing {missing}")
+        unknown = [a for a in actions if a not in self.possible_agents]
+        if unknown:
+            raise ValueError(f"actions names agents this environment does not have: {unknown}")
         c = self.cfg
         ca = np.full((self.n, 2), np.nan)
         cd = np.full((self.m, 2), np.nan)
@@ -857,13 +865,14 @@ class TeamReachAvoidParallelEnv(_PZParallel):  # type: ignore[misc,valid-type]
                 for j in np.nonzero(self._in_d)[0]:
                     rewards[self.defender_agents[j]] -= r
         over = not self._in_a.any()
-        horizon = self._step >= self._clock.step_count()
+        horizon = self._clock.horizon_reached(self._t, self._step)
         obs = self._observe()
         observations = {a: obs.copy() for a in self.agents}
         terminations = {a: (a in gone) or over for a in self.agents}
         truncations = {a: horizon and not terminations[a] for a in self.agents}
-        infos = {a: {"t": self._t, "ending": gone.get(a, "timeout" if truncations[a] else None)}
-                 for a in self.agents}
+        ending = {a: gone.get(a, "no_attackers_left" if over else "timeout" if truncations[a] else None)
+                  for a in self.agents}
+        infos = {a: {"t": self._t, "ending": ending[a]} for a in self.agents}
         self.agents = [a for a in self.agents if not (terminations[a] or truncations[a])]
         return observations, rewards, terminations, truncations, infos
 

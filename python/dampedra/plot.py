@@ -425,6 +425,15 @@ def _greys(n: int) -> list:
 FILL_RESOLUTION = 720
 
 
+def _fill_resolution(resolution: Any) -> tuple[int, int]:
+    """The fills' cells per side: ``resolution`` (checked as a region map's), at least
+    :data:`FILL_RESOLUTION` on each axis."""
+    from .regions import check_resolution
+
+    nx, ny = check_resolution(resolution)
+    return max(nx, FILL_RESOLUTION), max(ny, FILL_RESOLUTION)
+
+
 def _boundary_family(ax, result, t0: float, t1: float, extent, n: int, resolution: int) -> list[float]:
     """ADR boundaries of the re-solved states at ``n`` times from ``t0`` to ``t1``, grey to
     black; returns the times drawn (those of the recorded steps)."""
@@ -503,7 +512,7 @@ def moving_terminal_point(
     fig, axes = plt.subplots(2, 2, figsize=(12.5, 12.0))
     ax = list(axes.flat)
     g0 = _state_game(result, 0)
-    fill = max(int(resolution), FILL_RESOLUTION)
+    fill = _fill_resolution(resolution)
     m0 = g0.region_map(tuple(overview_extent), fill, progress=False)
     region_map(m0, ax[0], legend=False, inset=False, isochrone_times=[], title="(a) initial states")
     ax[0].plot(*tps[0], "*", color="tab:green", ms=13, mec="k", mew=0.5, zorder=8, label="optimal point")
@@ -577,7 +586,7 @@ def early_capture(
     fig, axes = plt.subplots(1, 2, figsize=(13.0, 6.5))
     t_end = float(result.times[-1])
     region_handles: list = []
-    fill = max(int(resolution), FILL_RESOLUTION)
+    fill = _fill_resolution(resolution)
     for k, (ax, ext) in enumerate(zip(axes, (extent, detail_extent))):
         m = g.region_map(tuple(ext), fill, progress=False)
         region_handles += _region_handles(m)

@@ -88,7 +88,9 @@ def _extent(extent: Any) -> tuple[float, float, float, float]:
     return e  # type: ignore[return-value]
 
 
-def _resolution(resolution: Any) -> tuple[int, int]:
+def check_resolution(resolution: Any) -> tuple[int, int]:
+    """``(nx, ny)`` of a region map's ``resolution`` (an int N or a pair of ints), with
+    the typed errors that name it; at most :data:`MAX_CELLS` cells."""
     if isinstance(resolution, (int, np.integer)) and not isinstance(resolution, bool):
         nx = ny = int(resolution)
     elif isinstance(resolution, Sequence) and len(resolution) == 2 and all(
@@ -294,7 +296,7 @@ def region_map(
         Cells per call into the core.
     """
     ext = _extent(extent)
-    nx, ny = _resolution(resolution)
+    nx, ny = check_resolution(resolution)
     nthreads = _threads(threads)
     rows = max(1, positive_int(chunk_cells, "chunk_cells") // nx)
     labels = np.empty((ny, nx), dtype=np.uint8)

@@ -488,9 +488,8 @@ def simulate(
     start = clock.ending_at_start(xa, xd, target)
     outcome = "timeout" if start is None else ENDINGS[start]
     t = 0.0
-    nsteps = clock.step_count()
     step = 0
-    while outcome == "timeout" and step < nsteps:
+    while outcome == "timeout" and not clock.horizon_reached(t, step):
         s = GameState(t, xa, va, xd, vd, ua, ud, mu, target)
         uA = _control(fa(s), ua, "attacker")
         uD = _control(fd(s), ud, "defender")

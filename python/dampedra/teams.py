@@ -478,11 +478,12 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
         opponent's, and the team game's damping and target) at the team game's time.
         Pairing and reassignment are the same whatever the strategies; an attacker that
         nobody plays against heads for the target at full thrust whatever its strategy.
-        With the default ``"optimal"`` every step is one call of the core; with other
-        strategies the optimal players' controls come from that call, the others' from
-        their strategies, and the step and its events are the core's step and event
-        search (:func:`dampedra.simulate`'s Python path), with the same order of events
-        (captures first on equal times, then the lowest indices).
+        Every step is one call of the core's team step: with other strategies than
+        ``"optimal"`` their controls are computed first (in Python) and given to it, and
+        it solves the optimal players' pairs, finds the step's events in its order
+        (captures first on equal times, then the lowest indices) and moves everyone.
+        After an event ends a step early the game goes on with the clock at the event's
+        time; it stops at the horizon ``t_max``.
     """
     if not isinstance(team_game, TeamGame):
         raise TypeError(f"team_game must be a dampedra.TeamGame, got {type(team_game).__name__}")
@@ -572,9 +573,8 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
         if fates[i] is None and clock.arrives(A[i][0], target):
             fates[i] = AttackerFate("target_reached", 0.0, A[i][0])
             alive_a[i] = False
-    nsteps = clock.step_count()
     step = 0
-    while any(alive_a) and step < nsteps:
+    while any(alive_a) and not clock.horizon_reached(t, step):
         if step > 0 and step % reassign_every == 0:
             reassign(False)
         # who plays against whom this step: assigned pairs; a free defender chases the

@@ -106,6 +106,21 @@ pub struct PyClock {
     st: Settings,
 }
 
+impl PyClock {
+    /// A clock time: finite, in `[0, t_max]`.
+    fn clock_time(&self, t: f64) -> PyResult<f64> {
+        let t = nonneg("t", t)?;
+        if t > self.st.t_max {
+            return Err(out_of_range(
+                "t",
+                format!("<= t_max ({})", self.st.t_max),
+                num(t),
+            ));
+        }
+        Ok(t)
+    }
+}
+
 #[pymethods]
 impl PyClock {
     #[new]
@@ -120,14 +135,28 @@ impl PyClock {
         self.st.step_count()
     }
 
-    /// The length of the step from time `t`.
-    fn step_length(&self, t: f64) -> f64 {
-        self.st.step_length(t)
+    /// The length of the step from time `t` (in `[0, t_max]`).
+    fn step_length(&self, t: f64) -> PyResult<f64> {
+        Ok(self.st.step_length(self.clock_time(t)?))
     }
 
     /// The clock after step number `step` (from 1) of length `h` from `t`.
-    fn after(&self, t: f64, step: usize, h: f64, event: bool) -> f64 {
-        self.st.clock_after(t, step, h, event)
+    fn after(&self, t: f64, step: i64, h: f64, event: bool) -> PyResult<f64> {
+        let t = self.clock_time(t)?;
+        if step < 1 {
+            return Err(out_of_range("step", ">= 1", step));
+        }
+        let h = nonneg("h", h)?;
+        Ok(self.st.clock_after(t, step as usize, h, event))
+    }
+
+    /// Whether the horizon is reached at clock `t` after `step` steps.
+    fn horizon_reached(&self, t: f64, step: i64) -> PyResult<bool> {
+        let t = self.clock_time(t)?;
+        if step < 0 {
+            return Err(out_of_range("step", ">= 0", step));
+        }
+        Ok(self.st.horizon_reached(t, step as usize))
     }
 
     /// The ending code (`ENDING_NAMES`) of an attacker at `attacker` and a defender at
