@@ -15,7 +15,7 @@
 //! certified event search of [`first_event`]: the first `tau` in `[0, h]` with `|r| <= R`.
 
 use crate::codes::coded_enum;
-use crate::error::{CoreError, Stop};
+use crate::error::{check_nonnegative, check_range, num, CoreError, ErrorKind, Stop};
 use crate::kinematics::{phi, Player, Vec2};
 use crate::solve::{Solution, Solver, Winner};
 use crate::tangency::{GameState, Tangency};
@@ -454,6 +454,45 @@ pub struct Settings {
 /// (the core's, the environments', and the Python loops of callables and teams, through
 /// the binding).
 impl Settings {
+    /// The settings of a simulation, checked: `dt` and `t_max` finite and positive, the
+    /// radii finite and non-negative, at most [`MAX_STEPS`] steps; the errors name the
+    /// argument. The one check of every entry point that simulates.
+    pub fn try_new(
+        dt: f64,
+        capture_radius: f64,
+        target_radius: f64,
+        t_max: f64,
+    ) -> Result<Settings, CoreError> {
+        let positive = |name: &str, v: f64| -> Result<f64, CoreError> {
+            check_range(name, &[v])?;
+            if v > 0.0 {
+                Ok(v)
+            } else {
+                Err(CoreError::invalid(
+                    ErrorKind::OutOfRange,
+                    name,
+                    "> 0",
+                    num(v),
+                ))
+            }
+        };
+        let st = Settings {
+            dt: positive("dt", dt)?,
+            capture_radius: check_nonnegative("capture_radius", capture_radius)?,
+            target_radius: check_nonnegative("target_radius", target_radius)?,
+            t_max: positive("t_max", t_max)?,
+        };
+        if st.t_max / st.dt > MAX_STEPS {
+            return Err(CoreError::invalid(
+                ErrorKind::OutOfRange,
+                "t_max / dt",
+                format!("at most {MAX_STEPS:e} steps"),
+                num(st.t_max / st.dt),
+            ));
+        }
+        Ok(st)
+    }
+
     /// Steps to the horizon: `ceil(t_max / dt)`, a step that would overshoot by less than
     /// 1e-9 of `dt` (rounding of the quotient) not counted.
     pub fn step_count(&self) -> usize {
@@ -867,6 +906,23 @@ mod tests {
             let p2 = (tau - p1) / mu;
             (a + b * p1 + c * p2).norm() <= radius
         })
+    }
+
+    #[test]
+    fn settings_are_checked_by_name() {
+        let st = Settings::try_new(0.01, 0.005, 0.0, 2.0).expect("valid");
+        assert_eq!(st.step_count(), 200);
+        for ((dt, cr, tr, t_max), name) in [
+            ((0.0, 0.0, 0.0, 1.0), "dt"),
+            ((f64::NAN, 0.0, 0.0, 1.0), "dt"),
+            ((0.01, -1.0, 0.0, 1.0), "capture_radius"),
+            ((0.01, 0.0, f64::INFINITY, 1.0), "target_radius"),
+            ((0.01, 0.0, 0.0, -2.0), "t_max"),
+            ((1e-9, 0.0, 0.0, 1.0), "t_max / dt"),
+        ] {
+            let e = Settings::try_new(dt, cr, tr, t_max).expect_err(name);
+            assert!(e.to_string().starts_with(name), "{name}: {e}");
+        }
     }
 
     #[test]

@@ -83,20 +83,7 @@ fn named(name: &str, r: Role) -> PyResult<Named> {
 }
 
 fn settings(dt: f64, capture_radius: f64, target_radius: f64, t_max: f64) -> PyResult<Settings> {
-    let st = Settings {
-        dt: positive("dt", dt)?,
-        capture_radius: nonneg("capture_radius", capture_radius)?,
-        target_radius: nonneg("target_radius", target_radius)?,
-        t_max: positive("t_max", t_max)?,
-    };
-    if st.t_max / st.dt > MAX_STEPS {
-        return Err(out_of_range(
-            "t_max / dt",
-            "at most 5e7 steps",
-            num(st.t_max / st.dt),
-        ));
-    }
-    Ok(st)
+    Ok(Settings::try_new(dt, capture_radius, target_radius, t_max)?)
 }
 
 /// The clock of a simulation and its ending at the start ([`Settings`]' rules), for the
