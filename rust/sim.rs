@@ -450,6 +450,116 @@ pub struct Settings {
     pub t_max: f64,
 }
 
+/// `v` when finite and positive, else the error that names it.
+fn positive(name: &str, v: f64) -> Result<f64, CoreError> {
+    check_range(name, &[v])?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(CoreError::invalid(
+            ErrorKind::OutOfRange,
+            name,
+            "> 0",
+            num(v),
+        ))
+    }
+}
+
+/// Checks an open-loop plan (see [`Control::Plan`]): as many thrusts as headings, at
+/// least one; a positive horizon; finite headings; thrusts in `[0, u_max]`.
+pub fn check_plan(
+    thrust: &[f64],
+    heading: &[f64],
+    horizon: f64,
+    u_max: f64,
+) -> Result<(), CoreError> {
+    if thrust.is_empty() || thrust.len() != heading.len() {
+        return Err(CoreError::invalid(
+            ErrorKind::Shape,
+            "plan",
+            "as many thrusts as headings, at least one",
+            format!("{} thrusts and {} headings", thrust.len(), heading.len()),
+        ));
+    }
+    positive("plan.horizon", horizon)?;
+    check_range("plan.heading", heading)?;
+    check_range("plan.thrust", thrust)?;
+    if let Some(u) = thrust.iter().find(|&&u| !(u >= 0.0 && u <= u_max)) {
+        return Err(CoreError::invalid(
+            ErrorKind::OutOfRange,
+            "plan.thrust",
+            format!("in [0, {}]", num(u_max)),
+            num(*u),
+        ));
+    }
+    Ok(())
+}
+
+/// The objective ([`objective`]) of every open-loop plan of `role` against the named
+/// `opponent`, in parallel (the judge's search): `thrust` and `heading` hold one plan of
+/// `k` segments per row (flat), each checked first ([`check_plan`]). Stops with
+/// [`CoreError::Interrupted`] once `stop` is requested.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_plans(
+    game: GameState,
+    target: Vec2,
+    role: Role,
+    opponent: Named,
+    thrust: &[f64],
+    heading: &[f64],
+    k: usize,
+    horizon: f64,
+    st: &Settings,
+    stop: &Stop,
+) -> Result<Vec<f64>, CoreError> {
+    use rayon::prelude::*;
+    let other = match role {
+        Role::Attacker => Role::Defender,
+        Role::Defender => Role::Attacker,
+    };
+    if !opponent.allowed(other) {
+        return Err(CoreError::invalid(
+            ErrorKind::OutOfRange,
+            "opponent",
+            "a strategy the other role may play",
+            opponent.name(),
+        ));
+    }
+    if k == 0 || thrust.len() != heading.len() || thrust.len() % k != 0 {
+        return Err(CoreError::invalid(
+            ErrorKind::Shape,
+            "heading",
+            "of the shape of thrust, (n, k) with k >= 1",
+            format!("{} and {} entries, k = {k}", heading.len(), thrust.len()),
+        ));
+    }
+    let u_max = match role {
+        Role::Attacker => game.attacker.max_accel,
+        Role::Defender => game.defender.max_accel,
+    };
+    for (a, b) in thrust.chunks(k).zip(heading.chunks(k)) {
+        check_plan(a, b, horizon, u_max)?;
+    }
+    let opp = Control::Named(opponent);
+    thrust
+        .par_chunks(k)
+        .zip(heading.par_chunks(k))
+        .map(|(a, b)| {
+            stop.check()?;
+            let plan = Control::Plan {
+                thrust: a,
+                heading: b,
+                horizon,
+            };
+            let tr = match role {
+                Role::Attacker => simulate(game, target, &plan, &opp, st, false, stop),
+                Role::Defender => simulate(game, target, &opp, &plan, st, false, stop),
+            }?;
+            Ok(objective(&tr))
+        })
+        .collect()
+}
+
 /// The clock and the ending at the start: one owner for every loop that plays a game
 /// (the core's, the environments', and the Python loops of callables and teams, through
 /// the binding).
@@ -463,19 +573,6 @@ impl Settings {
         target_radius: f64,
         t_max: f64,
     ) -> Result<Settings, CoreError> {
-        let positive = |name: &str, v: f64| -> Result<f64, CoreError> {
-            check_range(name, &[v])?;
-            if v > 0.0 {
-                Ok(v)
-            } else {
-                Err(CoreError::invalid(
-                    ErrorKind::OutOfRange,
-                    name,
-                    "> 0",
-                    num(v),
-                ))
-            }
-        };
         let st = Settings {
             dt: positive("dt", dt)?,
             capture_radius: check_nonnegative("capture_radius", capture_radius)?,
@@ -906,6 +1003,80 @@ mod tests {
             let p2 = (tau - p1) / mu;
             (a + b * p1 + c * p2).norm() <= radius
         })
+    }
+
+    #[test]
+    fn simulate_plans_is_simulate_per_plan() {
+        let g = GameState {
+            attacker: Player::new([-0.3457, 0.0517], [0.0862, 0.0338], 1.0),
+            defender: Player::new([-0.6728, -0.0455], [1.6534, 0.0907], 2.0),
+            mu: 1.0,
+        };
+        let t = Vec2::zeros();
+        let st = Settings::try_new(0.01, 0.005, 0.005, 1.0).expect("settings");
+        let thrust = [1.0, 0.5, 1.0, 1.0, 0.0, 0.25];
+        let heading = [0.0, 1.0, 3.0, -2.0, 0.5, 0.5];
+        let stop = Stop::default();
+        let got = simulate_plans(
+            g,
+            t,
+            Role::Attacker,
+            Named::Optimal,
+            &thrust,
+            &heading,
+            2,
+            0.8,
+            &st,
+            &stop,
+        )
+        .expect("plans");
+        for (p, v) in got.iter().enumerate() {
+            let plan = Control::Plan {
+                thrust: &thrust[2 * p..2 * p + 2],
+                heading: &heading[2 * p..2 * p + 2],
+                horizon: 0.8,
+            };
+            let tr = simulate(
+                g,
+                t,
+                &plan,
+                &Control::Named(Named::Optimal),
+                &st,
+                false,
+                &stop,
+            )
+            .expect("simulate");
+            assert_eq!(*v, objective(&tr), "plan {p}");
+        }
+        let bad = [1.0, 1.5];
+        let e = simulate_plans(
+            g,
+            t,
+            Role::Attacker,
+            Named::Optimal,
+            &bad,
+            &[0.0, 0.0],
+            2,
+            0.8,
+            &st,
+            &stop,
+        )
+        .expect_err("thrust above the bound");
+        assert!(e.to_string().starts_with("plan.thrust"), "{e}");
+        let e = simulate_plans(
+            g,
+            t,
+            Role::Attacker,
+            Named::Safe,
+            &thrust,
+            &heading,
+            2,
+            0.8,
+            &st,
+            &stop,
+        )
+        .expect_err("safe is the attacker's");
+        assert!(e.to_string().starts_with("opponent"), "{e}");
     }
 
     #[test]

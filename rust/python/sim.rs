@@ -16,8 +16,8 @@ use crate::error::{check_nonnegative, check_range, num, CoreError, ErrorKind};
 use crate::kinematics::{check_damping, Player, Vec2};
 use crate::regions::with_threads;
 use crate::sim::{
-    advance, control, first_event, objective, simulate, team_step, Control, Ending, Named, Role,
-    Settings, SolveCache, State, TeamPart, MAX_STEPS,
+    advance, check_plan, control, first_event, simulate, simulate_plans, team_step, Control,
+    Ending, Named, Role, Settings, SolveCache, State, TeamPart, MAX_STEPS,
 };
 use crate::tangency::GameState;
 
@@ -285,29 +285,6 @@ enum Spec {
     Plan(Vec<f64>, Vec<f64>, f64),
 }
 
-fn check_plan(thrust: &[f64], heading: &[f64], horizon: f64, u_max: f64) -> PyResult<()> {
-    if thrust.is_empty() || thrust.len() != heading.len() {
-        return Err(CoreError::invalid(
-            ErrorKind::Shape,
-            "plan",
-            "as many thrusts as headings, at least one",
-            format!("{} thrusts and {} headings", thrust.len(), heading.len()),
-        )
-        .into());
-    }
-    positive("plan.horizon", horizon)?;
-    check_range("plan.heading", heading)?;
-    check_range("plan.thrust", thrust)?;
-    if let Some(u) = thrust.iter().find(|&&u| !(u >= 0.0 && u <= u_max)) {
-        return Err(out_of_range(
-            "plan.thrust",
-            format!("in [0, {}]", num(u_max)),
-            num(*u),
-        ));
-    }
-    Ok(())
-}
-
 fn to_control<'a>(spec: &'a Spec, r: Role, u_max: f64) -> PyResult<Control<'a>> {
     Ok(match spec {
         Spec::Name(n) => Control::Named(named(n, r)?),
@@ -403,7 +380,7 @@ fn simulate_plans_py<'py>(
     } else {
         Role::Attacker
     };
-    let opp = Control::Named(named(opponent, other)?);
+    let opp = named(opponent, other)?;
     if thrust.shape() != heading.shape() || thrust.shape()[1] == 0 {
         return Err(CoreError::invalid(
             ErrorKind::Shape,
@@ -416,34 +393,10 @@ fn simulate_plans_py<'py>(
     let k = thrust.shape()[1];
     let th = super::contiguous("thrust", &thrust)?;
     let he = super::contiguous("heading", &heading)?;
-    let u_max = if r == Role::Attacker {
-        g.attacker.max_accel
-    } else {
-        g.defender.max_accel
-    };
-    for (a, b) in th.chunks(k).zip(he.chunks(k)) {
-        check_plan(a, b, horizon, u_max)?;
-    }
     let units = (th.len() / k) * st.step_count().min(1 << 16) * 64;
     let res: Vec<f64> = interruptible(py, units, |stop| {
         with_threads(threads, || {
-            th.par_chunks(k)
-                .zip(he.par_chunks(k))
-                .map(|(a, b)| {
-                    stop.check()?;
-                    let plan = Control::Plan {
-                        thrust: a,
-                        heading: b,
-                        horizon,
-                    };
-                    let tr = if r == Role::Attacker {
-                        simulate(g, t, &plan, &opp, &st, false, stop)
-                    } else {
-                        simulate(g, t, &opp, &plan, &st, false, stop)
-                    }?;
-                    Ok(objective(&tr))
-                })
-                .collect::<Result<Vec<f64>, CoreError>>()
+            simulate_plans(g, t, r, opp, th, he, k, horizon, &st, stop)
         })
     })?;
     Ok(res.into_pyarray(py))
