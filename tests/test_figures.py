@@ -368,6 +368,38 @@ def test_reaching_time_sheets_named_with_isochrones(plt):
         P.reaching_time_surfaces(dampedra.Game.paper_case(2), n=5, player="both")
 
 
+def test_reaching_time_surfaces_are_cut_along_the_level_not_the_grid(plt, monkeypatch):
+    """With ``t_max`` the outer sheet is cut at the level t = t_max: no vertex above it,
+    and along the cut the vertices lie between grid points, on the level, where the
+    reaching time of the point (solved afresh) is t_max; a cut by cells would leave a
+    staircase of grid vertices below the level instead."""
+    from mpl_toolkits.mplot3d import art3d
+
+    import dampedra.plot as P
+
+    drawn: list = []
+
+    class Recording(art3d.Poly3DCollection):
+        def __init__(self, verts, *args, **kwargs):
+            drawn.extend(np.asarray(v, dtype=float) for v in verts)
+            super().__init__(verts, *args, **kwargs)
+
+    monkeypatch.setattr(art3d, "Poly3DCollection", Recording)
+    g = dampedra.Game.paper_case(2)
+    ext, n, top = (-0.9, 0.3, -0.45, 0.45), 30, 1.2
+    P.reaching_time_surfaces(g, ext, n=n, t_max=top)
+    verts = np.concatenate(drawn)
+    assert verts[:, 2].max() <= top + 1e-12
+    xs, ys = np.linspace(ext[0], ext[1], n), np.linspace(ext[2], ext[3], n)
+    on_level = verts[np.abs(verts[:, 2] - top) <= 1e-12]
+    off_grid = on_level[~(np.isin(on_level[:, 0], xs) & np.isin(on_level[:, 1], ys))]
+    assert len(off_grid) > 20, len(off_grid)
+    # those vertices interpolate the sheet linearly along a cell edge: their reaching
+    # time is t_max to the interpolation error of a cell (here below 2 %)
+    t = dampedra.reaching_times(g.defender, g.damping, np.unique(off_grid[:, :2], axis=0))
+    assert np.allclose(t.times[:, 0], top, rtol=0.02), (t.times[:, 0].min(), t.times[:, 0].max())
+
+
 def test_animation_gif_frames(tmp_path, plt):
     from PIL import Image
 

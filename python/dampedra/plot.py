@@ -856,16 +856,45 @@ def _name_sheets(ax, candidates: list, labels: list) -> None:
         ax.text(x, y, z, labels[k], color="k", fontsize=9, zorder=10)
 
 
-def _finite_surface(ax, X: np.ndarray, Y: np.ndarray, Z: np.ndarray, color: Any, alpha: float) -> None:
+def _clip_below(poly: np.ndarray, top: float) -> np.ndarray:
+    """The part of the planar-edged polygon ``poly`` (rows x, y, z) with ``z <= top``
+    (Sutherland-Hodgman against one plane): each edge that crosses the level is cut where
+    it meets it, by linear interpolation."""
+    out = []
+    n = len(poly)
+    for k in range(n):
+        a, b = poly[k], poly[(k + 1) % n]
+        ina, inb = a[2] <= top, b[2] <= top
+        if ina:
+            out.append(a)
+        if ina != inb:
+            w = (top - a[2]) / (b[2] - a[2])
+            q = a + w * (b - a)
+            q[2] = top
+            out.append(q)
+    return np.array(out)
+
+
+def _finite_surface(ax, X: np.ndarray, Y: np.ndarray, Z: np.ndarray, color: Any, alpha: float,
+                    top: Optional[float] = None) -> None:
     """The surface ``Z(X, Y)`` of a 3-D Axes from its grid cells whose four corners are
     finite only (a sheet of reaching times is NaN where it does not exist): no NaN vertex
     reaches matplotlib's projection, where the floating-point flags it raises depend on the
-    BLAS and the CPU."""
+    BLAS and the CPU. With ``top``, the surface is cut at the level ``z = top``: a cell
+    that crosses it is clipped along the level (so the edge there follows the level curve,
+    not the grid), a cell above it left out."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     P = np.stack([X, Y, Z], axis=-1)
     quads = np.stack([P[:-1, :-1], P[:-1, 1:], P[1:, 1:], P[1:, :-1]], axis=2)
-    verts = quads[np.all(np.isfinite(quads), axis=(2, 3))]
+    quads = quads[np.all(np.isfinite(quads), axis=(2, 3))]
+    if top is None:
+        verts: Any = quads
+    else:
+        z = quads[:, :, 2]
+        below = np.all(z <= top, axis=1)
+        cross = ~below & np.any(z <= top, axis=1)
+        verts = list(quads[below]) + [_clip_below(q, top) for q in quads[cross]]
     if not len(verts):
         return
     from matplotlib.colors import to_rgba
@@ -896,7 +925,7 @@ def reaching_time_surfaces(game: "Game", extent=(-1.0, 1.0, -1.0, 1.0), n: int =
         Grid points per side.
     ax : 3-D Axes, optional
     t_max : float, optional
-        Clip the surfaces above this time.
+        Cut the surfaces at this time (along the level curve, not the grid).
     player : ``"defender"`` or ``"attacker"``
     n_isochrones : int
     title : str, optional
@@ -920,8 +949,6 @@ def reaching_time_surfaces(game: "Game", extent=(-1.0, 1.0, -1.0, 1.0), n: int =
     three = rt.count == 3
     sheets = [np.where(~three, rt.times[..., 0], np.nan), np.where(three, rt.times[..., 0], np.nan),
               np.where(three, rt.times[..., 1], np.nan), np.where(three, rt.times[..., 2], np.nan)]
-    if t_max is not None:
-        sheets = [np.where(Z <= t_max, Z, np.nan) for Z in sheets]
     handles = []
     zmax = 0.0
     placed: list = []
@@ -929,13 +956,15 @@ def reaching_time_surfaces(game: "Game", extent=(-1.0, 1.0, -1.0, 1.0), n: int =
     for j, Z in enumerate(sheets):
         if np.all(np.isnan(Z)):
             continue
-        zmax = max(zmax, float(np.nanmax(Z)))
-        _finite_surface(ax, X, Y, Z, SHEET_COLORS[j], 0.45 if j == 0 else 0.7)
+        if t_max is not None and not np.nanmin(Z) <= t_max:
+            continue  # the whole sheet above the cut
+        zmax = max(zmax, float(np.nanmax(Z)) if t_max is None else min(float(np.nanmax(Z)), t_max))
+        _finite_surface(ax, X, Y, Z, SHEET_COLORS[j], 0.45 if j == 0 else 0.7, top=t_max)
         name = rf"$t_{{{sub}{j}}}$" + (" (outside the MRR)" if j == 0 else " (inside the MRR)")
         handles.append(Patch(color=SHEET_COLORS[j], label=name))
         # name the sheet on itself, clear of the other names in the view (sheets meet at
         # the cusp, where names at their medians overlapped)
-        ok = np.nonzero(np.isfinite(Z))
+        ok = np.nonzero(np.isfinite(Z) & ((Z <= t_max) if t_max is not None else True))
         pick = np.unique(np.linspace(0, len(ok[0]) - 1, min(400, len(ok[0]))).round().astype(int))
         cand = np.stack([X[ok][pick], Y[ok][pick], Z[ok][pick]], axis=1)
         placed.append(cand)

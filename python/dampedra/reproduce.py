@@ -294,7 +294,7 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
         # ---------------------------------------------------------------- general figures
         fig = plt.figure(figsize=(10, 6.5))
         ax = fig.add_subplot(projection="3d")
-        plot.reaching_time_surfaces(g2, (-0.9, 0.3, -0.45, 0.45), n=90, ax=ax, t_max=1.2, player="defender")
+        plot.reaching_time_surfaces(g2, (-0.9, 0.3, -0.45, 0.45), n=160, ax=ax, t_max=1.2, player="defender")
         ax.set_title("case 2: the defender's reaching times $t_{Dj}(\\mathbf{x})$")
         save(fig, "reaching_time.png", "The defender's reaching-time surfaces in case 2 (paper Fig. reaching-time): "
              "each sheet is named by its reaching time (t_D0 outside the MRR; t_D1 < t_D2 < t_D3 inside); the "
