@@ -315,3 +315,26 @@ def test_one_name_per_concept_and_old_solution_files_still_load(sim, mc):
     back = dampedra.Solution.from_dict(old)
     assert (back.winner, back.attacker_thrust, back.defender_thrust) == (sol.winner, sol.attacker_thrust,
                                                                          sol.defender_thrust)
+
+
+def test_value_types_have_a_short_repr_and_a_text_summary():
+    """Reaching times, MRR boundaries, L, solutions and team simulations: a one-line
+    repr of at most 200 characters (no array dump) and ``summary()`` as text that
+    states the numbers the object holds."""
+    g = dampedra.Game.paper_case(2)
+    rt = dampedra.reaching_times(g.defender, g.damping, np.array([[0.0, 0.0], [-0.3, 0.0], [0.1, 0.1]]))
+    b = dampedra.mrr_boundary(g.defender, g.damping, 50)
+    lc = g.l_curve(40)
+    sol = g.solve()
+    ts = dampedra.simulate_team(dampedra.TeamGame([g.attacker], [g.defender], g.damping, g.target), t_max=0.3)
+    for obj in (rt, b, lc, sol, ts):
+        r = repr(obj)
+        assert "\n" not in r and len(r) <= 200 and "array(" not in r, r
+        s = obj.summary()
+        assert isinstance(s, str) and s, type(obj).__name__
+    assert f"{int(np.count_nonzero(rt.count == 3))} inside the MRR" in rt.summary()
+    assert f"{b.times_ii[-1]:.6g}" in b.summary() and f"{dampedra.barrier_time(g.defender, g.damping):.6g}" in b.summary()
+    assert f"{lc.t_star:.6g}" in lc.summary()
+    assert "not certified: mixed_index_pair" in sol.summary() and f"{sol.value:.6g}" in sol.summary()
+    assert "certified: the paper's theory vouches" in dampedra.Game.paper_case(1).solve().summary()
+    assert ts.summary().splitlines()[1].startswith("attacker 0: ")

@@ -126,6 +126,18 @@ class ReachingTimes:
         """The earliest reaching time of each point."""
         return self.times[..., 0]
 
+    def summary(self) -> str:
+        """One line: how many points, how many inside the MRR, the range of the earliest
+        reaching times."""
+        n = int(self.count.size)
+        first = self.times[..., 0]
+        span = (f"earliest times {float(np.nanmin(first)):.6g} .. {float(np.nanmax(first)):.6g}"
+                if n and np.isfinite(first).any() else "no reaching time")
+        return f"{n:,} points, {int(np.count_nonzero(self.count == 3)):,} inside the MRR; {span}"
+
+    def __repr__(self) -> str:
+        return f"ReachingTimes({self.summary()})"
+
 
 def reaching_times(player: Player, damping: float, points: Any) -> ReachingTimes:
     """Every time at which ``player`` can reach each point with a Normal strategy
@@ -217,6 +229,16 @@ class MRRBoundary:
         """The whole boundary as one closed polyline, shape (4 n, 2): B_I+, B_II+, then B_II-
         and B_I- reversed."""
         return np.concatenate([self.b_i[0], self.b_ii[0], self.b_ii[1][::-1], self.b_i[1][::-1]])
+
+    def summary(self) -> str:
+        """One line: the samples per branch, the cusp time t_u and the barrier time t_s."""
+        if not self.times_i.size:
+            return "no MRR (the player is at rest)"
+        return (f"{self.times_i.size} samples per branch; B_I on [0, {float(self.times_i[-1]):.6g}], "
+                f"B_II on [{float(self.times_ii[0]):.6g}, {float(self.times_ii[-1]):.6g}] (t_u, t_s)")
+
+    def __repr__(self) -> str:
+        return f"MRRBoundary({self.summary()})"
 
 
 def mrr_boundary(player: Player, damping: float, n: int = 512) -> MRRBoundary:

@@ -345,6 +345,15 @@ class LCurve:
     t_external: float
     t_star: float
 
+    def summary(self) -> str:
+        """One line: the samples and the time span of L."""
+        met = int(np.count_nonzero(np.all(np.isfinite(self.points[0]), axis=1)))
+        return (f"{self.times.size} times from the external tangency {self.t_external:.6g} to T* "
+                f"{self.t_star:.6g}; the circles meet at {met}")
+
+    def __repr__(self) -> str:
+        return f"LCurve({self.summary()})"
+
 
 def l_curve(game: "Game", n: int = 512) -> LCurve:
     """The curve L of ``game`` sampled at ``n`` times (see :class:`LCurve`).

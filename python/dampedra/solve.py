@@ -182,6 +182,20 @@ class Solution:
                 f"terminal_point=({x:.6g}, {y:.6g}), terminal_time={self.terminal_time:.6g}, "
                 f"certified={self.certified}{', safe=True' if self.safe else ''})")
 
+    def summary(self) -> str:
+        """A few lines in plain words: who wins and how, the value and terminal point, and
+        whether the paper's theory vouches for the answer (each caveat explained)."""
+        x, y = self.terminal_point
+        head = (f"{self.winner} wins by {self.strategy}" if self.winner == "attacker"
+                else f"defender wins; the attacker plays {self.strategy}")
+        lines = [f"{head}: value {self.value:.6g} at ({x:.6g}, {y:.6g}), t = {self.terminal_time:.6g}"
+                 + (" (safe value)" if self.safe else "")]
+        if self.certified:
+            lines.append("certified: the paper's theory vouches for this answer")
+        else:
+            lines += [f"not certified: {name}: {caveat_text(self, name)}" for name in self.caveats]
+        return "\n".join(lines)
+
     @property
     def certified(self) -> bool:
         """Whether the paper's theory vouches for this solution (no caveat)."""

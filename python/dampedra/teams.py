@@ -258,6 +258,15 @@ class TeamSimulationResult:
     def through(self) -> int:
         return sum(f.status == "target_reached" for f in self.fates)
 
+    def summary(self) -> str:
+        """One line per attacker: how and when its game ended (and by which defender)."""
+        lines = [f"{len(self.fates)} attackers: kept out {self.kept_out}, through {self.through}; "
+                 f"{self.times.size - 1} steps to t = {self.times[-1]:.4g}"]
+        for i, f in enumerate(self.fates):
+            by = f" by defender {f.captor}" if f.captor is not None else ""
+            lines.append(f"attacker {i}: {f.status.replace('_', ' ')}{by} at t = {f.time:.4g}")
+        return "\n".join(lines)
+
     def __repr__(self) -> str:
         return (f"TeamSimulationResult({len(self.fates)} attackers: kept out {self.kept_out}, through {self.through}; "
                 f"{self.times.size} steps to t = {self.times[-1]:.4g})")
