@@ -248,3 +248,40 @@ def test_the_clock_and_the_start_are_the_cores_rules():
     for d in ("pure_pursuit", pure_pursuit_defender):
         r = dampedra.simulate(at_target, "pure_pursuit", d)
         assert r.ending == "target_reached" and r.times.tolist() == [0.0]
+
+
+def test_no_module_imports_another_modules_private_names():
+    """Modules use each other through public names only (issue of one owner per rule):
+    no ``from .module import _name`` and no ``module._name`` of another package module,
+    whether the import is at the top or inside a function. The private binding
+    ``_core``, ``_validate`` and the CLI's ``_clicheck`` are modules of their own and
+    may be imported; their names are public to the package."""
+    import ast
+    from pathlib import Path
+
+    import dampedra
+
+    root = Path(dampedra.__file__).parent
+    allowed_modules = {"_core", "_validate", "_clicheck", "__version__"}
+    modules = {p.stem for p in root.rglob("*.py")} | {p.name for p in root.iterdir() if p.is_dir()}
+
+    def private(name: str) -> bool:
+        return name.startswith("_") and not name.startswith("__") and name not in allowed_modules
+
+    bad = []
+    for p in sorted(root.rglob("*.py")):
+        tree = ast.parse(p.read_text(), str(p))
+        aliases = set()  # names bound to a module of the package
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.level > 0:
+                for alias in node.names:
+                    if private(alias.name):
+                        bad.append(f"{p.relative_to(root)}:{node.lineno}: from {'.' * node.level}"
+                                   f"{node.module or ''} import {alias.name}")
+                    if node.module is None and alias.name in modules:
+                        aliases.add(alias.asname or alias.name)
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in aliases
+                    and node.value.id not in allowed_modules and private(node.attr)):
+                bad.append(f"{p.relative_to(root)}:{node.lineno}: {node.value.id}.{node.attr}")
+    assert not bad, bad

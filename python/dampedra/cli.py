@@ -643,10 +643,10 @@ def check_simulate(args: argparse.Namespace, game: Any) -> None:
     if args.animate is not None:
         chk.require("matplotlib", "simulate --animate")
         chk.output_file(args.animate, "--animate", ("gif", "mp4"), "animation")
-        from .plot import _animation_target
+        from .plot import animation_target
 
         try:
-            _animation_target(args.animate, 30)
+            animation_target(args.animate, 30)
         except ValueError as exc:
             raise CliError(f"--animate: {exc}") from None
     if args.npz is not None:

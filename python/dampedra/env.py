@@ -65,7 +65,7 @@ except ImportError:  # pragma: no cover - the env extra
 from . import _core
 from ._validate import MAX_MAGNITUDE, finite_scalar, nonnegative_int, positive_int, vector2
 from .montecarlo import BoxSampler
-from .simulate import GameState, _control, strategy
+from .simulate import GameState, control_vector, strategy
 
 __all__ = [
     "OBSERVATION_LAYOUT",
@@ -265,7 +265,7 @@ class _Config:
             return None
         other = _other(role)
         u = self.u_max(other)
-        return np.array([_control(self.opponent(self.game_state(states[k], times[k])), u, other)
+        return np.array([control_vector(self.opponent(self.game_state(states[k], times[k])), u, other)
                          for k in range(states.shape[0])], dtype=np.float64).reshape(-1, 2)
 
     def expert(self, states: np.ndarray, role: str, threads: int = 0):
@@ -451,9 +451,9 @@ class ReachAvoidEnv(gym.Env):
         ``render_mode="rgb_array"``, a window with ``"human"``; None without a mode."""
         if self.render_mode is None:
             return None
-        from .plot import _plt, trajectories
+        from .plot import require_pyplot, trajectories
 
-        plt = _plt()
+        plt = require_pyplot()
         if self._fig is None:
             self._fig, self._ax = plt.subplots(figsize=(6.4, 4.8), dpi=100)
         self._ax.clear()
@@ -468,9 +468,9 @@ class ReachAvoidEnv(gym.Env):
 
     def close(self):
         if self._fig is not None:
-            from .plot import _plt
+            from .plot import require_pyplot
 
-            _plt().close(self._fig)
+            require_pyplot().close(self._fig)
             self._fig = None
 
 

@@ -31,7 +31,7 @@ import numpy as np
 
 from . import _core
 from ._validate import finite_scalar, nonnegative_int, positive_int
-from .simulate import GameState, SimulationResult, _spec, simulate, strategy
+from .simulate import GameState, SimulationResult, strategy_spec, simulate, strategy
 
 __all__ = ["BestResponse", "Exploitability", "Plan", "best_response", "exploitability", "exploitability_many"]
 
@@ -398,7 +398,7 @@ def best_response(
     def outcome(p: Plan, h: float) -> SimulationResult:
         return run(p, opp, h) if role == "attacker" else run(opp, p, h)
 
-    opp_name = _spec(opp, other)
+    opp_name = strategy_spec(opp, other)
     a0 = (game.attacker.position, game.attacker.velocity, game.attacker.max_accel)
     d0 = (game.defender.position, game.defender.velocity, game.defender.max_accel)
     used = 0

@@ -719,9 +719,9 @@ class MonteCarloResult(BatchResult):
 
     def plot_value_histogram(self, ax=None, bins: int = 80):
         """Histogram of the value over defender-winning states."""
-        from .plot import _plt
+        from .plot import require_pyplot
 
-        plt = _plt()
+        plt = require_pyplot()
         if ax is None:
             _, ax = plt.subplots(figsize=(6.4, 4.2))
         v = self.value[self.outcome == WINNER_CODES["defender"]]
@@ -733,9 +733,9 @@ class MonteCarloResult(BatchResult):
 
     def plot_win_map(self, ax=None, bins: int = 60):
         """Attacker win probability over its initial position (binned)."""
-        from .plot import _plt
+        from .plot import require_pyplot
 
-        plt = _plt()
+        plt = require_pyplot()
         if ax is None:
             _, ax = plt.subplots(figsize=(6.4, 5.6))
         x, y = self.states[:, 0], self.states[:, 1]

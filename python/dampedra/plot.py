@@ -45,7 +45,10 @@ COLORS = {
 MRR_FILL = COLORS["MRR"]
 
 
-def _plt():
+def require_pyplot():
+    """``matplotlib.pyplot``, on the Agg backend where no display is set; an ImportError
+    that names the ``plot`` extra where matplotlib is missing. The one way the package's
+    modules get pyplot."""
     try:
         import matplotlib
 
@@ -60,7 +63,9 @@ def _plt():
     return plt
 
 
-def _rgba(m: RegionMap) -> np.ndarray:
+def region_rgba(m: RegionMap) -> np.ndarray:
+    """The RGBA image (``labels.shape + (4,)``, floats in [0, 1]) of a region map in the
+    package's colours (:data:`COLORS`; the MRR shaded where the map has its masks)."""
     img = np.ones(m.labels.shape + (4,))
     adr = (m.labels == RegionLabel.R_I) | (m.labels == RegionLabel.R_II)
     mrr = np.zeros(m.labels.shape, dtype=bool)
@@ -89,7 +94,7 @@ REGION_NAMES = {
 }
 
 
-def _region_handles(m: RegionMap) -> list:
+def region_handles(m: RegionMap) -> list:
     """Legend patches for the region colours that the map actually shows."""
     from matplotlib.patches import Patch
 
@@ -119,7 +124,7 @@ def _arrow(ax, start, end, color, lw: float = 1.2, zorder: int = 5):
     return a
 
 
-def _mark(ax, attacker, defender, target, *, label: bool = True, ms: float = 8.0, alpha: float = 1.0) -> None:
+def mark_players(ax, attacker, defender, target, *, label: bool = True, ms: float = 8.0, alpha: float = 1.0) -> None:
     """The paper's markers: target green dot, attacker triangle, defender circle."""
     ax.plot(*target, "o", color="tab:green", ms=ms, ls="", zorder=7, label="target" if label else None)
     if attacker is not None:
@@ -144,7 +149,7 @@ def _in_view(ax, h) -> bool:
     return bool(np.any((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)))
 
 
-def _legend(ax, extra: Sequence[Any] = (), *, outside: bool = True, fontsize: float = 7.0):
+def place_legend(ax, extra: Sequence[Any] = (), *, outside: bool = True, fontsize: float = 7.0):
     """A legend of the labelled artists of ``ax`` that show in the view (only what is
     drawn) and ``extra`` proxies, placed outside the axes so that it covers no data: to the
     right, or below when an inset occupies the right."""
@@ -204,7 +209,7 @@ def default_isochrone_times(game: "Game", n: int = 4) -> np.ndarray:
 def _isochrones(ax, game: "Game", times: Sequence[float], label: bool = True) -> None:
     """Both players' isochrones at ``times``, light to dark with time (attacker reds,
     defender blues)."""
-    plt = _plt()
+    plt = require_pyplot()
     times = [float(t) for t in times if np.isfinite(t) and t > 0]
     if not times:
         return
@@ -262,7 +267,7 @@ def _r_iii_inset(ax, m: RegionMap, threshold: float = 0.01, resolution: int = 20
     ext = (cx - side / 2, cx + side / 2, cy - side / 2, cy + side / 2)
     sub = m.game.region_map(ext, resolution, progress=False)
     ins = ax.inset_axes((1.05, 0.0, 0.42, 0.42))
-    ins.imshow(_rgba(sub), origin="lower", extent=ext, interpolation="nearest", aspect="equal")
+    ins.imshow(region_rgba(sub), origin="lower", extent=ext, interpolation="nearest", aspect="equal")
     _curves(ins, m.game, label=False)
     ins.set_xlim(ext[0], ext[1])
     ins.set_ylim(ext[2], ext[3])
@@ -323,16 +328,16 @@ def region_map(
     -------
     matplotlib Axes
     """
-    plt = _plt()
+    plt = require_pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(8.8, 6.0))
     g = m.game
-    ax.imshow(_rgba(m), origin="lower", extent=m.extent, interpolation="nearest", aspect="equal")
+    ax.imshow(region_rgba(m), origin="lower", extent=m.extent, interpolation="nearest", aspect="equal")
     times = [float(t) for t in (default_isochrone_times(g, n_isochrones) if isochrone_times is None
                                 else isochrone_times)]
     _isochrones(ax, g, times)
     _curves(ax, g, show_l=show_l, show_mrr=show_mrr)
-    _mark(ax, g.attacker.position, g.defender.position, g.target)
+    mark_players(ax, g.attacker.position, g.defender.position, g.target)
     if velocities:
         _velocities(ax, g)
     ax.set_xlim(m.extent[0], m.extent[1])
@@ -346,7 +351,7 @@ def region_map(
     if inset:
         _r_iii_inset(ax, m)
     if legend:
-        _legend(ax, _region_handles(m))
+        place_legend(ax, region_handles(m))
     return ax
 
 
@@ -392,13 +397,13 @@ def _state_game(result, i: int) -> "Game":
                 g.damping, g.target)
 
 
-def _index_at(result, t: float) -> int:
+def step_index_at(result, t: float) -> int:
     """The recorded step nearest to time ``t`` (not the final event)."""
     ts = result.times[:-1] if result.times.size > 1 else result.times
     return int(np.argmin(np.abs(ts - t)))
 
 
-def _terminal_point(result, i: int, include_r_iii: bool = True) -> np.ndarray:
+def resolved_terminal_point(result, i: int, include_r_iii: bool = True) -> np.ndarray:
     """The re-solved terminal point at step ``i``: the one the simulation recorded where it
     did, else solved again from the recorded state."""
     tp = getattr(result, "terminal_points", None)
@@ -437,7 +442,7 @@ def _fill_resolution(resolution: Any) -> tuple[int, int]:
 def _boundary_family(ax, result, t0: float, t1: float, extent, n: int, resolution: int) -> list[float]:
     """ADR boundaries of the re-solved states at ``n`` times from ``t0`` to ``t1``, grey to
     black; returns the times drawn (those of the recorded steps)."""
-    idx = sorted({_index_at(result, t) for t in np.linspace(t0, t1, n)})
+    idx = sorted({step_index_at(result, t) for t in np.linspace(t0, t1, n)})
     drawn = []
     for i, col in zip(idx, _greys(len(idx))):
         t = float(result.times[i])
@@ -495,7 +500,7 @@ def moving_terminal_point(
     -------
     matplotlib Figure (four axes, in the order (a)-(d))
     """
-    plt = _plt()
+    plt = require_pyplot()
     from matplotlib.lines import Line2D
 
     if result.game is None:
@@ -503,8 +508,8 @@ def moving_terminal_point(
     times = [float(t) for t in times]
     if len(times) != 2 or not all(np.isfinite(times)) or not (0.0 < times[0] < times[1] <= result.times[-1]):
         raise ValueError(f"times must be two increasing times in (0, {result.times[-1]:.4g}], got {times}")
-    idx = [0] + [_index_at(result, t) for t in times]
-    tps = [_terminal_point(result, i, include_r_iii) for i in idx]
+    idx = [0] + [step_index_at(result, t) for t in times]
+    tps = [resolved_terminal_point(result, i, include_r_iii) for i in idx]
     if extent is None:
         pts = np.concatenate([result.attacker_positions[: idx[-1] + 1], result.defender_positions[: idx[-1] + 1],
                               np.array(tps), np.asarray(result.game.target)[None]])
@@ -541,7 +546,7 @@ def moving_terminal_point(
     fig.suptitle(title if title is not None else
                  "both players re-solve every step: the optimal terminal point moves")
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.97))
-    _figure_legend(fig, ax, [*_region_handles(m0), *extra], ncol=4)
+    _figure_legend(fig, ax, [*region_handles(m0), *extra], ncol=4)
     return fig
 
 
@@ -569,13 +574,13 @@ def early_capture(
     -------
     matplotlib Figure (two axes)
     """
-    plt = _plt()
+    plt = require_pyplot()
     from matplotlib.lines import Line2D
 
     if result.game is None:
         raise ValueError("result has no game: simulate it with dampedra.simulate")
     g = result.game
-    planned = _terminal_point(result, 0, include_r_iii)
+    planned = resolved_terminal_point(result, 0, include_r_iii)
     end_a = result.attacker_positions[-1]
     allpts = np.concatenate([result.attacker_positions, result.defender_positions, planned[None],
                              np.asarray(g.target)[None]])
@@ -585,11 +590,11 @@ def early_capture(
         detail_extent = _square_extent(np.concatenate([result.attacker_positions, result.defender_positions]), 0.15)
     fig, axes = plt.subplots(1, 2, figsize=(13.0, 6.5))
     t_end = float(result.times[-1])
-    region_handles: list = []
+    shown: list = []
     fill = _fill_resolution(resolution)
     for k, (ax, ext) in enumerate(zip(axes, (extent, detail_extent))):
         m = g.region_map(tuple(ext), fill, progress=False)
-        region_handles += _region_handles(m)
+        shown += region_handles(m)
         region_map(m, ax, legend=False, inset=False, isochrone_times=[], show_l=False, show_mrr=False,
                    velocities=False, title=("(a) trajectories" if k == 0 else "(b) detail around the capture"))
         _boundary_family(ax, result, 0.0, float(result.times[max(0, result.times.size - 2)]), ext, n_boundaries,
@@ -605,7 +610,7 @@ def early_capture(
                  f"the attacker aims at a point on $\\mathcal{{R}}_{{II}}$ and ends by {result.ending.replace('_', ' ')} "
                  f"at $t = {t_end:.3f}$ {TIME_UNIT}")
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.95))
-    _figure_legend(fig, list(axes), [*region_handles, *extra], ncol=4)
+    _figure_legend(fig, list(axes), [*shown, *extra], ncol=4)
     return fig
 
 
@@ -688,7 +693,7 @@ def r_iii_versus_accel(
 
     Returns the Axes.
     """
-    plt = _plt()
+    plt = require_pyplot()
     from matplotlib.patches import Patch
 
     from .game import Game
@@ -754,14 +759,14 @@ def r_iii_versus_accel(
                     label=r"defender's $\mathcal{B}_{II}^D$" if k == 0 else None)
     if arrows and any_r3:
         _contraction_arrows(ax, [m.labels == RegionLabel.R_III for _, _, m in maps], m0)
-    _mark(ax, game.attacker.position, game.defender.position, game.target)
+    mark_players(ax, game.attacker.position, game.defender.position, game.target)
     ax.set_aspect("equal")
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
     ax.set_xlabel(X_LABEL)
     ax.set_ylabel(Y_LABEL)
     ax.set_title(title if title is not None else r"$\mathcal{R}_{III}$ contracts as $u_A$ decreases")
-    _legend(ax, handles)
+    place_legend(ax, handles)
     return ax
 
 
@@ -894,7 +899,13 @@ def _finite_surface(ax, X: np.ndarray, Y: np.ndarray, Z: np.ndarray, color: Any,
         z = quads[:, :, 2]
         below = np.all(z <= top, axis=1)
         cross = ~below & np.any(z <= top, axis=1)
-        verts = list(quads[below]) + [_clip_below(q, top) for q in quads[cross]]
+        # every polygon with 5 vertices (a cell cut by a plane has 3 to 5; the last one
+        # repeated): one array, no ragged list for matplotlib's limits to pad
+        whole = quads[below]
+        cut = [_clip_below(q, top) for q in quads[cross]]
+        cut = [np.concatenate([v, np.repeat(v[-1:], 5 - len(v), axis=0)]) for v in cut if len(v) >= 3]
+        verts = np.concatenate([np.concatenate([whole, whole[:, -1:]], axis=1),
+                                np.array(cut).reshape(-1, 5, 3)])
     if not len(verts):
         return
     from matplotlib.colors import to_rgba
@@ -932,7 +943,7 @@ def reaching_time_surfaces(game: "Game", extent=(-1.0, 1.0, -1.0, 1.0), n: int =
 
     Returns the 3-D Axes.
     """
-    plt = _plt()
+    plt = require_pyplot()
     from matplotlib.patches import Patch
 
     if player not in ("attacker", "defender"):
@@ -1011,32 +1022,32 @@ def trajectories(result, ax=None, *, show_terminal: bool = True, every: int = 0,
     dot), the initial positions (attacker triangle, defender circle) and the terminal
     positions (stars); with ``every > 0`` also the re-solved optimal terminal point every
     ``every`` steps (the paper's moving-terminal-point figure). Returns the Axes."""
-    plt = _plt()
+    plt = require_pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(8.4, 6.0))
     xa, xd = result.attacker_positions, result.defender_positions
     ax.plot(xa[:, 0], xa[:, 1], color="tab:red", lw=1.5, label="attacker's path")
     ax.plot(xd[:, 0], xd[:, 1], color="tab:blue", lw=1.5, label="defender's path")
     g = result.game
-    _mark(ax, xa[0], xd[0], g.target if g is not None else (0.0, 0.0))
+    mark_players(ax, xa[0], xd[0], g.target if g is not None else (0.0, 0.0))
     if show_terminal:
         ax.plot(*xa[-1], "*", color="tab:red", ms=12, mec="k", mew=0.5, zorder=8, label="attacker's terminal position")
         ax.plot(*xd[-1], "*", color="tab:blue", ms=12, mec="k", mew=0.5, zorder=8, label="defender's terminal position")
     if g is not None and every > 0:
-        found = [_terminal_point(result, i, include_r_iii) for i in range(0, len(result.times) - 1, every)]
+        found = [resolved_terminal_point(result, i, include_r_iii) for i in range(0, len(result.times) - 1, every)]
         pts = np.array(found)
         ax.plot(pts[:, 0], pts[:, 1], ".", color="tab:green", ms=4, label="optimal terminal point (re-solved)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel(X_LABEL)
     ax.set_ylabel(Y_LABEL)
     if legend:
-        _legend(ax)
+        place_legend(ax)
     ax.set_title(title or f"{result.ending.replace('_', ' ')} at $t = {result.end_time:.3f}$ {TIME_UNIT}, "
                           f"final distance {result.final_distance:.3f}")
     return ax
 
 
-def _animation_target(path: Any, fps: Any) -> tuple[str, str]:
+def animation_target(path: Any, fps: Any) -> tuple[str, str]:
     """Checks an animation's output path (``.gif``, or ``.mp4`` with ffmpeg on the PATH,
     in a writable folder) and ``fps``; returns the path and its extension."""
     import os
@@ -1056,7 +1067,7 @@ def _animation_target(path: Any, fps: Any) -> tuple[str, str]:
     return path, ext
 
 
-def _frame_count(span: float, fps: int, duration: Optional[float], max_frames: int) -> int:
+def frame_count(span: float, fps: int, duration: Optional[float], max_frames: int) -> int:
     """Frames of an animation: ``fps`` times ``duration`` (default: the game's own span,
     slowed to at least 2 s and at most 10 s of video), between 2 and ``max_frames``."""
     if duration is not None:
@@ -1069,10 +1080,10 @@ def _frame_count(span: float, fps: int, duration: Optional[float], max_frames: i
     return int(max(2, min(fps * seconds, max_frames)))
 
 
-def _write_animation(fig, draw: Any, n_frames: int, path: str, ext: str, fps: int, dpi: float = 80.0) -> str:
+def write_animation(fig, draw: Any, n_frames: int, path: str, ext: str, fps: int, dpi: float = 80.0) -> str:
     """Renders ``draw(frame)`` for every frame, one canvas draw each, and writes the
     animation (Pillow for GIF, ffmpeg for MP4); closes the figure. Ctrl-C stops it."""
-    plt = _plt()
+    plt = require_pyplot()
     from matplotlib import animation
 
     writer = animation.PillowWriter(fps=fps) if ext == ".gif" else animation.FFMpegWriter(fps=fps)
@@ -1126,12 +1137,12 @@ def animate_simulation(result, path: Any, fps: int = 30, duration: Optional[floa
     """
     if result.game is None:
         raise ValueError("result has no game: simulate it with dampedra.simulate")
-    path, kind = _animation_target(path, fps)
+    path, kind = animation_target(path, fps)
     if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or resolution < 8:
         raise ValueError(f"resolution must be an integer >= 8, got {resolution!r}")
-    plt = _plt()
+    plt = require_pyplot()
     T = result.times
-    n_frames = _frame_count(float(T[-1] - T[0]), fps, duration, max_frames)
+    n_frames = frame_count(float(T[-1] - T[0]), fps, duration, max_frames)
     steps = np.unique(np.linspace(0, T.size - 1, n_frames).round().astype(int))
     n_frames = int(steps.size)
     g = result.game
@@ -1161,7 +1172,7 @@ def animate_simulation(result, path: Any, fps: int = 30, duration: Optional[floa
     ax.set_ylabel(Y_LABEL)
     img = ax.imshow(np.ones((resolution, resolution, 4)), origin="lower", extent=ext, interpolation="nearest",
                     aspect="equal", zorder=0)
-    _mark(ax, None, None, g.target)
+    mark_players(ax, None, None, g.target)
     ta = ax.plot([], [], "-", color="tab:red", lw=1.2, label="attacker's path")[0]
     td = ax.plot([], [], "-", color="tab:blue", lw=1.2, label="defender's path")[0]
     pa = ax.plot([], [], "^", color="tab:red", ms=8, ls="", zorder=7, label="attacker")[0]
@@ -1236,4 +1247,4 @@ def animate_simulation(result, path: Any, fps: int = 30, duration: Optional[floa
         title.set_text(f"$t = {T[i]:.3f}$ {TIME_UNIT}{end}")
         return [img, zoom, ta, td, pa, pd, ia, idf, star, title]
 
-    return _write_animation(fig, draw, n_frames, path, kind, fps, dpi)
+    return write_animation(fig, draw, n_frames, path, kind, fps, dpi)

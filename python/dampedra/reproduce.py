@@ -169,11 +169,11 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
             col = ax.lines[-1].get_color()
             ax.plot(sim.defender_positions[:, 0], sim.defender_positions[:, 1], lw=0.8, ls="--", color=col)
             ax.plot(*sim.attacker_positions[-1], "*", color=col, ms=10, mec="k", mew=0.4, zorder=6)
-        plot._mark(ax, g1.attacker.position, g1.defender.position, g1.target)
+        plot.mark_players(ax, g1.attacker.position, g1.defender.position, g1.target)
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel(plot.X_LABEL)
         ax.set_ylabel(plot.Y_LABEL)
-        plot._legend(ax)
+        plot.place_legend(ax)
         ax.set_title("Table 1: attacker (solid) and defender (dashed) paths; stars: the attacker's end")
         save(fig, "table1.png", "Table 1's five (defender, attacker) strategy pairs in case 1: the legend gives "
              "each pair's final distance of the attacker to the target; the reader should see the "
@@ -219,7 +219,7 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
                 label=r"terminal point with $\mathcal{R}_{III}$ (MRR)")
         ax.plot(*s2a.terminal_point, "*", color="0.4", ms=11, mec="k", mew=0.5, zorder=8,
                 label=r"terminal point without $\mathcal{R}_{III}$ (ADR only)")
-        plot._legend(ax, plot._region_handles(m2))
+        plot.place_legend(ax, plot.region_handles(m2))
         save(fig, "case2_regions.png", "Case 2 (paper Fig. ADR): the reader should see the small pink R_III "
              "(magnified in the inset, about 0.1 % of the view) beside the yellow ADR, and its terminal point "
              "(magenta star) nearer the target than the ADR-only one (grey star), as the paper's case 2 shows.")
@@ -227,7 +227,7 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
 
         t4 = (0.045, 0.1075)
         fig = plot.moving_terminal_point(r_adr, t4, resolution=small, include_r_iii=False)
-        tps4 = [plot._terminal_point(r_adr, plot._index_at(r_adr, t), False) for t in (0.0,) + t4]
+        tps4 = [plot.resolved_terminal_point(r_adr, plot.step_index_at(r_adr, t), False) for t in (0.0,) + t4]
         tp_adr = np.asarray(r_adr.terminal_points, dtype=float)
         jumps = int(np.count_nonzero(np.hypot(*np.diff(tp_adr, axis=0).T) > 0.05))
         summary["example4"] = dict(times=list(t4), terminal_points=[[round(float(v), 4) for v in p] for p in tps4],
@@ -286,7 +286,7 @@ def reproduce(out: os.PathLike | str, *, dt: float = 0.0025, capture_radius: flo
         plot.region_map(m3, ax, title="case 3: regions", legend=False)
         ax.plot(*s3.terminal_point, "*", color="tab:green", ms=13, mec="k", mew=0.5, zorder=8,
                 label=r"terminal point (on $\mathcal{R}_{II}$)")
-        plot._legend(ax, plot._region_handles(m3))
+        plot.place_legend(ax, plot.region_handles(m3))
         save(fig, "case3_regions.png", "Case 3: the reader should see the terminal point on the darker yellow "
              "R_II, where the attacker's path to it passes through the defender's reachable disk.")
         tick("example5")
@@ -355,7 +355,7 @@ def case1_figure(m1: Any, s1: Any, sim: Any) -> Any:
     plot.region_map(m1, axes[0], title="case 1: regions (ADR yellow)", legend=False)
     axes[0].plot(*s1.terminal_point, "*", color="tab:green", ms=13, mec="k", mew=0.5, zorder=8,
                  label="open-loop terminal point")
-    plot._legend(axes[0], plot._region_handles(m1))
+    plot.place_legend(axes[0], plot.region_handles(m1))
     plot.trajectories(sim, axes[1], title=r"case 1: $(\theta_D^*, \theta_A^*)$", legend=False)
     # the play spans little in y: the axes take the shape of the play, not a tall empty box
     axes[1].set_aspect("equal", adjustable="box")

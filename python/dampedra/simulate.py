@@ -360,7 +360,10 @@ def _strategy_name(s: Any) -> str:
     return "callable:" + str(getattr(s, "__name__", type(s).__name__))
 
 
-def _control(out: Any, u_max: float, who: str) -> tuple[float, float]:
+def control_vector(out: Any, u_max: float, who: str) -> tuple[float, float]:
+    """The thrust vector of a strategy's output ``(accel, heading)`` (heading an angle or
+    a 2-vector), checked: accel finite, in ``[0, u_max]`` (to 1e-12 relative); errors name
+    ``who``."""
     try:
         accel, heading = out
     except (TypeError, ValueError):
@@ -394,7 +397,7 @@ def _phis(mu: float, t: float) -> tuple[float, float, float]:
     return float(e[0]), float(p1[0]), float(p2[0])
 
 
-def _spec(s: Any, role: str) -> Any:
+def strategy_spec(s: Any, role: str) -> Any:
     """What the core's simulation takes for a strategy: its name, a plan ``(thrust,
     heading, horizon)``, or None for a Python callable (simulated step by step)."""
     if isinstance(s, str):
@@ -459,7 +462,7 @@ def simulate(
     t_max = finite_scalar(t_max, "t_max", positive=True)
     target_radius = capture_radius if target_radius is None else finite_scalar(target_radius, "target_radius", nonnegative=True)
     check_steps(t_max, dt)
-    sa, sd = _spec(attacker, "attacker"), _spec(defender, "defender")
+    sa, sd = strategy_spec(attacker, "attacker"), strategy_spec(defender, "defender")
     a0 = (game.attacker.position, game.attacker.velocity, game.attacker.max_accel)
     d0 = (game.defender.position, game.defender.velocity, game.defender.max_accel)
     mu, target = game.damping, game.target
@@ -491,8 +494,8 @@ def simulate(
     step = 0
     while outcome == "timeout" and not clock.horizon_reached(t, step):
         s = GameState(t, xa, va, xd, vd, ua, ud, mu, target)
-        uA = _control(fa(s), ua, "attacker")
-        uD = _control(fd(s), ud, "defender")
+        uA = control_vector(fa(s), ua, "attacker")
+        uD = control_vector(fd(s), ud, "defender")
         h = clock.step_length(t)
         # the step and its events (capture, target arrival) in the core
         (xa, va), (xd, vd), h, ev = _core.advance((xa, va, ua), (xd, vd, ud), mu, target, uA, uD, h,

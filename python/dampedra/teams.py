@@ -283,9 +283,9 @@ class TeamSimulationResult:
 
     def plot(self, ax=None):
         """Team trajectories with the initial assignment lines."""
-        from .plot import _plt
+        from .plot import require_pyplot
 
-        plt = _plt()
+        plt = require_pyplot()
         if ax is None:
             _, ax = plt.subplots(figsize=(6.4, 6.0))
         for i in range(self.attacker_positions.shape[1]):
@@ -323,10 +323,10 @@ def _plot_pairs(result: "TeamSimulationResult", resolution: int = 256, extent: O
     """One panel per pair of the initial assignment (every attacker, against its assigned
     defender or, unguarded, the nearest one): the pair's region map at t = 0 with the
     team's trajectories over it, the pair's own in bold."""
-    from .plot import _plt
+    from .plot import require_pyplot
     from .plot import region_map as draw_map
 
-    plt = _plt()
+    plt = require_pyplot()
     tg = result.team_game
     n = result.attacker_positions.shape[1]
     d2a = result.assignments[0][1] if result.assignments else {}
@@ -369,13 +369,13 @@ def _animate(result: "TeamSimulationResult", path, fps: int = 30, duration: Opti
     """Writes an animation of the team game: both teams' positions and trails, the
     assignment in force (dotted lines) and the fates as they happen; GIF through Pillow,
     MP4 where the path ends in .mp4 and ffmpeg is on the PATH."""
-    from .plot import _animation_target, _frame_count, _plt, _write_animation
+    from .plot import animation_target, frame_count, require_pyplot, write_animation
 
-    plt = _plt()
-    path, kind = _animation_target(path, fps)
+    plt = require_pyplot()
+    path, kind = animation_target(path, fps)
     T = result.times
     span = float(T[-1] - T[0]) or 1.0
-    n_frames = _frame_count(span, fps, duration, 600)
+    n_frames = frame_count(span, fps, duration, 600)
     frame_t = np.linspace(T[0], T[-1], n_frames)
     idx = np.minimum(np.searchsorted(T, frame_t), T.size - 1)
     XA, XD = result.attacker_positions, result.defender_positions
@@ -415,7 +415,7 @@ def _animate(result: "TeamSimulationResult", path, fps: int = 30, duration: Opti
         title.set_text(f"t = {T[k]:.3f}")
         return ta + td + [pa, pd, title] + links
 
-    return _write_animation(fig, draw, n_frames, path, kind, fps)
+    return write_animation(fig, draw, n_frames, path, kind, fps)
 
 
 def _team_strategies(value: Any, count: int, role: str, name: str, kw: dict) -> list:
@@ -423,7 +423,7 @@ def _team_strategies(value: Any, count: int, role: str, name: str, kw: dict) -> 
     callable) for all of them or a sequence of ``count`` strategies. Names become the
     core's callables, one per player (``"safe_path"`` holds its commitment per game);
     ``None`` marks the default (the pair's optimal strategy, played by the core)."""
-    from .simulate import _spec, strategy
+    from .simulate import strategy_spec, strategy
 
     items = [value] * count if isinstance(value, str) or callable(value) else None
     if items is None:
@@ -437,7 +437,7 @@ def _team_strategies(value: Any, count: int, role: str, name: str, kw: dict) -> 
     for k, item in enumerate(items):
         who = f"{name}[{k}]" if not (isinstance(value, str) or callable(value)) else name
         try:
-            spec = _spec(item, role)  # checks the name for the role, or the type
+            spec = strategy_spec(item, role)  # checks the name for the role, or the type
         except (TypeError, ValueError) as exc:
             raise type(exc)(f"{who}: {exc}") from None
         if spec == "optimal":
@@ -646,7 +646,7 @@ def _played_step(t, ra, rd, parts_a, parts_d, strat_a, strat_d, mu, target, h, c
     capture or arrival of the step in its order and moves every player in the game.
     Returns ``(attackers (N, 4), defenders (M, 4), h taken, event)`` as
     ``_core.team_step`` does."""
-    from .simulate import GameState, _control
+    from .simulate import GameState, control_vector
 
     la, ld = ra.tolist(), rd.tolist()
 
@@ -658,10 +658,10 @@ def _played_step(t, ra, rd, parts_a, parts_d, strat_a, strat_d, mu, target, h, c
     cd = np.full((len(parts_d), 2), np.nan)
     for i, p in enumerate(parts_a):
         if strat_a[i] is not None and p >= 0:
-            ca[i] = _control(strat_a[i](pair_state(i, p)), la[i][4], f"attacker {i}")
+            ca[i] = control_vector(strat_a[i](pair_state(i, p)), la[i][4], f"attacker {i}")
     for j, p in enumerate(parts_d):
         if strat_d[j] is not None and p >= 0:
-            cd[j] = _control(strat_d[j](pair_state(p, j)), ld[j][4], f"defender {j}")
+            cd[j] = control_vector(strat_d[j](pair_state(p, j)), ld[j][4], f"defender {j}")
     na, nd, _, _, h, ev = _core.team_step(ra, rd, parts_a, parts_d, mu, target, h, capture_radius, target_radius, 0,
                                           ca, cd)
     return na, nd, h, ev

@@ -257,9 +257,9 @@ def rgba_image(m: RegionMap) -> np.ndarray:
     """The map ``m`` as packed RGBA uint32, shape ``m.shape``, in the colours of
     :func:`dampedra.plot.region_map` (ADR yellow, R_III pink, MRR shaded, ADR inside an
     MRR orange, white elsewhere)."""
-    from ..plot import _rgba
+    from ..plot import region_rgba
 
-    rgba = np.ascontiguousarray(np.round(_rgba(m) * 255.0).astype(np.uint8))
+    rgba = np.ascontiguousarray(np.round(region_rgba(m) * 255.0).astype(np.uint8))
     return rgba.view(np.uint32).reshape(m.labels.shape)
 
 

@@ -671,9 +671,9 @@ class Explorer:
         paths.append(p_sol)
         note = ""
         try:
-            from ..plot import _plt
+            from ..plot import require_pyplot
 
-            plt = _plt()
+            plt = require_pyplot()
             from ..regions import region_map
 
             from . import grid_shape
