@@ -37,7 +37,7 @@ t0 = time.perf_counter()
 r = dampedra.monte_carlo(n, seed=0, progress=False, summary_only=(mode != "full"),
                          out=(out if mode == "dir" else None))
 dt = time.perf_counter() - t0
-s = r.summary(exact_quantiles=False) if mode != "full" else r.summary()
+s = r.statistics(exact_quantiles=False) if mode != "full" else r.statistics()
 print(json.dumps(dict(seconds=dt, rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                       win_rate=s["attacker_win_rate"], n=s["n"])))
 """
@@ -89,7 +89,7 @@ def main():
         t_dist = time.perf_counter() - t0
     same = np.array_equal(local.value, dist.value, equal_nan=True) and np.array_equal(local.outcome, dist.outcome)
     print(f"{n:,} random states (BoxSampler defaults), seed 0")
-    print(local.format_summary())
+    print(local.summary())
     print(f"{'':40s}{'measured':>12s}{'target':>12s}")
     print(f"{'local, all cores [s]':40s}{t_local:12.2f}{'<= ' + str(TARGET_SECONDS):>12s}")
     print(f"{'local [states/s]':40s}{n / t_local:12,.0f}")

@@ -423,8 +423,8 @@ def test_str_says_when_not_vouched_for():
 
 def test_monte_carlo_summary_counts_caveats():
     mc = dampedra.monte_carlo(20_000, seed=3, progress=False)
-    s = mc.summary()
+    s = mc.statistics()
     assert 0.0 < s["certified_share"] <= 1.0
     assert s["caveat_counts"] == mc.caveat_counts()
     assert abs(s["certified_share"] - float(np.mean(mc.caveats == 0))) < 1e-12
-    assert "certified" in mc.format_summary()
+    assert "certified" in mc.summary()

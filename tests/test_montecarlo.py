@@ -439,7 +439,7 @@ def _check_failure(exc: MonteCarloError, ref, failed_chunks, chunk_size, n):
     assert np.all(np.isnan(p.value[bad])) and np.all(np.isnan(p.states[bad]))
     assert np.all(np.isnan(p.terminal_point[bad])) and np.all(np.isnan(p.terminal_time[bad]))
     # summary of the partial result counts only the solved rows
-    s = p.summary()
+    s = p.statistics()
     assert s["n"] == int((~bad).sum())
     assert s["attacker_win_rate"] == pytest.approx(np.mean(ref.outcome[~bad] == 1), abs=1e-12)
 
@@ -531,7 +531,7 @@ def test_monte_carlo_dask_failing_chunk_any_exception(dask_client, fail_ref):
 @pytest.mark.parametrize("confidence", [0.95, 0.9, 0.99, 0.5])
 def test_summary(fail_ref, confidence):
     r = fail_ref
-    s = r.summary() if confidence == 0.95 else r.summary(confidence)
+    s = r.statistics() if confidence == 0.95 else r.statistics(confidence)
     n = len(r)
     wins = int(np.sum(r.outcome == 1))
     assert s["n"] == n
@@ -556,26 +556,26 @@ def test_summary(fail_ref, confidence):
     assert s["terminal_time_mean"] == pytest.approx(float(np.mean(r.terminal_time)), rel=1e-12)
     assert s["elapsed_seconds"] == r.elapsed
     assert s["states_per_second"] == pytest.approx(n / r.elapsed)
-    text = r.format_summary()
+    text = r.summary()
     assert "attacker win rate" in text and f"{n:,} states" in text
 
 
 def test_summary_wider_interval_for_higher_confidence(fail_ref):
-    widths = [np.diff(fail_ref.summary(c)["attacker_win_rate_ci"])[0] for c in (0.5, 0.9, 0.95, 0.99)]
+    widths = [np.diff(fail_ref.statistics(c)["attacker_win_rate_ci"])[0] for c in (0.5, 0.9, 0.95, 0.99)]
     assert all(w > 0 for w in widths) and widths == sorted(widths)
 
 
 @pytest.mark.parametrize("confidence", [1.0, 1.5, float("nan")])
 def test_summary_rejects_bad_confidence(fail_ref, confidence):
     with pytest.raises(ValueError, match="confidence") as e:
-        fail_ref.summary(confidence)
+        fail_ref.statistics(confidence)
     assert_clean_error(e)
 
 
 @pytest.mark.parametrize("confidence", [0.0, -0.5])
 def test_summary_rejects_nonpositive_confidence(fail_ref, confidence):
     with pytest.raises(ValueError, match="confidence"):
-        fail_ref.summary(confidence)
+        fail_ref.statistics(confidence)
 
 
 def test_save(tmp_path):

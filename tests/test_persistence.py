@@ -210,12 +210,12 @@ def test_a_fresh_process_reproduces_the_summaries(sim, rmap, mc, tmp_path):
     want = []
     for name, obj in items.items():
         obj.save(tmp_path / f"{name}.npz")
-        text = obj.format_summary() if name == "mc" else str(obj) if name == "sol" else obj.summary()
+        text = str(obj) if name == "sol" else obj.summary()
         want.append(repr(obj) + "\n" + text)
     code = ("import sys, dampedra\n"
             "for name in ('sol', 'sim', 'map', 'mc'):\n"
             "    r = dampedra.load(sys.argv[1] + '/' + name + '.npz')\n"
-            "    text = r.format_summary() if name == 'mc' else str(r) if name == 'sol' else r.summary()\n"
+            "    text = str(r) if name == 'sol' else r.summary()\n"
             "    print(repr(r) + '\\n' + text)\n"
             "    print('<<end>>')\n")
     out = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, timeout=120,
@@ -338,3 +338,48 @@ def test_value_types_have_a_short_repr_and_a_text_summary():
     assert "not certified: mixed_index_pair" in sol.summary() and f"{sol.value:.6g}" in sol.summary()
     assert "certified: the paper's theory vouches" in dampedra.Game.paper_case(1).solve().summary()
     assert ts.summary().splitlines()[1].startswith("attacker 0: ")
+
+
+def _canonical(obj):
+    """A result as the JSON text of its dict (arrays with dtype and shape): equal texts
+    are equal results, float for float (JSON writes each float's round-trip repr)."""
+    return json.dumps(obj.to_dict(), allow_nan=True, sort_keys=True)
+
+
+def test_every_result_kind_round_trips_through_its_dict_and_its_file(sim, rmap, mc, tmp_path):
+    """One result protocol: every registered kind (:func:`dampedra.persist.kinds`) has
+    ``to_dict``/``from_dict``, ``save`` and :func:`dampedra.load`, and both come back
+    bitwise (the arrays of the file compared bit for bit); a kind registered without an
+    instance here fails the test."""
+    from dampedra.env import evaluate
+
+    g = dampedra.Game.paper_case(1)
+    tg = dampedra.TeamGame([g.attacker, dampedra.Player((0.4, 1.1), (0.0, 0.2), 1.0)], [g.defender], g.damping,
+                           g.target)
+    br = dampedra.best_response(g, "attacker", "optimal", evaluations=30, restarts=1, progress=False)
+    ev = evaluate(lambda obs: (0.0, 0.0), n_states=4, judge=False)
+    objs = [
+        dampedra.reaching_times(g.defender, g.damping, np.array([[0.0, 0.0], [-0.3, 0.0], [0.1, 0.1]])),
+        dampedra.mrr_boundary(g.defender, g.damping, 20), g.l_curve(20), g.solve(), g.isaacs_residual(), sim, rmap,
+        mc, dampedra.monte_carlo(300, seed=1, progress=False, summary_only=True), mc.stats(),
+        dampedra.solve_batch(mc.states[:20], 1.0, 2.0, 1.0), dampedra.isaacs_residual_batch(mc.states[:3], 1.0, 2.0, 1.0),
+        tg.pairwise(), tg.assign(), dampedra.simulate_team(tg, t_max=0.3), tg,
+        dampedra.simulate_team(tg, t_max=0.3).fates[0],
+        dampedra.monte_carlo_teams(40, 2, 2, progress=False),
+        dampedra.monte_carlo_teams(40, 2, 2, progress=False, summary_only=True),
+        br.plan, br, dampedra.Exploitability(br, br, 0.0, 0.0), ev,
+    ]
+    for k, obj in enumerate(objs):
+        name = type(obj).__name__
+        text = _canonical(obj)
+        assert _canonical(type(obj).from_dict(json.loads(text))) == text, name
+        path = tmp_path / f"{k}.npz"
+        if hasattr(obj, "save"):
+            obj.save(path)
+            back = dampedra.load(path)
+            assert type(back) is type(obj) and _canonical(back) == text, name
+            for field, arr in np.load(path).items():
+                if isinstance(getattr(back, field, None), np.ndarray):
+                    assert same_arrays(getattr(back, field), arr), (name, field)
+    covered = {type(o).__name__ for o in objs if hasattr(o, "save")}
+    assert set(persist.kinds()) <= covered, set(persist.kinds()) - covered

@@ -128,11 +128,11 @@ def test_directories_that_are_not_runs_are_refused(tmp_path):
 
 
 def test_the_streaming_summary_agrees_with_the_whole_result(reference, tmp_path):
-    full = reference.summary()
+    full = reference.statistics()
     for out in (None, tmp_path / "run"):
         s = dampedra.monte_carlo(N, chunk_size=CHUNK, seed=11, progress=False, summary_only=True, out=out)
         assert isinstance(s, dampedra.MonteCarloSummary) and len(s) == N
-        got = s.summary()
+        got = s.statistics()
         for key in ("n", "attacker_win_rate", "attacker_win_rate_ci", "strategy_mix", "certified_share",
                     "caveat_counts"):
             assert got[key] == full[key], key
@@ -145,7 +145,7 @@ def test_the_streaming_summary_agrees_with_the_whole_result(reference, tmp_path)
         else:
             assert got["quantiles_exact"] is True
             assert got["defender_win_value_quantiles"] == full["defender_win_value_quantiles"]
-            assert dampedra.load_run(out).summary().summary()["defender_win_value_quantiles"] == \
+            assert dampedra.load_run(out).summarize().statistics()["defender_win_value_quantiles"] == \
                 full["defender_win_value_quantiles"]
             assert_same(dampedra.load_run(out).result(), reference)
     assert len(full["defender_win_value_quantiles"]) == len(SUMMARY_QUANTILES)
@@ -252,7 +252,7 @@ def test_ctrl_c_in_the_cli_keeps_the_finished_chunks(tmp_path):
     assert s.returncode == 0 and "40 of 40 chunks finished" in s.stdout
     whole = dampedra.monte_carlo(8000, chunk_size=200, seed=2, progress=False)
     assert_same(dampedra.load_run(out).result(), whole)
-    assert f"attacker win rate {whole.summary()['attacker_win_rate']:.4f}" in s.stdout
+    assert f"attacker win rate {whole.statistics()['attacker_win_rate']:.4f}" in s.stdout
 
 
 def test_a_dask_worker_killed_mid_run_loses_nothing(tmp_path):
@@ -324,10 +324,10 @@ def test_team_summary_only_is_the_summary_of_the_whole_run(tmp_path):
     ref = dampedra.monte_carlo_teams(600, 3, 2, chunk_size=200, progress=False)
     s = dampedra.monte_carlo_teams(600, 3, 2, chunk_size=200, progress=False, summary_only=True)
     assert isinstance(s, dampedra.TeamMonteCarloSummary)
-    assert s.summary() == ref.summary() and s.format_summary() == ref.format_summary()
+    assert s.statistics() == ref.statistics() and s.summary() == ref.summary()
     out = tmp_path / "teams"
     s2 = dampedra.monte_carlo_teams(600, 3, 2, chunk_size=200, progress=False, summary_only=True, out=out)
-    assert s2.summary() == ref.summary()
+    assert s2.statistics() == ref.statistics()
     got = dampedra.load_run(out).result()
     assert np.array_equal(got.through, ref.through)
 
@@ -373,4 +373,4 @@ def test_exact_quantiles_of_a_run_directory_are_numpys(tmp_path):
     for n, chunk in ((777, 100), (50, 7), (3, 1)):
         out = tmp_path / f"run{n}"
         r = dampedra.monte_carlo(n, chunk_size=chunk, seed=3, progress=False, out=out)
-        assert dampedra.load_run(out).value_quantiles() == r.summary()["defender_win_value_quantiles"]
+        assert dampedra.load_run(out).value_quantiles() == r.statistics()["defender_win_value_quantiles"]

@@ -248,8 +248,8 @@ def test_monte_carlo_teams_is_reproducible_and_matches_assignments():
         dfn = [dampedra.Player(r[:2], r[2:], 2.0) for r in mc.defenders[c]]
         a = TeamGame(att, dfn, 1.0).assign()
         assert a.score == (mc.kept_out[c], mc.value_sum[c])
-    s = mc.summary()
-    assert s["n"] == 3000 and 0 <= s["mean_through"] <= 3 and "configurations" in mc.format_summary()
+    s = mc.statistics()
+    assert s["n"] == 3000 and 0 <= s["mean_through"] <= 3 and "configurations" in mc.summary()
 
 
 def test_monte_carlo_teams_on_dask_is_bitwise_equal():

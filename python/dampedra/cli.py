@@ -751,10 +751,10 @@ def summarize_run(path: str) -> int:
         run = load_run(path)
         if run.kind != "MonteCarloResult":
             raise CliError(f"--summarize: {path!r} holds a run of {run.kind}; read it with dampedra.load_run")
-        s = run.summary()
+        s = run.summarize()
         print(f"{path}: {len(run.finished)} of {len(run.bounds)} chunks finished"
               + (f"; {len(run.missing)} missing (resume with --out {path} --resume)" if run.missing else ""))
-        print(s.format_summary())
+        print(s.summary())
     except RunDirectoryError as exc:
         raise CliError(f"--summarize: {exc}") from None
     return 0
@@ -842,7 +842,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
         assert isinstance(r, MonteCarloResult)  # --summary-only with an .npz is refused above
         r.save(args.out)
     if not args.quiet:
-        print(r.format_summary())
+        print(r.summary())
         if args.out:
             print(f"wrote {args.out}")
     if args.figures:

@@ -64,6 +64,7 @@ except ImportError:  # pragma: no cover - the env extra
 
 from . import _core
 from ._validate import MAX_MAGNITUDE, finite_scalar, nonnegative_int, positive_int, vector2
+from .persist import Record
 from .montecarlo import BoxSampler
 from .simulate import GameState, control_vector, strategy
 
@@ -892,7 +893,7 @@ class TeamReachAvoidParallelEnv(_PZParallel):  # type: ignore[misc,valid-type]
 
 
 @dataclass(frozen=True, eq=False)
-class Evaluation:
+class Evaluation(Record):
     """A policy's results over its episodes (:func:`evaluate`).
 
     Attributes

@@ -31,6 +31,7 @@ import numpy as np
 
 from . import _core
 from ._validate import finite_scalar, nonnegative_int, positive_int
+from .persist import Record
 from .simulate import GameState, SimulationResult, strategy_spec, simulate, strategy
 
 __all__ = ["BestResponse", "Exploitability", "Plan", "best_response", "exploitability", "exploitability_many"]
@@ -70,7 +71,7 @@ def _positive_int(value: Any, name: str) -> int:
 
 
 @dataclass(frozen=True, eq=False)
-class Plan:
+class Plan(Record):
     """An open-loop plan: thrust and heading held over ``len(thrust)`` equal segments of
     ``horizon``; after the horizon the last segment's control is kept.
 
@@ -99,7 +100,7 @@ class Plan:
 
 
 @dataclass(frozen=True, eq=False)
-class BestResponse:
+class BestResponse(Record):
     """The best response of ``role`` against a fixed feedback ``opponent``.
 
     Every number is judged at two steps: the search's ``dt`` and the fine step
@@ -181,7 +182,7 @@ class BestResponse:
 
 
 @dataclass(frozen=True, eq=False)
-class Exploitability:
+class Exploitability(Record):
     """Both best responses of one state, the Nash gap and the discretisation effect.
 
     ``discretisation`` is the change of the baseline final distance when dt and the

@@ -36,6 +36,7 @@ from ._validate import (
     same_point_error,
     vector2,
 )
+from .persist import Record, register
 from .solve import CAVEATS, OUTCOMES, RESIDUAL_NAMES, RESIDUAL_STEP, STRATEGIES, WINNER_CODES, WINNERS, caveat_names
 
 __all__ = [
@@ -117,7 +118,7 @@ def _check_states(states: Any, name: str = "states", offset: int = 0) -> np.ndar
 
 
 @dataclass(frozen=True, eq=False)
-class BatchResult:
+class BatchResult(Record):
     """Solutions of many states (arrays of length N).
 
     Attributes
@@ -263,7 +264,7 @@ def solve_batch(
 
 
 @dataclass(frozen=True, eq=False)
-class ResidualBatch:
+class ResidualBatch(Record):
     """The Isaacs residual of V at many states (see :class:`dampedra.IsaacsResidual`):
     ``verdict`` codes into :data:`dampedra.RESIDUAL_NAMES`, ``value`` (H), ``bound`` and
     ``gradient`` (shape ``(N, 8)``), NaN where the verdict is "jump" or "attacker_wins"."""
@@ -418,7 +419,7 @@ VALUE_EDGES = np.linspace(0.0, 20.0, 4001)
 
 
 @dataclass
-class MonteCarloStats:
+class MonteCarloStats(Record):
     """Sufficient statistics of solved rows, mergeable chunk by chunk (the memory of a
     streaming summary, whatever the number of states).
 
@@ -498,9 +499,9 @@ class MonteCarloStats:
         frac = (target - before + 0.5) / max(int(self.value_hist[k]), 1)
         return float(VALUE_EDGES[k] + min(max(frac, 0.0), 1.0) * (VALUE_EDGES[k + 1] - VALUE_EDGES[k]))
 
-    def summary(self, confidence: float, elapsed: float, rows_computed: Optional[int],
-                quantiles: Optional[dict] = None) -> dict:
-        """The summary dict of :meth:`MonteCarloResult.summary` from these statistics;
+    def statistics(self, confidence: float, elapsed: float, rows_computed: Optional[int],
+                   quantiles: Optional[dict] = None) -> dict:
+        """The dict of :meth:`MonteCarloResult.statistics` from these statistics;
         ``quantiles`` (exact, from the rows) replaces the histogram's."""
         if not (isinstance(confidence, (int, float)) and 0.0 < confidence < 1.0):
             raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
@@ -543,7 +544,7 @@ SUMMARY_QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 
 
 def _format_summary(s: dict) -> str:
-    """The lines of a summary dict (:meth:`MonteCarloResult.format_summary`)."""
+    """The lines of a statistics dict (:meth:`MonteCarloResult.summary`)."""
     lo, hi = s["attacker_win_rate_ci"]
     q = s["defender_win_value_quantiles"]
     rate = s["states_per_second"]
@@ -701,14 +702,15 @@ class MonteCarloResult(BatchResult):
         """The sufficient statistics of the rows (what a streaming summary keeps)."""
         return MonteCarloStats.of(self.outcome, self.strategy, self.value, self.terminal_time, self.caveats)
 
-    def summary(self, confidence: float = 0.95) -> dict:
+    def statistics(self, confidence: float = 0.95) -> dict:
         """Attacker win rate with a Wilson confidence interval, value quantiles among
-        defender wins (exact), the strategy mix and the mean terminal time."""
+        defender wins (exact), the strategy mix and the mean terminal time, as a dict."""
         ok = (self.outcome != UNSOLVED) & (self.outcome == WINNER_CODES["defender"])
-        return self.stats().summary(confidence, self.elapsed, self.rows_computed, _exact_quantiles(self.value[ok]))
+        return self.stats().statistics(confidence, self.elapsed, self.rows_computed, _exact_quantiles(self.value[ok]))
 
-    def format_summary(self) -> str:
-        return _format_summary(self.summary())
+    def summary(self, confidence: float = 0.95) -> str:
+        """The lines of :meth:`statistics`, as text."""
+        return _format_summary(self.statistics(confidence))
 
     def save(self, path: Union[str, "os.PathLike[str]"]) -> None:
         """Writes states, results and settings (constants, sampler, exact seed) to a
@@ -798,7 +800,7 @@ def _run_settings(sampler, ua, ud, mu, tg, seed, include_r_iii) -> dict:
 
 
 @dataclass(frozen=True, eq=False, repr=False)
-class MonteCarloSummary:
+class MonteCarloSummary(Record):
     """A Monte Carlo run kept as sufficient statistics only (``summary_only=True``):
     memory stays bounded whatever the number of states.
 
@@ -826,17 +828,18 @@ class MonteCarloSummary:
     def __len__(self) -> int:
         return self.stats.n + self.stats.failed
 
-    def summary(self, confidence: float = 0.95, exact_quantiles: bool = True) -> dict:
-        """The dict of :meth:`MonteCarloResult.summary`. Value quantiles are exact when
+    def statistics(self, confidence: float = 0.95, exact_quantiles: bool = True) -> dict:
+        """The dict of :meth:`MonteCarloResult.statistics`. Value quantiles are exact when
         the run has a directory (read from its value column) and ``exact_quantiles``;
         otherwise they come from the histogram (``quantiles_exact`` says which)."""
         q = None
         if exact_quantiles and self.run_dir is not None:
             q = load_run(self.run_dir).value_quantiles()
-        return self.stats.summary(confidence, self.elapsed, self.rows_computed, q)
+        return self.stats.statistics(confidence, self.elapsed, self.rows_computed, q)
 
-    def format_summary(self) -> str:
-        return _format_summary(self.summary())
+    def summary(self, confidence: float = 0.95, exact_quantiles: bool = True) -> str:
+        """The lines of :meth:`statistics`, as text."""
+        return _format_summary(self.statistics(confidence, exact_quantiles))
 
     def __repr__(self) -> str:
         st = self.stats
@@ -972,7 +975,7 @@ class MonteCarloRun:
             out[f"q{int(q * 100):02d}"] = float(right - d * (1 - gamma) if gamma >= 0.5 else left + d * gamma)
         return out
 
-    def summary(self) -> MonteCarloSummary:
+    def summarize(self) -> MonteCarloSummary:
         """The streaming summary of the finished chunks (bounded memory)."""
         return MonteCarloSummary(self.stats(), self.settings, 0.0, 0, str(self.path))
 
@@ -1169,3 +1172,6 @@ def monte_carlo(
             + (f" and in {os.fspath(out)} (call again to compute the failed ones)" if out is not None else "")
             + ":\n" + "\n".join(lines), failed, result)
     return result
+
+
+register(MonteCarloResult, MonteCarloResult._from_parts)

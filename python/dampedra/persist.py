@@ -1,41 +1,169 @@
 """Self-describing result files: one ``.npz`` per result with its arrays and a JSON header.
 
-Every file written by ``Solution.save``, ``SimulationResult.save``, ``RegionMap.save``
-and ``MonteCarloResult.save`` holds, besides the result's arrays, an array ``header``: a
-JSON string with
+Every file written by a result's ``save(path)`` holds, besides the result's arrays, an
+array ``header``: a JSON string with
 
 * ``format`` (``"dampedra-result"``) and ``format_version`` (:data:`FORMAT_VERSION`);
-* ``kind``: ``"Solution"``, ``"SimulationResult"``, ``"RegionMap"`` or
-  ``"MonteCarloResult"``;
+* ``kind``: the result's class name (one of :func:`kinds`);
 * ``dampedra_version``: the package version that wrote it;
 * the result's own fields: the game (layout of :func:`game_to_dict`), strategies,
   parameters (``dt``, radii, ``t_max``), the sampler and the exact integer seed (a
   decimal string, never a float), and so on.
 
-:func:`load` reads any of them back without the objects that produced them (and the
-files written before the header existed: region maps, and Monte Carlo files with their
-``settings`` array). Floats go through JSON as their shortest round-trip ``repr``, so
-every number comes back bitwise.
+Result types register themselves here (:func:`register`, or the :class:`Record` base of
+the plain array results), so this module imports none of them. :func:`load` reads any
+registered kind back without the objects that produced them (and the files written
+before the header existed: region maps, and Monte Carlo files with their ``settings``
+array). Floats go through JSON as their shortest round-trip ``repr``, so every number
+comes back bitwise.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
-from typing import Any, Union
+from typing import Any, Callable, Optional, Union
 
 import numpy as np
 
-__all__ = ["FORMAT", "FORMAT_VERSION", "KINDS", "load", "game_to_dict", "game_from_dict", "write"]
+__all__ = ["FORMAT", "FORMAT_VERSION", "Record", "kinds", "register", "load", "game_to_dict", "game_from_dict",
+           "to_json", "from_json", "write"]
 
 #: The ``format`` entry of every header.
 FORMAT = "dampedra-result"
 #: Version of the file layout; :func:`load` refuses files from a newer one.
 FORMAT_VERSION = 1
-#: Result kinds a file can hold.
-KINDS = ("Solution", "SimulationResult", "RegionMap", "MonteCarloResult")
-
 PathLike = Union[str, "os.PathLike[str]"]
+
+#: kind -> (its class, the reader of a file's header and arrays); filled by :func:`register`
+_KINDS: dict[str, tuple[type, Callable[[dict[str, Any], dict[str, np.ndarray]], Any]]] = {}
+
+
+def register(cls: type, reader: Optional[Callable[[dict[str, Any], dict[str, np.ndarray]], Any]] = None) -> type:
+    """Registers a result type under its class name: ``reader(header, arrays)`` rebuilds
+    it from a file (default: ``cls.from_dict(header)``), and ``to_dict``/``from_dict``
+    nest it inside other results (:func:`to_json`). Returns ``cls`` (usable as a class
+    decorator)."""
+    kind = cls.__name__
+    if kind in _KINDS and _KINDS[kind][0] is not cls:
+        raise ValueError(f"a result kind {kind!r} is registered already")
+    _KINDS[kind] = (cls, reader or (lambda head, arrays: cls.from_dict(head)))  # type: ignore[attr-defined]
+    return cls
+
+
+def kinds() -> tuple[str, ...]:
+    """The result kinds a file can hold (the registered types with a ``save`` method; the
+    others, such as :class:`dampedra.TeamGame`, only nest inside results), in
+    registration order."""
+    return tuple(k for k, (cls, _) in _KINDS.items() if hasattr(cls, "save"))
+
+
+_TAGS = ("__ndarray__", "__tuple__", "__items__", "__kind__")
+
+
+def to_json(v: Any) -> Any:
+    """A JSON-ready form of ``v`` that :func:`from_json` reads back bitwise: arrays keep
+    their dtype and shape (``{"__ndarray__": dtype, "shape": ..., "data": ...}``), tuples
+    stay tuples, dicts with other than string keys keep their keys, and registered
+    results nest as ``{"__kind__": name, "fields": to_dict()}``. Raises TypeError for any
+    other object."""
+    if isinstance(v, np.ndarray):
+        if v.dtype.kind not in "biuf":
+            raise TypeError(f"cannot store an array of dtype {v.dtype}")
+        return {"__ndarray__": v.dtype.str, "shape": list(v.shape), "data": v.ravel().tolist()}
+    if isinstance(v, np.generic):
+        return v.item()
+    if v is None or isinstance(v, (bool, int, float, str)):
+        return v
+    if isinstance(v, tuple):
+        return {"__tuple__": [to_json(x) for x in v]}
+    if isinstance(v, list):
+        return [to_json(x) for x in v]
+    if isinstance(v, dict):
+        if all(isinstance(k, str) for k in v) and not any(t in v for t in _TAGS):
+            return {k: to_json(x) for k, x in v.items()}
+        return {"__items__": [[to_json(k), to_json(x)] for k, x in v.items()]}
+    kind = type(v).__name__
+    if kind in _KINDS and isinstance(v, _KINDS[kind][0]):
+        return {"__kind__": kind, "fields": v.to_dict()}
+    raise TypeError(f"cannot store a {kind} in a result file")
+
+
+def from_json(v: Any) -> Any:
+    """The object of a :func:`to_json` form."""
+    if isinstance(v, list):
+        return [from_json(x) for x in v]
+    if not isinstance(v, dict):
+        return v
+    if "__ndarray__" in v:
+        return np.array(v["data"], dtype=np.dtype(v["__ndarray__"])).reshape(v["shape"])
+    if "__tuple__" in v:
+        return tuple(from_json(x) for x in v["__tuple__"])
+    if "__items__" in v:
+        return {_hashable(from_json(k)): from_json(x) for k, x in v["__items__"]}
+    if "__kind__" in v:
+        kind = v["__kind__"]
+        if kind not in _KINDS:
+            raise ValueError(f"unknown result kind {kind!r}; expected one of {kinds()}")
+        return _KINDS[kind][0].from_dict(v["fields"])  # type: ignore[attr-defined]
+    return {k: from_json(x) for k, x in v.items()}
+
+
+def _hashable(k: Any) -> Any:
+    return tuple(_hashable(x) for x in k) if isinstance(k, list) else k
+
+
+class Record:
+    """``to_dict``/``from_dict``/``save`` for a result dataclass whose fields are arrays,
+    numbers, strings, tuples, lists and dicts of those, and other registered results. A
+    subclass registers itself (:func:`register`), so :func:`dampedra.load` reads its
+    files; its arrays are stored as ``.npz`` arrays, the rest in the JSON header."""
+
+    def __init_subclass__(cls, **kw: Any) -> None:
+        super().__init_subclass__(**kw)
+        register(cls, cls._from_file)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict (arrays with their dtype and shape); :meth:`from_dict` reads it
+        back bitwise."""
+        return {f.name: to_json(getattr(self, f.name)) for f in dataclasses.fields(self)  # type: ignore[arg-type]
+                if f.init}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Any:
+        """The result of a :meth:`to_dict` dict; a missing field is named."""
+        if not isinstance(d, dict):
+            raise TypeError(f"a {cls.__name__} dict must be a dict, got {type(d).__name__}")
+        kw = {}
+        for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+            if not f.init:
+                continue
+            if f.name in d:
+                kw[f.name] = from_json(d[f.name])
+            elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise ValueError(f"a {cls.__name__} needs the entry {f.name!r}")
+        return cls(**kw)
+
+    def save(self, path: PathLike) -> None:
+        """Writes the result to a self-describing ``.npz`` file (read it with
+        :func:`dampedra.load`): its arrays bitwise, the rest in the JSON header."""
+        arrays, fields = {}, {}
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            if not f.init:
+                continue
+            v = getattr(self, f.name)
+            if isinstance(v, np.ndarray) and v.dtype.kind in "biuf":
+                arrays[f.name] = v
+            else:
+                fields[f.name] = to_json(v)
+        write(path, type(self).__name__, {"fields": fields}, arrays)
+
+    @classmethod
+    def _from_file(cls, head: dict[str, Any], arrays: dict[str, np.ndarray]) -> Any:
+        d = dict(head.get("fields", {}))
+        d.update({k: {"__ndarray__": v.dtype.str, "shape": list(v.shape), "data": v} for k, v in arrays.items()})
+        return cls.from_dict(d)
 
 
 def game_to_dict(game: Any) -> dict[str, Any]:
@@ -90,8 +218,8 @@ def write(path: PathLike, kind: str, header: dict[str, Any], arrays: dict[str, n
     ``path``, which must end in ``.npz`` (numpy would otherwise append it)."""
     from . import __version__
 
-    if kind not in KINDS:
-        raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+    if kind not in _KINDS:
+        raise ValueError(f"kind must be one of {kinds()}, got {kind!r}")
     p = os.fspath(path)
     if not str(p).lower().endswith(".npz"):
         raise ValueError(f"path must end in .npz, got {p!r}")
@@ -134,8 +262,9 @@ def read(path: PathLike) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
 def load(path: PathLike) -> Any:
     """Reads a result saved by any ``save(path)`` method of the package.
 
-    Returns a :class:`dampedra.Solution`, :class:`dampedra.SimulationResult`,
-    :class:`dampedra.RegionMap` or :class:`dampedra.MonteCarloResult`, as written; files
+    Returns the result as written (a :class:`dampedra.Solution`,
+    :class:`dampedra.SimulationResult`, :class:`dampedra.RegionMap`,
+    :class:`dampedra.MonteCarloResult`, or any other kind of :func:`kinds`); files
     written by earlier versions without a header (region maps, Monte Carlo results) are
     recognised by their arrays.
 
@@ -154,23 +283,9 @@ def load(path: PathLike) -> Any:
             kind = "MonteCarloResult"
         else:
             raise ValueError(f"{os.fspath(path)} is not a dampedra result file (no header)")
-    if kind == "Solution":
-        from .solve import Solution
-
-        return Solution.from_dict(head)
-    if kind == "SimulationResult":
-        from .simulate import SimulationResult
-
-        return SimulationResult._from_parts(head, arrays)
-    if kind == "RegionMap":
-        from .regions import RegionMap
-
-        return RegionMap._from_parts(head, arrays)
-    if kind == "MonteCarloResult":
-        from .montecarlo import MonteCarloResult
-
-        return MonteCarloResult._from_parts(head, arrays)
-    raise ValueError(f"{os.fspath(path)}: unknown result kind {kind!r}; expected one of {KINDS}")
+    if kind not in _KINDS:
+        raise ValueError(f"{os.fspath(path)}: unknown result kind {kind!r}; expected one of {kinds()}")
+    return _KINDS[kind][1](head, arrays)
 
 
 def require_pandas(what: str) -> Any:

@@ -14,6 +14,7 @@ import numpy as np
 
 from . import _core
 from ._validate import OutOfRangeError, finite_scalar, points_array, positive_int, real, times_array
+from .persist import Record
 from .game import Game, Player
 
 __all__ = [
@@ -89,7 +90,7 @@ def isochrone(player: Player, damping: float, t: Any) -> tuple[np.ndarray, np.nd
 
 
 @dataclass(frozen=True, eq=False)
-class ReachingTimes:
+class ReachingTimes(Record):
     """Reaching times of a set of points (paper Def. "Reaching Time").
 
     Attributes
@@ -203,7 +204,7 @@ def cusp_time(player: Player, damping: float) -> float:
 
 
 @dataclass(frozen=True, eq=False)
-class MRRBoundary:
+class MRRBoundary(Record):
     """Boundary of a player's multiple reachable region (paper eq. boundary).
 
     Attributes

@@ -26,6 +26,7 @@ import numpy as np
 
 from . import _core
 from ._validate import points_array, positive_int, real
+from .persist import Record, register
 
 if TYPE_CHECKING:  # pragma: no cover
     from .game import Game
@@ -325,7 +326,7 @@ def region_map(
 
 
 @dataclass(frozen=True, eq=False)
-class LCurve:
+class LCurve(Record):
     """The curve L: intersections of the two full-thrust isochrones for ``t`` from the
     first external tangency to ``T*`` (both branches).
 
@@ -390,3 +391,6 @@ def l_curve(game: "Game", n: int = 512) -> LCurve:
     times[0], times[-1] = te, ts
     pts = _core.l_points(game.attacker._core(), game.defender._core(), game.damping, np.ascontiguousarray(times))
     return LCurve(times, np.ascontiguousarray(pts.transpose(1, 0, 2)), te, ts)
+
+
+register(RegionMap, RegionMap._from_parts)

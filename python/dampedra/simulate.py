@@ -48,6 +48,7 @@ import numpy as np
 
 from . import _core
 from ._validate import check_steps, finite_scalar
+from .persist import register
 
 __all__ = ["GameState", "SimulationResult", "simulate", "STRATEGY_NAMES", "ROLE_STRATEGIES", "strategy"]
 
@@ -527,3 +528,6 @@ def simulate(
         terminal_points=np.full((len(CA), 2), np.nan),
         terminal_times=np.full(len(CA), np.nan),
     )
+
+
+register(SimulationResult, SimulationResult._from_parts)

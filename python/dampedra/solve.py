@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any, Optional, Union
 import numpy as np
 
 from . import _core
+from .persist import Record, register
 
 if TYPE_CHECKING:  # pragma: no cover
     from .game import Game
@@ -424,7 +425,7 @@ _VERDICT_TEXT = {
 
 
 @dataclass(frozen=True, eq=False)
-class IsaacsResidual:
+class IsaacsResidual(Record):
     """The Isaacs residual of the value V at one state (docs/theory: The Isaacs residual).
 
     ``H = grad_xA V . vA + grad_xD V . vD - mu (vA . grad_vA V + vD . grad_vD V)
@@ -476,3 +477,6 @@ def isaacs_residual(game: "Game", include_r_iii: bool = True, step: float = RESI
     target = (float(game.target[0]), float(game.target[1]))
     v, r, b, g = _core.isaacs_residual(row, a.max_accel, d.max_accel, game.damping, target, bool(include_r_iii), h, 1)
     return IsaacsResidual(RESIDUAL_NAMES[int(v[0])], float(r[0]), float(b[0]), np.asarray(g[0]))
+
+
+register(Solution)

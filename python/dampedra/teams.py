@@ -21,6 +21,7 @@ import numpy as np
 
 from . import _core
 from ._validate import check_steps, finite_scalar, named_error, nonnegative_int, positive_int, same_point_error, vector2
+from .persist import Record, register
 from .game import Game, Player
 from .solve import OUTCOMES, WINNER_CODES, caveat_names
 
@@ -53,7 +54,7 @@ def _rows(players: Sequence[Player]) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class Pairwise:
+class Pairwise(Record):
     """Every pair's game: ``N x M`` arrays, row i the attacker, column j the defender.
 
     ``value`` (0 where the attacker wins), ``outcome`` (1 attacker wins, 0 defender wins;
@@ -85,7 +86,7 @@ class Pairwise:
 
 
 @dataclass(frozen=True)
-class Assignment:
+class Assignment(Record):
     """Defenders assigned to attackers (at most one attacker per defender).
 
     Attributes
@@ -180,6 +181,27 @@ class TeamGame:
     def __repr__(self) -> str:
         return f"TeamGame({len(self.attackers)} attackers, {len(self.defenders)} defenders, damping={self.damping})"
 
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-ready dict: the players in the layout of
+        :func:`dampedra.persist.game_to_dict`, ``mu`` and ``target``."""
+        def player(p: Player) -> dict[str, Any]:
+            return {"position": list(p.position), "velocity": list(p.velocity), "max_accel": p.max_accel}
+
+        return {"attackers": [player(p) for p in self.attackers], "defenders": [player(p) for p in self.defenders],
+                "mu": self.damping, "target": list(self.target)}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "TeamGame":
+        """The team game of a :meth:`to_dict` dict; errors name the missing key."""
+        if not isinstance(d, dict):
+            raise TypeError(f"a TeamGame dict must be a dict, got {type(d).__name__}")
+        for key in ("attackers", "defenders", "mu"):
+            if key not in d:
+                raise ValueError(f"a TeamGame needs the entry {key!r}")
+        players = {side: [Player(p["position"], p["velocity"], p["max_accel"]) for p in d[side]]
+                   for side in ("attackers", "defenders")}
+        return cls(players["attackers"], players["defenders"], d["mu"], d.get("target", (0.0, 0.0)))
+
     def game(self, i: int, j: int) -> Game:
         """The two-player game of attacker i against defender j."""
         return Game(self.attackers[i], self.defenders[j], self.damping, self.target)
@@ -212,7 +234,7 @@ def _pairwise(a_rows, d_rows, mu, target, include_r_iii=True, threads=None) -> P
 
 
 @dataclass(frozen=True)
-class AttackerFate:
+class AttackerFate(Record):
     """What became of one attacker: ``status`` is ``"captured"`` (by ``captor`` at
     ``time``, ``point``), ``"target_reached"`` or ``"timeout"`` (still out at the end)."""
 
@@ -223,7 +245,7 @@ class AttackerFate:
 
 
 @dataclass(frozen=True, eq=False)
-class TeamSimulationResult:
+class TeamSimulationResult(Record):
     """A simulated team game.
 
     Attributes
@@ -693,7 +715,7 @@ class TeamBoxSampler:
 
 
 @dataclass(frozen=True, eq=False)
-class TeamMonteCarloResult:
+class TeamMonteCarloResult(Record):
     """Per configuration: attackers kept out and through (pairwise assignment), and the
     sum of the kept attackers' values; the sampled states and the run's settings."""
 
@@ -705,7 +727,9 @@ class TeamMonteCarloResult:
     settings: dict = field(default_factory=dict)
     elapsed: float = 0.0
 
-    def summary(self) -> dict:
+    def statistics(self) -> dict:
+        """The configurations counted by attackers through: ``n``, ``mean_through``,
+        ``all_kept_out`` (the share with none through) and ``through_distribution``."""
         n_att = self.attackers.shape[1]
         return _team_summary(np.bincount(self.through, minlength=n_att + 1))
 
@@ -713,8 +737,9 @@ class TeamMonteCarloResult:
         return (f"TeamMonteCarloResult({self.through.size:,} configurations of {self.attackers.shape[1]} attackers "
                 f"and {self.defenders.shape[1]} defenders: mean through {float(np.mean(self.through)):.3f})")
 
-    def format_summary(self) -> str:
-        return _format_team_summary(self.summary())
+    def summary(self) -> str:
+        """The line of :meth:`statistics`, as text."""
+        return _format_team_summary(self.statistics())
 
 
 def _format_team_summary(s: dict) -> str:
@@ -733,24 +758,26 @@ def _team_summary(counts: np.ndarray) -> dict:
 
 
 @dataclass(frozen=True, eq=False)
-class TeamMonteCarloSummary:
+class TeamMonteCarloSummary(Record):
     """A team Monte Carlo run kept as counts only (``summary_only=True``): how many
     configurations let ``k`` attackers through, for every ``k``; memory bounded whatever
-    the number of configurations. :meth:`summary` is :meth:`TeamMonteCarloResult.summary`
+    the number of configurations. :meth:`statistics` is :meth:`TeamMonteCarloResult.statistics`
     of the same run."""
 
     counts: np.ndarray
     settings: dict = field(default_factory=dict)
     elapsed: float = 0.0
 
-    def summary(self) -> dict:
+    def statistics(self) -> dict:
+        """The dict of :meth:`TeamMonteCarloResult.statistics`."""
         return _team_summary(self.counts)
 
-    def format_summary(self) -> str:
-        return _format_team_summary(self.summary())
+    def summary(self) -> str:
+        """The line of :meth:`statistics`, as text."""
+        return _format_team_summary(self.statistics())
 
     def __repr__(self) -> str:
-        s = self.summary()
+        s = self.statistics()
         return f"TeamMonteCarloSummary({s['n']:,} configurations: mean through {s['mean_through']:.3f})"
 
 
@@ -914,3 +941,6 @@ def _register() -> None:
 
 
 _register()
+
+
+register(TeamGame)
