@@ -12,7 +12,7 @@ evaluation ("F evaluations per point"), for both cases side by side.
 Run:  python benches/bench_reaching_times.py [--n 2048] [--baseline-points 8192]
 
 The F evaluations need ``_core.f_values``, which only a build with the ``bench`` cargo
-feature has (``maturin develop --release --features bench``, or ``cargo build --release
+feature has (``maturin develop --features bench``, or ``cargo build --profile dist
 --features bench`` and the library copied to ``python/dampedra/_core.abi3.so``); without
 it those columns are left out, saying so.
 """
@@ -34,7 +34,7 @@ TARGET_VS_F = 10.0
 #: one F evaluation per point: only in builds with the `bench` feature
 F_VALUES = getattr(_core, "f_values", None)
 NO_F = ("(one F evaluation per point not timed: _core.f_values needs the `bench` feature, "
-        "maturin develop --release --features bench)")
+        "maturin develop --features bench)")
 
 
 def best_of(fn, repeat):

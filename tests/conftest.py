@@ -197,3 +197,22 @@ def reproduced(tmp_path_factory):
     finally:
         os.chdir(cwd)
     return here / "a"
+
+
+#: fixtures that mark a test: the documentation build is part of the lint stage, a
+#: browser fixture makes a browser test
+LINT_FIXTURES = {"html"}
+BROWSER_FIXTURES = {"browser", "offline_browser"}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tiers by what a test needs: ``lint`` for the type, stub and layer checks
+    (tests/test_typing.py) and the documentation build, ``browser`` for the tests that
+    drive Chromium (``-m lint`` runs the lint stage; ``-m "not browser"`` leaves the
+    browser out)."""
+    for item in items:
+        fixtures = set(getattr(item, "fixturenames", ()))
+        if item.path.name == "test_typing.py" or fixtures & LINT_FIXTURES:
+            item.add_marker(pytest.mark.lint)
+        if fixtures & BROWSER_FIXTURES:
+            item.add_marker(pytest.mark.browser)

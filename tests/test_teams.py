@@ -353,11 +353,12 @@ def test_team_game_refuses_pairs_the_core_refuses_and_pairs_at_one_point():
     """Every attacker-defender pair is a game: a slower defender is a ThrustOrderError,
     a defender on an attacker's point an OutOfRangeError, each naming the pair."""
     P = dampedra.Player
-    with pytest.raises(dampedra.ThrustOrderError, match="defender 0 against attacker 1") as e:
+    with pytest.raises(dampedra.ThrustOrderError, match=r"defenders\[0\] against attackers\[1\]") as e:
         dampedra.TeamGame([P((0, 0), (0, 0), 1.0), P((3, 0), (0, 0), 2.5)], [P((1, 0), (0, 0), 2.0)], 1.0)
     assert e.value.argument == "defenders[0]"
-    with pytest.raises(dampedra.OutOfRangeError, match="defender 1 .attacker 0."):
+    with pytest.raises(dampedra.OutOfRangeError, match=r"defenders\[1\] .attackers\[0\].") as e:
         dampedra.TeamGame([P((0, 0), (0, 0), 1.0)], [P((1, 0), (0, 0), 2.0), P((0, 0), (1, 0), 2.0)], 1.0)
+    assert e.value.argument == "defenders[1]"
 
 
 def test_team_step_with_given_controls_is_the_two_player_step():
@@ -384,7 +385,8 @@ def test_team_step_with_given_controls_is_the_two_player_step():
     with pytest.raises(dampedra.ShapeError, match="attacker_controls"):
         _core.team_step(ra, rd, [0], [0], 1.0, (0.0, 0.0), 0.01, 0.005, 0.005, 0, np.zeros((1, 3)))
     for bad in ((np.nan, 0.0), (np.inf, 0.0)):
-        with pytest.raises(dampedra.OutOfRangeError, match=r"attacker_controls\[0\]"):
+        # the error of every control a caller gives (team steps, environments, clip_controls)
+        with pytest.raises(dampedra.NonFiniteError, match=r"attacker_controls\[0\]"):
             _core.team_step(ra, rd, [0], [0], 1.0, (0.0, 0.0), 0.01, 0.005, 0.005, 0, np.array([bad]))
     # outside the disk: scaled onto its rim, as the environments' actions are
     out = _core.team_step(ra, rd, [0], [0], 1.0, (0.0, 0.0), 0.01, 0.005, 0.005, 0, np.array([(3.0, 4.0)]))

@@ -27,3 +27,13 @@ def test_stubs_match_the_native_module():
     r = subprocess.run([sys.executable, "-m", "mypy.stubtest", "dampedra._core"], capture_output=True, text=True,
                        timeout=600, env=env, cwd=ROOT)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_the_import_layers_hold():
+    """The layers contract of ``pyproject.toml`` (docs/architecture.md): no module imports
+    one of a layer above it, outside the listed one-line delegations."""
+    pytest.importorskip("importlinter")
+    r = subprocess.run([sys.executable, "-c", "import sys; from importlinter.cli import lint_imports_command; "
+                        "sys.exit(lint_imports_command())"], capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "1 kept, 0 broken" in r.stdout, r.stdout

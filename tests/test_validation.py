@@ -453,6 +453,19 @@ TYPED_CASES = {
     "region threads": (lambda: G.region_map((-1, 1, -1, 1), 4, progress=False, threads=-1), "OutOfRangeError",
                        "threads"),
     "chunk_size": (lambda: dampedra.monte_carlo(8, chunk_size=2.0, progress=False), "OutOfRangeError", "chunk_size"),
+    "solve_batch shape": (lambda: dampedra.solve_batch(np.zeros((3, 7)), 1.0, 2.0, 1.0), "ShapeError", "states"),
+    "solve_batch nan row": (lambda: dampedra.solve_batch(np.full((2, 8), NAN), 1.0, 2.0, 1.0), "NonFiniteError",
+                            "states"),
+    "solve_batch huge row": (lambda: dampedra.solve_batch(np.full((2, 8), 1e200), 1.0, 2.0, 1.0), "MagnitudeError",
+                             "states"),
+    "residual batch shape": (lambda: dampedra.isaacs_residual_batch(np.zeros((3, 9)), 1.0, 2.0, 1.0), "ShapeError",
+                             "states"),
+    "team without attackers": (lambda: dampedra.TeamGame([], [D], 1.0), "ShapeError", "attackers"),
+    "team thrust order": (lambda: dampedra.TeamGame([D], [P], 1.0), "ThrustOrderError", "defenders[0]"),
+    "team damping": (lambda: dampedra.TeamGame([P], [D], NAN), "NonFiniteError", "damping"),
+    "team monte carlo thrust": (lambda: dampedra.monte_carlo_teams(8, 2, 2, attacker_accel=3.0, progress=False),
+                                "ThrustOrderError", "attacker_accel"),
+    "region resolution": (lambda: G.region_map((-1, 1, -1, 1), 0, progress=False), "OutOfRangeError", "resolution"),
 }
 
 

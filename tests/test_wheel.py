@@ -35,7 +35,7 @@ def _run(cmd: list[str], cwd: Path, env: dict[str, str], timeout: float) -> subp
 def test_manylinux2014_wheel_installs_and_runs_in_a_fresh_venv(tmp_path: Path) -> None:
     dist = tmp_path / "dist"
     build_env = dict(os.environ)
-    _run(["maturin", "build", "--release", "--zig", "--compatibility", "manylinux2014", "-o", str(dist)],
+    _run(["maturin", "build", "--zig", "--compatibility", "manylinux2014", "-o", str(dist)],
          cwd=ROOT, env=build_env, timeout=1800)
     wheels = sorted(dist.glob("*.whl"))
     assert len(wheels) == 1, wheels

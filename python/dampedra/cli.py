@@ -152,7 +152,7 @@ def _read_state(path: str):
     """The game of a --state JSON file."""
     import json
 
-    from .persist import game_from_dict
+    from .game import Game
 
     chk.input_file(path, "--state")
     try:
@@ -161,7 +161,7 @@ def _read_state(path: str):
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise CliError(f"--state: {path} is not a JSON file: {exc}") from None
     try:
-        return game_from_dict(data)
+        return Game.from_dict(data)
     except (TypeError, ValueError) as exc:
         raise CliError(f"--state: {path}: {exc}") from None
 

@@ -174,6 +174,64 @@ class Game:
 
         return isaacs_residual(self, include_r_iii, RESIDUAL_STEP if step is None else step)
 
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON state format (the CLI's ``--state`` files, the explorer's state, the
+        game inside every saved result)::
+
+            {"attacker": {"position": [x, y], "velocity": [vx, vy], "max_accel": u_A},
+             "defender": {"position": [x, y], "velocity": [vx, vy], "max_accel": u_D},
+             "mu": mu, "target": [x, y]}
+        """
+        def player(p: Player) -> dict[str, Any]:
+            return {"position": list(p.position), "velocity": list(p.velocity), "max_accel": p.max_accel}
+
+        return {"attacker": player(self.attacker), "defender": player(self.defender), "mu": self.damping,
+                "target": list(self.target)}
+
+    @classmethod
+    def from_dict(cls, obj: Any) -> "Game":
+        """The game of a state in the format of :meth:`to_dict`: the package's one parser
+        of state files.
+
+        ``obj`` is the dict or its JSON text, at top level or under a ``"game"`` key (so a
+        file that also holds a solution is accepted); ``mu`` (also read as ``damping``)
+        defaults to 1 and ``target`` to the origin. Raises ValueError naming the missing
+        or bad key.
+        """
+        import json
+
+        if isinstance(obj, (str, bytes)):
+            try:
+                obj = json.loads(obj)
+            except json.JSONDecodeError as exc:
+                raise ValueError(f"the state is not valid JSON: {exc}") from None
+        if not isinstance(obj, dict):
+            raise ValueError(f"the state must be a JSON object, got {type(obj).__name__}")
+        if "attacker" not in obj and isinstance(obj.get("game"), dict):
+            obj = obj["game"]
+        for key in ("attacker", "defender"):
+            if key not in obj:
+                raise ValueError(f"the state has no {key!r} key (expected attacker, defender, mu, target)")
+
+        def player(d: Any, who: str) -> Player:
+            if not isinstance(d, dict):
+                raise ValueError(f"state[{who!r}] must be an object with position, velocity and max_accel")
+            for k in ("position", "velocity", "max_accel"):
+                if k not in d:
+                    raise ValueError(f"state[{who!r}] has no {k!r}")
+            try:
+                return Player(tuple(d["position"]), tuple(d["velocity"]), d["max_accel"])
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"state[{who!r}]: {exc}") from None
+
+        a, d = player(obj["attacker"], "attacker"), player(obj["defender"], "defender")
+        mu = obj.get("mu", obj.get("damping", 1.0))
+        target = obj.get("target", (0.0, 0.0))
+        try:
+            return cls(a, d, mu, tuple(target) if isinstance(target, (list, tuple)) else target)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"state: {exc}") from None
+
     @classmethod
     def paper_case(cls, case: int) -> "Game":
         """The paper's game states (u_A = 1, u_D = 2, mu = 1, target at the origin):

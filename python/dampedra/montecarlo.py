@@ -28,6 +28,8 @@ from . import _core
 from ._validate import (
     MAX_MAGNITUDE,
     MagnitudeError,
+    NonFiniteError,
+    ShapeError,
     as_float_array,
     finite_scalar,
     named_error,
@@ -98,17 +100,19 @@ def _check_states(states: Any, name: str = "states", offset: int = 0) -> np.ndar
     reported plus ``offset`` (for the rows of a chunk)."""
     arr = as_float_array(states, name)
     if arr.ndim != 2 or arr.shape[1] != 8:
-        raise ValueError(f"{name} must have shape (N, 8) = (xA, yA, vxA, vyA, xD, yD, vxD, vyD) per row, got {arr.shape}")
+        raise named_error(ShapeError(f"{name} must have shape (N, 8) = (xA, yA, vxA, vyA, xD, yD, vxD, vyD) per row, "
+                                     f"got {arr.shape}"), name)
     bad = ~np.all(np.isfinite(arr), axis=1)
     if bad.any():
         rows = np.nonzero(bad)[0] + offset
         shown = ", ".join(str(int(r)) for r in rows[:10]) + (", ..." if rows.size > 10 else "")
-        raise ValueError(f"{name} has {rows.size} row(s) with NaN or infinite values: rows {shown}")
+        raise named_error(NonFiniteError(f"{name} has {rows.size} row(s) with NaN or infinite values: rows {shown}"),
+                          name)
     big = np.abs(arr).max(axis=1) > MAX_MAGNITUDE if arr.size else np.zeros(0, bool)
     if big.any():
         rows = np.nonzero(big)[0] + offset
-        raise MagnitudeError(f"{name} rows {', '.join(str(int(r)) for r in rows[:10])} exceed "
-                             f"{MAX_MAGNITUDE:g} in magnitude (rescale the units)")
+        raise named_error(MagnitudeError(f"{name} rows {', '.join(str(int(r)) for r in rows[:10])} exceed "
+                                         f"{MAX_MAGNITUDE:g} in magnitude (rescale the units)"), name)
     same = np.all(arr[:, 0:2] == arr[:, 4:6], axis=1) if arr.size else np.zeros(0, bool)
     if same.any():
         row = int(np.nonzero(same)[0][0])

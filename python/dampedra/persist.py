@@ -6,7 +6,7 @@ array ``header``: a JSON string with
 * ``format`` (``"dampedra-result"``) and ``format_version`` (:data:`FORMAT_VERSION`);
 * ``kind``: the result's class name (one of :func:`kinds`);
 * ``dampedra_version``: the package version that wrote it;
-* the result's own fields: the game (layout of :func:`game_to_dict`), strategies,
+* the result's own fields: the game (layout of :meth:`dampedra.Game.to_dict`), strategies,
   parameters (``dt``, radii, ``t_max``), the sampler and the exact integer seed (a
   decimal string, never a float), and so on.
 
@@ -27,7 +27,7 @@ from typing import Any, Callable, Optional, Union
 
 import numpy as np
 
-__all__ = ["FORMAT", "FORMAT_VERSION", "Record", "kinds", "register", "load", "game_to_dict", "game_from_dict",
+__all__ = ["FORMAT", "FORMAT_VERSION", "Record", "kinds", "register", "load",
            "to_json", "from_json", "write"]
 
 #: The ``format`` entry of every header.
@@ -86,7 +86,7 @@ def to_json(v: Any) -> Any:
         return {"__items__": [[to_json(k), to_json(x)] for k, x in v.items()]}
     kind = type(v).__name__
     if kind in _KINDS and isinstance(v, _KINDS[kind][0]):
-        return {"__kind__": kind, "fields": v.to_dict()}
+        return {"__kind__": kind, "fields": v.to_dict()}  # type: ignore[attr-defined]
     raise TypeError(f"cannot store a {kind} in a result file")
 
 
@@ -164,53 +164,6 @@ class Record:
         d = dict(head.get("fields", {}))
         d.update({k: {"__ndarray__": v.dtype.str, "shape": list(v.shape), "data": v} for k, v in arrays.items()})
         return cls.from_dict(d)
-
-
-def game_to_dict(game: Any) -> dict[str, Any]:
-    """A game as the state-file layout shared by the CLI's ``--state`` and the explorer::
-
-        {"attacker": {"position": [x, y], "velocity": [vx, vy], "max_accel": u_A},
-         "defender": {"position": [x, y], "velocity": [vx, vy], "max_accel": u_D},
-         "mu": mu, "target": [x, y]}
-    """
-
-    def player(p: Any) -> dict[str, Any]:
-        return {"position": list(p.position), "velocity": list(p.velocity), "max_accel": p.max_accel}
-
-    return {"attacker": player(game.attacker), "defender": player(game.defender), "mu": game.damping,
-            "target": list(game.target)}
-
-
-def game_from_dict(d: Any) -> Any:
-    """The :class:`dampedra.Game` of a :func:`game_to_dict` dict (also accepted under a
-    ``"game"`` key, and with ``damping`` for ``mu``; ``mu`` defaults to 1 and ``target``
-    to the origin). Errors name the missing or bad key."""
-    from .game import Game, Player
-
-    if isinstance(d, dict) and "game" in d and isinstance(d["game"], dict):
-        d = d["game"]
-    if not isinstance(d, dict):
-        raise ValueError(f"a game must be a JSON object with attacker and defender, got {type(d).__name__}")
-
-    def player(name: str) -> Any:
-        p = d.get(name)
-        if not isinstance(p, dict):
-            raise ValueError(f"the game needs {name!r}: {{\"position\": [x, y], \"velocity\": [vx, vy], "
-                             f"\"max_accel\": u}}")
-        for key in ("position", "velocity", "max_accel"):
-            if key not in p:
-                raise ValueError(f"{name} needs the key {key!r}")
-        try:
-            return Player(p["position"], p["velocity"], p["max_accel"])
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{name}: {exc}") from None
-
-    a, b = player("attacker"), player("defender")
-    mu: Any = d.get("mu", d.get("damping", 1.0))
-    try:
-        return Game(a, b, mu, d.get("target", (0.0, 0.0)))
-    except (TypeError, ValueError) as exc:
-        raise ValueError(str(exc)) from None
 
 
 def write(path: PathLike, kind: str, header: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:

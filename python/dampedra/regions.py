@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any, Optional, Sequence, Union
 import numpy as np
 
 from . import _core
-from ._validate import points_array, positive_int, real
+from ._validate import OutOfRangeError, named_error, points_array, positive_int, real
 from .persist import Record, register
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -101,9 +101,11 @@ def check_resolution(resolution: Any) -> tuple[int, int]:
     else:
         raise TypeError(f"resolution must be an int N or a pair (nx, ny) of ints, got {resolution!r}")
     if nx < 1 or ny < 1:
-        raise ValueError(f"resolution must be at least 1 cell per side, got ({nx}, {ny})")
+        raise named_error(OutOfRangeError(f"resolution must be at least 1 cell per side, got ({nx}, {ny})"),
+                          "resolution")
     if nx * ny > MAX_CELLS:
-        raise ValueError(f"resolution {nx} x {ny} exceeds the maximum of {MAX_CELLS} cells")
+        raise named_error(OutOfRangeError(f"resolution {nx} x {ny} exceeds the maximum of {MAX_CELLS} cells"),
+                          "resolution")
     return nx, ny
 
 
@@ -189,21 +191,18 @@ class RegionMap:
         return arrays
 
     def _header(self) -> dict[str, Any]:
-        from .persist import game_to_dict
-
         ny, nx = self.labels.shape
-        return {"game": game_to_dict(self.game), "extent": list(self.extent), "resolution": [nx, ny],
+        return {"game": self.game.to_dict(), "extent": list(self.extent), "resolution": [nx, ny],
                 "masks": self.in_mrr_attacker is not None,
                 "label_names": {lab.name: int(lab) for lab in RegionLabel}}
 
     @classmethod
     def _from_parts(cls, head: dict[str, Any], arrays: dict[str, Any]) -> "RegionMap":
         from .game import Game, Player
-        from .persist import game_from_dict
 
         try:
             if head.get("game") is not None:
-                game = game_from_dict(head["game"])
+                game = Game.from_dict(head["game"])
             else:  # files written before the header: the game as arrays
                 a, d = np.asarray(arrays["attacker"], float), np.asarray(arrays["defender"], float)
                 game = Game(Player((a[0], a[1]), (a[2], a[3]), a[4]), Player((d[0], d[1]), (d[2], d[3]), d[4]),

@@ -259,11 +259,9 @@ class SimulationResult:
     # ------------------------------------------------------------------ persistence
 
     def _header(self) -> dict[str, Any]:
-        from .persist import game_to_dict
-
         return {
             "ending": self.ending, "final_distance": self.final_distance, "end_time": self.end_time,
-            "game": None if self.game is None else game_to_dict(self.game),
+            "game": None if self.game is None else self.game.to_dict(),
             "attacker_strategy": self.attacker_strategy, "defender_strategy": self.defender_strategy,
             "dt": self.dt, "capture_radius": self.capture_radius, "target_radius": self.target_radius,
             "t_max": self.t_max,
@@ -271,7 +269,7 @@ class SimulationResult:
 
     @classmethod
     def _from_parts(cls, head: dict[str, Any], arrays: dict[str, Any]) -> "SimulationResult":
-        from .persist import game_from_dict
+        from .game import Game
 
         try:
             arrs = {k: np.asarray(arrays[k], dtype=np.float64) for k in SIM_ARRAYS}
@@ -289,7 +287,7 @@ class SimulationResult:
                 arrs["terminal_points"] = arrs["terminal_points"].reshape(-1, 2)
             return cls(**arrs, ending=str(head["ending"] if "ending" in head else head["outcome"]),
                        final_distance=float(head["final_distance"]), end_time=float(head["end_time"]),
-                       game=None if head.get("game") is None else game_from_dict(head["game"]),
+                       game=None if head.get("game") is None else Game.from_dict(head["game"]),
                        attacker_strategy=str(head.get("attacker_strategy", "")),
                        defender_strategy=str(head.get("defender_strategy", "")),
                        dt=opt("dt"), capture_radius=opt("capture_radius"), target_radius=opt("target_radius"),

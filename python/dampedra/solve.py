@@ -235,10 +235,8 @@ class Solution:
 
         Keys: the attributes above (tuples as lists, a NaN ``hamiltonian`` as None),
         ``certified``, and ``game`` in the state-file layout (see
-        :func:`dampedra.persist.game_to_dict`), None when unknown.
+        :meth:`dampedra.Game.to_dict`), None when unknown.
         """
-        from .persist import game_to_dict
-
         d: dict[str, Any] = {
             "winner": self.winner,
             "strategy": self.strategy,
@@ -266,7 +264,7 @@ class Solution:
             ],
             "safe": self.safe,
             "include_r_iii": self.include_r_iii,
-            "game": None if self.game is None else game_to_dict(self.game),
+            "game": None if self.game is None else self.game.to_dict(),
         }
         return d
 
@@ -274,7 +272,7 @@ class Solution:
     def from_dict(cls, d: dict[str, Any]) -> "Solution":
         """The solution of a :meth:`to_dict` dict (also the former keys ``outcome``,
         ``attacker_accel`` and ``defender_accel``)."""
-        from .persist import game_from_dict
+        from .game import Game
 
         if not isinstance(d, dict):
             raise TypeError(f"a solution dict must be a dict, got {type(d).__name__}")
@@ -312,7 +310,7 @@ class Solution:
                 ),
                 safe=bool(d.get("safe", False)),
                 include_r_iii=bool(d.get("include_r_iii", True)),
-                game=None if d.get("game") is None else game_from_dict(d["game"]),
+                game=None if d.get("game") is None else Game.from_dict(d["game"]),
             )
         except KeyError as exc:
             raise ValueError(f"a solution dict needs the key {exc.args[0]!r}") from None

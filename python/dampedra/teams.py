@@ -20,7 +20,7 @@ from typing import Any, Callable, Optional, Sequence
 import numpy as np
 
 from . import _core
-from ._validate import check_steps, finite_scalar, named_error, nonnegative_int, positive_int, same_point_error, vector2
+from ._validate import ShapeError, check_steps, finite_scalar, named_error, nonnegative_int, positive_int, same_point_error, vector2
 from .persist import Record, register
 from .game import Game, Player
 from .solve import OUTCOMES, WINNER_CODES, caveat_names
@@ -158,7 +158,7 @@ class TeamGame:
         attackers, defenders = list(attackers), list(defenders)
         for name, ps in (("attackers", attackers), ("defenders", defenders)):
             if not ps:
-                raise ValueError(f"{name} must hold at least one Player")
+                raise named_error(ShapeError(f"{name} must hold at least one Player"), name)
             for k, p in enumerate(ps):
                 if not isinstance(p, Player):
                     raise TypeError(f"{name}[{k}] must be a dampedra.Player, got {type(p).__name__}")
@@ -171,10 +171,10 @@ class TeamGame:
                     _core.check_game((a.position, a.velocity, a.max_accel), (d.position, d.velocity, d.max_accel),
                                      self.damping, self.target)
                 except _core.InvalidArgumentError as exc:
-                    raise named_error(type(exc)(f"defender {j} against attacker {i}: {exc}"),
+                    raise named_error(type(exc)(f"defenders[{j}] against attackers[{i}]: {exc}"),
                                  f"defenders[{j}]") from None
                 if tuple(a.position) == tuple(d.position):
-                    raise same_point_error(a.position, f" of defender {j} (attacker {i})")
+                    raise named_error(same_point_error(a.position, f" of defenders[{j}] (attackers[{i}])"), f"defenders[{j}]")
         self.attackers = tuple(attackers)
         self.defenders = tuple(defenders)
 
@@ -183,7 +183,7 @@ class TeamGame:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready dict: the players in the layout of
-        :func:`dampedra.persist.game_to_dict`, ``mu`` and ``target``."""
+        :meth:`dampedra.Game.to_dict`, ``mu`` and ``target``."""
         def player(p: Player) -> dict[str, Any]:
             return {"position": list(p.position), "velocity": list(p.velocity), "max_accel": p.max_accel}
 

@@ -486,17 +486,24 @@ fn given_controls(
                 return Ok(None);
             }
             // into the disk as the environments' actions are; NaN or infinite refused
-            clip_to_disk(u, players[k].max_accel)
-                .map(Some)
-                .ok_or_else(|| {
-                    out_of_range(
-                        &format!("{name}[{k}]"),
-                        "a finite control",
-                        format!("({}, {})", u.x, u.y),
-                    )
-                })
+            clipped(name, k, u, players[k].max_accel).map(Some)
         })
         .collect()
+}
+
+/// A control row mapped into the disk `|u| <= u_max` (`clip_to_disk`), or the error that
+/// names the row `name[k]` when an entry is NaN or infinite: the one check of every
+/// control a caller gives (team steps, environments, `clip_controls`).
+fn clipped(name: &str, k: usize, u: Vec2, u_max: f64) -> PyResult<Vec2> {
+    clip_to_disk(u, u_max).ok_or_else(|| {
+        CoreError::invalid(
+            ErrorKind::NotFinite,
+            format!("{name}[{k}]"),
+            "finite",
+            format!("({}, {})", num(u.x), num(u.y)),
+        )
+        .into()
+    })
 }
 
 /// One zero-order-hold step of a team game: every named pair solved once (in parallel),
@@ -689,17 +696,7 @@ fn env_controls(
     let s = contiguous(name, a)?;
     s.chunks_exact(2)
         .enumerate()
-        .map(|(k, u)| {
-            clip_to_disk(Vec2::new(u[0], u[1]), u_max).ok_or_else(|| {
-                CoreError::invalid(
-                    ErrorKind::NotFinite,
-                    format!("{name}[{k}]"),
-                    "finite",
-                    format!("({}, {})", num(u[0]), num(u[1])),
-                )
-                .into()
-            })
-        })
+        .map(|(k, u)| clipped(name, k, Vec2::new(u[0], u[1]), u_max))
         .collect()
 }
 

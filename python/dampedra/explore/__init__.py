@@ -61,80 +61,17 @@ ON_TARGET_SHARE = 1e-3
 
 
 def state_to_json(game: Game) -> dict[str, Any]:
-    """The JSON state format of a game state (shared with the CLI's ``--state``).
-
-    Parameters
-    ----------
-    game : Game
-
-    Returns
-    -------
-    dict
-        ``{"attacker": {"position": [x, y], "velocity": [vx, vy], "max_accel": u_A},
-        "defender": {...}, "mu": mu, "target": [x, y]}``, ready for :func:`json.dump`.
-    """
+    """The JSON state format of a game state (:meth:`dampedra.Game.to_dict`), ready for
+    :func:`json.dump`."""
     if not isinstance(game, Game):
         raise TypeError(f"game must be a dampedra.Game, got {type(game).__name__}")
-
-    def player(p: Player) -> dict[str, Any]:
-        return {"position": list(p.position), "velocity": list(p.velocity), "max_accel": p.max_accel}
-
-    return {
-        "attacker": player(game.attacker),
-        "defender": player(game.defender),
-        "mu": game.damping,
-        "target": list(game.target),
-    }
+    return game.to_dict()
 
 
 def state_from_json(obj: Any) -> Game:
-    """The game state of a JSON state (the inverse of :func:`state_to_json`).
-
-    Parameters
-    ----------
-    obj : dict or str
-        A dict with the keys ``attacker``, ``defender``, ``mu`` (optional, default 1) and
-        ``target`` (optional, default the origin), at top level or under a ``"game"`` key
-        (so a file that also holds a solution is accepted), or the JSON text of one.
-        A player is ``{"position": [x, y], "velocity": [vx, vy], "max_accel": u}``.
-
-    Raises
-    ------
-    ValueError
-        Naming the missing or bad key.
-    """
-    if isinstance(obj, (str, bytes)):
-        try:
-            obj = json.loads(obj)
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"the state is not valid JSON: {exc}") from None
-    if not isinstance(obj, dict):
-        raise ValueError(f"the state must be a JSON object, got {type(obj).__name__}")
-    if "attacker" not in obj and isinstance(obj.get("game"), dict):
-        obj = obj["game"]
-    for key in ("attacker", "defender"):
-        if key not in obj:
-            raise ValueError(f"the state has no {key!r} key (expected attacker, defender, mu, target)")
-
-    def player(d: Any, who: str) -> Player:
-        if not isinstance(d, dict):
-            raise ValueError(f"state[{who!r}] must be an object with position, velocity and max_accel")
-        for k in ("position", "velocity", "max_accel"):
-            if k not in d:
-                raise ValueError(f"state[{who!r}] has no {k!r}")
-        try:
-            return Player(tuple(d["position"]), tuple(d["velocity"]), d["max_accel"])
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"state[{who!r}]: {exc}") from None
-
-    a = player(obj["attacker"], "attacker")
-    d = player(obj["defender"], "defender")
-    mu = obj.get("mu", obj.get("damping", 1.0))
-    target = obj.get("target", (0.0, 0.0))
-    try:
-        return Game(a, d, mu, tuple(target))
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"state: {exc}") from None
+    """The game state of a JSON state, dict or text (:meth:`dampedra.Game.from_dict`, the
+    package's one parser of state files); raises ValueError naming the missing or bad key."""
+    return Game.from_dict(obj)
 
 
 def save_state(game: Game, path: Union[str, os.PathLike]) -> None:
@@ -348,7 +285,7 @@ def add_explore_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def _initial_game(args: argparse.Namespace) -> Game:
-    from ..cli import CliError
+    from .._clicheck import CliError
 
     if args.case is not None and args.state is not None:
         raise CliError("give either --case or --state, not both")
@@ -364,7 +301,7 @@ def _initial_game(args: argparse.Namespace) -> Game:
 
 def cmd_explore(args: argparse.Namespace) -> int:
     """``dampedra explore``: serve the explorer until Ctrl-C."""
-    from ..cli import CliError
+    from .._clicheck import CliError
 
     game = _initial_game(args)
     if not 0 <= args.port <= 65535:
