@@ -1760,6 +1760,25 @@ mod tests {
     }
 
     #[test]
+    fn paper_cases_2_and_3_as_the_paper_describes_them() {
+        // case 2 (the paper's second experiment): the real minimum lies in R_III, so the
+        // answer is MRR, and it is better for the attacker than ignoring R_III (the ADR
+        // answer); the MRR terminal point pairs an arriving root with a leaving one
+        let mrr = solve(case(2), Vec2::zeros(), true);
+        let adr = solve(case(2), Vec2::zeros(), false);
+        assert_eq!(mrr.winner, Winner::Defender);
+        assert_eq!((mrr.strategy, adr.strategy), (Strategy::Mrr, Strategy::Adr));
+        assert!(mrr.value < adr.value, "{} !< {}", mrr.value, adr.value);
+        assert!(mrr.attacker_accel < 1.0, "{}", mrr.attacker_accel);
+        assert!(mrr.caveats.contains(Caveat::MixedIndexPair));
+        // case 3 (the third experiment): the attacker's ADR terminal point lies in R_II
+        let s = solve(case(3), Vec2::zeros(), true);
+        assert_eq!((s.winner, s.strategy), (Winner::Defender, Strategy::Adr));
+        assert!(s.in_r_ii && s.caveats.contains(Caveat::TerminalPointInRII));
+        assert!(s.value > 1.0 && s.value.is_finite(), "{}", s.value);
+    }
+
+    #[test]
     fn controls_only_plays_exactly_the_full_solve() {
         // random states (ties and R_III among them), plain and safe, with and without
         // R_III: the same terminal point, time, thrusts, headings and outcome, bitwise
