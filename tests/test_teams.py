@@ -155,7 +155,7 @@ def test_team_step_matches_the_mpmath_closed_form():
 
 def test_faster_defenders_are_required():
     A = dampedra.Player((0, 0), (0, 0), 1.0)
-    with pytest.raises(ValueError, match="defender 1 .* attacker 0"):
+    with pytest.raises(ValueError, match=r"defenders\[1\] .* attackers\[0\]"):
         TeamGame([A], [dampedra.Player((1, 1), (0, 0), 2.0), dampedra.Player((1, 1), (0, 0), 1.0)], 1.0)
     with pytest.raises(ValueError, match="at least one"):
         TeamGame([], [dampedra.Player((1, 1), (0, 0), 2.0)], 1.0)
