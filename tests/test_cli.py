@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 
 import numpy as np
 import pytest
@@ -207,15 +208,22 @@ def test_bad_values_exit_2_with_a_message(args, text, capsys):
     assert text in err and "Traceback" not in err
 
 
-def test_reproduce_is_deterministic(reproduced, tmp_path, monkeypatch):
-    """A second run gives byte-identical report.md, table1.csv and table1.md (no wall
-    time in them); the report names the package version."""
-    monkeypatch.chdir(tmp_path)  # --out is created inside the current directory
+def test_reproduce_is_deterministic(reproduced, tmp_path):
+    """A second run gives byte-identical table1.csv and table1.md, and the same report.md
+    (no wall time in them); the report names the package version. The second run leaves
+    out the animations (half of its time): its report is the first one's without the
+    sections of the three GIFs, which come last."""
+    from dampedra.reproduce import reproduce
+
     outs = [reproduced, tmp_path / "b"]
-    assert main(["reproduce", "--out", str(outs[1]), "--resolution", "64", "-q"]) == 0
-    for name in ("report.md", "table1.csv", "table1.md"):
+    reproduce(outs[1], resolution=64, progress=False, animations=False)
+    for name in ("table1.csv", "table1.md"):
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
-    assert f"dampedra {dampedra.__version__}" in (outs[0] / "report.md").read_text()
+    full, short = ((o / "report.md").read_text() for o in outs)
+    assert full.startswith(short.rstrip("\n")), "the reports differ before the animations"
+    rest = full[len(short.rstrip("\n")):]
+    assert re.findall(r"^### (.+)$", rest, flags=re.M) == ["case1.gif", "case2.gif", "case3.gif"], rest
+    assert f"dampedra {dampedra.__version__}" in full
 
 
 def test_an_mrr_solution_says_why_it_is_not_certified_where_the_caveat_is_printed(capsys):

@@ -192,14 +192,15 @@ def test_safe_path_reaches_its_safe_value_whatever_the_defender_does():
     """The safe value's guarantee belongs to the open-loop path. Against the defender's
     best response, ``"safe_path"`` (held until its planned arrival) is at its safe
     terminal point when it planned to be (within a step's travel of the safe value),
-    while ``"safe"``, re-planned every step, is pushed off it (measured at 2,000
-    evaluations: 2.604 against 2.691, safe value 2.598). The final distances are both
+    while ``"safe"``, re-planned every step, is pushed off it (measured at 200
+    evaluations, dt = 0.01: 2.604 against 2.666, safe value 2.598; at 2,000: 2.604
+    against 2.691; at 120 the search does not yet push it off). The final distances are both
     larger: the best response declines the capture and the attacker's momentum carries
     it away from the target after its terminal point."""
     g = HELD_OFF
     safe = g.solve(safe=True)
     dt = 0.01
-    br = best_response(g, "defender", "safe_path", own="optimal", evaluations=300, restarts=1, dt=dt,
+    br = best_response(g, "defender", "safe_path", own="optimal", evaluations=200, restarts=1, dt=dt,
                        progress=False)
     sim = br.simulation  # the planned arrival is read from the attacker's own solve (the defender's is a plan)
     speed = np.hypot(*sim.attacker_velocities.T).max()
@@ -208,7 +209,7 @@ def test_safe_path_reaches_its_safe_value_whatever_the_defender_does():
     # the committed control is held until the planned arrival
     k = int(np.searchsorted(sim.times, sim.terminal_times[0] - 1e-12))
     assert np.array_equal(sim.attacker_controls[:k], np.repeat(sim.attacker_controls[:1], k, axis=0))
-    replanned = best_response(g, "defender", "safe", own="optimal", evaluations=300, restarts=1, dt=dt,
+    replanned = best_response(g, "defender", "safe", own="optimal", evaluations=200, restarts=1, dt=dt,
                               progress=False)
     pushed = _distance_at_first_arrival(g, replanned.simulation)
     assert pushed > held + 0.03, (pushed, held)
@@ -315,9 +316,10 @@ def test_best_response_against_a_callable_opponent_is_the_named_one(role):
 def test_pure_pursuit_attacker_is_exploitable_by_its_best_response():
     """Table 1 row 2: the attacker's pure pursuit against the optimal defender ends at
     0.853; its best response (started from its own pure-pursuit controls) gains at least
-    0.05 (constant headings alone reach the optimal pair's 0.785)."""
+    0.05 (constant headings alone reach the optimal pair's 0.785; measured: 0.065 at 150
+    evaluations, the same at 200)."""
     g = dampedra.Game.paper_case(1)
-    br = best_response(g, "attacker", "optimal", own="pure_pursuit", evaluations=400, restarts=0, dt=0.0025,
+    br = best_response(g, "attacker", "optimal", own="pure_pursuit", evaluations=150, restarts=0, dt=0.0025,
                        progress=False)
     assert abs(br.baseline - 0.853) < 0.01
     assert br.gain >= 0.05, br
