@@ -341,12 +341,19 @@ class BoxSampler:
             if box.shape != (2, 2) or not np.all(np.isfinite(box)) or np.any(box[:, 0] > box[:, 1]):
                 raise ValueError(f"{name} must be ((xmin, xmax), (ymin, ymax)) with min <= max, got {getattr(self, name)!r}")
             object.__setattr__(self, name, tuple(map(tuple, box.tolist())))
+        # the boxes' bounds as arrays, in the column order of a state (drawn from often,
+        # a few states at a time, by the environments' resets)
+        object.__setattr__(self, "_bounds", tuple(
+            (np.array([b[0] for b in getattr(self, name)]), np.array([b[1] for b in getattr(self, name)]))
+            for name in ("attacker_position", "attacker_velocity", "defender_position", "defender_velocity")))
+        object.__setattr__(self, "_row", tuple(np.concatenate([b[i] for b in self._bounds]) for i in (0, 1)))  # type: ignore[attr-defined]
 
     def __call__(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        if n == 1:  # the same draws in the same order as the blocks below, in one call
+            return rng.uniform(*self._row, size=(1, 8))  # type: ignore[attr-defined]
         out = np.empty((n, 8))
-        for k, name in enumerate(("attacker_position", "attacker_velocity", "defender_position", "defender_velocity")):
-            box = np.asarray(getattr(self, name))
-            out[:, 2 * k : 2 * k + 2] = rng.uniform(box[:, 0], box[:, 1], size=(n, 2))
+        for k, (lo, hi) in enumerate(self._bounds):  # type: ignore[attr-defined]
+            out[:, 2 * k : 2 * k + 2] = rng.uniform(lo, hi, size=(n, 2))
         return out
 
 
