@@ -166,6 +166,25 @@ struct Eval {
     scale: f64,
 }
 
+/// The final bracket `[lo, hi]` of the point where `right` turns true (false at `lo`, true
+/// at `hi`, one change), halved until its midpoint is no double strictly inside: the
+/// crate's one plain bisection (the in-step event times of the simulation, the turning
+/// points of the `T*` profile). The caller takes the end it needs (`hi`: `right` holds
+/// there) or the midpoint.
+pub fn bisect_bracket(mut lo: f64, mut hi: f64, right: impl Fn(f64) -> bool) -> (f64, f64) {
+    loop {
+        let m = 0.5 * (lo + hi);
+        if !(m > lo && m < hi) {
+            return (lo, hi);
+        }
+        if right(m) {
+            hi = m;
+        } else {
+            lo = m;
+        }
+    }
+}
+
 /// Safeguarded Newton on a function with exactly one sign change in `[lo, hi]`.
 /// `f` returns `(value, derivative)` from the kinematics at t (of damping `mu`); `s_lo`
 /// is the sign of the value on the left.

@@ -4,7 +4,7 @@
 
 use crate::error::{check_range, num, CoreError, ErrorKind};
 use crate::kinematics::{check_damping, Player};
-use crate::roots::{Hint, Roots, Shape};
+use crate::roots::{bisect_bracket, Hint, Roots, Shape};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tangency {
@@ -138,19 +138,11 @@ impl GameState {
 }
 
 /// The point where `right` turns true on `[lo, hi]` (false at `lo`, true at `hi`, one
-/// change), by bisection to the rounding width.
-fn bisect(mut lo: f64, mut hi: f64, right: impl Fn(f64) -> bool) -> f64 {
-    loop {
-        let m = 0.5 * (lo + hi);
-        if !(m > lo && m < hi) {
-            return m;
-        }
-        if right(m) {
-            hi = m;
-        } else {
-            lo = m;
-        }
-    }
+/// change), by bisection to the rounding width: the midpoint of the final bracket of
+/// [`bisect_bracket`].
+fn bisect(lo: f64, hi: f64, right: impl Fn(f64) -> bool) -> f64 {
+    let (lo, hi) = bisect_bracket(lo, hi, right);
+    0.5 * (lo + hi)
 }
 
 /// [`bisect`] on `[lo, inf)` where `right` is false at `lo` and true for all large t:

@@ -2,6 +2,7 @@
 //! controls come within a radius (see the module docs of [`crate::sim`]).
 
 use super::*;
+use crate::roots::bisect_bracket;
 
 /// Relative rounding slack of the event search's bounds (the computed `r` and `r'` carry
 /// a few ulp of the size of their terms).
@@ -99,17 +100,7 @@ pub fn first_event(a: Vec2, b: Vec2, c: Vec2, radius: f64, mu: f64, h: f64) -> O
 }
 
 /// The crossing of `q` on `[lo, hi]` (`q(lo) > 0 >= q(hi)`, one crossing), by bisection to
-/// the rounding width; the returned time has `q <= 0`.
-pub(super) fn bisect_crossing(mut lo: f64, mut hi: f64, q: &impl Fn(f64) -> f64) -> f64 {
-    loop {
-        let mid = 0.5 * (lo + hi);
-        if !(mid > lo && mid < hi) {
-            return hi;
-        }
-        if q(mid) <= 0.0 {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
+/// the rounding width ([`bisect_bracket`]); the returned time has `q <= 0`.
+pub(super) fn bisect_crossing(lo: f64, hi: f64, q: &impl Fn(f64) -> f64) -> f64 {
+    bisect_bracket(lo, hi, |t| q(t) <= 0.0).1
 }
