@@ -350,7 +350,8 @@ class BoxSampler:
 
     def __call__(self, rng: np.random.Generator, n: int) -> np.ndarray:
         if n == 1:  # the same draws in the same order as the blocks below, in one call
-            return rng.uniform(*self._row, size=(1, 8))  # type: ignore[attr-defined]
+            lo8, hi8 = self._row  # type: ignore[attr-defined]
+            return rng.uniform(lo8, hi8, size=(1, 8))
         out = np.empty((n, 8))
         for k, (lo, hi) in enumerate(self._bounds):  # type: ignore[attr-defined]
             out[:, 2 * k : 2 * k + 2] = rng.uniform(lo, hi, size=(n, 2))
