@@ -1,5 +1,5 @@
 //! dampedra core: reach-avoid games between players with damped double integrator
-//! dynamics. Pure Rust (no Python types); the binding lives in `python.rs` behind the
+//! dynamics. Pure Rust (no Python types); the binding lives in `python/` behind the
 //! `python` feature.
 
 // `!(x > y)` is deliberate throughout: it is true for NaN, which must take the safe branch.

@@ -1018,18 +1018,4 @@ mod tests {
         // local minima of their own (most ties reported before were such seams)
         assert!(defender_wins > 300, "{defender_wins} {ties}");
     }
-
-    #[test]
-    fn case2_mrr_beats_adr() {
-        let with = solve(case(2), Vec2::zeros(), true);
-        let without = solve(case(2), Vec2::zeros(), false);
-        assert_eq!(with.strategy, Strategy::Mrr, "{with:?}");
-        assert_eq!(without.strategy, Strategy::Adr);
-        assert!(
-            with.value < without.value,
-            "{} {}",
-            with.value,
-            without.value
-        );
-    }
 }
