@@ -13,11 +13,9 @@
 //! mean that V jumps or has a kink within the steps: the residual then reports that
 //! instead of a number.
 
-use rayon::prelude::*;
-
 use crate::error::{CoreError, Stop};
 use crate::kinematics::Vec2;
-use crate::solve::{solve, state_row, Winner};
+use crate::solve::{per_row, solve, state_row, Winner};
 use crate::tangency::GameState;
 
 /// Default step of the central differences (the second step is half of it), relative to
@@ -153,11 +151,8 @@ pub fn isaacs_residual_many(
     out: &mut [Residual],
     stop: &Stop,
 ) -> Result<(), CoreError> {
-    out.par_iter_mut().enumerate().try_for_each(|(i, o)| {
-        stop.check()?;
-        let game = state_row(&states[8 * i..8 * i + 8], ua, ud, mu);
-        *o = isaacs_residual(game, target, include_r_iii, step);
-        Ok(())
+    per_row(states, ua, ud, mu, out, stop, |game| {
+        isaacs_residual(game, target, include_r_iii, step)
     })
 }
 

@@ -777,13 +777,26 @@ pub fn solve_many(
     out: &mut [Solution],
     stop: &Stop,
 ) -> Result<(), CoreError> {
+    per_row(states, ua, ud, mu, out, stop, |g| {
+        solve(g, target, include_r_iii)
+    })
+}
+
+/// `f` of the game state of every batch row (see [`state_row`]) into `out`, in parallel;
+/// stops with [`CoreError::Interrupted`] at the next row once `stop` is requested. The
+/// loop of the batch entry points ([`solve_many`], the Isaacs residual's).
+pub fn per_row<T: Send>(
+    states: &[f64],
+    ua: f64,
+    ud: f64,
+    mu: f64,
+    out: &mut [T],
+    stop: &Stop,
+    f: impl Fn(GameState) -> T + Sync,
+) -> Result<(), CoreError> {
     out.par_iter_mut().enumerate().try_for_each(|(i, o)| {
         stop.check()?;
-        *o = solve(
-            state_row(&states[8 * i..8 * i + 8], ua, ud, mu),
-            target,
-            include_r_iii,
-        );
+        *o = f(state_row(&states[8 * i..8 * i + 8], ua, ud, mu));
         Ok(())
     })
 }
@@ -879,17 +892,10 @@ mod tests {
         let mut rnd = uniform(4242);
         let (mut zones, mut changed) = (0usize, 0usize);
         for _ in 0..60 {
+            let (attacker, defender) = random_players(&mut rnd);
             let g = GameState {
-                attacker: Player::new(
-                    [rnd(-2.0, 2.0), rnd(-2.0, 2.0)],
-                    [rnd(-1.5, 1.5), rnd(-1.5, 1.5)],
-                    1.0,
-                ),
-                defender: Player::new(
-                    [rnd(-2.0, 2.0), rnd(-2.0, 2.0)],
-                    [rnd(-1.5, 1.5), rnd(-1.5, 1.5)],
-                    2.0,
-                ),
+                attacker,
+                defender,
                 mu: [0.0, 0.5, 1.0, 2.0][(rnd(0.0, 4.0) as usize).min(3)],
             };
             let sv = Solver::new(g, Vec2::new(rnd(-0.5, 0.5), rnd(-0.5, 0.5)), false);
@@ -920,6 +926,17 @@ mod tests {
         }
         assert!(zones >= 50, "only {zones} simple zones");
         assert!(changed > 0, "no simple zone held a change");
+    }
+
+    /// The players of a random test state: positions in [-2, 2]^2, velocities in
+    /// [-1.5, 1.5]^2, thrust bounds 1 and 2 (drawn in that order).
+    fn random_players(rnd: &mut impl FnMut(f64, f64) -> f64) -> (Player, Player) {
+        let mut player = |u| {
+            let x = [rnd(-2.0, 2.0), rnd(-2.0, 2.0)];
+            Player::new(x, [rnd(-1.5, 1.5), rnd(-1.5, 1.5)], u)
+        };
+        let a = player(1.0);
+        (a, player(2.0))
     }
 
     #[test]
@@ -958,17 +975,10 @@ mod tests {
         let mut states: Vec<(GameState, Vec2)> =
             (1..=3).map(|n| (case(n), Vec2::zeros())).collect();
         for i in 0..120 {
+            let (attacker, defender) = random_players(&mut rnd);
             let g = GameState {
-                attacker: Player::new(
-                    [rnd(-2.0, 2.0), rnd(-2.0, 2.0)],
-                    [rnd(-1.5, 1.5), rnd(-1.5, 1.5)],
-                    1.0,
-                ),
-                defender: Player::new(
-                    [rnd(-2.0, 2.0), rnd(-2.0, 2.0)],
-                    [rnd(-1.5, 1.5), rnd(-1.5, 1.5)],
-                    2.0,
-                ),
+                attacker,
+                defender,
                 mu: [0.0, 0.3, 1.0, 3.0][i % 4],
             };
             states.push((g, Vec2::new(rnd(-1.0, 1.0), rnd(-1.0, 1.0))));
