@@ -177,8 +177,8 @@ pub fn expert(s: &[f64; 8], role: Role, c: &EnvConstants) -> Expert {
     let g = players(s, c);
     let sol = Solver::new(g, c.target, true).solve();
     let (accel, heading) = match role {
-        Role::Attacker => (sol.attacker_accel, sol.attacker_heading),
-        Role::Defender => (sol.defender_accel, sol.defender_heading),
+        Role::Attacker => (sol.attacker_thrust, sol.attacker_heading),
+        Role::Defender => (sol.defender_thrust, sol.defender_heading),
     };
     let n = heading.x.hypot(heading.y);
     let unit = if n > 0.0 && n.is_finite() {

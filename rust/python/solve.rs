@@ -56,11 +56,11 @@ impl SolutionRecord {
     }
     #[getter]
     fn attacker_thrust(&self) -> f64 {
-        self.s.attacker_accel
+        self.s.attacker_thrust
     }
     #[getter]
     fn defender_thrust(&self) -> f64 {
-        self.s.defender_accel
+        self.s.defender_thrust
     }
     #[getter]
     fn index_pair(&self) -> (u8, u8) {

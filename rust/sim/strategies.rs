@@ -209,8 +209,8 @@ pub fn named_control(name: Named, role: Role, s: &State, cache: &mut SolveCache)
         Role::Defender => (&g.defender, &g.attacker),
     };
     let from_solution = |sol: &Solution| match role {
-        Role::Attacker => thrust_vector(sol.attacker_accel, sol.attacker_heading),
-        Role::Defender => thrust_vector(sol.defender_accel, sol.defender_heading),
+        Role::Attacker => thrust_vector(sol.attacker_thrust, sol.attacker_heading),
+        Role::Defender => thrust_vector(sol.defender_thrust, sol.defender_heading),
     };
     match name {
         Named::Optimal | Named::Adr | Named::Safe => {
@@ -252,7 +252,7 @@ pub fn named_control(name: Named, role: Role, s: &State, cache: &mut SolveCache)
         Named::Intercept => {
             let sol = cache.get(s, true, false);
             let tf = sol.terminal_time;
-            let ua = sol.attacker_heading * sol.attacker_accel;
+            let ua = sol.attacker_heading * sol.attacker_thrust;
             let hit = if tf > 0.0 {
                 first_inside(s, ua, tf)
             } else {

@@ -170,8 +170,9 @@ pub struct Solution {
     pub terminal_time: f64,
     pub attacker_heading: Vec2,
     pub defender_heading: Vec2,
-    pub attacker_accel: f64,
-    pub defender_accel: f64,
+    /// The thrusts the players play (the attacker's is `u_hat` on an MRR answer).
+    pub attacker_thrust: f64,
+    pub defender_thrust: f64,
     /// The paper's (j, k) at the terminal point (attacker's, defender's root index).
     pub index_pair: (u8, u8),
     pub in_r_ii: bool,
@@ -441,8 +442,8 @@ impl Solver {
             terminal_time: t,
             attacker_heading: ea,
             defender_heading: ed,
-            attacker_accel: ua,
-            defender_accel: g.defender.max_accel,
+            attacker_thrust: ua,
+            defender_thrust: g.defender.max_accel,
             index_pair: (j, td.index(0)),
             in_r_ii,
             hamiltonian: f64::NAN,
@@ -676,8 +677,8 @@ impl Solver {
             terminal_time: t,
             attacker_heading: ea,
             defender_heading: ed,
-            attacker_accel: ua,
-            defender_accel: ud,
+            attacker_thrust: ua,
+            defender_thrust: ud,
             hamiltonian: f64::NAN,
             ..Solution::default()
         }
@@ -730,8 +731,8 @@ impl Solver {
             terminal_time: 0.0,
             attacker_heading: Vec2::new(1.0, 0.0),
             defender_heading: Vec2::new(1.0, 0.0),
-            attacker_accel: g.attacker.max_accel,
-            defender_accel: g.defender.max_accel,
+            attacker_thrust: g.attacker.max_accel,
+            defender_thrust: g.defender.max_accel,
             index_pair: (0, 0),
             in_r_ii: false,
             hamiltonian: f64::NAN,
@@ -958,7 +959,7 @@ mod tests {
         assert_eq!(mrr.winner, Winner::Defender);
         assert_eq!((mrr.strategy, adr.strategy), (Strategy::Mrr, Strategy::Adr));
         assert!(mrr.value < adr.value, "{} !< {}", mrr.value, adr.value);
-        assert!(mrr.attacker_accel < 1.0, "{}", mrr.attacker_accel);
+        assert!(mrr.attacker_thrust < 1.0, "{}", mrr.attacker_thrust);
         assert!(mrr.caveats.contains(Caveat::MixedIndexPair));
         // case 3 (the third experiment): the attacker's ADR terminal point lies in R_II
         let s = solve(case(3), Vec2::zeros(), true);
@@ -1005,8 +1006,8 @@ mod tests {
                             s.terminal_point.y,
                             s.terminal_time,
                             s.value,
-                            s.attacker_accel,
-                            s.defender_accel,
+                            s.attacker_thrust,
+                            s.defender_thrust,
                             s.attacker_heading.x,
                             s.attacker_heading.y,
                             s.defender_heading.x,
