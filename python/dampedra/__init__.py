@@ -58,6 +58,9 @@ from .teams import (
 )
 from .judge import BestResponse, Exploitability, Plan, best_response, exploitability, exploitability_many
 from .persist import load
+from . import persist as _persist
+
+_persist.register_lazily("Evaluation", "dampedra.env")  # the env extra's result
 from .regions import LCurve, RegionLabel, RegionMap, classify, l_curve, load_region_map, region_map
 from .reach import (
     MRRBoundary,

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any, Optional, Union
 import numpy as np
 
 from . import _core
-from ._validate import OutOfRangeError, pair, real, same_point_error
+from ._validate import InvalidArgumentError, OutOfRangeError, named_error, pair, real, same_point_error
 
 if TYPE_CHECKING:  # the result types live in modules that import this one
     from .regions import LCurve, RegionMap
@@ -212,6 +212,17 @@ class Game:
         for key in ("attacker", "defender"):
             if key not in obj:
                 raise ValueError(f"the state has no {key!r} key (expected attacker, defender, mu, target)")
+        unknown = sorted(str(k) for k in obj if k not in STATE_KEYS)
+        if unknown:
+            raise ValueError(f"the state has unknown keys {unknown} (expected {', '.join(STATE_KEYS[:-1])})")
+        if "mu" in obj and "damping" in obj:
+            raise ValueError("the state gives both 'mu' and 'damping'; give one")
+
+        def failed(exc: Exception, where: str, argument: str) -> Exception:
+            # the core's typed errors keep their class and name the key; the rest are ValueErrors
+            if isinstance(exc, InvalidArgumentError):
+                return named_error(type(exc)(f"{where}: {exc}"), argument)
+            return ValueError(f"{where}: {exc}")
 
         def player(d: Any, who: str) -> Player:
             if not isinstance(d, dict):
@@ -219,18 +230,32 @@ class Game:
             for k in ("position", "velocity", "max_accel"):
                 if k not in d:
                     raise ValueError(f"state[{who!r}] has no {k!r}")
+            extra = sorted(str(k) for k in d if k not in PLAYER_KEYS)
+            if extra:
+                raise ValueError(f"state[{who!r}] has unknown keys {extra} (expected position, velocity, max_accel)")
             try:
-                return Player(tuple(d["position"]), tuple(d["velocity"]), d["max_accel"])
-            except (TypeError, ValueError) as exc:
-                raise ValueError(f"state[{who!r}]: {exc}") from None
+                return Player(d["position"], d["velocity"], d["max_accel"])
+            except (TypeError, ValueError, OverflowError) as exc:
+                raise failed(exc, f"state[{who!r}]", who) from None
 
         a, d = player(obj["attacker"], "attacker"), player(obj["defender"], "defender")
-        mu = obj.get("mu", obj.get("damping", 1.0))
-        target = obj.get("target", (0.0, 0.0))
+        mu_key = "damping" if "damping" in obj else "mu"
         try:
-            return cls(a, d, mu, tuple(target) if isinstance(target, (list, tuple)) else target)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"state: {exc}") from None
+            mu = real(obj.get(mu_key, 1.0), f"state[{mu_key!r}]")
+        except TypeError as exc:
+            raise ValueError(str(exc)) from None
+        except OverflowError as exc:
+            raise ValueError(f"state[{mu_key!r}]: {exc}") from None
+        try:
+            game = cls(a, d, mu)
+        except (TypeError, ValueError, OverflowError) as exc:
+            if getattr(exc, "argument", None) == "damping":
+                raise failed(exc, f"state[{mu_key!r}]", mu_key) from None
+            raise failed(exc, "state", getattr(exc, "argument", "state")) from None
+        try:
+            return cls(a, d, mu, obj["target"]) if "target" in obj else game
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise failed(exc, "state['target']", "target") from None
 
     @classmethod
     def paper_case(cls, case: int) -> "Game":
@@ -241,6 +266,11 @@ class Game:
         xa, va, xd, vd = PAPER_CASES[case]
         return cls(Player(xa, va, 1.0), Player(xd, vd, 2.0), 1.0)
 
+
+#: The keys of the JSON state format (:meth:`Game.to_dict`; ``damping`` is read as ``mu``)
+STATE_KEYS = ("attacker", "defender", "mu", "target", "damping")
+#: The keys of a player in it
+PLAYER_KEYS = ("position", "velocity", "max_accel")
 
 #: Initial states ``(x_A0, v_A0, x_D0, v_D0)`` of the paper's three cases (docs/theory: The paper's cases).
 PAPER_CASES = {

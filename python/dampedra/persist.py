@@ -27,7 +27,7 @@ from typing import Any, Callable, Optional, Union
 
 import numpy as np
 
-__all__ = ["FORMAT", "FORMAT_VERSION", "Record", "kinds", "register", "load",
+__all__ = ["FORMAT", "FORMAT_VERSION", "Record", "kinds", "register", "register_lazily", "load",
            "to_json", "from_json", "write"]
 
 #: The ``format`` entry of every header.
@@ -46,16 +46,46 @@ def register(cls: type, reader: Optional[Callable[[dict[str, Any], dict[str, np.
     nest it inside other results (:func:`to_json`). Returns ``cls`` (usable as a class
     decorator)."""
     kind = cls.__name__
-    if kind in _KINDS and _KINDS[kind][0] is not cls:
-        raise ValueError(f"a result kind {kind!r} is registered already")
+    if kind in _KINDS:
+        old = _KINDS[kind][0]
+        # the same class again (a module reloaded, a dataclass rebuilt with slots) replaces
+        # itself; another class of the same name is refused
+        if (old.__module__, old.__qualname__) != (cls.__module__, cls.__qualname__):
+            raise ValueError(f"a result kind {kind!r} is registered already (by {old.__module__}.{old.__qualname__})")
     _KINDS[kind] = (cls, reader or (lambda head, arrays: cls.from_dict(head)))  # type: ignore[attr-defined]
     return cls
+
+
+#: kind -> the module that registers it, for the kinds of modules that ``import
+#: dampedra`` does not import (filled by the package)
+_LAZY: dict[str, str] = {}
+
+
+def register_lazily(kind: str, module: str) -> None:
+    """Says that ``module`` registers ``kind`` when imported: :func:`load` and
+    :func:`kinds` import it on demand."""
+    _LAZY[kind] = module
+
+
+def _known(kind: Any) -> bool:
+    if not isinstance(kind, str):
+        return False
+    if kind not in _KINDS and kind in _LAZY:
+        import importlib
+
+        try:
+            importlib.import_module(_LAZY[kind])
+        except ImportError:  # its extra is not installed: not a kind here
+            return False
+    return kind in _KINDS
 
 
 def kinds() -> tuple[str, ...]:
     """The result kinds a file can hold (the registered types with a ``save`` method; the
     others, such as :class:`dampedra.TeamGame`, only nest inside results), in
-    registration order."""
+    registration order; those registered lazily last)."""
+    for kind in list(_LAZY):
+        _known(kind)
     return tuple(k for k, (cls, _) in _KINDS.items() if hasattr(cls, "save"))
 
 
@@ -69,10 +99,12 @@ def to_json(v: Any) -> Any:
     results nest as ``{"__kind__": name, "fields": to_dict()}``. Raises TypeError for any
     other object."""
     if isinstance(v, np.ndarray):
-        if v.dtype.kind not in "biuf":
+        if v.dtype.kind not in "biuf" or (v.dtype.kind == "f" and v.dtype.itemsize > 8):
             raise TypeError(f"cannot store an array of dtype {v.dtype}")
         return {"__ndarray__": v.dtype.str, "shape": list(v.shape), "data": v.ravel().tolist()}
     if isinstance(v, np.generic):
+        if v.dtype.kind not in "biuf" or (v.dtype.kind == "f" and v.dtype.itemsize > 8):
+            raise TypeError(f"cannot store a number of dtype {v.dtype}")
         return v.item()
     if v is None or isinstance(v, (bool, int, float, str)):
         return v
@@ -101,11 +133,16 @@ def from_json(v: Any) -> Any:
     if "__tuple__" in v:
         return tuple(from_json(x) for x in v["__tuple__"])
     if "__items__" in v:
-        return {_hashable(from_json(k)): from_json(x) for k, x in v["__items__"]}
+        items = v["__items__"]
+        if not isinstance(items, list) or not all(isinstance(kv, list) and len(kv) == 2 for kv in items):
+            raise ValueError("a stored dict must be a list of [key, value] pairs")
+        return {_hashable(from_json(k)): from_json(x) for k, x in items}
     if "__kind__" in v:
         kind = v["__kind__"]
-        if kind not in _KINDS:
+        if not _known(kind):
             raise ValueError(f"unknown result kind {kind!r}; expected one of {kinds()}")
+        if not isinstance(v.get("fields"), dict):
+            raise ValueError(f"a stored {kind} needs a dict of fields")
         return _KINDS[kind][0].from_dict(v["fields"])  # type: ignore[attr-defined]
     return {k: from_json(x) for k, x in v.items()}
 
@@ -126,9 +163,15 @@ class Record:
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (arrays with their dtype and shape); :meth:`from_dict` reads it
-        back bitwise."""
-        return {f.name: to_json(getattr(self, f.name)) for f in dataclasses.fields(self)  # type: ignore[arg-type]
+        back bitwise. A field that cannot be stored is a TypeError that names it."""
+        return {f.name: self._field_json(f.name) for f in dataclasses.fields(self)  # type: ignore[arg-type]
                 if f.init}
+
+    def _field_json(self, name: str) -> Any:
+        try:
+            return to_json(getattr(self, name))
+        except TypeError as exc:
+            raise TypeError(f"{type(self).__name__}.{name}: {exc}") from None
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Any:
@@ -153,15 +196,18 @@ class Record:
             if not f.init:
                 continue
             v = getattr(self, f.name)
-            if isinstance(v, np.ndarray) and v.dtype.kind in "biuf":
+            if isinstance(v, np.ndarray) and v.dtype.kind in "biuf" and v.dtype.itemsize <= 8:
                 arrays[f.name] = v
             else:
-                fields[f.name] = to_json(v)
+                fields[f.name] = self._field_json(f.name)
         write(path, type(self).__name__, {"fields": fields}, arrays)
 
     @classmethod
     def _from_file(cls, head: dict[str, Any], arrays: dict[str, np.ndarray]) -> Any:
-        d = dict(head.get("fields", {}))
+        stored = head.get("fields", {})
+        if not isinstance(stored, dict):
+            raise ValueError(f"a {cls.__name__} file needs a dict of fields, got {type(stored).__name__}")
+        d = dict(stored)
         d.update({k: {"__ndarray__": v.dtype.str, "shape": list(v.shape), "data": v} for k, v in arrays.items()})
         return cls.from_dict(d)
 
@@ -171,7 +217,7 @@ def write(path: PathLike, kind: str, header: dict[str, Any], arrays: dict[str, n
     ``path``, which must end in ``.npz`` (numpy would otherwise append it)."""
     from . import __version__
 
-    if kind not in _KINDS:
+    if not _known(kind) or not hasattr(_KINDS[kind][0], "save"):
         raise ValueError(f"kind must be one of {kinds()}, got {kind!r}")
     p = os.fspath(path)
     if not str(p).lower().endswith(".npz"):
@@ -236,7 +282,7 @@ def load(path: PathLike) -> Any:
             kind = "MonteCarloResult"
         else:
             raise ValueError(f"{os.fspath(path)} is not a dampedra result file (no header)")
-    if kind not in _KINDS:
+    if not _known(kind):
         raise ValueError(f"{os.fspath(path)}: unknown result kind {kind!r}; expected one of {kinds()}")
     return _KINDS[kind][1](head, arrays)
 
