@@ -132,9 +132,12 @@ def test_actions_outside_the_disk_are_scaled_and_bad_ones_refused():
     env.reset(seed=0)
     env.step(np.array([0.6, 0.8]))
     assert np.allclose(env.state, s1, rtol=0, atol=1e-15) and not np.array_equal(s0, s1)
-    for bad, text in (([np.nan, 0.0], "finite"), ([1.0, 2.0, 3.0], "shape"), ([np.inf, 0.0], "finite")):
-        with pytest.raises(ValueError, match=text):
+    for bad, cls, text in (([np.nan, 0.0], dampedra.NonFiniteError, "finite"),
+                           ([1.0, 2.0, 3.0], dampedra.ShapeError, "shape"),
+                           ([np.inf, 0.0], dampedra.NonFiniteError, "finite")):
+        with pytest.raises(cls, match=text) as e:
             env.step(np.array(bad))
+        assert e.value.argument == "action"
     with pytest.raises(ValueError, match="role"):
         ReachAvoidEnv("referee")
     with pytest.raises(ValueError, match="safe_path"):

@@ -381,5 +381,38 @@ def test_every_result_kind_round_trips_through_its_dict_and_its_file(sim, rmap, 
             for field, arr in np.load(path).items():
                 if isinstance(getattr(back, field, None), np.ndarray):
                     assert same_arrays(getattr(back, field), arr), (name, field)
+        if hasattr(obj, "save"):  # a result (a TeamGame only nests inside them)
+            r = repr(obj)
+            assert "\n" not in r and len(r) <= 200 and "array(" not in r, (name, r)
+            assert isinstance(obj.summary(), str) and obj.summary(), name
     covered = {type(o).__name__ for o in objs if hasattr(o, "save")}
     assert set(persist.kinds()) <= covered, set(persist.kinds()) - covered
+
+
+def test_result_files_refuse_what_they_cannot_hold_and_load_every_kind_anywhere(tmp_path):
+    """A field that cannot be stored is a TypeError naming it, raised before any file is
+    written; a header with a kind that is not a name, or fields that are not a dict, is a
+    ValueError that says so; an Evaluation (the env extra's result) loads in a process
+    that imported only ``dampedra``."""
+    import dataclasses
+
+    lc = dampedra.Game.paper_case(1).l_curve(10)
+    for bad, what in ((lambda: 0, "function"), (np.complex128(1j), "complex128")):
+        path = tmp_path / "bad.npz"
+        with pytest.raises(TypeError, match=f"LCurve.t_star: cannot store a .*{what}"):
+            dataclasses.replace(lc, t_star=bad).save(path)
+        assert not path.exists()
+    for head, match in (({"kind": ["LCurve"]}, "unknown result kind"), ({"kind": "LCurve", "fields": "abc"},
+                                                                         "needs a dict of fields")):
+        path = tmp_path / "head.npz"
+        np.savez(path, header=np.array(json.dumps(dict(head, format=persist.FORMAT, format_version=1))))
+        with pytest.raises(ValueError, match=match):
+            dampedra.load(path)
+    pytest.importorskip("gymnasium")
+    from dampedra.env import evaluate
+
+    evaluate(lambda obs: (0.0, 0.0), n_states=2, judge=False).save(tmp_path / "ev.npz")
+    out = subprocess.run([sys.executable, "-c", "import sys, dampedra; print(type(dampedra.load(sys.argv[1])).__name__, "
+                          "'Evaluation' in dampedra.persist.kinds())", str(tmp_path / "ev.npz")],
+                         capture_output=True, text=True, timeout=120, check=True).stdout
+    assert out.split() == ["Evaluation", "True"]

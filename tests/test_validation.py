@@ -4,6 +4,8 @@ magnitudes) gives a sensible result."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -478,3 +480,45 @@ def test_typed_error_names_the_argument(case):
     assert name in str(ei.value)
     assert getattr(ei.value, "argument", name) == name
 
+
+
+def test_state_files_name_the_bad_key_and_keep_the_typed_class():
+    """``Game.from_dict``, the one parser of state files: unknown keys and ``mu`` beside
+    ``damping`` are refused; the core's typed errors keep their class and name the key;
+    everything else is a ValueError naming the key (never an OverflowError or a
+    silently ignored typo)."""
+    d = dampedra.Game.paper_case(1).to_dict()
+    cases = [
+        (dict(d, Mu=0.5), ValueError, "unknown keys \\['Mu'\\]", None),
+        (dict(d, damping=0.5), ValueError, "both 'mu' and 'damping'", None),
+        (dict(d, attacker=dict(d["attacker"], mass=1)), ValueError, "unknown keys \\['mass'\\]", None),
+        (dict(d, mu=NAN), dampedra.NonFiniteError, "state\\['mu'\\]", "mu"),
+        (dict(d, mu=-1.0), dampedra.OutOfRangeError, "state\\['mu'\\]", "mu"),
+        (dict(d, mu=10**400), ValueError, "state\\['mu'\\]", None),
+        (dict(d, mu="1"), ValueError, "state\\['mu'\\] must be a real number", None),
+        (dict(d, attacker=dict(d["attacker"], position=5)), dampedra.ShapeError, "state\\['attacker'\\]", "attacker"),
+        (dict(d, attacker=dict(d["attacker"], max_accel=10**400)), ValueError, "state\\['attacker'\\]", None),
+        (dict(d, target=[1, 2, 3]), dampedra.ShapeError, "state\\['target'\\]", "target"),
+        (dict(d, attacker=dict(d["attacker"], max_accel=3.0)), dampedra.ThrustOrderError, "max_accel",
+         "attacker.max_accel"),
+    ]
+    for state, cls, match, argument in cases:
+        with pytest.raises(cls, match=match) as e:
+            dampedra.Game.from_dict(state)
+        assert isinstance(e.value, ValueError)
+        if argument is not None:
+            assert e.value.argument == argument, (state, e.value.argument)
+    assert dampedra.Game.from_dict(json.dumps(d)) == dampedra.Game.paper_case(1)
+    g = dampedra.Game.from_dict(dict({k: v for k, v in d.items() if k != "mu"}, damping=0.5))
+    assert g.damping == 0.5
+
+
+def test_team_games_and_batches_name_the_bad_entry():
+    for bad, match in (({"attackers": [{}], "defenders": [], "mu": 1}, r"attackers\[0\] must be an object"),
+                       ({"attackers": "ab", "defenders": [], "mu": 1}, "'attackers' must be a list"),
+                       ({"attackers": [], "mu": 1}, "'defenders'")):
+        with pytest.raises(ValueError, match=match):
+            dampedra.TeamGame.from_dict(bad)
+    with pytest.raises(dampedra.OutOfRangeError) as e:
+        dampedra.solve_batch(np.zeros((1, 8)), 1.0, 2.0, 1.0)  # both players at one point
+    assert e.value.argument == "states" and "row 0" in str(e.value)

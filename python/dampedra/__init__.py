@@ -59,8 +59,6 @@ from .teams import (
 from .judge import BestResponse, Exploitability, Plan, best_response, exploitability, exploitability_many
 from .persist import load
 from . import persist as _persist
-
-_persist.register_lazily("Evaluation", "dampedra.env")  # the env extra's result
 from .regions import LCurve, RegionLabel, RegionMap, classify, l_curve, load_region_map, region_map
 from .reach import (
     MRRBoundary,
@@ -76,6 +74,8 @@ from .reach import (
     reaching_times,
     tangency_times,
 )
+
+_persist.register_lazily("Evaluation", "dampedra.env")  # the result type of the env extra
 
 __all__ = [
     "__version__",

@@ -63,7 +63,16 @@ except ImportError:  # pragma: no cover - the env extra
     raise ImportError("dampedra.env needs gymnasium: pip install 'dampedra[env]'") from None
 
 from . import _core
-from ._validate import MAX_MAGNITUDE, finite_scalar, nonnegative_int, positive_int, vector2
+from ._validate import (
+    MAX_MAGNITUDE,
+    NonFiniteError,
+    ShapeError,
+    finite_scalar,
+    named_error,
+    nonnegative_int,
+    positive_int,
+    vector2,
+)
 from .persist import Record
 from .montecarlo import BoxSampler
 from .simulate import GameState, control_vector, strategy
@@ -203,12 +212,12 @@ class _Config:
         if arr.shape != want and arr.size == 2 * n:
             arr = arr.reshape(want)
         if arr.shape != want:
-            raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
+            raise named_error(ShapeError(f"{name} must have shape {want}, got {arr.shape}"), name)
         arr = arr.reshape(n, 2)
         if not np.all(np.isfinite(arr)):
             k = int(np.nonzero(~np.all(np.isfinite(arr), axis=1))[0][0])
             where = f" (game {k})" if n > 1 else ""
-            raise ValueError(f"{name} must be finite, got {arr[k].tolist()}{where}")
+            raise named_error(NonFiniteError(f"{name} must be finite, got {arr[k].tolist()}{where}"), name)
         if self.action == "polar":
             thrust = np.clip(arr[:, 0], 0.0, self.u_max(role))
             arr = np.column_stack([thrust * np.cos(arr[:, 1]), thrust * np.sin(arr[:, 1])])
@@ -925,6 +934,10 @@ class Evaluation(Record):
     endings: dict
     exploitability: Optional[list]
     confidence: float
+
+    def __repr__(self) -> str:
+        return (f"Evaluation({self.role} against {self.opponent}: {self.episodes:,} episodes, win rate "
+                f"{self.win_rate:.4f}, final distance {self.final_distance_mean:.4f})")
 
     def summary(self) -> str:
         lo, hi = self.win_rate_ci

@@ -98,6 +98,12 @@ class Plan(Record):
     def __repr__(self) -> str:
         return f"Plan(segments={self.segments}, horizon={self.horizon:.4g})"
 
+    def summary(self) -> str:
+        """The segments' thrusts and headings, as text."""
+        return (f"{self.segments} segments of {self.horizon / self.segments:.4g} over {self.horizon:.4g}: thrust "
+                f"{float(self.thrust.min()):.4g} .. {float(self.thrust.max()):.4g}, heading "
+                f"{float(self.heading.min()):.4g} .. {float(self.heading.max()):.4g} rad")
+
 
 @dataclass(frozen=True, eq=False)
 class BestResponse(Record):
@@ -197,6 +203,11 @@ class Exploitability(Record):
     def __repr__(self) -> str:
         return (f"Exploitability(attacker_gain={self.attacker.gain:.6f}, defender_gain={self.defender.gain:.6f}, "
                 f"nash_gap={self.nash_gap:.6f}, discretisation={self.discretisation:.2e})")
+
+    def summary(self) -> str:
+        """Both best responses and the Nash gap, as text."""
+        return (f"Nash gap {self.nash_gap:.6f} (discretisation {self.discretisation:.2e})\n"
+                f"attacker: {self.attacker.summary()}\ndefender: {self.defender.summary()}")
 
 
 def _horizon(game) -> float:

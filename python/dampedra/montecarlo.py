@@ -116,8 +116,9 @@ def _check_states(states: Any, name: str = "states", offset: int = 0) -> np.ndar
     same = np.all(arr[:, 0:2] == arr[:, 4:6], axis=1) if arr.size else np.zeros(0, bool)
     if same.any():
         row = int(np.nonzero(same)[0][0])
-        raise same_point_error(tuple(arr[row, 0:2]), f" of {name} row {row + offset}"
-                               f"{f' (and {int(same.sum()) - 1} more)' if same.sum() > 1 else ''}")
+        raise named_error(same_point_error(tuple(arr[row, 0:2]), f" of {name} row {row + offset}"
+                                           f"{f' (and {int(same.sum()) - 1} more)' if same.sum() > 1 else ''}"),
+                          name)
     return arr
 
 
@@ -178,6 +179,11 @@ class BatchResult(Record):
     def strategy_names(self) -> np.ndarray:
         """``"target"`` / ``"ADR"`` / ``"MRR"`` per row (``"failed"`` for failed rows)."""
         return _names(STRATEGIES)[self.strategy]
+
+    def summary(self) -> str:
+        """The win rate, the certified share and the caveats of the rows, as text."""
+        counts = ", ".join(f"{k} {v}" for k, v in self.caveat_counts().items() if v) or "none"
+        return f"{self!r}; caveats: {counts}"
 
     def __repr__(self) -> str:
         n = len(self)
@@ -348,6 +354,11 @@ class BoxSampler:
             for name in ("attacker_position", "attacker_velocity", "defender_position", "defender_velocity")))
         object.__setattr__(self, "_row", tuple(np.concatenate([b[i] for b in self._bounds]) for i in (0, 1)))  # type: ignore[attr-defined]
 
+    def __setstate__(self, state: dict) -> None:
+        # a sampler pickled by an earlier version has no bounds arrays: rebuild them
+        self.__dict__.update(state)
+        self.__post_init__()
+
     def __call__(self, rng: np.random.Generator, n: int) -> np.ndarray:
         if n == 1:  # the same draws in the same order as the blocks below, in one call
             lo8, hi8 = self._row  # type: ignore[attr-defined]
@@ -469,6 +480,17 @@ class MonteCarloStats(Record):
             value_sums=[math.fsum(dv.tolist())], terminal_time_sums=[math.fsum(terminal_time[ok].tolist())],
             value_hist=hist.astype(np.int64), value_over=int(np.count_nonzero(dv > VALUE_EDGES[-1])),
         )
+
+    def __repr__(self) -> str:
+        rate = self.attacker_wins / self.n if self.n else float("nan")
+        return (f"MonteCarloStats({self.n:,} states, {self.failed:,} failed: attacker wins {rate:.4f}, "
+                f"certified {self.certified:,})")
+
+    def summary(self) -> str:
+        """The counts, as text (:meth:`statistics` gives the intervals and quantiles)."""
+        strategies = ", ".join(f"{s} {int(c):,}" for s, c in zip(STRATEGIES, self.strategy_counts))
+        caveats = ", ".join(f"{s} {int(c):,}" for s, c in zip(CAVEATS, self.caveat_counts) if c) or "none"
+        return f"{self!r}; strategies: {strategies}; caveats: {caveats}"
 
     def add(self, p: "MonteCarloStats") -> None:
         """Adds the statistics ``p`` of other rows (in place; the order of additions does

@@ -20,7 +20,7 @@ from typing import Any, Callable, Optional, Sequence
 import numpy as np
 
 from . import _core
-from ._validate import ShapeError, check_steps, finite_scalar, named_error, nonnegative_int, positive_int, same_point_error, vector2
+from ._validate import InvalidArgumentError, ShapeError, check_steps, finite_scalar, named_error, nonnegative_int, positive_int, same_point_error, vector2
 from .persist import Record, register
 from .game import Game, Player
 from .solve import OUTCOMES, WINNER_CODES, caveat_names
@@ -84,6 +84,20 @@ class Pairwise(Record):
         n, m = self.value.shape
         return f"Pairwise({n} x {m}, defender wins {int(self.defender_wins.sum())} of {n * m} pairs)"
 
+    def summary(self) -> str:
+        """The pairs won by the defenders, the certified ones, and each attacker's best
+        defender, as text."""
+        n, m = self.value.shape
+        wins = self.defender_wins
+        lines = [f"{n} attackers x {m} defenders: the defender wins {int(wins.sum())} of {n * m} pairs, "
+                 f"{int(np.count_nonzero(self.certified))} certified"]
+        for i in range(n):
+            js = np.nonzero(wins[i])[0]
+            best = f"defender {int(js[np.argmax(self.value[i, js])])} (value {float(self.value[i, js].max()):.6g})" \
+                if js.size else "no defender wins"
+            lines.append(f"attacker {i}: beaten by {js.size} of {m}; best {best}")
+        return "\n".join(lines)
+
 
 @dataclass(frozen=True)
 class Assignment(Record):
@@ -105,6 +119,13 @@ class Assignment(Record):
     kept_out: tuple
     through: tuple
     score: tuple
+
+    def summary(self) -> str:
+        """Who guards whom and who gets through, as text."""
+        pairs = ", ".join(f"defender {d} -> attacker {a}" for d, a in sorted(self.defender_to_attacker.items())
+                          if a is not None) or "none"
+        return (f"kept out: {list(self.kept_out)}; through: {list(self.through)}; score {self.score[0]} kept out, "
+                f"values {self.score[1]:.6g}; {pairs}")
 
     @property
     def attacker_to_defender(self) -> dict:
@@ -198,8 +219,21 @@ class TeamGame:
         for key in ("attackers", "defenders", "mu"):
             if key not in d:
                 raise ValueError(f"a TeamGame needs the entry {key!r}")
-        players = {side: [Player(p["position"], p["velocity"], p["max_accel"]) for p in d[side]]
-                   for side in ("attackers", "defenders")}
+        players: dict = {}
+        for side in ("attackers", "defenders"):
+            if not isinstance(d[side], list):
+                raise ValueError(f"a TeamGame's {side!r} must be a list of players, got {type(d[side]).__name__}")
+            players[side] = []
+            for k, p in enumerate(d[side]):
+                where = f"{side}[{k}]"
+                if not isinstance(p, dict) or any(key not in p for key in ("position", "velocity", "max_accel")):
+                    raise ValueError(f"{where} must be an object with position, velocity and max_accel")
+                try:
+                    players[side].append(Player(p["position"], p["velocity"], p["max_accel"]))
+                except InvalidArgumentError as exc:
+                    raise named_error(type(exc)(f"{where}: {exc}"), where) from None
+                except (TypeError, ValueError) as exc:
+                    raise ValueError(f"{where}: {exc}") from None
         return cls(players["attackers"], players["defenders"], d["mu"], d.get("target", (0.0, 0.0)))
 
     def game(self, i: int, j: int) -> Game:
@@ -242,6 +276,11 @@ class AttackerFate(Record):
     time: float
     point: tuple
     captor: Optional[int] = None
+
+    def summary(self) -> str:
+        """The fate in words."""
+        by = f" by defender {self.captor}" if self.captor is not None else ""
+        return f"{self.status.replace('_', ' ')}{by} at t = {self.time:.6g}, ({self.point[0]:.6g}, {self.point[1]:.6g})"
 
 
 @dataclass(frozen=True, eq=False)
