@@ -282,7 +282,7 @@ def load(path: PathLike) -> Any:
             kind = "MonteCarloResult"
         else:
             raise ValueError(f"{os.fspath(path)} is not a dampedra result file (no header)")
-    if not _known(kind):
+    if not isinstance(kind, str) or not _known(kind):
         raise ValueError(f"{os.fspath(path)}: unknown result kind {kind!r}; expected one of {kinds()}")
     return _KINDS[kind][1](head, arrays)
 
