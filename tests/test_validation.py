@@ -468,6 +468,18 @@ TYPED_CASES = {
     "team monte carlo thrust": (lambda: dampedra.monte_carlo_teams(8, 2, 2, attacker_accel=3.0, progress=False),
                                 "ThrustOrderError", "attacker_accel"),
     "region resolution": (lambda: G.region_map((-1, 1, -1, 1), 0, progress=False), "OutOfRangeError", "resolution"),
+    "extent length": (lambda: G.region_map((-1, 1, -1), 4, progress=False), "ShapeError", "extent"),
+    "ragged states": (lambda: dampedra.solve_batch([[0.0] * 8, [0.0] * 7], 1.0, 2.0, 1.0), "ShapeError", "states"),
+    "box order": (lambda: dampedra.BoxSampler(attacker_position=((2, -2), (0, 1))), "OutOfRangeError",
+                  "attacker_position"),
+    "box nan": (lambda: dampedra.BoxSampler(defender_velocity=((0, NAN), (0, 1))), "NonFiniteError",
+                "defender_velocity"),
+    "box shape": (lambda: dampedra.BoxSampler(attacker_velocity=(0, 1)), "ShapeError", "attacker_velocity"),
+    "disk radius": (lambda: dampedra.DiskSampler(attacker_radius=(-1.0, 2.0)), "OutOfRangeError", "attacker_radius"),
+    "disk nan": (lambda: dampedra.DiskSampler(defender_radius=(0.0, NAN)), "NonFiniteError", "defender_radius"),
+    "confidence": (lambda: dampedra.monte_carlo(50, progress=False).statistics(1.5), "OutOfRangeError", "confidence"),
+    "confidence nan": (lambda: dampedra.monte_carlo(50, progress=False).statistics(NAN), "NonFiniteError",
+                       "confidence"),
 }
 
 

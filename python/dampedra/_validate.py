@@ -18,7 +18,7 @@ import numpy as np
 from . import _core
 from ._core import InvalidArgumentError, MagnitudeError, NonFiniteError, OutOfRangeError, ShapeError
 
-__all__ = ["as_float_array", "finite_scalar", "real", "pair", "same_point_error", "positive_int", "nonnegative_int", "vector2",
+__all__ = ["as_float_array", "box_bounds", "confidence_level", "finite_scalar", "real", "pair", "same_point_error", "positive_int", "nonnegative_int", "vector2",
            "points_array", "times_array", "IntegerError", "MAX_MAGNITUDE", "MIN_ACCEL", "InvalidArgumentError", "NonFiniteError",
            "MagnitudeError", "OutOfRangeError", "ShapeError"]
 
@@ -99,6 +99,34 @@ def positive_int(value: Any, name: str, *, minimum: int = 1, allow_none: bool = 
     return v
 
 
+def confidence_level(value: Any, name: str = "confidence") -> float:
+    """A confidence level in the open interval (0, 1) (NonFiniteError for NaN, else
+    OutOfRangeError, naming ``name``)."""
+    if isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool):
+        v = float(value)
+        if math.isnan(v):
+            raise named_error(NonFiniteError(f"{name} must be in (0, 1), got nan"), name)
+        if 0.0 < v < 1.0:
+            return v
+    raise named_error(OutOfRangeError(f"{name} must be in (0, 1), got {value!r}"), name)
+
+
+def box_bounds(value: Any, name: str, shape: tuple) -> np.ndarray:
+    """Bounds ``(lo, hi)`` (rows of ``shape``, last axis 2) as a float array: ShapeError,
+    NonFiniteError or OutOfRangeError (``lo > hi``) naming ``name``."""
+    try:
+        b = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        b = np.empty(0)
+    if b.shape != shape:
+        raise named_error(ShapeError(f"{name} must have the layout {'((xmin, xmax), (ymin, ymax))' if len(shape) == 2 else '(min, max)'}, got {value!r}"), name)
+    if not np.all(np.isfinite(b)):
+        raise named_error(NonFiniteError(f"{name} must be finite, got {value!r}"), name)
+    if np.any(b[..., 0] > b[..., 1]):
+        raise named_error(OutOfRangeError(f"{name} must have min <= max, got {value!r}"), name)
+    return b
+
+
 def nonnegative_int(value: Any, name: str) -> int:
     """An integer ``>= 0`` (seeds, restarts); see :func:`positive_int`."""
     return int(positive_int(value, name, minimum=0))
@@ -120,7 +148,7 @@ def as_float_array(value: Any, name: str) -> np.ndarray:
     try:
         arr = np.asarray(value)
     except (TypeError, ValueError) as exc:  # ragged sequences
-        raise ValueError(f"{name} must be a rectangular array of numbers: {exc}") from None
+        raise named_error(ShapeError(f"{name} must be a rectangular array of numbers: {exc}"), name) from None
     if arr.dtype == object or arr.dtype.kind not in "biuf":
         raise TypeError(f"{name} must hold real numbers, got dtype {arr.dtype}")
     if arr.dtype.kind == "b":

@@ -67,6 +67,7 @@ from ._validate import (
     MAX_MAGNITUDE,
     NonFiniteError,
     ShapeError,
+    confidence_level,
     finite_scalar,
     named_error,
     nonnegative_int,
@@ -362,8 +363,12 @@ class ReachAvoidEnv(gym.Env):
         state = None if options is None else options.get("state")
         if state is not None:
             s = np.asarray(state, dtype=np.float64).reshape(-1)
-            if s.shape != (8,) or not np.all(np.isfinite(s)):
-                raise ValueError(f"options['state'] must be 8 finite numbers, got {state!r}")
+            if s.shape != (8,):
+                raise named_error(ShapeError(f"options['state'] must be 8 finite numbers, got {state!r}"),
+                                  "options['state']")
+            if not np.all(np.isfinite(s)):
+                raise named_error(NonFiniteError(f"options['state'] must be 8 finite numbers, got {state!r}"),
+                                  "options['state']")
             e = _core.env_initial_endings(s.reshape(1, 8), self.cfg.ua, self.cfg.ud, self.cfg.mu, self.cfg.target,
                                           self.cfg.capture_radius, self.cfg.target_radius)
             if e[0] != RUNNING:
@@ -996,8 +1001,7 @@ def evaluate(policy: Callable, n_states: int = 1000, role: str = "attacker", opp
     role = _role(role)
     n = positive_int(n_states, "n_states")
     judge_states = nonnegative_int(judge_states, "judge_states")
-    if not (isinstance(confidence, (int, float)) and 0.0 < confidence < 1.0):
-        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+    confidence = confidence_level(confidence)
     if not callable(policy):
         raise TypeError(f"policy must be callable obs -> action, got {type(policy).__name__}")
     venv = VectorReachAvoidEnv(n, role, opponent, **env_kwargs)

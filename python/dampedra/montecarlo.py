@@ -29,8 +29,11 @@ from ._validate import (
     MAX_MAGNITUDE,
     MagnitudeError,
     NonFiniteError,
+    OutOfRangeError,
     ShapeError,
     as_float_array,
+    box_bounds,
+    confidence_level,
     finite_scalar,
     named_error,
     nonnegative_int,
@@ -343,9 +346,7 @@ class BoxSampler:
 
     def __post_init__(self) -> None:
         for name in ("attacker_position", "defender_position", "attacker_velocity", "defender_velocity"):
-            box = np.asarray(getattr(self, name), dtype=float)
-            if box.shape != (2, 2) or not np.all(np.isfinite(box)) or np.any(box[:, 0] > box[:, 1]):
-                raise ValueError(f"{name} must be ((xmin, xmax), (ymin, ymax)) with min <= max, got {getattr(self, name)!r}")
+            box = box_bounds(getattr(self, name), name, (2, 2))
             object.__setattr__(self, name, tuple(map(tuple, box.tolist())))
         # the boxes' bounds as arrays, in the column order of a state (drawn from often,
         # a few states at a time, by the environments' resets)
@@ -390,9 +391,10 @@ class DiskSampler:
         for name in ("attacker_center", "defender_center"):
             object.__setattr__(self, name, vector2(getattr(self, name), name))
         for name in ("attacker_radius", "defender_radius"):
-            r = np.asarray(getattr(self, name), dtype=float)
-            if r.shape != (2,) or not np.all(np.isfinite(r)) or not (0.0 <= r[0] <= r[1]):
-                raise ValueError(f"{name} must be (r_min, r_max) with 0 <= r_min <= r_max, got {getattr(self, name)!r}")
+            r = box_bounds(getattr(self, name), name, (2,))
+            if not r[0] >= 0.0:
+                raise named_error(OutOfRangeError(f"{name} must be (r_min, r_max) with 0 <= r_min <= r_max, got "
+                                                  f"{getattr(self, name)!r}"), name)
             object.__setattr__(self, name, (float(r[0]), float(r[1])))
         for name in ("attacker_max_speed", "defender_max_speed"):
             object.__setattr__(self, name, finite_scalar(getattr(self, name), name, nonnegative=True))
@@ -537,8 +539,7 @@ class MonteCarloStats(Record):
                    quantiles: Optional[dict] = None) -> dict:
         """The dict of :meth:`MonteCarloResult.statistics` from these statistics;
         ``quantiles`` (exact, from the rows) replaces the histogram's."""
-        if not (isinstance(confidence, (int, float)) and 0.0 < confidence < 1.0):
-            raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+        confidence = confidence_level(confidence)
         n, wins = self.n, self.attacker_wins
         z = NormalDist().inv_cdf(0.5 + confidence / 2)
         p = wins / n if n else float("nan")

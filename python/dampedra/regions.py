@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any, Optional, Sequence, Union
 import numpy as np
 
 from . import _core
-from ._validate import OutOfRangeError, named_error, points_array, positive_int, real
+from ._validate import OutOfRangeError, ShapeError, named_error, points_array, positive_int, real
 from .persist import Record, register
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -83,7 +83,7 @@ def classify(game: "Game", points: Any, *, masks: bool = False, threads: Optiona
 
 def _extent(extent: Any) -> tuple[float, float, float, float]:
     if isinstance(extent, (str, bytes)) or not hasattr(extent, "__len__") or len(extent) != 4:
-        raise ValueError(f"extent must be (xmin, xmax, ymin, ymax), got {extent!r}")
+        raise named_error(ShapeError(f"extent must be (xmin, xmax, ymin, ymax), got {extent!r}"), "extent")
     # the values (finite, ordered) are checked by the core (Grid::try_new)
     e = tuple(real(v, f"extent[{i}]") for i, v in enumerate(extent))
     return e  # type: ignore[return-value]
