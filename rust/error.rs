@@ -41,6 +41,9 @@ pub enum CoreError {
     },
     /// The computation was interrupted (a [`Stop`] was requested: Ctrl-C from Python).
     Interrupted,
+    /// A control source outside the core (a [`crate::sim::Feedback`], a Python callable
+    /// through the binding) failed; the source keeps its own error for the caller.
+    External,
 }
 
 impl CoreError {
@@ -89,6 +92,7 @@ impl fmt::Display for CoreError {
                 ..
             } => write!(f, "{name} must be {expected}, got {got}"),
             CoreError::Interrupted => write!(f, "interrupted"),
+            CoreError::External => write!(f, "a strategy outside the core failed"),
         }
     }
 }

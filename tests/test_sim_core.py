@@ -9,9 +9,9 @@
 * Against the event search that simulate used before it moved into the core (16-piece
   sub-grid plus golden-section dips, kept here as it was): the same events to 1e-12,
   except brief passes the old search missed (none is allowed the other way round).
-* A game simulated by names (the whole loop in the core) equals the same game played by
-  Python callables (the step-by-step path), and the judge's batch of plans equals
-  simulate replaying each plan.
+* A game simulated by names equals, bitwise, the same game played by Python callables
+  (called from the same loop of the core at every step), and the judge's batch of plans
+  equals simulate replaying each plan.
 """
 
 from __future__ import annotations
@@ -233,17 +233,49 @@ CASE = dd.Game(dd.Player((-0.5, 0.5), (0.3, -0.2), 1.0), dd.Player((0.6, -0.4), 
 
 @pytest.mark.parametrize("pair", [("optimal", "optimal"), ("optimal", "intercept"), ("adr", "robust"),
                                   ("safe", "optimal"), ("pure_pursuit", "optimal_pursuit")])
-def test_named_simulation_equals_the_python_step_by_step_path(pair):
+def test_named_simulation_equals_the_same_strategies_as_python_callables(pair):
+    """One loop: plain callables that return the named strategies' controls play, in the
+    core's loop, the very game of the names, to the last bit."""
     a, d = pair
     fast = dd.simulate(CASE, a, d, dt=0.01)
     fa, fd = strategy(a, "attacker"), strategy(d, "defender")
-    slow = dd.simulate(CASE, lambda s: fa(s), lambda s: fd(s), dt=0.01)  # plain callables: the Python loop
+    slow = dd.simulate(CASE, lambda s: fa(s), lambda s: fd(s), dt=0.01)  # plain callables
     assert fast.ending == slow.ending
-    assert fast.times.shape == slow.times.shape
-    np.testing.assert_allclose(fast.times, slow.times, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(fast.attacker_positions, slow.attacker_positions, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(fast.defender_positions, slow.defender_positions, rtol=0, atol=1e-12)
+    for k in ("times", "attacker_positions", "attacker_velocities", "defender_positions", "defender_velocities",
+              "attacker_controls", "defender_controls"):
+        assert np.array_equal(getattr(fast, k), getattr(slow, k)), k
+    assert fast.end_time == slow.end_time and fast.final_distance == slow.final_distance
     assert fast.terminal_points is not None and fast.terminal_points.shape == (len(fast.times) - 1, 2)
+    # no solve is the loop's own when both sides are callables
+    assert np.isnan(slow.terminal_points).all()
+
+
+def test_a_callable_against_a_name_keeps_the_names_solution():
+    """The core's loop records the terminal point the named side solved for at every step,
+    whatever the other side is: the same points as in the game of two names."""
+    fa = strategy("optimal", "attacker")
+    named = dd.simulate(CASE, "optimal", "optimal", dt=0.01)
+    mixed = dd.simulate(CASE, lambda s: fa(s), "optimal", dt=0.01)
+    assert np.array_equal(named.attacker_positions, mixed.attacker_positions)
+    assert np.array_equal(named.terminal_points, mixed.terminal_points)
+    assert np.isfinite(mixed.terminal_points).all()
+
+
+def test_a_callables_exception_reaches_the_caller_unchanged():
+    calls = []
+
+    class Boom(Exception):
+        pass
+
+    def attacker(s):
+        calls.append(s.t)
+        if len(calls) == 5:
+            raise Boom("at the fifth step")
+        return (1.0, 0.0)
+
+    with pytest.raises(Boom, match="fifth step"):
+        dd.simulate(CASE, attacker, "optimal", dt=0.01)
+    assert len(calls) == 5 and calls[:2] == [0.0, 0.01]
 
 
 def test_judge_batch_equals_replayed_plans():
@@ -296,6 +328,27 @@ def test_long_simulation_stops_on_ctrl_c():
     from interrupting import interrupt_after
 
     elapsed, out, err = interrupt_after(INTERRUPT_SCRIPT, 1.0, timeout=30.0)
+    assert "finished" not in out
+    assert "KeyboardInterrupt" in err
+    assert elapsed < 1.0, f"took {elapsed:.2f} s to stop"
+
+
+CALLABLE_INTERRUPT_SCRIPT = r"""
+import dampedra as dd
+g = dd.Game(dd.Player((3.0, 3.0), (0.0, 0.0), 1.0), dd.Player((-3.0, -3.0), (0.0, 0.0), 2.0), 1.0)
+print("ready", flush=True)
+# an attacker at rest (a Python callable) chased by pure pursuit with zero radii: minutes
+dd.simulate(g, lambda s: (0.0, 0.0), "pure_pursuit", dt=1e-5, capture_radius=0.0, t_max=400.0)
+print("finished", flush=True)
+"""
+
+
+def test_a_game_of_a_callable_stops_on_ctrl_c():
+    """The core's loop with a Python callable stops at Ctrl-C as Python code does: the
+    KeyboardInterrupt is raised in the callable's next call."""
+    from interrupting import interrupt_after
+
+    elapsed, out, err = interrupt_after(CALLABLE_INTERRUPT_SCRIPT, 1.0, timeout=30.0)
     assert "finished" not in out
     assert "KeyboardInterrupt" in err
     assert elapsed < 1.0, f"took {elapsed:.2f} s to stop"

@@ -467,8 +467,8 @@ def test_callable_accel_at_the_bound_is_accepted():
 
 
 def _wrapped(name, role):
-    """A plain callable that plays the named strategy (not recognised as the name, so the
-    game it plays in is stepped in Python)."""
+    """A plain callable that plays the named strategy (not recognised as the name: the
+    core's loop calls it at every step)."""
     f = strategy(name, role)
     return lambda s: f(s)
 
@@ -480,8 +480,7 @@ def _plan(horizon, segments=6, seed=3):
 
 @pytest.mark.parametrize("side", ["attacker", "defender"])
 def test_a_plan_against_a_callable_plays_as_against_the_name(side):
-    """A plan against a plain callable that reproduces ``"optimal"`` (the Python loop)
-    plays the game the core plays for the plan against the name: the same ending and
+    """A plan against a plain callable that reproduces ``"optimal"`` plays the game the core plays for the plan against the name: the same ending and
     steps, states within 1e-9 (the plan's heading turned into a vector by Python's and by
     the core's sine and cosine, which may differ in the last bit)."""
     g = dampedra.Game.paper_case(1)
@@ -504,8 +503,8 @@ def test_a_plan_against_a_callable_plays_as_against_the_name(side):
 
 
 def test_a_plan_against_a_plan_and_names_as_callables():
-    """Two plans run in the core; the same two plans wrapped as plain callables (the
-    Python loop) give the same play; a name's callable from :func:`dampedra.strategy`
+    """Two plans run in the core; the same two plans wrapped as plain callables (called
+    from the core's loop) give the same play; a name's callable from :func:`dampedra.strategy`
     against a plain callable plays as the name does."""
     g = dampedra.Game.paper_case(2)
     pa, pd = _plan(1.0, 5, 1), dampedra.Plan(np.full(4, 2.0), np.linspace(-1, 2, 4), 1.0)

@@ -1,7 +1,7 @@
 """Type stubs of the private native module (the Rust core). Players are passed as
 ``((x, y), (vx, vy), max_accel)`` tuples; every array is float64 and C-contiguous."""
 
-from typing import List, Optional, Sequence, Tuple, Union, final
+from typing import Callable, List, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -222,7 +222,8 @@ class AlternativeRecord:
     def strategy(self) -> str: ...
 
 _Vec = Tuple[float, float]
-_Spec = Union[str, Tuple[Sequence[float], Sequence[float], float]]
+# a name, a plan (thrust, heading, horizon) or a callable (t, x_A, v_A, x_D, v_D) -> thrust vector
+_Spec = Union[str, Tuple[Sequence[float], Sequence[float], float], Callable[[float, _Vec, _Vec, _Vec, _Vec], _Vec]]
 def first_event(a: _Vec, b: _Vec, c: _Vec, radius: float, damping: float, h: float) -> Optional[float]: ...
 def advance(
     attacker: _Player,

@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
-from typing import Any, Callable, Optional, Union
+from typing import Any, Callable, Optional, Union, cast
 
 import numpy as np
 
@@ -391,11 +391,6 @@ def control_vector(out: Any, u_max: float, who: str) -> tuple[float, float]:
     return accel * ex, accel * ey
 
 
-def _phis(mu: float, t: float) -> tuple[float, float, float]:
-    e, p1, p2 = _core.kinematics(np.array([t]), mu)
-    return float(e[0]), float(p1[0]), float(p2[0])
-
-
 def strategy_spec(s: Any, role: str) -> Any:
     """What the core's simulation takes for a strategy: its name, a plan ``(thrust,
     heading, horizon)``, or None for a Python callable (simulated step by step)."""
@@ -413,11 +408,19 @@ def strategy_spec(s: Any, role: str) -> Any:
     return None
 
 
-def _stepped(s: Any, spec: Any, role: str, kw: dict) -> Strategy:
-    """The callable that plays ``s`` in the Python loop (which runs when either side is a
-    Python callable): a name is the core's strategy (with the simulation's settings), an
-    open-loop plan or any other callable plays itself."""
-    return strategy(spec, role, **kw) if isinstance(spec, str) else s
+def feedback(f: Strategy, game: Any, role: str, who: Optional[str] = None) -> Callable:
+    """The callable the core's loop steps for a Python strategy ``f`` of ``role`` in
+    ``game``: ``(t, x_A, v_A, x_D, v_D) -> (u_x, u_y)``, the :class:`GameState` built for
+    ``f`` and its ``(accel, heading)`` checked by :func:`control_vector` (errors name
+    ``who``, the role by default)."""
+    ua, ud, mu, target = game.attacker.max_accel, game.defender.max_accel, game.damping, tuple(game.target)
+    u_max = ua if role == "attacker" else ud
+    who = role if who is None else who
+
+    def step(t: float, xa: tuple, va: tuple, xd: tuple, vd: tuple) -> tuple[float, float]:
+        return control_vector(f(GameState(t, xa, va, xd, vd, ua, ud, mu, target)), u_max, who)
+
+    return step
 
 
 def simulate(
@@ -438,9 +441,9 @@ def simulate(
     attacker, defender : str, Plan or callable
         Strategy names (see the module docstring), open-loop plans
         (:class:`dampedra.Plan`) or callables ``(GameState) -> (accel, heading)``, in any
-        mix. Between names and plans the whole game runs in the core; where either side
-        is a Python callable the game is stepped in Python through the core's step and
-        event search.
+        mix. The whole game runs in the core's loop; a Python callable is called from
+        it at every step (with the GIL for that call only), so a callable that returns a
+        named strategy's controls plays exactly that strategy's game.
     dt : float
         Step of the zero-order hold.
     capture_radius : float
@@ -467,64 +470,18 @@ def simulate(
     mu, target = game.damping, game.target
     params: dict = dict(attacker_strategy=_strategy_name(attacker), defender_strategy=_strategy_name(defender), dt=dt,
                         capture_radius=capture_radius, target_radius=target_radius, t_max=t_max)
-    if sa is not None and sd is not None:
-        # the whole game in the core, the GIL released
-        T_, S, C, TP, ending, final, end = _core.simulate(a0, d0, mu, target, sa, sd, dt, capture_radius,
-                                                           target_radius, t_max)
-        return SimulationResult(
-            times=T_, attacker_positions=S[:, 0:2], attacker_velocities=S[:, 2:4],
-            defender_positions=S[:, 4:6], defender_velocities=S[:, 6:8],
-            attacker_controls=C[:, 0:2], defender_controls=C[:, 2:4], ending=ENDINGS[ending],
-            final_distance=float(final), end_time=float(end), game=game, terminal_points=TP[:, 0:2],
-            terminal_times=TP[:, 2], **params,
-        )
-    kw = dict(dt=dt, capture_radius=capture_radius)  # the safe strategy's clearance, as in the core's loop
-    fa = _stepped(attacker, sa, "attacker", kw)
-    fd = _stepped(defender, sd, "defender", kw)
-    ua, ud = game.attacker.max_accel, game.defender.max_accel
-    xa, va = game.attacker.position, game.attacker.velocity
-    xd, vd = game.defender.position, game.defender.velocity
-    T, XA, VA, XD, VD, CA, CD = [0.0], [xa], [va], [xd], [vd], [], []
-    # the clock, the step and the ending at t = 0 by the core's rules (those of its loop)
-    clock = _core.Clock(dt, capture_radius, target_radius, t_max)
-    start = clock.ending_at_start(xa, xd, target)
-    outcome = "timeout" if start is None else ENDINGS[start]
-    t = 0.0
-    step = 0
-    while outcome == "timeout" and not clock.horizon_reached(t, step):
-        s = GameState(t, xa, va, xd, vd, ua, ud, mu, target)
-        uA = control_vector(fa(s), ua, "attacker")
-        uD = control_vector(fd(s), ud, "defender")
-        h = clock.step_length(t)
-        # the step and its events (capture, target arrival) in the core
-        (xa, va), (xd, vd), h, ev = _core.advance((xa, va, ua), (xd, vd, ud), mu, target, uA, uD, h,
-                                                  capture_radius, target_radius)
-        if ev is not None:
-            outcome = ENDINGS[ev]
-        step += 1
-        t = clock.after(t, step, h, ev is not None)
-        T.append(t)
-        XA.append(xa)
-        VA.append(va)
-        XD.append(xd)
-        VD.append(vd)
-        CA.append(uA)
-        CD.append(uD)
+    # the whole game in the core's loop, the GIL released; a Python callable is called
+    # from it at every step (with the GIL for the call only)
+    sa = feedback(cast(Strategy, attacker), game, "attacker") if sa is None else sa
+    sd = feedback(cast(Strategy, defender), game, "defender") if sd is None else sd
+    T_, S, C, TP, ending, final, end = _core.simulate(a0, d0, mu, target, sa, sd, dt, capture_radius,
+                                                       target_radius, t_max)
     return SimulationResult(
-        times=np.array(T),
-        attacker_positions=np.array(XA),
-        attacker_velocities=np.array(VA),
-        defender_positions=np.array(XD),
-        defender_velocities=np.array(VD),
-        attacker_controls=np.array(CA).reshape(-1, 2),
-        defender_controls=np.array(CD).reshape(-1, 2),
-        ending=outcome,
-        final_distance=float(math.hypot(xa[0] - target[0], xa[1] - target[1])),
-        end_time=float(t),
-        game=game,
-        **params,
-        terminal_points=np.full((len(CA), 2), np.nan),
-        terminal_times=np.full(len(CA), np.nan),
+        times=T_, attacker_positions=S[:, 0:2], attacker_velocities=S[:, 2:4],
+        defender_positions=S[:, 4:6], defender_velocities=S[:, 6:8],
+        attacker_controls=C[:, 0:2], defender_controls=C[:, 2:4], ending=ENDINGS[ending],
+        final_distance=float(final), end_time=float(end), game=game, terminal_points=TP[:, 0:2],
+        terminal_times=TP[:, 2], **params,
     )
 
 

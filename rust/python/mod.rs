@@ -79,6 +79,8 @@ impl From<CoreError> for PyErr {
         let msg = e.to_string();
         match e {
             CoreError::Interrupted => PyKeyboardInterrupt::new_err(msg),
+            // the binding's callables keep their own exception and raise that instead
+            CoreError::External => PyRuntimeError::new_err(msg),
             CoreError::Invalid { kind, name, .. } => {
                 let err = match kind {
                     ErrorKind::NotFinite => NonFiniteError::new_err(msg),

@@ -5,19 +5,21 @@ use numpy::ndarray::{Array1, Array2};
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
 };
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use rayon::prelude::*;
+use std::sync::Mutex;
 
 use super::{batch_rows, contiguous, game, interruptible, shape_error, PlayerArg};
 use crate::env::{
     clip_to_disk, env_step_many, expert, initial_ending, EnvConstants, EnvGame, Source, RUNNING,
 };
-use crate::error::{check_nonnegative, check_range, num, CoreError, ErrorKind};
+use crate::error::{check_nonnegative, check_range, num, CoreError, ErrorKind, Stop};
 use crate::kinematics::{check_damping, Player, Vec2};
 use crate::regions::with_threads;
 use crate::sim::{
     advance, check_plan, control, first_event, simulate, simulate_plans, team_step, Control,
-    Ending, Named, Role, Settings, SolveCache, State, TeamPart, MAX_STEPS,
+    Ending, Feedback, Named, Role, Settings, SolveCache, State, TeamPart, MAX_STEPS,
 };
 use crate::tangency::GameState;
 
@@ -273,22 +275,94 @@ fn strategy_control_py(
         game: g,
         target: vec2("target", target)?,
     };
-    let u = py.detach(|| control(&Control::Named(n), r, &s, &mut cache));
+    let u = py.detach(|| control(&Control::Named(n), r, &s, &mut cache))?;
     let to_go = cache.planned().map_or(f64::NAN, |p| p[2]);
     Ok((u.x, u.y, to_go))
 }
 
-/// A strategy argument: a name, or a plan `(thrust (k,), heading (k,), horizon)`.
+/// A strategy argument: a name, a plan `(thrust (k,), heading (k,), horizon)`, or a
+/// Python callable `(t, x_A, v_A, x_D, v_D) -> (u_x, u_y)` giving the thrust vector.
 #[derive(FromPyObject)]
 enum Spec {
     Name(String),
     Plan(Vec<f64>, Vec<f64>, f64),
+    Callable(Py<PyAny>),
 }
 
-fn to_control<'a>(spec: &'a Spec, r: Role, u_max: f64) -> PyResult<Control<'a>> {
-    Ok(match spec {
-        Spec::Name(n) => Control::Named(named(n, r)?),
-        Spec::Plan(th, he, horizon) => {
+/// A Python callable as a [`Feedback`] of the core's loop: called with the GIL taken for
+/// the call only; its exception is kept here, and the loop stops with
+/// [`CoreError::External`].
+struct PyFeedback {
+    f: Py<PyAny>,
+    err: Mutex<Option<PyErr>>,
+}
+
+impl Feedback for PyFeedback {
+    fn control(&self, _role: Role, s: &State) -> Result<Vec2, CoreError> {
+        let g = &s.game;
+        let p = |v: Vec2| (v.x, v.y);
+        let args = (
+            s.t,
+            p(g.attacker.position),
+            p(g.attacker.velocity),
+            p(g.defender.position),
+            p(g.defender.velocity),
+        );
+        Python::attach(|py| {
+            match self
+                .f
+                .call1(py, args)
+                .and_then(|o| o.bind(py).extract::<(f64, f64)>())
+            {
+                Ok((x, y)) => Ok(Vec2::new(x, y)),
+                Err(e) => {
+                    *self.err.lock().unwrap_or_else(|e| e.into_inner()) = Some(e);
+                    Err(CoreError::External)
+                }
+            }
+        })
+    }
+}
+
+impl PyFeedback {
+    /// The callable's own exception in place of [`CoreError::External`].
+    fn raised(fb: &[&Option<PyFeedback>], e: CoreError) -> PyErr {
+        if e == CoreError::External {
+            for f in fb.iter().filter_map(|f| f.as_ref()) {
+                if let Some(err) = f.err.lock().unwrap_or_else(|e| e.into_inner()).take() {
+                    return err;
+                }
+            }
+        }
+        e.into()
+    }
+}
+
+/// The feedback of a callable spec (checked callable), else None.
+fn feedback(py: Python<'_>, spec: &Spec, name: &str) -> PyResult<Option<PyFeedback>> {
+    match spec {
+        Spec::Callable(f) if f.bind(py).is_callable() => Ok(Some(PyFeedback {
+            f: f.clone_ref(py),
+            err: Mutex::new(None),
+        })),
+        Spec::Callable(f) => Err(PyTypeError::new_err(format!(
+            "{name} must be a strategy name, a plan or a callable, got {}",
+            f.bind(py).get_type().name()?
+        ))),
+        _ => Ok(None),
+    }
+}
+
+fn to_control<'a>(
+    spec: &'a Spec,
+    fb: &'a Option<PyFeedback>,
+    r: Role,
+    u_max: f64,
+) -> PyResult<Control<'a>> {
+    Ok(match (spec, fb) {
+        (_, Some(f)) => Control::Feedback(f),
+        (Spec::Name(n), _) => Control::Named(named(n, r)?),
+        (Spec::Plan(th, he, horizon), _) => {
             check_plan(th, he, *horizon, u_max)?;
             Control::Plan {
                 thrust: th,
@@ -296,6 +370,7 @@ fn to_control<'a>(spec: &'a Spec, r: Role, u_max: f64) -> PyResult<Control<'a>> 
                 horizon: *horizon,
             }
         }
+        (Spec::Callable(_), None) => unreachable!("a callable spec has its feedback"),
     })
 }
 
@@ -330,10 +405,29 @@ fn simulate_py<'py>(
     let g = game(attacker, defender, damping)?;
     let t = vec2("target", target)?;
     let st = settings(dt, capture_radius, target_radius, t_max)?;
-    let ca = to_control(&attacker_strategy, Role::Attacker, g.attacker.max_accel)?;
-    let cd = to_control(&defender_strategy, Role::Defender, g.defender.max_accel)?;
-    let units = st.step_count().min(1 << 20) * 64;
-    let tr = interruptible(py, units, |stop| simulate(g, t, &ca, &cd, &st, true, stop))?;
+    let fa = feedback(py, &attacker_strategy, "attacker_strategy")?;
+    let fd = feedback(py, &defender_strategy, "defender_strategy")?;
+    let ca = to_control(
+        &attacker_strategy,
+        &fa,
+        Role::Attacker,
+        g.attacker.max_accel,
+    )?;
+    let cd = to_control(
+        &defender_strategy,
+        &fd,
+        Role::Defender,
+        g.defender.max_accel,
+    )?;
+    let tr = if fa.is_some() || fd.is_some() {
+        // on this thread, the GIL released between the callables' calls (a Ctrl-C is
+        // raised inside a callable, as Python raises it)
+        py.detach(|| simulate(g, t, &ca, &cd, &st, true, &Stop::default()))
+            .map_err(|e| PyFeedback::raised(&[&fa, &fd], e))?
+    } else {
+        let units = st.step_count().min(1 << 20) * 64;
+        interruptible(py, units, |stop| simulate(g, t, &ca, &cd, &st, true, stop))?
+    };
     let n = tr.times.len();
     let states = Array2::from_shape_vec((n, 8), tr.states.concat()).expect("shape");
     let controls = Array2::from_shape_vec((n - 1, 4), tr.controls.concat()).expect("shape");

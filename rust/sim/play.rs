@@ -126,8 +126,8 @@ pub fn simulate_plans(
 }
 
 /// The clock and the ending at the start: one owner for every loop that plays a game
-/// (the core's, the environments', and the Python loops of callables and teams, through
-/// the binding).
+/// (the core's, where Python callables play too, the environments' and the team game's,
+/// through the binding).
 impl Settings {
     /// The settings of a simulation, checked: `dt` and `t_max` finite and positive, the
     /// radii finite and non-negative, at most [`MAX_STEPS`] steps; the errors name the
@@ -333,8 +333,8 @@ pub fn simulate(
         stop.check()?;
         let s = State { t, game: g, target };
         cache.clear();
-        let ua = control(attacker, Role::Attacker, &s, &mut cache);
-        let ud = control(defender, Role::Defender, &s, &mut cache);
+        let ua = control(attacker, Role::Attacker, &s, &mut cache)?;
+        let ud = control(defender, Role::Defender, &s, &mut cache)?;
         let tp = cache.planned();
         let h = st.step_length(t);
         let adv = advance(

@@ -35,10 +35,26 @@ pub enum Role {
     Defender,
 }
 
+/// A control computed outside the core, at every step of the core's loop (the binding's
+/// Python callables): the thrust vector of `role` at state `s`, or
+/// [`CoreError::External`] with the source keeping its own error. The loop only calls
+/// it; whatever lock the source needs (the GIL) it takes for the call alone.
+pub trait Feedback: Sync {
+    fn control(&self, role: Role, s: &State) -> Result<Vec2, CoreError>;
+}
+
+impl std::fmt::Debug for dyn Feedback + '_ {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Feedback")
+    }
+}
+
 /// One player's control source.
 #[derive(Clone, Copy, Debug)]
 pub enum Control<'a> {
     Named(Named),
+    /// A control from outside the core, asked at every step (see [`Feedback`]).
+    Feedback(&'a dyn Feedback),
     /// Open-loop plan: thrust and heading (radians) held over `thrust.len()` equal
     /// segments of `horizon`; the last segment's control is kept after the horizon.
     Plan {
@@ -279,10 +295,16 @@ pub fn named_control(name: Named, role: Role, s: &State, cache: &mut SolveCache)
     }
 }
 
-/// The control of `src` for `role` at state `s`.
-pub fn control(src: &Control, role: Role, s: &State, cache: &mut SolveCache) -> Vec2 {
-    match *src {
+/// The control of `src` for `role` at state `s` (an error only from a [`Feedback`]).
+pub fn control(
+    src: &Control,
+    role: Role,
+    s: &State,
+    cache: &mut SolveCache,
+) -> Result<Vec2, CoreError> {
+    Ok(match *src {
         Control::Named(n) => named_control(n, role, s, cache),
+        Control::Feedback(f) => f.control(role, s)?,
         Control::Plan {
             thrust,
             heading,
@@ -293,5 +315,5 @@ pub fn control(src: &Control, role: Role, s: &State, cache: &mut SolveCache) -> 
             let (hs, hc) = heading[k].sin_cos();
             Vec2::new(hc, hs) * thrust[k]
         }
-    }
+    })
 }
