@@ -17,27 +17,7 @@ use crate::tangency::GameState;
 /// Ending code of a game that goes on (one past the [`Ending`] codes).
 pub const RUNNING: u8 = 255;
 
-/// Relative slack of [`clip_to_disk`]: a control up to `u_max (1 + CLIP_SLACK)` long is
-/// played as given, so the solver's own controls (unit heading times thrust, whose length
-/// can exceed the thrust by an ulp) pass unchanged.
-pub const CLIP_SLACK: f64 = 1e-12;
-
-/// `u` mapped into the disk `|u| <= u_max`: unchanged inside it (with [`CLIP_SLACK`]),
-/// scaled onto its rim outside. `None` for a control with a NaN or infinite entry.
-pub fn clip_to_disk(u: Vec2, u_max: f64) -> Option<Vec2> {
-    if !(u.x.is_finite() && u.y.is_finite()) {
-        return None;
-    }
-    let n = u.x.hypot(u.y);
-    Some(if n <= u_max * (1.0 + CLIP_SLACK) {
-        u
-    } else {
-        // scaled by the larger entry first: |u| itself may overflow for finite entries
-        let m = u.x.abs().max(u.y.abs());
-        let w = u / m;
-        w * (u_max / w.x.hypot(w.y))
-    })
-}
+pub use crate::sim::{clip_to_disk, CLIP_SLACK};
 
 /// One game of an environment: its state and clock.
 #[derive(Clone, Copy, Debug)]

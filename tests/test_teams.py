@@ -163,32 +163,30 @@ def test_faster_defenders_are_required():
         TeamGame([(0, 0)], [dampedra.Player((1, 1), (0, 0), 2.0)], 1.0)
 
 
-def test_hysteresis_limits_switches_on_near_ties(monkeypatch):
-    """Pairwise values that swap their order at every reassignment, by 1 %: with a 5 %
-    hysteresis the defender keeps its attacker; without it, it switches every time."""
+def test_the_core_loop_asks_the_assignment_rule_at_every_reassignment(monkeypatch):
+    """The team loop runs in the core and asks the assignment rule (:func:`assign`, from
+    the pairwise values of the players left) at the start and every ``reassign_every``
+    steps; what it is given is what :func:`assign` sees for those players. (The
+    hysteresis rule itself is a Rust test: ``hysteresis_limits_switches_on_near_ties``.)"""
     import dampedra.teams as teams
 
-    real = teams._pairwise
-    calls = {"n": 0}
+    seen = []
+    real = teams._assign_columns
 
-    def flipping(*args, **kw):
-        p = real(*args, **kw)
-        calls["n"] += 1
-        if p.value.shape == (2, 1):
-            v = np.array([[1.0], [1.01]]) if calls["n"] % 2 else np.array([[1.01], [1.0]])
-            p = teams.Pairwise(v, np.zeros((2, 1), np.uint8), p.certified, p.caveats, p.strategy, p.terminal_time,
-                               p.terminal_point)
-        return p
+    def counting(value, wins):
+        seen.append((value.copy(), wins.copy()))
+        return real(value, wins)
 
-    monkeypatch.setattr(teams, "_pairwise", flipping)
+    monkeypatch.setattr(teams, "_assign_columns", counting)
     att = [dampedra.Player((3.0, 2.0), (0.0, 0.0), 1.0), dampedra.Player((3.0, -2.0), (0.0, 0.0), 1.0)]
     dfn = [dampedra.Player((3.5, 0.0), (0.0, 0.0), 2.0)]
     tg = TeamGame(att, dfn, 1.0)
     r = simulate_team(tg, dt=0.01, t_max=0.5, reassign_every=5, hysteresis=0.05)
-    assert r.switches[0] == 0 and len(r.assignments) == 1
-    calls["n"] = 0
-    r0 = simulate_team(tg, dt=0.01, t_max=0.5, reassign_every=5, hysteresis=0.0)
-    assert r0.switches[0] >= 8, r0.switches  # 9 reassignments in 0.5 s
+    assert len(seen) == 1 + 9  # the start, then steps 5, 10, ..., 45
+    p0 = tg.pairwise()
+    assert np.array_equal(seen[0][0], p0.value) and np.array_equal(seen[0][1], p0.defender_wins)
+    assert all(v.shape == (2, 1) for v, _ in seen)
+    assert r.assignments[0] == (0.0, {0: teams.assign(p0.value, p0.defender_wins).defender_to_attacker[0]})
 
 
 def test_captured_attackers_stay_captured():
@@ -284,18 +282,20 @@ def test_team_figures_and_animation(tmp_path):
 
 
 def _wrapped(name, role):
-    """A plain callable that plays the named strategy (so the team loop takes its
-    controls from Python)."""
+    """A plain callable that plays the named strategy (the core's team loop calls it at
+    every step)."""
     from dampedra.simulate import strategy
 
     f = strategy(name, role)
     return lambda s: f(s)
 
 
-def _same_play(r, r2, atol):
+def _same_play(r, r2):
+    """The same team game to the last bit."""
     assert r.times.shape == r2.times.shape
     for k in ("times", "attacker_positions", "attacker_velocities", "defender_positions", "defender_velocities"):
-        np.testing.assert_allclose(getattr(r2, k), getattr(r, k), rtol=0, atol=atol, err_msg=k)
+        assert np.array_equal(getattr(r2, k), getattr(r, k)), k
+    assert [f.time for f in r.fates] == [f.time for f in r2.fates]
     assert [f.status for f in r.fates] == [f.status for f in r2.fates]
     assert [f.captor for f in r.fates] == [f.captor for f in r2.fates]
     assert r.assignments == r2.assignments and np.array_equal(r.switches, r2.switches)
@@ -303,25 +303,26 @@ def _same_play(r, r2, atol):
 
 def test_callables_in_the_team_loop_play_as_the_named_strategy():
     """Plain callables that reproduce the optimal strategies (every control then comes
-    from Python, the step and its events from the core's step and event search) play the
-    same team game as the default, within 1e-9 (measured: bitwise), through captures,
-    reassignments and an attacker left free once its defender is gone; so does a mix
-    (a callable for one attacker, a list with names for the defenders)."""
+    from Python, called from the core's team loop) play the same team game as the
+    default, bitwise, through captures, reassignments and an attacker left free once its
+    defender is gone; so does a mix (a callable for one attacker, a list with names for
+    the defenders)."""
     rng = np.random.default_rng(8)
     tg = _team(rng, 3, 2)
     kw = dict(dt=0.01, t_max=3.0)
     r = simulate_team(tg, **kw)
     assert sum(f.status == "captured" for f in r.fates) == 2  # both defenders leave the game
     r2 = simulate_team(tg, attacker=_wrapped("optimal", "attacker"), defender=_wrapped("optimal", "defender"), **kw)
-    _same_play(r, r2, 1e-9)
+    _same_play(r, r2)
     r3 = simulate_team(tg, attacker=[_wrapped("optimal", "attacker"), "optimal", "optimal"],
                        defender=["optimal", _wrapped("optimal", "defender")], **kw)
-    _same_play(r, r3, 1e-9)
+    _same_play(r, r3)
 
 
 def test_a_named_strategy_in_the_team_loop_is_the_two_player_game():
     """One attacker against one defender: the team game with a named strategy, a plan or
-    a callable for either side plays as :func:`dampedra.simulate` does for the same pair."""
+    a callable for either side plays, bitwise, as :func:`dampedra.simulate` does for the
+    same pair."""
     g = dampedra.Game.paper_case(1)
     tg = TeamGame([g.attacker], [g.defender], g.damping, g.target)
     plan = dampedra.Plan(np.full(5, 1.0), np.linspace(2.0, 3.5, 5), 1.5)
@@ -330,10 +331,12 @@ def test_a_named_strategy_in_the_team_loop_is_the_two_player_game():
         r = simulate_team(tg, dt=0.01, t_max=2.0, attacker=a, defender=d)
         s = dampedra.simulate(g, a, d, dt=0.01, t_max=2.0)
         assert r.times.shape == s.times.shape, (a, d)
-        np.testing.assert_allclose(r.attacker_positions[:, 0], s.attacker_positions, rtol=0, atol=1e-9)
-        np.testing.assert_allclose(r.defender_positions[:, 0], s.defender_positions, rtol=0, atol=1e-9)
+        # one loop for both: the same play to the last bit
+        assert np.array_equal(r.times, s.times), (a, d)
+        assert np.array_equal(r.attacker_positions[:, 0], s.attacker_positions), (a, d)
+        assert np.array_equal(r.defender_positions[:, 0], s.defender_positions), (a, d)
         status = {"capture": "captured", "target_reached": "target_reached", "timeout": "timeout"}[s.ending]
-        assert r.fates[0].status == status and abs(r.fates[0].time - s.end_time) <= 1e-9
+        assert r.fates[0].status == status and r.fates[0].time == s.end_time
 
 
 def test_team_strategies_are_checked_before_play():
@@ -427,3 +430,24 @@ def test_the_team_clock_goes_on_from_an_event_and_stops_at_the_horizon():
         endings.update({a: i["ending"] for a, i in info.items() if i["ending"]})
     assert endings["attacker_0"] == "target_reached" and endings["attacker_1"] == "timeout"
     assert abs(times[-1] - t_max) <= 1e-9 * dt and np.allclose(np.diff(times)[:-1], dt, rtol=0, atol=1e-12)
+
+
+TEAM_INTERRUPT_SCRIPT = r"""
+import dampedra as dd
+far = [dd.Player((30.0, 30.0), (0.0, 0.0), 1.0), dd.Player((-30.0, 30.0), (0.0, 0.0), 1.0)]
+tg = dd.TeamGame(far, [dd.Player((0.0, -30.0), (0.0, 0.0), 2.0)], 1.0)
+print("ready", flush=True)
+# attackers at rest (a plan: no Python call in the loop) far away, zero radii, a tiny step
+dd.simulate_team(tg, attacker=dd.Plan([0.0], [0.0], 400.0), dt=1e-5, capture_radius=0.0, t_max=400.0, reassign_every=10**6)
+print("finished", flush=True)
+"""
+
+
+def test_a_team_game_stops_on_ctrl_c():
+    """The core's team loop checks Python's signal handlers before every step."""
+    from interrupting import interrupt_after
+
+    elapsed, out, err = interrupt_after(TEAM_INTERRUPT_SCRIPT, 1.0, timeout=30.0)
+    assert "finished" not in out
+    assert "KeyboardInterrupt" in err
+    assert elapsed < 1.0, f"took {elapsed:.2f} s to stop"

@@ -54,6 +54,7 @@ __all__ = [
     "simulate",
     "simulate_plans",
     "team_step",
+    "play_team",
     "Clock",
     "clip_controls",
     "STRATEGY_NAMES",
@@ -289,6 +290,28 @@ def team_step(
     attacker_controls: Optional[_F64] = None,
     defender_controls: Optional[_F64] = None,
 ) -> Tuple[_F64, _F64, _F64, _F64, float, Optional[Tuple[int, int, Optional[int]]]]: ...
+def play_team(
+    attackers: _F64,
+    defenders: _F64,
+    damping: float,
+    target: _Vec,
+    attacker_strategies: Sequence[Optional[_Spec]],
+    defender_strategies: Sequence[Optional[_Spec]],
+    dt: float,
+    capture_radius: float,
+    target_radius: float,
+    t_max: float,
+    reassign_every: int,
+    hysteresis: float,
+    assign: Callable[[_F64, npt.NDArray[np.bool_]], List[Optional[int]]],
+) -> Tuple[
+    _F64,
+    _F64,
+    _F64,
+    List[Tuple[int, float, _Vec, Optional[int]]],
+    List[Tuple[float, List[Tuple[int, Optional[int]]]]],
+    npt.NDArray[np.uint64],
+]: ...
 def clip_controls(controls: _F64, u_max: float) -> _F64: ...
 @final
 class Clock:

@@ -30,7 +30,7 @@ from typing import Any, Callable, Optional, Sequence, Union
 import numpy as np
 
 from . import _core
-from ._validate import finite_scalar, nonnegative_int, positive_int
+from ._validate import as_float_array, finite_scalar, nonnegative_int, positive_int
 from .persist import Record
 from .simulate import GameState, SimulationResult, strategy_spec, simulate, strategy
 
@@ -82,6 +82,13 @@ class Plan(Record):
     thrust: np.ndarray
     heading: np.ndarray
     horizon: float
+
+    def __post_init__(self) -> None:
+        # sequences as float arrays (the plan's rules are checked where it is played)
+        for name in ("thrust", "heading"):
+            v = getattr(self, name)
+            if not isinstance(v, np.ndarray) or v.dtype != np.float64:
+                object.__setattr__(self, name, as_float_array(v, f"plan.{name}"))
 
     @property
     def segments(self) -> int:

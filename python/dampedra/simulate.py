@@ -393,7 +393,7 @@ def control_vector(out: Any, u_max: float, who: str) -> tuple[float, float]:
 
 def strategy_spec(s: Any, role: str) -> Any:
     """What the core's simulation takes for a strategy: its name, a plan ``(thrust,
-    heading, horizon)``, or None for a Python callable (simulated step by step)."""
+    heading, horizon)``, or None for a Python callable (which :func:`feedback` wraps)."""
     if isinstance(s, str):
         strategy(s, role)  # validates the name and the role
         return s
@@ -408,17 +408,16 @@ def strategy_spec(s: Any, role: str) -> Any:
     return None
 
 
-def feedback(f: Strategy, game: Any, role: str, who: Optional[str] = None) -> Callable:
-    """The callable the core's loop steps for a Python strategy ``f`` of ``role`` in
-    ``game``: ``(t, x_A, v_A, x_D, v_D) -> (u_x, u_y)``, the :class:`GameState` built for
-    ``f`` and its ``(accel, heading)`` checked by :func:`control_vector` (errors name
-    ``who``, the role by default)."""
-    ua, ud, mu, target = game.attacker.max_accel, game.defender.max_accel, game.damping, tuple(game.target)
-    u_max = ua if role == "attacker" else ud
+def feedback(f: Strategy, damping: float, target: Any, role: str, who: Optional[str] = None) -> Callable:
+    """The callable the core's loop calls for a Python strategy ``f`` of ``role`` in a
+    game of this damping and target: ``(t, x_A, v_A, x_D, v_D, u_A, u_D) -> (u_x, u_y)``,
+    the :class:`GameState` built for ``f`` and its ``(accel, heading)`` checked by
+    :func:`control_vector` (errors name ``who``, the role by default)."""
+    attacker = role == "attacker"
     who = role if who is None else who
 
-    def step(t: float, xa: tuple, va: tuple, xd: tuple, vd: tuple) -> tuple[float, float]:
-        return control_vector(f(GameState(t, xa, va, xd, vd, ua, ud, mu, target)), u_max, who)
+    def step(t: float, xa: tuple, va: tuple, xd: tuple, vd: tuple, ua: float, ud: float) -> tuple[float, float]:
+        return control_vector(f(GameState(t, xa, va, xd, vd, ua, ud, damping, target)), ua if attacker else ud, who)
 
     return step
 
@@ -472,8 +471,8 @@ def simulate(
                         capture_radius=capture_radius, target_radius=target_radius, t_max=t_max)
     # the whole game in the core's loop, the GIL released; a Python callable is called
     # from it at every step (with the GIL for the call only)
-    sa = feedback(cast(Strategy, attacker), game, "attacker") if sa is None else sa
-    sd = feedback(cast(Strategy, defender), game, "defender") if sd is None else sd
+    sa = feedback(cast(Strategy, attacker), mu, target, "attacker") if sa is None else sa
+    sd = feedback(cast(Strategy, defender), mu, target, "defender") if sd is None else sd
     T_, S, C, TP, ending, final, end = _core.simulate(a0, d0, mu, target, sa, sd, dt, capture_radius,
                                                        target_radius, t_max)
     return SimulationResult(

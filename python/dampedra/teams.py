@@ -12,7 +12,6 @@ game, and the assignment is recomputed with a hysteresis.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Optional, Sequence
@@ -479,12 +478,13 @@ def _animate(result: "TeamSimulationResult", path, fps: int = 30, duration: Opti
     return write_animation(fig, draw, n_frames, path, kind, fps)
 
 
-def _team_strategies(value: Any, count: int, role: str, name: str, kw: dict) -> list:
-    """One strategy per player of a side: ``value`` is a strategy (name, Plan or
-    callable) for all of them or a sequence of ``count`` strategies. Names become the
-    core's callables, one per player (``"safe_path"`` holds its commitment per game);
-    ``None`` marks the default (the pair's optimal strategy, played by the core)."""
-    from .simulate import strategy_spec, strategy
+def _team_strategies(value: Any, count: int, role: str, name: str, mu: float, target: Any) -> list:
+    """One strategy per player of a side, as the core's team loop takes them: ``value`` is
+    a strategy (name, Plan or callable) for all of them or a sequence of ``count``
+    strategies. ``None`` marks the default (the pair's optimal strategy, solved in the
+    step); a name or a plan is the core's; a Python callable is wrapped to be called from
+    the core's loop (:func:`dampedra.simulate.feedback`), its errors naming the player."""
+    from .simulate import feedback, strategy_spec
 
     items = [value] * count if isinstance(value, str) or callable(value) else None
     if items is None:
@@ -501,13 +501,18 @@ def _team_strategies(value: Any, count: int, role: str, name: str, kw: dict) -> 
             spec = strategy_spec(item, role)  # checks the name for the role, or the type
         except (TypeError, ValueError) as exc:
             raise type(exc)(f"{who}: {exc}") from None
-        if spec == "optimal":
-            out.append(None)
-        elif isinstance(spec, str):
-            out.append(strategy(spec, role, **kw))
+        if spec is None:
+            out.append(feedback(item, mu, target, role, f"{role} {k}"))
         else:
-            out.append(item)  # a plan or a callable plays itself
+            out.append(None if spec == "optimal" else spec)
     return out
+
+
+def _assign_columns(value: np.ndarray, defender_wins: np.ndarray) -> list:
+    """The team loop's assignment rule (:func:`assign`): the attacker row of each defender
+    column, or None."""
+    a = assign(value, defender_wins)
+    return [a.defender_to_attacker[j] for j in range(value.shape[1])]
 
 
 def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float = 0.005, t_max: float = 20.0,
@@ -548,12 +553,13 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
         opponent's, and the team game's damping and target) at the team game's time.
         Pairing and reassignment are the same whatever the strategies; an attacker that
         nobody plays against heads for the target at full thrust whatever its strategy.
-        Every step is one call of the core's team step: with other strategies than
-        ``"optimal"`` their controls are computed first (in Python) and given to it, and
-        it solves the optimal players' pairs, finds the step's events in its order
-        (captures first on equal times, then the lowest indices) and moves everyone.
-        After an event ends a step early the game goes on with the clock at the event's
-        time; it stops at the horizon ``t_max``.
+        The whole game runs in the core's team loop, which calls the assignment rule
+        (:func:`assign`) and any Python callable with the GIL for those calls only. Every
+        step it takes each other strategy's control in its pair, solves the optimal
+        players' pairs, finds the step's events in its order (captures first on equal
+        times, then the lowest indices) and moves everyone. After an event ends a step
+        early the game goes on with the clock at the event's time; it stops at the
+        horizon ``t_max``. Ctrl-C stops it between two steps.
     """
     if not isinstance(team_game, TeamGame):
         raise TypeError(f"team_game must be a dampedra.TeamGame, got {type(team_game).__name__}")
@@ -566,166 +572,20 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
     positive_int(reassign_every, "reassign_every")
     check_steps(t_max, dt)
     tg = team_game
-    kw = dict(dt=dt, capture_radius=capture_radius)  # the safe strategy's clearance, as in simulate
-    strat_a = _team_strategies(attacker, len(tg.attackers), "attacker", "attacker", kw)
-    strat_d = _team_strategies(defender, len(tg.defenders), "defender", "defender", kw)
-    played = any(f is not None for f in strat_a + strat_d)  # some player's controls come from Python
     mu, target = tg.damping, tg.target
-    A = [(p.position, p.velocity) for p in tg.attackers]
-    D = [(p.position, p.velocity) for p in tg.defenders]
-    ua = [p.max_accel for p in tg.attackers]
-    ud = [p.max_accel for p in tg.defenders]
-    n, m = len(A), len(D)
-    alive_a, alive_d = [True] * n, [True] * m
-    fates: list = [None] * n
-
-    def current_pairwise():
-        ia = [i for i in range(n) if alive_a[i]]
-        jd = [j for j in range(m) if alive_d[j]]
-        ar = np.array([[*A[i][0], *A[i][1], ua[i]] for i in ia]).reshape(-1, 5)
-        dr = np.array([[*D[j][0], *D[j][1], ud[j]] for j in jd]).reshape(-1, 5)
-        if not ia or not jd:
-            return ia, jd, None
-        return ia, jd, _pairwise(ar, dr, mu, target)
-
-    def full_assignment(ia, jd, pw) -> dict:
-        if pw is None:
-            return {j: None for j in range(m) if alive_d[j]}
-        a = assign(pw.value, pw.defender_wins)
-        return {jd[jj]: (None if ii is None else ia[ii]) for jj, ii in a.defender_to_attacker.items()}
-
-    def score_of(d2a: dict, ia, jd, pw) -> tuple:
-        if pw is None:
-            return (0, 0.0)
-        pos_a, pos_d = {i: k for k, i in enumerate(ia)}, {j: k for k, j in enumerate(jd)}
-        kept, total = 0, 0.0
-        for j, i in d2a.items():
-            if i is not None and i in pos_a and j in pos_d and pw.defender_wins[pos_a[i], pos_d[j]]:
-                kept += 1
-                total += float(pw.value[pos_a[i], pos_d[j]])
-        return (kept, total)
-
-    ia, jd, pw = current_pairwise()
-    d2a = full_assignment(ia, jd, pw)
-    assignments = [(0.0, dict(d2a))]
-    switches = np.zeros(m, dtype=np.int64)
-
-    def reassign(force: bool) -> None:
-        nonlocal d2a
-        ia, jd, pw = current_pairwise()
-        new = full_assignment(ia, jd, pw)
-        cur = {j: (i if (i is not None and alive_a[i]) else None) for j, i in d2a.items() if alive_d[j]}
-        broken = any(d2a.get(j) is not None and cur.get(j) is None for j in cur)
-        s_new, s_cur = score_of(new, ia, jd, pw), score_of(cur, ia, jd, pw)
-        better = s_new[0] > s_cur[0] or (s_new[0] == s_cur[0]
-                                         and s_new[1] > s_cur[1] + hysteresis * max(abs(s_cur[1]), 1e-12))
-        chosen = new if (better or broken or force) and s_new >= s_cur else cur
-        if chosen != d2a:
-            for j in chosen:
-                if chosen[j] != d2a.get(j):
-                    switches[j] += 1
-            d2a = chosen
-            assignments.append((t, dict(d2a)))
-
-    T = [0.0]
-    XA = [[a[0] for a in A]]
-    VA = [[a[1] for a in A]]
-    XD = [[d[0] for d in D]]
-    VD = [[d[1] for d in D]]
-    t = 0.0
-    # already over at t = 0? By the core's rules: a capture first, then the target
-    clock = _core.Clock(dt, capture_radius, target_radius, t_max)
-    for i in range(n):
-        for j in range(m):
-            if fates[i] is None and alive_d[j] and clock.captures(A[i][0], D[j][0]):
-                fates[i] = AttackerFate("captured", 0.0, A[i][0], j)
-                alive_a[i] = alive_d[j] = False
-        if fates[i] is None and clock.arrives(A[i][0], target):
-            fates[i] = AttackerFate("target_reached", 0.0, A[i][0])
-            alive_a[i] = False
-    step = 0
-    while any(alive_a) and not clock.horizon_reached(t, step):
-        if step > 0 and step % reassign_every == 0:
-            reassign(False)
-        # who plays against whom this step: assigned pairs; a free defender chases the
-        # nearest attacker left, who then plays their pair too
-        live = [k for k in range(n) if alive_a[k]]
-        opp_d: dict = {}
-        for j in range(m):
-            if alive_d[j]:
-                mine = d2a.get(j)
-                if mine is None or not alive_a[mine]:
-                    mine = min(live, key=lambda k: (math.hypot(A[k][0][0] - D[j][0][0], A[k][0][1] - D[j][0][1]), k))
-                opp_d[j] = mine
-        a2d = {i: j for j, i in d2a.items() if i is not None and alive_d[j] and alive_a[i]}
-        for j in sorted(opp_d):
-            a2d.setdefault(opp_d[j], j)
-        # the step in the core: each pair solved once, the optimal controls held, the
-        # earliest capture or arrival inside the step (captures first on equal times)
-        parts_a = [(a2d.get(i, -1) if alive_a[i] else -2) for i in range(n)]
-        parts_d = [(opp_d[j] if alive_d[j] else -2) for j in range(m)]
-        h = clock.step_length(t)
-        ra = np.array([[*A[i][0], *A[i][1], ua[i]] for i in range(n)])
-        rd = np.array([[*D[j][0], *D[j][1], ud[j]] for j in range(m)])
-        if played:
-            na, nd, h, ev = _played_step(t, ra, rd, parts_a, parts_d, strat_a, strat_d, mu, target, h,
-                                         capture_radius, target_radius)
-        else:
-            na, nd, _, _, h, ev = _core.team_step(ra, rd, parts_a, parts_d, mu, target, h, capture_radius,
-                                                   target_radius, 0)
-        A = [((r[0], r[1]), (r[2], r[3])) for r in na.tolist()]
-        D = [((r[0], r[1]), (r[2], r[3])) for r in nd.tolist()]
-        step += 1
-        t = clock.after(t, step, h, ev is not None)
-        if ev is not None:
-            kind, i, captor = ev
-            if _core.ENDING_NAMES[kind] == "capture" and captor is not None:  # by defender `captor`
-                fates[i] = AttackerFate("captured", t, A[i][0], captor)
-                alive_a[i] = alive_d[captor] = False
-            else:
-                fates[i] = AttackerFate("target_reached", t, A[i][0])
-                alive_a[i] = False
-            if any(alive_a):
-                reassign(True)
-        T.append(t)
-        XA.append([a[0] for a in A])
-        VA.append([a[1] for a in A])
-        XD.append([d[0] for d in D])
-        VD.append([d[1] for d in D])
-    for i in range(n):
-        if fates[i] is None:
-            fates[i] = AttackerFate("timeout", t, A[i][0])
-    return TeamSimulationResult(times=np.array(T), attacker_positions=np.array(XA), attacker_velocities=np.array(VA),
-                                defender_positions=np.array(XD), defender_velocities=np.array(VD),
-                                fates=tuple(fates), assignments=assignments, switches=switches, team_game=tg)
-
-
-def _played_step(t, ra, rd, parts_a, parts_d, strat_a, strat_d, mu, target, h, capture_radius, target_radius):
-    """One team step where some players' controls come from their strategies (Python):
-    those controls from each strategy on its pair's state, given to the core's team step
-    (``_core.team_step``), which solves the other players' pairs, finds the earliest
-    capture or arrival of the step in its order and moves every player in the game.
-    Returns ``(attackers (N, 4), defenders (M, 4), h taken, event)`` as
-    ``_core.team_step`` does."""
-    from .simulate import GameState, control_vector
-
-    la, ld = ra.tolist(), rd.tolist()
-
-    def pair_state(i, j):
-        a, d = la[i], ld[j]
-        return GameState(t, (a[0], a[1]), (a[2], a[3]), (d[0], d[1]), (d[2], d[3]), a[4], d[4], mu, tuple(target))
-
-    ca = np.full((len(parts_a), 2), np.nan)
-    cd = np.full((len(parts_d), 2), np.nan)
-    for i, p in enumerate(parts_a):
-        if strat_a[i] is not None and p >= 0:
-            ca[i] = control_vector(strat_a[i](pair_state(i, p)), la[i][4], f"attacker {i}")
-    for j, p in enumerate(parts_d):
-        if strat_d[j] is not None and p >= 0:
-            cd[j] = control_vector(strat_d[j](pair_state(p, j)), ld[j][4], f"defender {j}")
-    na, nd, _, _, h, ev = _core.team_step(ra, rd, parts_a, parts_d, mu, target, h, capture_radius, target_radius, 0,
-                                          ca, cd)
-    return na, nd, h, ev
+    strat_a = _team_strategies(attacker, len(tg.attackers), "attacker", "attacker", mu, target)
+    strat_d = _team_strategies(defender, len(tg.defenders), "defender", "defender", mu, target)
+    # the whole game in the core's loop; the assignment and Python strategies are called
+    # from it (with the GIL for those calls only)
+    T, SA, SD, fates, changes, switches = _core.play_team(
+        _rows(tg.attackers), _rows(tg.defenders), mu, (float(target[0]), float(target[1])), strat_a, strat_d, dt,
+        capture_radius, target_radius, t_max, reassign_every, hysteresis, _assign_columns)
+    kinds = {"capture": "captured", "target_reached": "target_reached", "timeout": "timeout"}
+    return TeamSimulationResult(
+        times=T, attacker_positions=SA[:, :, 0:2], attacker_velocities=SA[:, :, 2:4],
+        defender_positions=SD[:, :, 0:2], defender_velocities=SD[:, :, 2:4],
+        fates=tuple(AttackerFate(kinds[_core.ENDING_NAMES[k]], t, pos, captor) for k, t, pos, captor in fates),
+        assignments=[(t, dict(m)) for t, m in changes], switches=switches.astype(np.int64), team_game=tg)
 
 
 # ------------------------------------------------------------------------------ Monte Carlo

@@ -3,7 +3,8 @@
 
 use numpy::ndarray::{Array1, Array2};
 use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2,
+    PyUntypedArrayMethods,
 };
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
@@ -18,8 +19,9 @@ use crate::error::{check_nonnegative, check_range, num, CoreError, ErrorKind, St
 use crate::kinematics::{check_damping, Player, Vec2};
 use crate::regions::with_threads;
 use crate::sim::{
-    advance, check_plan, control, first_event, simulate, simulate_plans, team_step, Control,
-    Ending, Feedback, Named, Role, Settings, SolveCache, State, TeamPart, MAX_STEPS,
+    advance, check_plan, control, first_event, play_team, simulate, simulate_plans, team_step,
+    Control, Ending, Feedback, Named, Reassign, Role, Settings, SolveCache, State, TeamHost,
+    TeamPart, MAX_STEPS,
 };
 use crate::tangency::GameState;
 
@@ -281,7 +283,8 @@ fn strategy_control_py(
 }
 
 /// A strategy argument: a name, a plan `(thrust (k,), heading (k,), horizon)`, or a
-/// Python callable `(t, x_A, v_A, x_D, v_D) -> (u_x, u_y)` giving the thrust vector.
+/// Python callable `(t, x_A, v_A, x_D, v_D, u_A, u_D) -> (u_x, u_y)` giving the thrust
+/// vector.
 #[derive(FromPyObject)]
 enum Spec {
     Name(String),
@@ -307,6 +310,8 @@ impl Feedback for PyFeedback {
             p(g.attacker.velocity),
             p(g.defender.position),
             p(g.defender.velocity),
+            g.attacker.max_accel,
+            g.defender.max_accel,
         );
         Python::attach(|py| {
             match self
@@ -329,12 +334,16 @@ impl PyFeedback {
     fn raised(fb: &[&Option<PyFeedback>], e: CoreError) -> PyErr {
         if e == CoreError::External {
             for f in fb.iter().filter_map(|f| f.as_ref()) {
-                if let Some(err) = f.err.lock().unwrap_or_else(|e| e.into_inner()).take() {
+                if let Some(err) = f.take() {
                     return err;
                 }
             }
         }
         e.into()
+    }
+
+    fn take(&self) -> Option<PyErr> {
+        self.err.lock().unwrap_or_else(|e| e.into_inner()).take()
     }
 }
 
@@ -705,6 +714,184 @@ fn team_step_py<'py>(
     ))
 }
 
+/// The team loop's host in Python: the assignment callable, called with the pairwise
+/// `value` and `defender_wins` arrays `(n, m)` and returning the attacker row (or None)
+/// of each defender column, and a check of Python's signal handlers before every step;
+/// the GIL is taken for these calls only, and their exception is kept here.
+struct PyTeamHost {
+    assign: Py<PyAny>,
+    err: Mutex<Option<PyErr>>,
+}
+
+impl PyTeamHost {
+    fn keep<T>(&self, r: PyResult<T>) -> Result<T, CoreError> {
+        r.map_err(|e| {
+            *self.err.lock().unwrap_or_else(|e| e.into_inner()) = Some(e);
+            CoreError::External
+        })
+    }
+}
+
+impl TeamHost for PyTeamHost {
+    fn assign(
+        &self,
+        value: &[f64],
+        defender_wins: &[bool],
+        n: usize,
+        m: usize,
+    ) -> Result<Vec<Option<usize>>, CoreError> {
+        self.keep(Python::attach(|py| {
+            let v = Array2::from_shape_vec((n, m), value.to_vec()).expect("shape");
+            let w = Array2::from_shape_vec((n, m), defender_wins.to_vec()).expect("shape");
+            let cols: Vec<Option<usize>> = self
+                .assign
+                .call1(py, (v.into_pyarray(py), w.into_pyarray(py)))?
+                .bind(py)
+                .extract()?;
+            if cols.len() != m || cols.iter().flatten().any(|&i| i >= n) {
+                return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                    "the assignment must give one attacker row below {n} (or None) per defender column ({m}), got {cols:?}"
+                )));
+            }
+            Ok(cols)
+        }))
+    }
+
+    fn poll(&self) -> Result<(), CoreError> {
+        self.keep(Python::attach(|py| py.check_signals()))
+    }
+}
+
+/// One side's controls of a team game: None for the optimal strategy of the pair.
+fn team_controls<'a>(
+    specs: &'a [Option<Spec>],
+    fbs: &'a [Option<PyFeedback>],
+    ps: &[Player],
+    r: Role,
+) -> PyResult<Vec<Option<Control<'a>>>> {
+    specs
+        .iter()
+        .zip(fbs)
+        .zip(ps)
+        .map(|((s, f), p)| match s {
+            Some(s) => to_control(s, f, r, p.max_accel).map(Some),
+            None => Ok(None),
+        })
+        .collect()
+}
+
+type PlayTeamOut<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray3<f64>>,
+    Vec<(u8, f64, (f64, f64), Option<usize>)>,
+    Vec<(f64, Vec<(usize, Option<usize>)>)>,
+    Bound<'py, PyArray1<u64>>,
+);
+
+/// The closed-loop team game in the core's loop (`sim::play_team`): rows `(x, y, vx, vy,
+/// max_accel)` of each team, one strategy per player (None: the optimal strategy of its
+/// pair; else a name, a plan or a callable as in `simulate`), the simulation's settings,
+/// the reassignment rule and `assign`, the assignment callable. Returns `(times (T,),
+/// attackers (T, N, 4), defenders (T, M, 4), fates [(ending code, t, position, captor)],
+/// assignments [(t, [(defender, attacker or None)])], switches (M,))`.
+#[pyfunction(name = "play_team")]
+#[allow(clippy::too_many_arguments)]
+fn play_team_py<'py>(
+    py: Python<'py>,
+    attackers: PyReadonlyArray2<'py, f64>,
+    defenders: PyReadonlyArray2<'py, f64>,
+    damping: f64,
+    target: [f64; 2],
+    attacker_strategies: Vec<Option<Spec>>,
+    defender_strategies: Vec<Option<Spec>>,
+    dt: f64,
+    capture_radius: f64,
+    target_radius: f64,
+    t_max: f64,
+    reassign_every: usize,
+    hysteresis: f64,
+    assign: Py<PyAny>,
+) -> PyResult<PlayTeamOut<'py>> {
+    let a = team_rows("attackers", &attackers)?;
+    let d = team_rows("defenders", &defenders)?;
+    let mu = check_damping(damping)?;
+    let t = vec2("target", target)?;
+    let st = settings(dt, capture_radius, target_radius, t_max)?;
+    if reassign_every == 0 {
+        return Err(out_of_range("reassign_every", ">= 1", 0));
+    }
+    let hysteresis = nonneg("hysteresis", hysteresis)?;
+    for (name, specs, count) in [
+        ("attacker_strategies", &attacker_strategies, a.len()),
+        ("defender_strategies", &defender_strategies, d.len()),
+    ] {
+        if specs.len() != count {
+            return Err(shape_error(
+                name,
+                &format!("one entry per player ({count})"),
+                specs.len(),
+            ));
+        }
+    }
+    let fb = |specs: &[Option<Spec>], name: &str| -> PyResult<Vec<Option<PyFeedback>>> {
+        specs
+            .iter()
+            .enumerate()
+            .map(|(k, s)| match s {
+                Some(s) => feedback(py, s, &format!("{name}[{k}]")),
+                None => Ok(None),
+            })
+            .collect()
+    };
+    let (fa, fd) = (
+        fb(&attacker_strategies, "attacker_strategies")?,
+        fb(&defender_strategies, "defender_strategies")?,
+    );
+    let ca = team_controls(&attacker_strategies, &fa, &a, Role::Attacker)?;
+    let cd = team_controls(&defender_strategies, &fd, &d, Role::Defender)?;
+    let host = PyTeamHost {
+        assign,
+        err: Mutex::new(None),
+    };
+    let re = Reassign {
+        every: reassign_every,
+        hysteresis,
+    };
+    let played = py
+        .detach(|| play_team(&a, &d, mu, t, &ca, &cd, &st, re, &host))
+        .map_err(|e| {
+            if e == CoreError::External {
+                if let Some(err) = host
+                    .err
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .take()
+                    .or_else(|| fa.iter().chain(&fd).flatten().find_map(PyFeedback::take))
+                {
+                    return err;
+                }
+            }
+            PyErr::from(e)
+        })?;
+    let nt = played.times.len();
+    let states = |rows: &[[f64; 4]], k: usize| {
+        numpy::ndarray::Array3::from_shape_vec((nt, k, 4), rows.concat()).expect("shape")
+    };
+    Ok((
+        Array1::from(played.times.clone()).into_pyarray(py),
+        states(&played.attackers, a.len()).into_pyarray(py),
+        states(&played.defenders, d.len()).into_pyarray(py),
+        played
+            .fates
+            .iter()
+            .map(|f| (f.ending.code(), f.t, (f.position.x, f.position.y), f.captor))
+            .collect(),
+        played.assignments,
+        Array1::from(played.switches).into_pyarray(py),
+    ))
+}
+
 fn out5(p: &Player) -> PlayerArg {
     (
         [p.position.x, p.position.y],
@@ -1060,6 +1247,7 @@ pub(super) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate_py, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_plans_py, m)?)?;
     m.add_function(wrap_pyfunction!(team_step_py, m)?)?;
+    m.add_function(wrap_pyfunction!(play_team_py, m)?)?;
     m.add_class::<PyClock>()?;
     m.add_function(wrap_pyfunction!(clip_controls_py, m)?)?;
     m.add("STRATEGY_NAMES", Named::NAMES.to_vec())?;
