@@ -416,3 +416,39 @@ def test_result_files_refuse_what_they_cannot_hold_and_load_every_kind_anywhere(
                           "'Evaluation' in dampedra.persist.kinds())", str(tmp_path / "ev.npz")],
                          capture_output=True, text=True, timeout=120, check=True).stdout
     assert out.split() == ["Evaluation", "True"]
+
+
+def test_a_file_of_a_kind_that_only_nests_is_refused(tmp_path):
+    """TeamGame is registered to nest inside a team simulation, not to be a file of its
+    own: a file written with that kind by hand is refused, naming the kinds a file holds."""
+    g = dampedra.Game.paper_case(1)
+    tg = dampedra.TeamGame([g.attacker], [g.defender], 1.0)
+    assert "TeamGame" not in persist.kinds()
+    p = tmp_path / "team_game.npz"
+    with pytest.raises(ValueError, match="kind must be one of"):
+        persist.write(p, "TeamGame", {"fields": tg.to_dict()}, {})
+    head = {"format": persist.FORMAT, "format_version": 1, "kind": "TeamGame", "fields": tg.to_dict()}
+    np.savez_compressed(p, header=np.array(json.dumps(head)))  # as a hand-written file would be
+    with pytest.raises(ValueError, match="unknown result kind 'TeamGame'"):
+        dampedra.load(p)
+
+
+def test_nested_results_of_the_wrong_kind_are_refused_naming_the_entry():
+    """A hand-edited dict whose nested entries are not the kinds the fields hold fails in
+    from_dict, naming the entry (not later, at first use)."""
+    from dampedra.judge import BestResponse
+    from dampedra.teams import TeamSimulationResult
+
+    g = dampedra.Game.paper_case(1)
+    r = dampedra.simulate_team(dampedra.TeamGame([g.attacker], [g.defender], 1.0), dt=0.05)
+    d = r.to_dict()
+    assert TeamSimulationResult.from_dict(d).fates == r.fates
+    for key, wrong, match in (("team_game", {"__tuple__": [1, 2]}, "'team_game' must hold a stored TeamGame"),
+                              ("fates", {"__tuple__": [1]}, "'fates' must hold a stored AttackerFate"),
+                              ("fates", [r.fates[0].to_dict()], "'fates' must be a tuple")):
+        with pytest.raises(ValueError, match=match):
+            TeamSimulationResult.from_dict({**d, key: wrong})
+    br = dampedra.best_response(g, "attacker", "optimal", evaluations=20, seed=0)
+    bd = br.to_dict()
+    with pytest.raises(ValueError, match="'simulation' must hold a stored SimulationResult"):
+        BestResponse.from_dict({**bd, "simulation": bd["plan"]})

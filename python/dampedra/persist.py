@@ -147,6 +147,41 @@ def from_json(v: Any) -> Any:
     return {k: from_json(x) for k, x in v.items()}
 
 
+def _nested_kind(annotation: Any) -> Optional[tuple[str, str]]:
+    """``(form, name)`` of a field annotation that may name a result kind: ``"X"``
+    (``"one"``), ``Optional[X]`` (``"optional"``) or ``tuple[X, ...]`` (``"tuple"``)."""
+    if not isinstance(annotation, str):
+        annotation = getattr(annotation, "__name__", "")
+    a = annotation.strip().strip("'\"")
+    for prefix, form in (("Optional[", "optional"), ("tuple[", "tuple")):
+        if a.startswith(prefix) and a.endswith("]"):
+            inner = a[len(prefix):-1].strip()
+            if form == "tuple":
+                if not inner.endswith(", ..."):
+                    return None
+                inner = inner[:-5]
+            return form, inner.strip().strip("'\"")
+    return "one", a
+
+
+def _check_nested(owner: str, name: str, annotation: Any, v: Any) -> None:
+    """A field annotated with a registered result kind holds that kind (a hand-edited file
+    gets its error here, naming the entry, not at first use)."""
+    nk = _nested_kind(annotation)
+    if nk is None or nk[1] not in _KINDS:
+        return
+    form, kind = nk
+    cls = _KINDS[kind][0]
+    if form == "optional" and v is None:
+        return
+    items = v if form == "tuple" and isinstance(v, tuple) else (v,)
+    if form == "tuple" and not isinstance(v, tuple):
+        raise ValueError(f"a {owner}'s entry {name!r} must be a tuple of stored {kind}s, got {type(v).__name__}")
+    for x in items:
+        if not isinstance(x, cls):
+            raise ValueError(f"a {owner}'s entry {name!r} must hold a stored {kind}, got {type(x).__name__}")
+
+
 def _hashable(k: Any) -> Any:
     return tuple(_hashable(x) for x in k) if isinstance(k, list) else k
 
@@ -184,6 +219,7 @@ class Record:
                 continue
             if f.name in d:
                 kw[f.name] = from_json(d[f.name])
+                _check_nested(cls.__name__, f.name, f.type, kw[f.name])
             elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
                 raise ValueError(f"a {cls.__name__} needs the entry {f.name!r}")
         return cls(**kw)
@@ -282,7 +318,8 @@ def load(path: PathLike) -> Any:
             kind = "MonteCarloResult"
         else:
             raise ValueError(f"{os.fspath(path)} is not a dampedra result file (no header)")
-    if not isinstance(kind, str) or not _known(kind):
+    # a kind a file can hold: registered with a save method (TeamGame only nests)
+    if not isinstance(kind, str) or not _known(kind) or not hasattr(_KINDS[kind][0], "save"):
         raise ValueError(f"{os.fspath(path)}: unknown result kind {kind!r}; expected one of {kinds()}")
     return _KINDS[kind][1](head, arrays)
 

@@ -297,6 +297,8 @@ class TeamSimulationResult(Record):
         Every assignment in force (defender -> attacker or None), with the time it began.
     switches : ndarray (M,)
         How often each defender changed its attacker.
+    team_game : TeamGame
+        The game played.
     """
 
     times: np.ndarray
@@ -304,10 +306,10 @@ class TeamSimulationResult(Record):
     attacker_velocities: np.ndarray
     defender_positions: np.ndarray
     defender_velocities: np.ndarray
-    fates: tuple
+    fates: tuple[AttackerFate, ...]
     assignments: list
     switches: np.ndarray
-    team_game: Any = None
+    team_game: "TeamGame"
 
     @property
     def kept_out(self) -> int:
