@@ -211,7 +211,7 @@ def _components_scipy(mask, min_cells):
 def test_split_r_iii_example_has_two_parts_at_0_9_and_one_at_0_7(resolution):
     pytest.importorskip("scipy")
     from dampedra.examples import example
-    from dampedra.plot import _flood_components, components
+    from dampedra.plot.maps import _flood_components, components
 
     ex = example("split_r_iii")
     counts = {}

@@ -755,39 +755,18 @@ class MonteCarloResult(BatchResult):
         write(path, "MonteCarloResult", self._header(), {k: getattr(self, k) for k in MC_ARRAYS})
 
     def plot_value_histogram(self, ax=None, bins: int = 80):
-        """Histogram of the value over defender-winning states."""
-        from .plot import require_pyplot
+        """Histogram of the value over defender-winning states (see
+        :func:`dampedra.plot.montecarlo.value_histogram`)."""
+        from .plot.montecarlo import value_histogram
 
-        plt = require_pyplot()
-        if ax is None:
-            _, ax = plt.subplots(figsize=(6.4, 4.2))
-        v = self.value[self.outcome == WINNER_CODES["defender"]]
-        ax.hist(v, bins=bins, color="tab:blue", alpha=0.8)
-        ax.set_xlabel("value (distance from the terminal point to the target)")
-        ax.set_ylabel("states")
-        ax.set_title(f"defender wins: {v.size:,} of {len(self):,} states")
-        return ax
+        return value_histogram(self, ax, bins)
 
     def plot_win_map(self, ax=None, bins: int = 60):
-        """Attacker win probability over its initial position (binned)."""
-        from .plot import require_pyplot
+        """Attacker win probability over its initial position, binned (see
+        :func:`dampedra.plot.montecarlo.win_map`)."""
+        from .plot.montecarlo import win_map
 
-        plt = require_pyplot()
-        if ax is None:
-            _, ax = plt.subplots(figsize=(6.4, 5.6))
-        x, y = self.states[:, 0], self.states[:, 1]
-        ok = self.outcome != UNSOLVED
-        H, xe, ye = np.histogram2d(x[ok], y[ok], bins=bins)
-        W, _, _ = np.histogram2d(x[ok], y[ok], bins=[xe, ye], weights=(self.outcome[ok] == 1).astype(float))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            P = W / H
-        im = ax.imshow(P.T, origin="lower", extent=(xe[0], xe[-1], ye[0], ye[-1]), vmin=0, vmax=1, cmap="magma",
-                       aspect="equal")
-        plt.colorbar(im, ax=ax, label="attacker win probability")
-        ax.plot(*self.target, "*", color="w", ms=10)
-        ax.set_xlabel("attacker x0")
-        ax.set_ylabel("attacker y0")
-        return ax
+        return win_map(self, ax, bins)
 
 
 #: Columns of a Monte Carlo chunk file: the row index, the state, and the result codes

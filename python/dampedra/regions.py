@@ -247,7 +247,7 @@ class RegionMap:
 
     def plot(self, ax=None, **kwargs):
         """Paper-style figure of the map; see :func:`dampedra.plot.region_map`."""
-        from .plot import region_map as _plot
+        from .plot.maps import region_map as _plot
 
         return _plot(self, ax=ax, **kwargs)
 

@@ -243,7 +243,7 @@ class SimulationResult:
 
     def plot(self, ax=None, **kwargs):
         """Both trajectories; see :func:`dampedra.plot.trajectories`."""
-        from .plot import trajectories
+        from .plot.animation import trajectories
 
         return trajectories(self, ax=ax, **kwargs)
 
@@ -252,7 +252,7 @@ class SimulationResult:
         players, their isochrones at the current terminal time, the current ADR and its
         boundary and the current terminal point; returns the path. See
         :func:`dampedra.plot.animate_simulation`."""
-        from .plot import animate_simulation
+        from .plot.animation import animate_simulation
 
         return animate_simulation(self, path, fps, duration, **kwargs)
 
