@@ -48,7 +48,7 @@ TIME_UNIT = "s"
 AREA_UNIT = "length$^2$"
 
 
-def _arrow(ax, start, end, color, lw: float = 1.2, zorder: int = 5):
+def draw_arrow(ax, start, end, color, lw: float = 1.2, zorder: int = 5):
     """An arrow from ``start`` to ``end`` in data coordinates, clipped to the axes."""
     from matplotlib.patches import FancyArrowPatch
 
@@ -109,7 +109,7 @@ def place_legend(ax, extra: Sequence[Any] = (), *, outside: bool = True, fontsiz
     return ax.legend(handles=hs, loc="best", fontsize=fontsize, framealpha=0.9)
 
 
-def _figure_legend(fig, axes: Sequence[Any], extra: Sequence[Any] = (), ncol: int = 4):
+def figure_legend(fig, axes: Sequence[Any], extra: Sequence[Any] = (), ncol: int = 4):
     """One legend below all panels (call after ``tight_layout``): the union of their
     labelled artists (each drawn in at
     least one panel) and ``extra`` proxies."""
@@ -131,7 +131,7 @@ def _figure_legend(fig, axes: Sequence[Any], extra: Sequence[Any] = (), ncol: in
     return None
 
 
-def _state_game(result, i: int) -> "Game":
+def state_game(result, i: int) -> "Game":
     """The game state of a simulation at step ``i``."""
     from ..game import Game, Player
 
@@ -153,17 +153,17 @@ def resolved_terminal_point(result, i: int, include_r_iii: bool = True) -> np.nd
     tp = getattr(result, "terminal_points", None)
     if tp is not None and i < len(tp) and np.all(np.isfinite(tp[i])):
         return np.asarray(tp[i], dtype=float)
-    return np.asarray(_state_game(result, i).solve(include_r_iii=include_r_iii).terminal_point, dtype=float)
+    return np.asarray(state_game(result, i).solve(include_r_iii=include_r_iii).terminal_point, dtype=float)
 
 
-def _square_extent(points: np.ndarray, margin: float = 0.25, min_side: float = 0.05) -> tuple:
+def square_extent(points: np.ndarray, margin: float = 0.25, min_side: float = 0.05) -> tuple:
     lo, hi = np.nanmin(points, axis=0), np.nanmax(points, axis=0)
     side = max(float(np.max(hi - lo)), min_side) * (1.0 + 2.0 * margin)
     c = 0.5 * (lo + hi)
     return (float(c[0] - side / 2), float(c[0] + side / 2), float(c[1] - side / 2), float(c[1] + side / 2))
 
 
-def _greys(n: int) -> list:
+def greys(n: int) -> list:
     """``n`` shades from light grey to black."""
     return [str(v) for v in np.linspace(0.75, 0.0, n)] if n > 1 else ["0.0"]
 
@@ -174,7 +174,7 @@ def _greys(n: int) -> list:
 FILL_RESOLUTION = 720
 
 
-def _fill_resolution(resolution: Any) -> tuple[int, int]:
+def fill_resolution(resolution: Any) -> tuple[int, int]:
     """The fills' cells per side: ``resolution`` (checked as a region map's), at least
     :data:`FILL_RESOLUTION` on each axis."""
     from ..regions import check_resolution
@@ -183,7 +183,7 @@ def _fill_resolution(resolution: Any) -> tuple[int, int]:
     return max(nx, FILL_RESOLUTION), max(ny, FILL_RESOLUTION)
 
 
-def _paths(ax, result, i: int, label: bool = True) -> None:
+def draw_paths(ax, result, i: int, label: bool = True) -> None:
     xa, xd = result.attacker_positions[: i + 1], result.defender_positions[: i + 1]
     ax.plot(xa[:, 0], xa[:, 1], color="tab:red", lw=1.5, zorder=5, label="attacker's path" if label else None)
     ax.plot(xd[:, 0], xd[:, 1], color="tab:blue", lw=1.5, zorder=5, label="defender's path" if label else None)

@@ -11,7 +11,7 @@ from ..regions import RegionLabel
 
 if TYPE_CHECKING:  # pragma: no cover
     pass
-from ._base import COLORS, TIME_UNIT, X_LABEL, Y_LABEL, _square_extent, _state_game, mark_players, place_legend, require_pyplot, resolved_terminal_point
+from ._base import COLORS, TIME_UNIT, X_LABEL, Y_LABEL, square_extent, state_game, mark_players, place_legend, require_pyplot, resolved_terminal_point
 
 
 def trajectories(result, ax=None, *, show_terminal: bool = True, every: int = 0, title: Optional[str] = None,
@@ -147,7 +147,7 @@ def animate_simulation(result, path: Any, fps: int = 30, duration: Optional[floa
     XA, XD = result.attacker_positions, result.defender_positions
     plans: list[tuple[Any, Optional[np.ndarray], Optional[float]]] = []
     for i in steps:
-        gi = _state_game(result, min(int(i), T.size - 1))
+        gi = state_game(result, min(int(i), T.size - 1))
         if i >= T.size - 1:
             plans.append((gi, None, None))
             continue
@@ -160,7 +160,7 @@ def animate_simulation(result, path: Any, fps: int = 30, duration: Optional[floa
             plans.append((gi, np.asarray(s.terminal_point), float(s.terminal_time)))
     if extent is None:
         pts = [XA, XD, np.asarray(g.target)[None]] + [np.asarray(p[1])[None] for p in plans if p[1] is not None]
-        extent = _square_extent(np.concatenate(pts), 0.1)
+        extent = square_extent(np.concatenate(pts), 0.1)
     ext = tuple(float(v) for v in extent)
     fig, ax = plt.subplots(figsize=(8.4, 5.6))
     ax.set_xlim(ext[0], ext[1])

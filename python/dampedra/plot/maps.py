@@ -12,7 +12,7 @@ from ..regions import RegionLabel, RegionMap
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..game import Game
-from ._base import COLORS, MRR_FILL, TIME_UNIT, X_LABEL, Y_LABEL, _arrow, mark_players, place_legend, require_pyplot
+from ._base import COLORS, MRR_FILL, TIME_UNIT, X_LABEL, Y_LABEL, draw_arrow, mark_players, place_legend, require_pyplot
 
 
 def region_rgba(m: RegionMap) -> np.ndarray:
@@ -109,7 +109,7 @@ def _velocities(ax, game: "Game", scale: float = 0.25) -> None:
     for p, color in ((game.attacker, "tab:red"), (game.defender, "tab:blue")):
         v = np.asarray(p.velocity)
         if np.hypot(*v) > 0:
-            _arrow(ax, p.position, np.asarray(p.position) + scale * v, color)
+            draw_arrow(ax, p.position, np.asarray(p.position) + scale * v, color)
 
 
 def _r_iii_inset(ax, m: RegionMap, threshold: float = 0.01, resolution: int = 200):

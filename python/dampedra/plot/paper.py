@@ -14,7 +14,7 @@ from ..regions import RegionLabel, RegionMap
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..game import Game
-from ._base import AREA_UNIT, COLORS, TIME_UNIT, X_LABEL, Y_LABEL, _arrow, _figure_legend, _fill_resolution, _greys, _paths, _square_extent, _state_game, mark_players, place_legend, require_pyplot, resolved_terminal_point, step_index_at
+from ._base import AREA_UNIT, COLORS, TIME_UNIT, X_LABEL, Y_LABEL, draw_arrow, figure_legend, fill_resolution, greys, draw_paths, square_extent, state_game, mark_players, place_legend, require_pyplot, resolved_terminal_point, step_index_at
 from .maps import adr_boundary, components, region_handles, region_map
 
 
@@ -23,9 +23,9 @@ def _boundary_family(ax, result, t0: float, t1: float, extent, n: int, resolutio
     black; returns the times drawn (those of the recorded steps)."""
     idx = sorted({step_index_at(result, t) for t in np.linspace(t0, t1, n)})
     drawn = []
-    for i, col in zip(idx, _greys(len(idx))):
+    for i, col in zip(idx, greys(len(idx))):
         t = float(result.times[i])
-        if adr_boundary(ax, _state_game(result, i), extent, resolution, color=col, lw=1.0,
+        if adr_boundary(ax, state_game(result, i), extent, resolution, color=col, lw=1.0,
                         gid=f"adr_boundary t={t:.6f}") is not None:
             drawn.append(t)
     return drawn
@@ -86,11 +86,11 @@ def moving_terminal_point(
     if extent is None:
         pts = np.concatenate([result.attacker_positions[: idx[-1] + 1], result.defender_positions[: idx[-1] + 1],
                               np.array(tps), np.asarray(result.game.target)[None]])
-        extent = _square_extent(pts, 0.12)
+        extent = square_extent(pts, 0.12)
     fig, axes = plt.subplots(2, 2, figsize=(12.5, 12.0))
     ax = list(axes.flat)
-    g0 = _state_game(result, 0)
-    fill = _fill_resolution(resolution)
+    g0 = state_game(result, 0)
+    fill = fill_resolution(resolution)
     m0 = g0.region_map(tuple(overview_extent), fill, progress=False)
     region_map(m0, ax[0], legend=False, inset=False, isochrone_times=[], title="(a) initial states")
     ax[0].plot(*tps[0], "*", color="tab:green", ms=13, mec="k", mew=0.5, zorder=8, label="optimal point")
@@ -105,12 +105,12 @@ def moving_terminal_point(
     extra = []
     for k, (panel, i) in enumerate(zip(ax[2:], idx[1:])):
         t_prev, t_now = float(result.times[idx[k]]), float(result.times[i])
-        gi = _state_game(result, i)
+        gi = state_game(result, i)
         mi = gi.region_map(tuple(extent), fill, progress=False)
         region_map(mi, panel, legend=False, inset=False, isochrone_times=[], show_l=False, velocities=False,
                    title=f"({'cd'[k]}) $t = {t_now:.4g}$ {TIME_UNIT}: the optimal point moves")
         _boundary_family(panel, result, t_prev, t_now, extent, n_boundaries, resolution)
-        _paths(panel, result, i)
+        draw_paths(panel, result, i)
         panel.plot(*tps[k], "*", color="0.55", ms=13, mec="k", mew=0.5, zorder=8, label="previous optimal point")
         panel.plot(*tps[k + 1], "*", color="tab:green", ms=13, mec="k", mew=0.5, zorder=8, label="optimal point")
         panel.set_xlim(extent[0], extent[1])
@@ -119,7 +119,7 @@ def moving_terminal_point(
     fig.suptitle(title if title is not None else
                  "both players re-solve every step: the optimal terminal point moves")
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.97))
-    _figure_legend(fig, ax, [*region_handles(m0), *extra], ncol=4)
+    figure_legend(fig, ax, [*region_handles(m0), *extra], ncol=4)
     return fig
 
 
@@ -158,13 +158,13 @@ def early_capture(
     allpts = np.concatenate([result.attacker_positions, result.defender_positions, planned[None],
                              np.asarray(g.target)[None]])
     if extent is None:
-        extent = _square_extent(allpts, 0.08)
+        extent = square_extent(allpts, 0.08)
     if detail_extent is None:
-        detail_extent = _square_extent(np.concatenate([result.attacker_positions, result.defender_positions]), 0.15)
+        detail_extent = square_extent(np.concatenate([result.attacker_positions, result.defender_positions]), 0.15)
     fig, axes = plt.subplots(1, 2, figsize=(13.0, 6.5))
     t_end = float(result.times[-1])
     shown: list = []
-    fill = _fill_resolution(resolution)
+    fill = fill_resolution(resolution)
     for k, (ax, ext) in enumerate(zip(axes, (extent, detail_extent))):
         m = g.region_map(tuple(ext), fill, progress=False)
         shown += region_handles(m)
@@ -172,7 +172,7 @@ def early_capture(
                    velocities=False, title=("(a) trajectories" if k == 0 else "(b) detail around the capture"))
         _boundary_family(ax, result, 0.0, float(result.times[max(0, result.times.size - 2)]), ext, n_boundaries,
                          resolution)
-        _paths(ax, result, result.times.size - 1)
+        draw_paths(ax, result, result.times.size - 1)
         ax.plot(*planned, "*", color="tab:green", ms=14, mec="k", mew=0.5, zorder=8, label="planned terminal point")
         ax.plot(*end_a, "*", color="k", ms=12, zorder=8,
                 label=f"{result.ending.replace('_', ' ')} at $t = {t_end:.3f}$ {TIME_UNIT}")
@@ -183,7 +183,7 @@ def early_capture(
                  f"the attacker aims at a point on $\\mathcal{{R}}_{{II}}$ and ends by {result.ending.replace('_', ' ')} "
                  f"at $t = {t_end:.3f}$ {TIME_UNIT}")
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.95))
-    _figure_legend(fig, list(axes), [*shown, *extra], ncol=4)
+    figure_legend(fig, list(axes), [*shown, *extra], ncol=4)
     return fig
 
 
@@ -350,7 +350,7 @@ def _contraction_arrows(ax, masks: list, m: RegionMap) -> None:
         for j in picks:
             start = np.array([px[j], py[j]])
             if np.hypot(*(end - start)) > 0:
-                _arrow(ax, start, start + 0.7 * (end - start), "0.15", lw=1.3, zorder=6)
+                draw_arrow(ax, start, start + 0.7 * (end - start), "0.15", lw=1.3, zorder=6)
 
 
 #: Sheet colours of the reaching-time surfaces: t_i0 (outside the MRR), t_i1, t_i2, t_i3.
