@@ -197,8 +197,8 @@ def test_which_role_plays_which_strategy_is_the_cores_table():
 def test_the_clock_and_the_start_are_the_cores_rules():
     """Every loop plays by the core's ``Settings`` (``_core.Clock`` in Python): the step
     count, the last short step, the clock ``step dt`` after full steps and the ending at
-    ``t = 0``. No Python module writes them again, and the Python loop of a callable
-    strategy and the core's loop agree on a game that is over at the start, on a horizon
+    ``t = 0``. No Python module writes them again, and a game of a callable strategy
+    (called from the core's loop) and one of names agree on a game that is over at the start, on a horizon
     that is not a multiple of the step and on the clock after a thousand steps."""
     import re
     from pathlib import Path

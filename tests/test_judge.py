@@ -217,7 +217,7 @@ def test_safe_path_reaches_its_safe_value_whatever_the_defender_does():
 
 def test_safe_path_callable_commits_like_the_core():
     """The Python callable of ``"safe_path"`` holds its control as the core's loop does
-    (against a Python callable defender the game runs step by step in Python), past the
+    (against a Python callable defender, which the core's loop calls every step), past the
     first planned arrival (1.95 in case 3) where both solve again; one callable object
     holds through repeated calls in one state and starts over in a new game."""
     g = dampedra.Game.paper_case(3)
@@ -281,7 +281,7 @@ def test_best_response_replays_exactly():
 
 def _wrapped(name, role):
     """A plain callable that plays the named strategy: not recognised as the name, so
-    every play against it is stepped in Python."""
+    every play against it calls it from the core's loop, one plan at a time."""
     f = strategy(name, role)
     return lambda s: f(s)
 

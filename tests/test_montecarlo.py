@@ -194,7 +194,8 @@ def mc_ref():
     return _local(N_REPRO, seed=7)
 
 
-@pytest.mark.parametrize("chunk_size", [1000, 4096, SAMPLE_BLOCK, SAMPLE_BLOCK + 1, N_REPRO, 10 * N_REPRO])
+# (a chunk of N_REPRO is the reference's own single chunk; 10 N_REPRO is clamped to it)
+@pytest.mark.parametrize("chunk_size", [1000, 4096, SAMPLE_BLOCK, SAMPLE_BLOCK + 1, 10 * N_REPRO])
 def test_monte_carlo_independent_of_chunk_size(mc_ref, chunk_size):
     r = _local(N_REPRO, seed=7, chunk_size=chunk_size)
     assert isinstance(r, MonteCarloResult)

@@ -293,7 +293,7 @@ def test_judge_batch_equals_replayed_plans():
         sim = dd.simulate(CASE, Plan(th[i], he[i], horizon), "optimal", dt=0.01, t_max=horizon)
         want = 0.0 if sim.ending == "target_reached" else sim.final_distance
         assert got[i] == want
-        # and the plan played through the Python loop (a plain callable) agrees
+        # and the plan played as a plain callable (Python's sine and cosine) agrees
         p = Plan(th[i], he[i], horizon)
         slow = dd.simulate(CASE, lambda s, p=p: p(s), "optimal", dt=0.01, t_max=horizon)
         assert abs((0.0 if slow.ending == "target_reached" else slow.final_distance) - want) < 1e-9

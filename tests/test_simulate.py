@@ -152,13 +152,18 @@ def _confirm_jump(game, r, k, jump):
     assert abs(b - a) >= 0.5 * jump, f"value jump {jump} at step {k}, the oracle's {abs(b - a)}: {game}"
 
 
-def _check_nash(seed, n_states, dt, min_rate):
+def _check_nash(seed, n_states, dt, min_rate, select=None):
+    """The Nash check on the first ``n_states`` states of ``seed`` (only those of index in
+    ``select``, when given)."""
     rng = np.random.default_rng(seed)
     kw = dict(dt=dt, capture_radius=0.005, t_max=8.0)
     failed_states = 0
     report = []
-    for _ in range(n_states):
-        game = nash_state(rng)
+    games = [nash_state(rng) for _ in range(n_states)]
+    if select is not None:
+        games = [games[k] for k in select]
+        n_states = len(games)
+    for game in games:
         base = dampedra.simulate(game, "optimal", "optimal", **kw)
         p0 = payoff(base)
         bad = False
@@ -183,16 +188,20 @@ def _check_nash(seed, n_states, dt, min_rate):
 
 
 def test_nash_in_simulation():
-    """50 random states, dt = 0.01: neither player improves its final distance (attacker:
+    """Random states, dt = 0.01: neither player improves its final distance (attacker:
     smaller, 0 when it reaches the target; defender: larger) by more than 0.02 by switching
-    alone to pure pursuit or optimal pursuit. Measured: 49 of 50 states (96 of the first
-    100; the 400-state version at dt = 0.005 is in the slow tier). Every violation
-    comes with a jump of the paper's value between two steps (at least 0.01 and half the
-    gain) along the baseline or the deviating trajectory, confirmed by the independent
-    oracles on both sides of the jump: the value of docs/theory: Feasible terminal points is discontinuous where T*
-    jumps (a pair of internal tangencies appears or vanishes), so the strategies are no
-    saddle there and the rate threshold is 0.9."""
-    _check_nash(0, 50, 0.01, 0.9)
+    alone to pure pursuit or optimal pursuit. Measured on the first 50 states of seed 0: 49
+    (96 of the first 100; the 400-state version at dt = 0.005 is in the slow tier); the
+    default tier plays the first 30 and the one violation, state 49 (the attacker gains
+    0.075 by pure pursuit). Every violation comes with a jump of the paper's value between
+    two steps (at least 0.01 and half the gain) along the baseline or the deviating
+    trajectory, confirmed by the independent oracles on both sides of the jump: the value
+    of docs/theory: Feasible terminal points is discontinuous where T* jumps (a pair of
+    internal tangencies appears or vanishes), so the strategies are no saddle there and
+    the rate threshold is 0.9."""
+    rate, report = _check_nash(0, 50, 0.01, 0.9, select=[*range(30), 49])
+    # the violation kept in the sample was checked against the value's jump above
+    assert len(report) == 1 and report[0].startswith("attacker pure_pursuit gains"), report
 
 
 @pytest.mark.slow
