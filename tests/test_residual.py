@@ -68,6 +68,51 @@ def test_a_winner_change_within_the_steps_is_a_jump_not_a_number():
     assert game_of(z1).isaacs_residual().verdict == "attacker_wins"
 
 
+@pytest.fixture(scope="module")
+def random_residuals():
+    """1,000 random states (BoxSampler, seed 5): their solutions and Isaacs residuals."""
+    states = dampedra.BoxSampler()(np.random.default_rng(5), 1000)
+    return states, dampedra.solve_batch(states, 1.0, 2.0, 1.0), dampedra.isaacs_residual_batch(states, 1.0, 2.0, 1.0)
+
+
+def test_the_residual_is_zero_in_nearly_every_certified_state(random_residuals):
+    """On 1,000 random states (830 certified defender wins; measured: 823 zero, 5
+    negative, 1 positive, 1 jump) V satisfies the Isaacs equation within its bound in at
+    least 98 % of the certified defender wins; a non-zero verdict is a number beyond its
+    bound with the verdict's sign, a jump is no number, and attacker wins are named."""
+    states, b, rb = random_residuals
+    verdicts = np.array(rb.verdicts)
+    cert = (b.caveats == 0) & (b.outcome == 0)
+    assert cert.sum() >= 700
+    assert np.mean(verdicts[cert] == "zero") >= 0.98
+    zero = verdicts == "zero"
+    assert np.all(np.abs(rb.value[zero]) <= rb.bound[zero])
+    neg, pos, jump = verdicts == "negative", verdicts == "positive", verdicts == "jump"
+    assert np.all(rb.value[neg] < -rb.bound[neg]) and np.all(rb.value[pos] > rb.bound[pos])
+    assert np.all(np.isnan(rb.value[jump]))
+    assert np.all(verdicts[b.outcome == 1] == "attacker_wins")
+
+
+def test_the_gradient_is_the_envelope_gradient_at_adr_states(random_residuals):
+    """Where the terminal point bounds the ADR and the residual is zero, the gradient of V
+    from the solver's differences is the analytic one of the envelope theorem (the
+    Lagrange multipliers of the constraint t_A = t_D at the terminal point, written in
+    tests/reference/l_trace.py independently of the core): within 1e-6 relative
+    (measured: at most 2.2e-7, median 3.5e-9, over 823 states)."""
+    from reference.l_trace import value_gradient
+
+    states, b, rb = random_residuals
+    checked = 0
+    for i, z in enumerate(states):
+        if not (b.caveats[i] == 0 and b.outcome[i] == 0 and b.strategy[i] == 1 and rb.verdicts[i] == "zero"):
+            continue
+        st = dict(xa=z[0:2], va=z[2:4], ua=1.0, xd=z[4:6], vd=z[6:8], ud=2.0, mu=1.0, target=np.zeros(2))
+        g = value_gradient(st, b.terminal_point[i], b.terminal_time[i])
+        assert np.abs(g - rb.gradient[i]).max() <= 1e-6 * (1.0 + np.abs(g).max()), (i, g, rb.gradient[i])
+        checked += 1
+    assert checked >= 700
+
+
 def test_bad_step_is_refused_by_name():
     g = game_of(z_of(STATE))
     with pytest.raises(dampedra.OutOfRangeError, match="step"):
@@ -92,3 +137,35 @@ def test_the_batch_equals_the_single_states():
         dampedra.isaacs_residual_batch(states, 1.0, 2.0, 1.0, step=0.0)
     with pytest.raises(ValueError, match="states"):
         dampedra.isaacs_residual_batch(states[:, :7], 1.0, 2.0, 1.0)
+
+
+#: Two consecutive states (t = 0.75 and 0.76, dt = 0.01) of the paper's case 1 played by
+#: the attacker's best response against the optimal defender (seed 1): the exploit that
+#: steers the play into a jump of T*, where the re-solved value falls from 0.802 to 0.653.
+CASE_1_EXPLOIT_STEP = (
+    [0.8348018694729226, 0.03870008747818231, -0.3882182843788783, 0.22917715989106438,
+     0.8395729888682472, 0.006385802672658221, -0.47960856830472387, 0.5533569108086206],
+    [0.8309491911052744, 0.040945922186681645, -0.38232720759568856, 0.22000506860214022,
+     0.8348028757394148, 0.011991441892614323, -0.47442270056025454, 0.5677469498242127],
+)
+
+
+def test_at_the_t_star_jump_the_judge_exploits_the_residual_reports_the_jump():
+    """Bisected along the step where the exploit of case 1 crosses the jump of T*, V
+    jumps by more than 0.1 with the defender winning on both sides; there the residual
+    says the value is not differentiable (no number), while at the step before it is
+    zero within its bound."""
+    z0, z1 = (np.array(z) for z in CASE_1_EXPLOIT_STEP)
+    solve = lambda s: game_of(z0 + s * (z1 - z0)).solve()  # noqa: E731
+    v0, v1 = solve(0.0).value, solve(1.0).value
+    assert v0 - v1 > 0.1
+    lo, hi = 0.0, 1.0
+    for _ in range(55):
+        m = 0.5 * (lo + hi)
+        lo, hi = (m, hi) if solve(m).value > 0.5 * (v0 + v1) else (lo, m)
+    a, b = solve(lo), solve(hi)
+    assert a.winner == b.winner == "defender" and a.value - b.value > 0.1, (a.value, b.value)
+    r = game_of(z0 + lo * (z1 - z0)).isaacs_residual()
+    assert r.verdict == "jump" and np.isnan(r.value), r
+    before = game_of(z0).isaacs_residual()
+    assert before.verdict == "zero" and abs(before.value) <= before.bound, before

@@ -252,6 +252,42 @@ def hamiltonian_of(st, x, t):
     return float(H), float(mag)
 
 
+def value_gradient(st, x, t):
+    """The analytic gradient of V at an ADR terminal point ``x`` reached at ``t``, in the
+    order of the state (x_A, v_A, x_D, v_D): by the envelope theorem, V's derivative
+    along the state is the constraint's, priced by the Lagrange multipliers of
+    :func:`hamiltonian_of` (gamma for the attacker's position, lambda for the
+    defender's); a velocity enters the reaching times only through the centre
+    x_0 + v_0 phi1(t), so its gradient is phi1(t) times the position's. Written in the
+    same limit form over w (nothing divided by a quantity that is zero by construction);
+    NaN where |w| is 0, zeros where x is the target."""
+    mu = st["mu"]
+    em, p1, _ = (float(v) for v in phi_np(np.array(t), mu))
+    x = np.asarray(x, float)
+
+    def heading_speed(x0, v0, u):
+        d = x - (x0 + v0 * p1)
+        e = d / np.hypot(*d)
+        vf = v0 * em + u * e * p1
+        return e, float(vf @ e)
+
+    ea, sa = heading_speed(st["xa"], st["va"], st["ua"])
+    ed, sd = heading_speed(st["xd"], st["vd"], st["ud"])
+    nv = x - st["target"]
+    nn = float(np.hypot(*nv))
+    if not nn > 0.0:
+        return np.zeros(8)
+    n = nv / nn
+    w = ea * sd - ed * sa
+    ww = float(w @ w)
+    if not (ww > 0.0 and np.isfinite(ww)):
+        return np.full(8, np.nan)
+    nw = float(n @ w) / ww
+    lam = ed * (-nw * sa)
+    gam = ea * (nw * sd)
+    return np.concatenate([gam, p1 * gam, lam, p1 * lam])
+
+
 def root_index(times, t):
     """The paper's index (0 for a single root, 1-3 of three) of the root nearest t, and
     the gap from that root to its neighbours (small near an MRR boundary)."""
