@@ -360,7 +360,8 @@ def test_every_result_kind_round_trips_through_its_dict_and_its_file(sim, rmap, 
     ev = evaluate(lambda obs: (0.0, 0.0), n_states=4, judge=False)
     objs = [
         dampedra.reaching_times(g.defender, g.damping, np.array([[0.0, 0.0], [-0.3, 0.0], [0.1, 0.1]])),
-        dampedra.mrr_boundary(g.defender, g.damping, 20), g.l_curve(20), g.solve(), g.isaacs_residual(), sim, rmap,
+        dampedra.mrr_boundary(g.defender, g.damping, 20), g.l_curve(20), g.solve(), g.isaacs_residual(),
+        g.guarantees(), sim, rmap,
         mc, dampedra.monte_carlo(300, seed=1, progress=False, summary_only=True), mc.stats(),
         dampedra.solve_batch(mc.states[:20], 1.0, 2.0, 1.0), dampedra.isaacs_residual_batch(mc.states[:3], 1.0, 2.0, 1.0),
         tg.pairwise(), tg.assign(), dampedra.simulate_team(tg, t_max=0.3), tg,

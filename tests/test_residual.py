@@ -169,3 +169,25 @@ def test_at_the_t_star_jump_the_judge_exploits_the_residual_reports_the_jump():
     assert r.verdict == "jump" and np.isnan(r.value), r
     before = game_of(z0).isaacs_residual()
     assert before.verdict == "zero" and abs(before.value) <= before.bound, before
+
+
+def test_guarantees_state_what_each_side_is_held_to(random_residuals):
+    """Game.guarantees() on random states: V and its certificate are the solve's, the
+    residual's verdict is the residual's, the attacker's safe value is never below V (it
+    restricts the terminal points), and V passes the checks exactly where it is certified
+    and the attacker wins or the residual is zero; the summary says so in words."""
+    states, b, rb = random_residuals
+    for i in range(0, 1000, 25):
+        z = states[i]
+        gr = game_of(z).guarantees()
+        assert gr.value == b.value[i] and gr.residual == rb.verdicts[i]
+        assert gr.certified == (b.caveats[i] == 0)
+        assert gr.safe_value >= gr.value - 1e-12 * (1.0 + gr.value)
+        assert gr.checks_pass == (gr.certified and (gr.winner == "attacker" or gr.residual == "zero"))
+        text = gr.summary()
+        assert ("passes every check" in text) == gr.checks_pass
+        assert ("no defender guarantee" in text) == (gr.winner == "defender")
+    c1 = dampedra.Game.paper_case(1).guarantees()
+    assert c1.checks_pass and c1.safe_value == pytest.approx(c1.value, abs=1e-9)
+    c2 = dampedra.Game.paper_case(2).guarantees()
+    assert not c2.certified and not c2.checks_pass and "fails a check" in c2.summary()

@@ -12,7 +12,7 @@ from ._validate import InvalidArgumentError, OutOfRangeError, named_error, pair,
 
 if TYPE_CHECKING:  # the result types live in modules that import this one
     from .regions import LCurve, RegionMap
-    from .solve import FeasibleRun, IsaacsResidual, Solution
+    from .solve import FeasibleRun, Guarantees, IsaacsResidual, Solution
 
 __all__ = ["Player", "Game"]
 
@@ -163,6 +163,15 @@ class Game:
         from .solve import feasible_runs
 
         return feasible_runs(self, include_r_iii)
+
+    def guarantees(self) -> "Guarantees":
+        """What each side can be held to here, as far as the library knows: V with its
+        certificate and Isaacs residual, whether V passes every check the library makes
+        at this state, and the attacker's safe value (its guarantee against any
+        defender). See :class:`dampedra.Guarantees`."""
+        from .solve import guarantees
+
+        return guarantees(self)
 
     def isaacs_residual(self, include_r_iii: bool = True, step: Optional[float] = None) -> "IsaacsResidual":
         """The Isaacs residual of the value V here, from central differences of the exact

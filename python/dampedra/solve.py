@@ -19,7 +19,7 @@ from .persist import Record, register
 if TYPE_CHECKING:  # pragma: no cover
     from .game import Game
 
-__all__ = ["Alternative", "CAVEATS", "Solution", "caveat_names", "solve", "OUTCOMES", "STRATEGIES", "WINNERS",
+__all__ = ["Alternative", "CAVEATS", "Guarantees", "Solution", "caveat_names", "guarantees", "solve", "OUTCOMES", "STRATEGIES", "WINNERS",
            "WINNER_CODES"]
 
 # The names of the core's codes come from the core (its `#[repr(u8)]` enums), indexed by
@@ -475,6 +475,77 @@ def isaacs_residual(game: "Game", include_r_iii: bool = True, step: float = RESI
     target = (float(game.target[0]), float(game.target[1]))
     v, r, b, g = _core.isaacs_residual(row, a.max_accel, d.max_accel, game.damping, target, bool(include_r_iii), h, 1)
     return IsaacsResidual(RESIDUAL_NAMES[int(v[0])], float(r[0]), float(b[0]), np.asarray(g[0]))
+
+
+@dataclass(frozen=True)
+class Guarantees(Record):
+    """What each side can be held to at one state, as far as the library knows
+    (:meth:`dampedra.Game.guarantees`; docs/theory: For which states the library vouches
+    for V).
+
+    Attributes
+    ----------
+    winner : str
+        Who wins by the paper's value V.
+    value : float
+        V, the distance from the terminal point to the target (0 where the attacker wins).
+    certified : bool
+        Whether the paper's theory vouches for V's answer (no caveat).
+    residual : str
+        The Isaacs residual's verdict (:data:`RESIDUAL_NAMES`).
+    safe_value : float
+        The attacker's guarantee: against any defender it can end within any distance
+        above it of the target (0: it reaches the target along a certified-safe path).
+    safe_certified : bool
+        Whether the theory vouches for the safe answer.
+    checks_pass : bool
+        Whether V passes every check the library makes at this state: certified, and the
+        attacker wins or the Isaacs residual is zero within its bound. These checks are
+        local: a play from here can still cross a jump of T* where V fails (the judge's
+        exploit of the paper's case 1 does); whether a defender holds V along the whole
+        play is the judge's question (:func:`dampedra.exploitability`).
+    """
+
+    winner: str
+    value: float
+    certified: bool
+    residual: str
+    safe_value: float
+    safe_certified: bool
+    checks_pass: bool
+
+    def summary(self) -> str:
+        """The guarantees in words, one per line."""
+        v = f"V = {self.value:.6g} ({self.winner} wins, {'certified' if self.certified else 'not certified'}; " \
+            f"Isaacs residual {self.residual.replace('_', ' ')})"
+        lines = [v + (": V passes every check the library makes here" if self.checks_pass
+                      else ": V fails a check of the library here")]
+        if self.safe_value == 0.0:
+            lines.append("the attacker can guarantee reaching the target (a certified-safe path)"
+                         if self.safe_certified else "the attacker's safe path to the target is not certified")
+        else:
+            lines.append(f"the attacker can guarantee ending within any distance above {self.safe_value:.6g} of the "
+                         f"target, against any defender (the safe value{'' if self.safe_certified else ', not certified'})")
+        if self.winner == "defender":
+            lines.append("no defender guarantee is computed (the checks are local: a play can cross a jump of T* "
+                         "where V fails); judge a defender with dampedra.exploitability")
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        return (f"Guarantees(V={self.value:.4g}, {self.winner} wins, checks_pass={self.checks_pass}, "
+                f"safe_value={self.safe_value:.4g})")
+
+
+def guarantees(game: "Game") -> Guarantees:
+    """What each side can be held to at the game's state; see :class:`Guarantees` and
+    :meth:`dampedra.Game.guarantees` (three answers of the core: the solve, the safe solve
+    and the Isaacs residual)."""
+    s = solve(game)
+    safe = solve(game, safe=True)
+    r = isaacs_residual(game)
+    checks = s.certified and (s.winner == "attacker" or r.verdict == "zero")
+    return Guarantees(winner=s.winner, value=float(s.value), certified=bool(s.certified), residual=r.verdict,
+                      safe_value=float(safe.value), safe_certified=bool(safe.certified), checks_pass=bool(checks))
 
 
 register(Solution)
