@@ -567,3 +567,14 @@ def test_the_judges_study_meets_its_targets():
     rows = [study.study(item, 2000) for item in study.states(100, 7)]
     assert len(rows) == 103
     _check_study_targets(rows)
+
+
+def test_a_plan_takes_sequences_and_refuses_other_shapes_by_name():
+    p = Plan([1.0, 0.5], (0.0, 1), 2.0)
+    assert p.thrust.dtype == np.float64 and p.segments == 2 and "segments=2" in repr(p)
+    for thrust, heading, match in (([[1.0, 1.0], [1.0, 1.0]], [[0.0, 0.0], [0.0, 0.0]], "plan.thrust must be a 1-D"),
+                                   (1.0, 0.0, "plan.thrust must be a 1-D"), ([], [], "plan.thrust must be a 1-D"),
+                                   ([1.0, 1.0], [0.0], "plan.heading must have one entry per segment"),
+                                   ([[1.0], [2.0, 3.0]], [0.0], "plan.thrust must be a rectangular")):
+        with pytest.raises(dampedra.ShapeError, match=match):
+            Plan(thrust, heading, 1.0)

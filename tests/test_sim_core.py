@@ -231,15 +231,21 @@ def test_event_search_agrees_with_the_previous_python_search():
 CASE = dd.Game(dd.Player((-0.5, 0.5), (0.3, -0.2), 1.0), dd.Player((0.6, -0.4), (0.0, 0.3), 2.0), 1.0)
 
 
+#: CASE with thrust bounds whose products with unit headings round (0.8 and 1.7)
+CASE_ODD = dd.Game(dd.Player((-0.5, 0.5), (0.3, -0.2), 0.8), dd.Player((0.6, -0.4), (0.0, 0.3), 1.7), 1.0)
+
+
+@pytest.mark.parametrize("game", [CASE, CASE_ODD], ids=["u=1,2", "u=0.8,1.7"])
 @pytest.mark.parametrize("pair", [("optimal", "optimal"), ("optimal", "intercept"), ("adr", "robust"),
                                   ("safe", "optimal"), ("pure_pursuit", "optimal_pursuit")])
-def test_named_simulation_equals_the_same_strategies_as_python_callables(pair):
+def test_named_simulation_equals_the_same_strategies_as_python_callables(pair, game):
     """One loop: plain callables that return the named strategies' controls play, in the
-    core's loop, the very game of the names, to the last bit."""
+    core's loop, the very game of the names, to the last bit (the thrust vector a named
+    strategy's callable returns is played as it is, whatever the thrust bounds)."""
     a, d = pair
-    fast = dd.simulate(CASE, a, d, dt=0.01)
+    fast = dd.simulate(game, a, d, dt=0.01)
     fa, fd = strategy(a, "attacker"), strategy(d, "defender")
-    slow = dd.simulate(CASE, lambda s: fa(s), lambda s: fd(s), dt=0.01)  # plain callables
+    slow = dd.simulate(game, lambda s: fa(s), lambda s: fd(s), dt=0.01)  # plain callables
     assert fast.ending == slow.ending
     for k in ("times", "attacker_positions", "attacker_velocities", "defender_positions", "defender_velocities",
               "attacker_controls", "defender_controls"):

@@ -324,10 +324,15 @@ def test_a_named_strategy_in_the_team_loop_is_the_two_player_game():
     a callable for either side plays, bitwise, as :func:`dampedra.simulate` does for the
     same pair."""
     g = dampedra.Game.paper_case(1)
-    tg = TeamGame([g.attacker], [g.defender], g.damping, g.target)
     plan = dampedra.Plan(np.full(5, 1.0), np.linspace(2.0, 3.5, 5), 1.5)
-    for a, d in (("pure_pursuit", "optimal"), ("optimal", "pure_pursuit"), (plan, "optimal"),
-                 (plan, _wrapped("robust", "defender"))):
+    odd = dampedra.Game(dampedra.Player(g.attacker.position, g.attacker.velocity, 0.8),
+                        dampedra.Player(g.defender.position, g.defender.velocity, 1.7), g.damping, g.target)
+    cases = [(g, a, d) for a, d in (("pure_pursuit", "optimal"), ("optimal", "pure_pursuit"), (plan, "optimal"),
+                                    (plan, _wrapped("robust", "defender")))]
+    # thrust bounds whose products with unit headings round: names and their callables alike
+    cases += [(odd, "pure_pursuit", _wrapped("robust", "defender")), (odd, _wrapped("optimal", "attacker"), "robust")]
+    for g, a, d in cases:
+        tg = TeamGame([g.attacker], [g.defender], g.damping, g.target)
         r = simulate_team(tg, dt=0.01, t_max=2.0, attacker=a, defender=d)
         s = dampedra.simulate(g, a, d, dt=0.01, t_max=2.0)
         assert r.times.shape == s.times.shape, (a, d)
@@ -451,3 +456,21 @@ def test_a_team_game_stops_on_ctrl_c():
     assert "finished" not in out
     assert "KeyboardInterrupt" in err
     assert elapsed < 1.0, f"took {elapsed:.2f} s to stop"
+
+
+def test_a_bad_plan_or_setting_of_a_team_game_names_it():
+    """A plan out of its bounds names the player that plays it; a result without its team
+    game is refused when built; a reassignment period past any horizon means never."""
+    rng = np.random.default_rng(8)
+    tg = _team(rng, 2, 2)
+    bad = dampedra.Plan(np.array([3.0]), np.array([0.0]), 1.0)
+    with pytest.raises(dampedra.OutOfRangeError, match=r"attacker 1\.plan\.thrust"):
+        simulate_team(tg, attacker=["optimal", bad], dt=0.01, t_max=0.1)
+    with pytest.raises(dampedra.OutOfRangeError, match=r"defender 0\.plan\.thrust"):
+        simulate_team(tg, defender=[dampedra.Plan([5.0], [0.0], 1.0), "optimal"], dt=0.01, t_max=0.1)
+    r = simulate_team(tg, dt=0.01, t_max=0.1, reassign_every=2**64)
+    assert len(r.assignments) >= 1 and r.times[-1] == pytest.approx(0.1)
+    import dataclasses
+
+    with pytest.raises(TypeError, match="team_game"):
+        dataclasses.replace(r, team_game=None)

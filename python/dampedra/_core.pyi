@@ -223,8 +223,9 @@ class AlternativeRecord:
     def strategy(self) -> str: ...
 
 _Vec = Tuple[float, float]
-# a name, a plan (thrust, heading, horizon) or a callable (t, x_A, v_A, x_D, v_D) -> thrust vector
-_Spec = Union[str, Tuple[Sequence[float], Sequence[float], float], Callable[[float, _Vec, _Vec, _Vec, _Vec], _Vec]]
+# a name, a plan (thrust, heading, horizon) or a callable (t, x_A, v_A, x_D, v_D, u_A, u_D) -> thrust vector
+_Spec = Union[str, Tuple[Sequence[float], Sequence[float], float],
+              Callable[[float, _Vec, _Vec, _Vec, _Vec, float, float], _Vec]]
 def first_event(a: _Vec, b: _Vec, c: _Vec, radius: float, damping: float, h: float) -> Optional[float]: ...
 def advance(
     attacker: _Player,

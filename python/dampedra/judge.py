@@ -30,7 +30,7 @@ from typing import Any, Callable, Optional, Sequence, Union
 import numpy as np
 
 from . import _core
-from ._validate import as_float_array, finite_scalar, nonnegative_int, positive_int
+from ._validate import ShapeError, as_float_array, finite_scalar, named_error, nonnegative_int, positive_int
 from .persist import Record
 from .simulate import GameState, SimulationResult, strategy_spec, simulate, strategy
 
@@ -89,6 +89,12 @@ class Plan(Record):
             v = getattr(self, name)
             if not isinstance(v, np.ndarray) or v.dtype != np.float64:
                 object.__setattr__(self, name, as_float_array(v, f"plan.{name}"))
+            if getattr(self, name).ndim != 1 or getattr(self, name).size == 0:
+                raise named_error(ShapeError(f"plan.{name} must be a 1-D sequence of at least one segment, "
+                                             f"got shape {getattr(self, name).shape}"), f"plan.{name}")
+        if self.thrust.shape != self.heading.shape:
+            raise named_error(ShapeError(f"plan.heading must have one entry per segment of plan.thrust "
+                                         f"({self.thrust.size}), got {self.heading.size}"), "plan.heading")
 
     @property
     def segments(self) -> int:

@@ -362,7 +362,7 @@ def _strategy_name(s: Any) -> str:
 def control_vector(out: Any, u_max: float, who: str) -> tuple[float, float]:
     """The thrust vector of a strategy's output ``(accel, heading)`` (heading an angle or
     a 2-vector), checked: accel finite, in ``[0, u_max]`` (to 1e-12 relative); errors name
-    ``who``."""
+    ``who``. A heading vector exactly ``accel`` long is the thrust vector itself."""
     try:
         accel, heading = out
     except (TypeError, ValueError):
@@ -374,7 +374,7 @@ def control_vector(out: Any, u_max: float, who: str) -> tuple[float, float]:
         raise ValueError(f"the {who} strategy returned accel {accel}; expected a finite value >= 0")
     if accel > u_max * (1.0 + 1e-12):
         raise ValueError(f"the {who} strategy returned accel {accel} above its bound {u_max}")
-    accel = min(accel, u_max)
+    asked, accel = accel, min(accel, u_max)
     if isinstance(heading, (int, float, np.floating, np.integer)):
         h = float(heading)
         if not math.isfinite(h):
@@ -387,6 +387,11 @@ def control_vector(out: Any, u_max: float, who: str) -> tuple[float, float]:
             raise TypeError(f"the {who} strategy returned heading {heading!r}; expected an angle or a 2-vector") from None
         if not (math.isfinite(hx) and math.isfinite(hy)):
             raise ValueError(f"the {who} strategy returned a non-finite heading {heading!r}")
+        if math.hypot(hx, hy) == asked:
+            # a heading as long as the thrust asked for is the thrust vector itself (what
+            # the named strategies' callables return, up to an ulp above the bound as the
+            # core's own controls may be): played as it is, to the last bit
+            return hx, hy
         ex, ey = _unit(hx, hy, (0.0, 0.0))
     return accel * ex, accel * ey
 

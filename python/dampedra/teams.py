@@ -311,6 +311,10 @@ class TeamSimulationResult(Record):
     switches: np.ndarray
     team_game: "TeamGame"
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.team_game, TeamGame):
+            raise TypeError(f"team_game must be the dampedra.TeamGame played, got {type(self.team_game).__name__}")
+
     @property
     def kept_out(self) -> int:
         """Attackers that did not reach the target."""
@@ -448,7 +452,8 @@ def simulate_team(team_game: TeamGame, dt: float = 0.0025, capture_radius: float
     target_radius = capture_radius if target_radius is None else finite_scalar(target_radius, "target_radius",
                                                                                  nonnegative=True)
     hysteresis = finite_scalar(hysteresis, "hysteresis", nonnegative=True)
-    positive_int(reassign_every, "reassign_every")
+    # any count past the horizon's steps means never (the core counts in 64 bits)
+    reassign_every = min(positive_int(reassign_every, "reassign_every"), 2**62)
     check_steps(t_max, dt)
     tg = team_game
     mu, target = tg.damping, tg.target

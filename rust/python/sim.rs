@@ -362,17 +362,23 @@ fn feedback(py: Python<'_>, spec: &Spec, name: &str) -> PyResult<Option<PyFeedba
     }
 }
 
+/// The control of a strategy argument; a plan's errors are named inside `owner` (the
+/// player of a team game) where one is given.
 fn to_control<'a>(
     spec: &'a Spec,
     fb: &'a Option<PyFeedback>,
     r: Role,
     u_max: f64,
+    owner: Option<&str>,
 ) -> PyResult<Control<'a>> {
     Ok(match (spec, fb) {
         (_, Some(f)) => Control::Feedback(f),
         (Spec::Name(n), _) => Control::Named(named(n, r)?),
         (Spec::Plan(th, he, horizon), _) => {
-            check_plan(th, he, *horizon, u_max)?;
+            check_plan(th, he, *horizon, u_max).map_err(|e| match owner {
+                Some(o) => e.within(o),
+                None => e,
+            })?;
             Control::Plan {
                 thrust: th,
                 heading: he,
@@ -421,12 +427,14 @@ fn simulate_py<'py>(
         &fa,
         Role::Attacker,
         g.attacker.max_accel,
+        None,
     )?;
     let cd = to_control(
         &defender_strategy,
         &fd,
         Role::Defender,
         g.defender.max_accel,
+        None,
     )?;
     let tr = if fa.is_some() || fd.is_some() {
         // on this thread, the GIL released between the callables' calls (a Ctrl-C is
@@ -773,8 +781,15 @@ fn team_controls<'a>(
         .iter()
         .zip(fbs)
         .zip(ps)
-        .map(|((s, f), p)| match s {
-            Some(s) => to_control(s, f, r, p.max_accel).map(Some),
+        .enumerate()
+        .map(|(k, ((s, f), p))| match s {
+            Some(s) => {
+                let who = match r {
+                    Role::Attacker => format!("attacker {k}"),
+                    Role::Defender => format!("defender {k}"),
+                };
+                to_control(s, f, r, p.max_accel, Some(&who)).map(Some)
+            }
             None => Ok(None),
         })
         .collect()
