@@ -480,8 +480,8 @@ def isaacs_residual(game: "Game", include_r_iii: bool = True, step: float = RESI
 @dataclass(frozen=True)
 class Guarantees(Record):
     """What each side can be held to at one state, as far as the library knows
-    (:meth:`dampedra.Game.guarantees`; docs/theory: For which states the library vouches
-    for V).
+    (:meth:`dampedra.Game.guarantees`;
+    docs/theory: For which states the library vouches for V).
 
     Attributes
     ----------
