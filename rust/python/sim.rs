@@ -12,16 +12,14 @@ use rayon::prelude::*;
 use std::sync::Mutex;
 
 use super::{batch_rows, contiguous, game, interruptible, shape_error, PlayerArg};
-use crate::env::{
-    clip_to_disk, env_step_many, expert, initial_ending, EnvConstants, EnvGame, Source, RUNNING,
-};
+use crate::env::{env_step_many, expert, initial_ending, EnvConstants, EnvGame, Source, RUNNING};
 use crate::error::{check_nonnegative, check_range, num, CoreError, ErrorKind, Stop};
 use crate::kinematics::{check_damping, Player, Vec2};
 use crate::regions::with_threads;
 use crate::sim::{
-    advance, check_plan, control, first_event, play_team, simulate, simulate_plans, team_step,
-    Control, Ending, Feedback, Named, Reassign, Role, Settings, SolveCache, State, TeamHost,
-    TeamPart, MAX_STEPS,
+    advance, check_plan, clip_given, control, first_event, play_team, simulate, simulate_plans,
+    team_step, Control, Ending, Feedback, Named, Reassign, Role, Settings, SolveCache, State,
+    TeamHost, TeamPart, MAX_STEPS,
 };
 use crate::tangency::GameState;
 
@@ -602,19 +600,10 @@ fn given_controls(
         .collect()
 }
 
-/// A control row mapped into the disk `|u| <= u_max` (`clip_to_disk`), or the error that
-/// names the row `name[k]` when an entry is NaN or infinite: the one check of every
-/// control a caller gives (team steps, environments, `clip_controls`).
+/// A control row mapped into the disk `|u| <= u_max` ([`clip_given`]), its error naming
+/// the row `name[k]` (team steps, environments, `clip_controls`).
 fn clipped(name: &str, k: usize, u: Vec2, u_max: f64) -> PyResult<Vec2> {
-    clip_to_disk(u, u_max).ok_or_else(|| {
-        CoreError::invalid(
-            ErrorKind::NotFinite,
-            format!("{name}[{k}]"),
-            "finite",
-            format!("({}, {})", num(u.x), num(u.y)),
-        )
-        .into()
-    })
+    Ok(clip_given(|| format!("{name}[{k}]"), u, u_max)?)
 }
 
 /// One zero-order-hold step of a team game: every named pair solved once (in parallel),

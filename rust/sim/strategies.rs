@@ -178,6 +178,20 @@ pub fn clip_to_disk(u: Vec2, u_max: f64) -> Option<Vec2> {
     })
 }
 
+/// [`clip_to_disk`] of a control a caller gives, or the error that names it (`name`)
+/// when an entry is NaN or infinite: the one check of every given control (team steps,
+/// team strategies, environments).
+pub fn clip_given(name: impl FnOnce() -> String, u: Vec2, u_max: f64) -> Result<Vec2, CoreError> {
+    clip_to_disk(u, u_max).ok_or_else(|| {
+        CoreError::invalid(
+            ErrorKind::NotFinite,
+            name(),
+            "finite",
+            format!("({}, {})", num(u.x), num(u.y)),
+        )
+    })
+}
+
 /// The thrust vector `accel * heading / |heading|` (zero where the heading is zero).
 #[inline]
 pub(super) fn thrust_vector(accel: f64, heading: Vec2) -> Vec2 {

@@ -504,14 +504,24 @@ pub fn play_team(
             if let (Some(src), TeamPart::Against(j)) = (&attacker_strategies[i], parts_a[i]) {
                 caches_a[i].clear();
                 let u = control(src, Role::Attacker, &pair_state(i, j), &mut caches_a[i])?;
-                parts_a[i] = TeamPart::Given(given("attacker", i, u, a[i].max_accel)?);
+                let u = clip_given(
+                    || format!("the attacker {i} strategy's control"),
+                    u,
+                    a[i].max_accel,
+                )?;
+                parts_a[i] = TeamPart::Given(u);
             }
         }
         for j in 0..m {
             if let (Some(src), TeamPart::Against(i)) = (&defender_strategies[j], parts_d[j]) {
                 caches_d[j].clear();
                 let u = control(src, Role::Defender, &pair_state(i, j), &mut caches_d[j])?;
-                parts_d[j] = TeamPart::Given(given("defender", j, u, d[j].max_accel)?);
+                let u = clip_given(
+                    || format!("the defender {j} strategy's control"),
+                    u,
+                    d[j].max_accel,
+                )?;
+                parts_d[j] = TeamPart::Given(u);
             }
         }
         let h = st.step_length(t);
@@ -560,19 +570,6 @@ pub fn play_team(
         })
         .collect();
     Ok(out)
-}
-
-/// A strategy's control mapped into the player's disk ([`clip_to_disk`], as every control
-/// a caller gives a team step), or the error that names the player.
-fn given(role: &str, k: usize, u: Vec2, u_max: f64) -> Result<Vec2, CoreError> {
-    clip_to_disk(u, u_max).ok_or_else(|| {
-        CoreError::invalid(
-            ErrorKind::NotFinite,
-            format!("the {role} {k} strategy's control"),
-            "finite",
-            format!("({}, {})", num(u.x), num(u.y)),
-        )
-    })
 }
 
 #[cfg(test)]

@@ -205,6 +205,35 @@ def grid_value(st, rho_max, n0=144, nr0=64, levels=6, nz=33, nrz=24):
     return float(b_rho), int(b_lab), pt
 
 
+def _multipliers(st, x, t):
+    """(lambda, gamma, phi1(t), exp(-mu t)) at the terminal point x reached at t: the
+    Lagrange multipliers of :func:`hamiltonian_of` in their limit form over w; None where
+    x is the target (no constraint to price), NaN multipliers where |w| is 0."""
+    mu = st["mu"]
+    em, p1, _ = (float(v) for v in phi_np(np.array(t), mu))
+    x = np.asarray(x, float)
+
+    def heading_speed(x0, v0, u):
+        d = x - (x0 + v0 * p1)
+        e = d / np.hypot(*d)
+        vf = v0 * em + u * e * p1
+        return e, float(vf @ e)
+
+    ea, sa = heading_speed(st["xa"], st["va"], st["ua"])
+    ed, sd = heading_speed(st["xd"], st["vd"], st["ud"])
+    nv = x - st["target"]
+    nn = float(np.hypot(*nv))
+    if not nn > 0.0:
+        return None
+    n = nv / nn
+    w = ea * sd - ed * sa
+    ww = float(w @ w)
+    if not (ww > 0.0 and np.isfinite(ww)):
+        return np.full(2, np.nan), np.full(2, np.nan), p1, em
+    nw = float(n @ w) / ww
+    return ed * (-nw * sa), ea * (nw * sd), p1, em
+
+
 def hamiltonian_of(st, x, t):
     """H at t = 0 with the co-states guessed from the Lagrange condition at x (reached
     by both full-thrust Normal paths at t), attacker minimising, defender maximising;
@@ -220,30 +249,13 @@ def hamiltonian_of(st, x, t):
 
     and nothing is divided by a quantity that is zero by construction (|w| = 0 only when
     both headings and both speeds vanish together). NaN where |w| is 0."""
-    mu = st["mu"]
-    em, p1, _ = (float(v) for v in phi_np(np.array(t), mu))
-    x = np.asarray(x, float)
-
-    def heading_speed(x0, v0, u):
-        d = x - (x0 + v0 * p1)
-        e = d / np.hypot(*d)
-        vf = v0 * em + u * e * p1
-        return e, float(vf @ e)
-
-    ea, sa = heading_speed(st["xa"], st["va"], st["ua"])
-    ed, sd = heading_speed(st["xd"], st["vd"], st["ud"])
-    nv = x - st["target"]
-    nn = float(np.hypot(*nv))
-    if not nn > 0.0:
+    m = _multipliers(st, x, t)
+    if m is None:
         return 0.0, 0.0  # the attacker at the target: no constraint to price
-    n = nv / nn
-    w = ea * sd - ed * sa
-    ww = float(w @ w)
-    if not (ww > 0.0 and np.isfinite(ww)):
+    lam, gam, p1, _ = m
+    if not np.all(np.isfinite(lam)):
         return float("nan"), 0.0
-    nw = float(n @ w) / ww
-    lam = ed * (-nw * sa)
-    gam = ea * (nw * sd)
+    mu = st["mu"]
     va0, vd0 = st["va"], st["vd"]
     lv, gv = lam @ vd0, gam @ va0
     nl, ng = np.hypot(*lam), np.hypot(*gam)
@@ -258,33 +270,12 @@ def value_gradient(st, x, t):
     along the state is the constraint's, priced by the Lagrange multipliers of
     :func:`hamiltonian_of` (gamma for the attacker's position, lambda for the
     defender's); a velocity enters the reaching times only through the centre
-    x_0 + v_0 phi1(t), so its gradient is phi1(t) times the position's. Written in the
-    same limit form over w (nothing divided by a quantity that is zero by construction);
-    NaN where |w| is 0, zeros where x is the target."""
-    mu = st["mu"]
-    em, p1, _ = (float(v) for v in phi_np(np.array(t), mu))
-    x = np.asarray(x, float)
-
-    def heading_speed(x0, v0, u):
-        d = x - (x0 + v0 * p1)
-        e = d / np.hypot(*d)
-        vf = v0 * em + u * e * p1
-        return e, float(vf @ e)
-
-    ea, sa = heading_speed(st["xa"], st["va"], st["ua"])
-    ed, sd = heading_speed(st["xd"], st["vd"], st["ud"])
-    nv = x - st["target"]
-    nn = float(np.hypot(*nv))
-    if not nn > 0.0:
+    x_0 + v_0 phi1(t), so its gradient is phi1(t) times the position's. NaN where |w| is
+    0, zeros where x is the target."""
+    m = _multipliers(st, x, t)
+    if m is None:
         return np.zeros(8)
-    n = nv / nn
-    w = ea * sd - ed * sa
-    ww = float(w @ w)
-    if not (ww > 0.0 and np.isfinite(ww)):
-        return np.full(8, np.nan)
-    nw = float(n @ w) / ww
-    lam = ed * (-nw * sa)
-    gam = ea * (nw * sd)
+    lam, gam, p1, _ = m
     return np.concatenate([gam, p1 * gam, lam, p1 * lam])
 
 
